@@ -1,0 +1,343 @@
+//! **The** parameter table: every calibration parameter is declared here once.
+//!
+//! Each group below becomes a `#[repr(C)]` struct of `f32` words, repeated once per instance
+//! (per upshift, per element, per gear, or once). From the same declaration come the field
+//! descriptors (name, unit, range, description, offset), the defaults, the byte encoding and
+//! the layout identifier. Firmware access, the image, the HEX/A2L tools, sweeps and the
+//! generated parameter docs all read this table; nothing else lists parameters.
+//!
+//! Names follow the paper: `scmwf_<unit>_<Instance><Suffix>`, e.g. `scmwf_bar_D2D3FillOC1FP`.
+
+use crate::desc::{Field, GroupDesc, ItemDesc, Kind, Unit};
+
+macro_rules! calibration_table {
+    (
+        $(
+            $(#[doc = $gdoc:literal])+
+            $field:ident : $group:ident [$n:literal] for [$($inst:literal),+ $(,)?] {
+                $(
+                    $(#[doc = $idoc:literal])+
+                    $item:ident : $ty:ty => $unit:ident $suffix:literal, $kind:expr,
+                        range [$min:expr, $max:expr], default [$($def:expr),+ $(,)?];
+                )+
+            }
+        )+
+    ) => {
+        $(
+            $(#[doc = $gdoc])+
+            #[repr(C)]
+            #[derive(Clone, Copy, Debug, PartialEq)]
+            #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+            pub struct $group {
+                $( $(#[doc = $idoc])+ pub $item: $ty, )+
+            }
+
+            impl $group {
+                /// Descriptors of this group's fields, in layout order.
+                pub const ITEMS: &'static [ItemDesc] = &[$(
+                    ItemDesc {
+                        field: stringify!($item),
+                        suffix: $suffix,
+                        unit: Unit::$unit,
+                        kind: $kind,
+                        min: $min,
+                        max: $max,
+                        len: <$ty as Field>::WORDS,
+                        offset: core::mem::offset_of!($group, $item),
+                        description: concat!($($idoc),+),
+                    },
+                )+];
+
+                /// Defaults, one per instance.
+                #[allow(clippy::indexing_slicing)] // const evaluation: out of bounds is a compile error
+                pub const DEFAULTS: [$group; $n] = {
+                    struct PerInstance { $( $item: [$ty; $n], )+ }
+                    const D: PerInstance = PerInstance { $( $item: [$($def),+], )+ };
+                    let mut out = [$group { $( $item: D.$item[0], )+ }; $n];
+                    let mut i = 1;
+                    while i < $n {
+                        out[i] = $group { $( $item: D.$item[i], )+ };
+                        i += 1;
+                    }
+                    out
+                };
+
+                fn decode(bytes: &[u8]) -> Self {
+                    Self { $( $item: <$ty as Field>::read(bytes, core::mem::offset_of!($group, $item)), )+ }
+                }
+
+                fn encode(&self, out: &mut [u8]) {
+                    $( Field::write(&self.$item, out, core::mem::offset_of!($group, $item)); )+
+                }
+            }
+
+            // No padding: the struct is exactly its f32 words, so the byte image is the repr(C) layout.
+            const _: () = assert!(
+                core::mem::size_of::<$group>() == 4 * (0 $( + <$ty as Field>::WORDS )+)
+            );
+        )+
+
+        /// The whole calibration payload: every group, in image order.
+        #[repr(C)]
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+        pub struct Calibration {
+            $( $(#[doc = $gdoc])+ pub $field: [$group; $n], )+
+        }
+
+        impl Calibration {
+            /// The built-in defaults (what the firmware runs when no valid image is flashed).
+            pub const DEFAULT: Calibration = Calibration { $( $field: $group::DEFAULTS, )+ };
+
+            /// Decodes a payload without checking it; see [`crate::validate`] for the checked path.
+            /// Missing bytes read as NaN.
+            pub fn decode_unchecked(payload: &[u8]) -> Calibration {
+                Calibration {
+                    $( $field: core::array::from_fn(|i| {
+                        let start = core::mem::offset_of!(Calibration, $field)
+                            .saturating_add(i.saturating_mul(core::mem::size_of::<$group>()));
+                        $group::decode(payload.get(start..).unwrap_or(&[]))
+                    }), )+
+                }
+            }
+
+            /// Encodes into a payload of exactly [`crate::PAYLOAD_LEN`] bytes.
+            pub fn encode(&self, out: &mut [u8; crate::PAYLOAD_LEN]) {
+                $(
+                    for (i, g) in self.$field.iter().enumerate() {
+                        let start = core::mem::offset_of!(Calibration, $field)
+                            .saturating_add(i.saturating_mul(core::mem::size_of::<$group>()));
+                        if let Some(dst) = out.get_mut(start..) {
+                            g.encode(dst);
+                        }
+                    }
+                )+
+            }
+        }
+
+        /// Every group of the table, in image order.
+        pub const GROUPS: &[GroupDesc] = &[$(
+            GroupDesc {
+                field: stringify!($field),
+                instances: &[$($inst),+],
+                offset: core::mem::offset_of!(Calibration, $field),
+                stride: core::mem::size_of::<$group>(),
+                items: $group::ITEMS,
+            },
+        )+];
+    };
+}
+
+const SCHED_AXIS: Kind = Kind::Curve {
+    axis: "scmwf_pct_SchedThrAxis",
+};
+
+calibration_table! {
+    /// Power-on upshift parameters of the paper's Table 2, one set per upshift. The on-coming
+    /// element fills (FP for FT, then KP up to KT), the off-going element hands over in two
+    /// ramps during the torque phase, and the on-coming closes the speed phase.
+    upshift: UpshiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
+        /// Fast-fill pressure FP of the on-coming element (bar). Table 6 sweeps 1.8-3.0 bar;
+        /// the range adds room for cold oil and for elements with stiffer return springs.
+        fill_fast_pressure_bar: f32 => Bar "FillOC1FP", Kind::Value,
+            range [1.0, 5.0], default [2.4, 2.4, 2.4, 2.4, 2.4];
+        /// Fast-fill time FT (ms). Table 6 sweeps 160-250 ms; up to 1.5 s for fills in cold oil.
+        fill_fast_time_ms: f32 => Ms "FillOC1FT", Kind::Value,
+            range [0.0, 1500.0], default [200.0, 200.0, 200.0, 200.0, 200.0];
+        /// Kiss-point pressure KP held after the fast fill (bar). Table 6 sweeps 0.8-2.0 bar.
+        fill_kiss_pressure_bar: f32 => Bar "FillOC1KP", Kind::Value,
+            range [0.5, 3.0], default [1.4, 1.4, 1.4, 1.4, 1.4];
+        /// Kiss-point time KT, the threshold limit of the kiss stage (ms): the fill ends here
+        /// at the latest. Table 6: at most 300 ms; up to 1.5 s for cold oil.
+        fill_kiss_time_ms: f32 => Ms "FillOC1KT", Kind::Value,
+            range [0.0, 1500.0], default [300.0, 300.0, 300.0, 300.0, 300.0];
+        /// Ramp 2 (DP5) of the off-going element (bar/ms): the calibrated slope of the lower half
+        /// of its torque-phase ramp, where the hand-over completes. Table 6: 0.005-0.01 bar/ms.
+        /// Above zero so the torque phase always ends.
+        tp_og_ramp2_bar_per_ms: f32 => BarPerMs "TPOG1P2Ramp", Kind::Value,
+            range [0.0005, 0.05], default [0.0075, 0.0075, 0.0075, 0.0075, 0.0075];
+        /// Ramp 1 (DP6) of the off-going element (bar/ms): the slope of the upper half of its
+        /// torque-phase ramp. 0 means "compensate": the controller picks the slope that brings
+        /// the off-going torque to zero at the end of the torque-phase time TPTm (Table 6).
+        /// Accepts the paper's final 7.5e-3.
+        tp_og_ramp1_bar_per_ms: f32 => BarPerMs "TPOG1P1Ramp", Kind::Value,
+            range [0.0, 0.5], default [0.0, 0.0, 0.0, 0.0, 0.0];
+        /// Speed-phase ramp DP8 of the on-coming element (bar/ms), a feed-forward added to the
+        /// closed loop. Table 6: -0.002 to 0.002 bar/ms.
+        sp_oc_ramp_bar_per_ms: f32 => BarPerMs "SPOC1Ramp", Kind::Value,
+            range [-0.01, 0.01], default [-0.001, -0.001, -0.001, -0.001, -0.001];
+        /// Speed-phase time T5 (ms): the planned speed phase is SPTrajFrac of it, and at T5 the
+        /// shift is closed regardless (threshold limit). Table 6: at most 250 ms.
+        sp_hold_time_ms: f32 => Ms "SPOC1HoldTm", Kind::Value,
+            range [50.0, 2000.0], default [250.0, 250.0, 250.0, 250.0, 250.0];
+        /// Nominal torque-phase time (ms) that Ramp 1 compensates to; for D1D2, where the
+        /// one-way clutch lets go by itself, the time the on-coming takes to reach full torque.
+        tp_time_ms: f32 => Ms "TPTm", Kind::Value,
+            range [20.0, 1000.0], default [150.0, 200.0, 200.0, 200.0, 200.0];
+    }
+
+    /// Characteristics of each shift element as the controller believes them: torque-to-pressure
+    /// gain above the return spring, kiss (return-spring) pressure, and the pressure ceiling.
+    element: ElementCal[5] for ["C1", "C2", "C3", "B1", "B2"] {
+        /// Torque-to-pressure gain (N·m per bar above the kiss pressure): mu_k · faces · r_eff · A.
+        torque_gain_nm_per_bar: f32 => NmPerBar "TrqGain", Kind::Value,
+            range [5.0, 1000.0], default [92.7, 40.32, 92.7, 64.26, 288.0];
+        /// Kiss (return-spring) pressure (bar): below it the element carries no torque.
+        kiss_pressure_bar: f32 => Bar "KissP", Kind::Value,
+            range [0.2, 3.0], default [1.3, 1.3, 1.3, 1.2, 1.4];
+        /// Largest pressure ever commanded (bar): line pressure for this element.
+        max_pressure_bar: f32 => Bar "MaxP", Kind::Value,
+            range [2.0, 25.0], default [16.0, 16.0, 16.0, 16.0, 16.0];
+        /// Fill pressure (bar) for shifts that have no Table 2 set of their own (garage shifts,
+        /// downshifts, power-off upshifts).
+        fill_pressure_bar: f32 => Bar "FillP", Kind::Value,
+            range [1.0, 5.0], default [2.4, 2.4, 2.4, 2.4, 2.4];
+        /// Fill time (ms) that goes with FillP.
+        fill_time_ms: f32 => Ms "FillTm", Kind::Value,
+            range [0.0, 1500.0], default [200.0, 200.0, 200.0, 200.0, 200.0];
+    }
+
+    /// Gear data: overall ratio (turbine / output speed) and, per element, the torque it carries
+    /// per N·m of turbine torque in that gear (zero where the element is open). They come from
+    /// the gear set's tooth counts; the controller uses them to turn torque into pressure.
+    gear: GearCal[7] for ["R", "D1", "D2", "D3", "D4", "D5", "D6"] {
+        /// Overall gearbox ratio, turbine speed / output speed.
+        ratio: f32 => Factor "Ratio", Kind::Value,
+            range [-10.0, 10.0], default [-3.381593, 5.816338, 2.996268, 1.633803, 1.122295, 0.842158, 0.674244];
+        /// C1 torque per turbine torque.
+        trq_fac_c1: f32 => Factor "C1TrqFac", Kind::Value,
+            range [0.0, 10.0], default [0.0, 1.633803, 1.633803, 0.890880, 0.315252, 0.0, 0.0];
+        /// C2 torque per turbine torque.
+        trq_fac_c2: f32 => Factor "C2TrqFac", Kind::Value,
+            range [0.0, 10.0], default [0.0, 0.0, 0.0, 0.0, 0.807044, 1.249041, 1.0];
+        /// C3 torque per turbine torque.
+        trq_fac_c3: f32 => Factor "C3TrqFac", Kind::Value,
+            range [0.0, 10.0], default [1.633803, 0.0, 0.0, 0.742924, 0.0, 0.406884, 0.0];
+        /// B1 torque per turbine torque.
+        trq_fac_b1: f32 => Factor "B1TrqFac", Kind::Value,
+            range [0.0, 10.0], default [0.0, 0.0, 1.362478, 0.0, 0.0, 0.0, 0.325757];
+        /// B2 torque per turbine torque.
+        trq_fac_b2: f32 => Factor "B2TrqFac", Kind::Value,
+            range [0.0, 10.0], default [5.0154, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+    }
+
+    /// Shift-control settings shared by every shift.
+    shift_ctl: ShiftCtlCal[1] for [""] {
+        /// Speed-phase PI: proportional gain (bar per rpm of turbine-speed error).
+        sp_kp: f32 => BarPerRpm "SPKp", Kind::Value, range [0.0, 0.05], default [0.002];
+        /// Speed-phase PI: integral gain (bar per rpm·s).
+        sp_ki: f32 => BarPerRpmS "SPKi", Kind::Value, range [0.0, 0.5], default [0.02];
+        /// Speed-phase PI: authority limit of the closed-loop part (bar, either sign).
+        sp_pi_limit_bar: f32 => Bar "SPPiLim", Kind::Value, range [0.0, 5.0], default [1.5];
+        /// Planned speed-phase duration as a fraction of T5 (the rest is margin to the limit).
+        sp_traj_frac: f32 => Factor "SPTrajFrac", Kind::Value, range [0.2, 1.0], default [0.8];
+        /// Input-side inertia seen at the turbine (kg·m²) for the speed-phase feed-forward torque.
+        sp_inertia_kgm2: f32 => KgM2 "SPInertia", Kind::Value, range [0.0, 2.0], default [0.1];
+        /// Engine torque reduction requested during the speed phase (% of the estimate).
+        sp_torque_reduction_pct: f32 => Pct "SPTrqRed", Kind::Value, range [0.0, 100.0], default [0.0];
+        /// Off-going holding-pressure margin on the present torque at the torque-phase start.
+        tp_margin: f32 => Factor "TPMargin", Kind::Value, range [1.0, 3.0], default [1.2];
+        /// Torque-phase time limit (ms): past it the speed phase starts regardless.
+        tp_max_ms: f32 => Ms "TPMaxTm", Kind::Value, range [50.0, 2000.0], default [600.0];
+        /// Turbine drop below the old-gear speed that marks the start of the speed phase (rpm).
+        sp_detect_rpm: f32 => Rpm "SPDetSlip", Kind::Value, range [5.0, 300.0], default [20.0];
+        /// Turbine drop below the old-gear speed during the kiss stage that shows the kiss point
+        /// taken (the on-coming already carries torque): the fill ends early (rpm).
+        kiss_detect_rpm: f32 => Rpm "KissDetSlip", Kind::Value, range [5.0, 300.0], default [25.0];
+        /// Turbine within this of the new-gear speed counts as synchronised (rpm).
+        sync_rpm: f32 => Rpm "SyncSlip", Kind::Value, range [2.0, 300.0], default [30.0];
+        /// Time synchronised before the shift-end ramp (ms).
+        sync_ms: f32 => Ms "SyncTm", Kind::Value, range [0.0, 500.0], default [20.0];
+        /// Rapid ramp of the on-coming element to full pressure after synchronisation (bar/ms).
+        end_ramp_bar_per_ms: f32 => BarPerMs "EndRamp", Kind::Value, range [0.001, 1.0], default [0.05];
+    }
+
+    /// Shift schedule: upshift and downshift lines as output-shaft speed over throttle.
+    /// A downshift line lies below its upshift line by at least SchedHystMin everywhere.
+    schedule: ScheduleCal[1] for [""] {
+        /// Throttle breakpoints of every schedule line (%), strictly increasing.
+        throttle_axis_pct: [f32; 6] => Pct "SchedThrAxis", Kind::Axis,
+            range [0.0, 100.0], default [[0.0, 10.0, 25.0, 50.0, 75.0, 100.0]];
+        /// D1→D2 upshift line (output rpm).
+        up_d1d2_rpm: [f32; 6] => Rpm "D1D2UpLine", SCHED_AXIS,
+            range [0.0, 8000.0], default [[258.0, 275.0, 344.0, 481.0, 687.0, 997.0]];
+        /// D2→D3 upshift line (output rpm).
+        up_d2d3_rpm: [f32; 6] => Rpm "D2D3UpLine", SCHED_AXIS,
+            range [0.0, 8000.0], default [[500.0, 533.0, 667.0, 933.0, 1333.0, 1933.0]];
+        /// D3→D4 upshift line (output rpm).
+        up_d3d4_rpm: [f32; 6] => Rpm "D3D4UpLine", SCHED_AXIS,
+            range [0.0, 8000.0], default [[918.0, 979.0, 1224.0, 1714.0, 2448.0, 3550.0]];
+        /// D4→D5 upshift line (output rpm).
+        up_d4d5_rpm: [f32; 6] => Rpm "D4D5UpLine", SCHED_AXIS,
+            range [0.0, 8000.0], default [[1337.0, 1426.0, 1783.0, 2496.0, 3565.0, 5169.0]];
+        /// D5→D6 upshift line (output rpm).
+        up_d5d6_rpm: [f32; 6] => Rpm "D5D6UpLine", SCHED_AXIS,
+            range [0.0, 8000.0], default [[1781.0, 1900.0, 2375.0, 3325.0, 4750.0, 6888.0]];
+        /// D2→D1 downshift line (output rpm).
+        dn_d2d1_rpm: [f32; 6] => Rpm "D2D1DnLine", SCHED_AXIS,
+            range [0.0, 8000.0], default [[189.0, 198.0, 223.0, 292.0, 412.0, 653.0]];
+        /// D3→D2 downshift line (output rpm).
+        dn_d3d2_rpm: [f32; 6] => Rpm "D3D2DnLine", SCHED_AXIS,
+            range [0.0, 8000.0], default [[367.0, 383.0, 433.0, 567.0, 800.0, 1267.0]];
+        /// D4→D3 downshift line (output rpm).
+        dn_d4d3_rpm: [f32; 6] => Rpm "D4D3DnLine", SCHED_AXIS,
+            range [0.0, 8000.0], default [[673.0, 704.0, 796.0, 1040.0, 1469.0, 2326.0]];
+        /// D5→D4 downshift line (output rpm).
+        dn_d5d4_rpm: [f32; 6] => Rpm "D5D4DnLine", SCHED_AXIS,
+            range [0.0, 8000.0], default [[980.0, 1025.0, 1159.0, 1515.0, 2139.0, 3387.0]];
+        /// D6→D5 downshift line (output rpm).
+        dn_d6d5_rpm: [f32; 6] => Rpm "D6D5DnLine", SCHED_AXIS,
+            range [0.0, 8000.0], default [[1306.0, 1366.0, 1544.0, 2019.0, 2850.0, 4513.0]];
+        /// Least gap between a downshift line and its upshift line (rpm), checked on every image.
+        hyst_min_rpm: f32 => Rpm "SchedHystMin", Kind::Value, range [0.0, 2000.0], default [50.0];
+        /// Time in a gear before the schedule may ask for another shift (ms), against hunting.
+        min_gear_time_ms: f32 => Ms "SchedMinGearTm", Kind::Value, range [0.0, 10000.0], default [800.0];
+    }
+
+    /// Torque-converter torque ratio as the controller estimates turbine torque from engine torque.
+    converter: ConverterCal[1] for [""] {
+        /// Speed-ratio breakpoints (turbine / engine speed), strictly increasing.
+        sr_axis: [f32; 6] => Factor "TcSrAxis", Kind::Axis,
+            range [0.0, 2.0], default [[0.0, 0.2, 0.4, 0.6, 0.8, 0.9]];
+        /// Torque ratio (turbine / pump torque) over the speed ratio.
+        torque_ratio: [f32; 6] => Factor "TcTrqRatio", Kind::Curve { axis: "scmwf_fac_TcSrAxis" },
+            range [0.5, 3.0], default [[2.0, 1.8, 1.6, 1.35, 1.1, 1.0]];
+    }
+
+    /// Garage shifts (N→D, N→R) and the shifts without a Table 2 set of their own.
+    other: OtherShiftCal[1] for [""] {
+        /// Apply ramp after the fill of a garage shift (bar/ms).
+        garage_ramp_bar_per_ms: f32 => BarPerMs "GarApplyRamp", Kind::Value,
+            range [0.001, 0.1], default [0.01];
+        /// Time limit of a garage shift (ms): past it the elements go to full pressure.
+        garage_max_ms: f32 => Ms "GarMaxTm", Kind::Value, range [200.0, 5000.0], default [2500.0];
+        /// Throttle above which an upshift counts as power-on (%).
+        power_on_throttle_pct: f32 => Pct "PwrOnThr", Kind::Value, range [0.0, 50.0], default [5.0];
+        /// Planned speed phase of downshifts (ms).
+        down_sp_ms: f32 => Ms "DnSPTm", Kind::Value, range [50.0, 2000.0], default [350.0];
+        /// Release ramp of the off-going element in power-off upshifts and coast downshifts (bar/ms).
+        release_ramp_bar_per_ms: f32 => BarPerMs "OffRelRamp", Kind::Value,
+            range [0.001, 1.0], default [0.05];
+        /// Hard limit on any shift (ms): past it the shift is closed onto the target gear.
+        shift_max_ms: f32 => Ms "ShiftMaxTm", Kind::Value, range [500.0, 5000.0], default [2500.0];
+    }
+
+    /// Sensor plausibility: limits and debounce that decide a fallback.
+    plausibility: PlausibilityCal[1] for [""] {
+        /// Largest plausible shaft speed (rpm).
+        speed_max_rpm: f32 => Rpm "SpdMaxPlaus", Kind::Value, range [1000.0, 20000.0], default [8000.0];
+        /// Largest |turbine - output x ratio| in a held gear before it counts as a ratio fault (rpm).
+        ratio_error_rpm: f32 => Rpm "RatioErrTol", Kind::Value, range [50.0, 3000.0], default [300.0];
+        /// Time a fault must persist before the fallback (ms).
+        debounce_ms: f32 => Ms "PlausDebTm", Kind::Value, range [10.0, 2000.0], default [200.0];
+    }
+}
+
+/// Size of the payload in bytes.
+pub const PAYLOAD_LEN: usize = core::mem::size_of::<Calibration>();
+
+impl Default for Calibration {
+    fn default() -> Self {
+        Calibration::DEFAULT
+    }
+}

@@ -1,0 +1,454 @@
+//! Values files: the calibration engineer's text form of a calibration (feature `std`).
+//!
+//! A values file is TOML with one `name = value` line per parameter that differs from the
+//! defaults (arrays for axes and curves):
+//! ```toml
+//! scmwf_bar_D2D3FillOC1FP = 2.3
+//! scmwf_rpm_D2D3UpLine = [500, 533, 667, 933, 1333, 1933]
+//! ```
+//! [`parse`] refuses unknown names (suggesting the nearest), duplicates, wrong types, non-finite
+//! and out-of-range values, and combinations the image validation refuses, each error with file
+//! line, name, value and allowed range. Numbers are read from their source text straight to
+//! `f32`, so a file written by [`render`] reproduces the image bit for bit.
+
+extern crate std;
+
+use std::fmt;
+use std::string::{String, ToString};
+use std::vec::Vec;
+
+use crate::desc::{params, set_word, word, Kind, Param};
+use crate::table::{Calibration, PAYLOAD_LEN};
+use crate::validate::{validate_payload, ImageError};
+use crate::{find, GROUPS};
+
+/// One problem in a values file.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValueError {
+    /// 1-based line, when the problem sits on one.
+    pub line: Option<usize>,
+    pub message: String,
+}
+
+impl fmt::Display for ValueError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.line {
+            Some(l) => write!(f, "line {l}: {}", self.message),
+            None => f.write_str(&self.message),
+        }
+    }
+}
+
+/// Every problem found in a values file, with the file's name for display.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ValuesErrors {
+    pub file: String,
+    pub errors: Vec<ValueError>,
+}
+
+impl fmt::Display for ValuesErrors {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        for (i, e) in self.errors.iter().enumerate() {
+            if i > 0 {
+                writeln!(f)?;
+            }
+            match e.line {
+                Some(l) => write!(f, "{}:{l}: {}", self.file, e.message)?,
+                None => write!(f, "{}: {}", self.file, e.message)?,
+            }
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for ValuesErrors {}
+
+/// One assignment read from a file.
+#[derive(Clone, Debug)]
+pub struct Assignment {
+    pub param: Param,
+    pub values: Vec<f32>,
+    pub line: usize,
+}
+
+/// Parses a values file on top of the defaults and validates the result like the firmware.
+pub fn parse(file: &str, text: &str) -> Result<Calibration, ValuesErrors> {
+    parse_onto(file, text, &Calibration::DEFAULT).map(|(cal, _)| cal)
+}
+
+/// Parses a values file on top of `base`; returns the validated calibration and what was set.
+pub fn parse_onto(
+    file: &str,
+    text: &str,
+    base: &Calibration,
+) -> Result<(Calibration, Vec<Assignment>), ValuesErrors> {
+    let fail = |errors: Vec<ValueError>| ValuesErrors {
+        file: file.to_string(),
+        errors,
+    };
+    let assignments = read_assignments(text).map_err(fail)?;
+    let mut payload = [0u8; PAYLOAD_LEN];
+    base.encode(&mut payload);
+    for a in &assignments {
+        for (k, v) in a.values.iter().enumerate() {
+            set_word(&mut payload, a.param, k, *v);
+        }
+    }
+    match validate_payload(&payload) {
+        Ok(cal) => Ok((cal, assignments)),
+        Err(e) => {
+            let line = e
+                .param()
+                .and_then(|p| assignments.iter().find(|a| a.param == p))
+                .map(|a| a.line);
+            Err(fail(std::vec![ValueError {
+                line,
+                message: e.to_string()
+            }]))
+        }
+    }
+}
+
+fn line_of(text: &str, offset: usize) -> usize {
+    text.get(..offset)
+        .map_or(1, |s| s.bytes().filter(|&b| b == b'\n').count() + 1)
+}
+
+fn number(text: &str, v: &toml_edit::Value) -> Option<f32> {
+    let raw = v
+        .span()
+        .and_then(|s| text.get(s))
+        .map(|s| s.trim().replace('_', ""));
+    match v {
+        toml_edit::Value::Float(f) => Some(
+            raw.and_then(|r| r.parse::<f32>().ok())
+                .unwrap_or(*f.value() as f32),
+        ),
+        toml_edit::Value::Integer(i) => Some(*i.value() as f32),
+        _ => None,
+    }
+}
+
+fn type_name(v: &toml_edit::Value) -> &'static str {
+    match v {
+        toml_edit::Value::String(_) => "a string",
+        toml_edit::Value::Integer(_) => "a number",
+        toml_edit::Value::Float(_) => "a number",
+        toml_edit::Value::Boolean(_) => "a boolean",
+        toml_edit::Value::Datetime(_) => "a date",
+        toml_edit::Value::Array(_) => "an array",
+        toml_edit::Value::InlineTable(_) => "a table",
+    }
+}
+
+fn show(values: &[f32]) -> String {
+    if values.len() == 1 {
+        std::format!("{:?}", values[0])
+    } else {
+        let parts: Vec<String> = values.iter().map(|v| std::format!("{v:?}")).collect();
+        std::format!("[{}]", parts.join(", "))
+    }
+}
+
+/// Reads and checks every assignment (names, types, shapes, finiteness, ranges).
+pub fn read_assignments(text: &str) -> Result<Vec<Assignment>, Vec<ValueError>> {
+    let doc: toml_edit::ImDocument<String> = match text.to_string().parse() {
+        Ok(d) => d,
+        Err(e) => {
+            let line = e.span().map(|s| line_of(text, s.start));
+            let msg = e.message().trim().to_string();
+            return Err(std::vec![ValueError {
+                line,
+                message: std::format!("not valid TOML: {msg}")
+            }]);
+        }
+    };
+    let mut out = Vec::new();
+    let mut errors = Vec::new();
+    for (name, item) in doc.as_table().iter() {
+        let line = doc
+            .as_table()
+            .get_key_value(name)
+            .and_then(|(k, _)| k.span())
+            .map_or(1, |s| line_of(text, s.start));
+        let err = |message: String| ValueError {
+            line: Some(line),
+            message,
+        };
+        let Some(param) = find(name) else {
+            let hint = nearest(name)
+                .map(|n| std::format!(" (did you mean {n}?)"))
+                .unwrap_or_default();
+            errors.push(err(std::format!("unknown parameter {name}{hint}")));
+            continue;
+        };
+        let Some(value) = item.as_value() else {
+            errors.push(err(std::format!(
+                "{name}: sections are not part of a values file; write `{name} = value` at the top level"
+            )));
+            continue;
+        };
+        let values: Vec<f32> = match (param.item.kind, value) {
+            (Kind::Value, v) => match number(text, v) {
+                Some(x) => std::vec![x],
+                None => {
+                    errors.push(err(std::format!(
+                        "{name}: expected a number, found {}",
+                        type_name(v)
+                    )));
+                    continue;
+                }
+            },
+            (_, toml_edit::Value::Array(a)) => {
+                let nums: Option<Vec<f32>> = a.iter().map(|v| number(text, v)).collect();
+                match nums {
+                    Some(n) if n.len() == param.item.len => n,
+                    Some(n) => {
+                        errors.push(err(std::format!(
+                            "{name}: expected an array of {} numbers, found {}",
+                            param.item.len,
+                            n.len()
+                        )));
+                        continue;
+                    }
+                    None => {
+                        errors.push(err(std::format!("{name}: every element must be a number")));
+                        continue;
+                    }
+                }
+            }
+            (_, v) => {
+                errors.push(err(std::format!(
+                    "{name}: expected an array of {} numbers, found {}",
+                    param.item.len,
+                    type_name(v)
+                )));
+                continue;
+            }
+        };
+        let mut bad = false;
+        for (k, v) in values.iter().enumerate() {
+            let at = if param.item.len > 1 {
+                std::format!("[{k}]")
+            } else {
+                String::new()
+            };
+            if !v.is_finite() {
+                errors.push(err(std::format!("{name}{at} = {v}: not a finite number")));
+                bad = true;
+            } else if !param.accepts(*v) {
+                errors.push(err(std::format!(
+                    "{name}{at} = {v}: outside the allowed range [{}, {}] {}",
+                    param.item.min,
+                    param.item.max,
+                    param.item.unit.display()
+                )));
+                bad = true;
+            }
+        }
+        if !bad {
+            out.push(Assignment {
+                param,
+                values,
+                line,
+            });
+        }
+    }
+    if errors.is_empty() {
+        Ok(out)
+    } else {
+        Err(errors)
+    }
+}
+
+/// The declared name closest to `name` (edit distance, ignoring case), if any is close.
+pub fn nearest(name: &str) -> Option<String> {
+    let lower = name.to_ascii_lowercase();
+    params()
+        .map(|p| {
+            let n = p.to_string();
+            (edit_distance(&lower, &n.to_ascii_lowercase()), n)
+        })
+        .min_by_key(|(d, _)| *d)
+        .filter(|(d, _)| *d <= name.len().max(6) / 3)
+        .map(|(_, n)| n)
+}
+
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = std::vec![i + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur.push(sub.min(prev[j + 1] + 1).min(cur[j] + 1));
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// Which parameters to write.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Render {
+    /// Every parameter.
+    All,
+    /// Only those that differ from the defaults.
+    Changed,
+}
+
+/// Writes a calibration as a values file, grouped and commented by the table.
+pub fn render(cal: &Calibration, which: Render, header: &str) -> String {
+    let mut payload = [0u8; PAYLOAD_LEN];
+    cal.encode(&mut payload);
+    let mut defaults = [0u8; PAYLOAD_LEN];
+    Calibration::DEFAULT.encode(&mut defaults);
+    let mut out = String::new();
+    for line in header.lines() {
+        out.push_str("# ");
+        out.push_str(line);
+        out.push('\n');
+    }
+    let mut last_group = "";
+    for p in params() {
+        let values: Vec<f32> = (0..p.item.len).map(|k| word(&payload, p, k)).collect();
+        let same = (0..p.item.len).all(|k| word(&defaults, p, k).to_bits() == values[k].to_bits());
+        if which == Render::Changed && same {
+            continue;
+        }
+        if p.group.field != last_group {
+            last_group = p.group.field;
+            out.push_str(&std::format!("\n# --- {} ---\n", p.group.field));
+        }
+        out.push_str(&std::format!(
+            "{} = {}  # {}\n",
+            p,
+            show(&values),
+            p.item.unit.display()
+        ));
+    }
+    out
+}
+
+/// The values of one parameter in a calibration.
+pub fn values_of(cal: &Calibration, p: Param) -> Vec<f32> {
+    let mut payload = [0u8; PAYLOAD_LEN];
+    cal.encode(&mut payload);
+    (0..p.item.len).map(|k| word(&payload, p, k)).collect()
+}
+
+/// Sets one parameter (all its words) and re-validates; the error names what is wrong.
+pub fn with_values(cal: &Calibration, p: Param, values: &[f32]) -> Result<Calibration, ImageError> {
+    let mut payload = [0u8; PAYLOAD_LEN];
+    cal.encode(&mut payload);
+    for (k, v) in values.iter().enumerate() {
+        set_word(&mut payload, p, k, *v);
+    }
+    validate_payload(&payload)
+}
+
+/// Parameters whose words differ between two calibrations, with both values.
+pub fn diff(a: &Calibration, b: &Calibration) -> Vec<(Param, Vec<f32>, Vec<f32>)> {
+    let (mut pa, mut pb) = ([0u8; PAYLOAD_LEN], [0u8; PAYLOAD_LEN]);
+    a.encode(&mut pa);
+    b.encode(&mut pb);
+    params()
+        .filter_map(|p| {
+            let va: Vec<f32> = (0..p.item.len).map(|k| word(&pa, p, k)).collect();
+            let vb: Vec<f32> = (0..p.item.len).map(|k| word(&pb, p, k)).collect();
+            let same = va.iter().zip(&vb).all(|(x, y)| x.to_bits() == y.to_bits());
+            (!same).then_some((p, va, vb))
+        })
+        .collect()
+}
+
+/// Number of groups (for summaries).
+pub fn group_count() -> usize {
+    GROUPS.len()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn errors(text: &str) -> Vec<String> {
+        match parse("t.toml", text) {
+            Ok(_) => Vec::new(),
+            Err(e) => e.to_string().lines().map(|l| l.to_string()).collect(),
+        }
+    }
+
+    #[test]
+    fn an_empty_file_is_the_defaults() {
+        assert_eq!(parse("t.toml", "# nothing\n"), Ok(Calibration::DEFAULT));
+    }
+
+    #[test]
+    fn values_land_on_their_parameters() {
+        let cal = parse(
+            "t.toml",
+            "scmwf_bar_D2D3FillOC1FP = 2.3\nscmwf_ms_D2D3FillOC1FT = 200\nscmwf_bardt_D2D3SPOC1Ramp = -1.25e-3\n",
+        )
+        .unwrap();
+        let u = cal.upshift(crate::Upshift::D2D3);
+        assert_eq!(u.fill_fast_pressure_bar, 2.3);
+        assert_eq!(u.fill_fast_time_ms, 200.0);
+        assert_eq!(u.sp_oc_ramp_bar_per_ms, -0.00125);
+    }
+
+    #[test]
+    fn each_class_of_bad_input_is_named() {
+        assert_eq!(
+            errors("scmwf_bar_D2D3FillOC1PF = 2.3\n"),
+            ["t.toml:1: unknown parameter scmwf_bar_D2D3FillOC1PF (did you mean scmwf_bar_D2D3FillOC1FP?)"]
+        );
+        assert_eq!(
+            errors("\nscmwf_bar_D2D3FillOC1FP = 7\n"),
+            ["t.toml:2: scmwf_bar_D2D3FillOC1FP = 7: outside the allowed range [1, 5] bar"]
+        );
+        assert_eq!(
+            errors("scmwf_bar_D2D3FillOC1FP = nan\n"),
+            ["t.toml:1: scmwf_bar_D2D3FillOC1FP = NaN: not a finite number"]
+        );
+        assert_eq!(
+            errors("scmwf_bar_D2D3FillOC1FP = \"2.3\"\n"),
+            ["t.toml:1: scmwf_bar_D2D3FillOC1FP: expected a number, found a string"]
+        );
+        assert_eq!(
+            errors("scmwf_rpm_D2D3UpLine = [1, 2]\n"),
+            ["t.toml:1: scmwf_rpm_D2D3UpLine: expected an array of 6 numbers, found 2"]
+        );
+        let dup = errors("scmwf_bar_D2D3FillOC1FP = 2.3\nscmwf_bar_D2D3FillOC1FP = 2.4\n");
+        assert_eq!(dup.len(), 1);
+        assert!(
+            dup[0].starts_with("t.toml:2: not valid TOML: duplicate key `scmwf_bar_D2D3FillOC1FP`"),
+            "{dup:?}"
+        );
+        assert_eq!(
+            errors("scmwf_rpm_D3D2DnLine = [367, 383, 700, 567, 800, 1267]\n"),
+            ["t.toml:1: scmwf_rpm_D3D2DnLine[2] must lie at least scmwf_rpm_SchedHystMin below scmwf_rpm_D2D3UpLine[2]"]
+        );
+    }
+
+    #[test]
+    fn all_errors_are_reported_at_once() {
+        assert_eq!(errors("a = 1\nscmwf_ms_D2D3FillOC1FT = -5\n").len(), 2);
+    }
+
+    #[test]
+    fn render_then_parse_is_exact() {
+        let mut cal = Calibration::DEFAULT;
+        cal.upshift[1].sp_oc_ramp_bar_per_ms = -0.001_234_567;
+        cal.upshift[1].fill_fast_pressure_bar = 2.3;
+        cal.element[0].torque_gain_nm_per_bar = 1.0 / 3.0 * 200.0;
+        for which in [Render::All, Render::Changed] {
+            let text = render(&cal, which, "test");
+            let back = parse("r.toml", &text).unwrap();
+            assert_eq!(diff(&cal, &back), Vec::new(), "{text}");
+        }
+        assert_eq!(
+            render(&Calibration::DEFAULT, Render::Changed, "").trim(),
+            ""
+        );
+    }
+}

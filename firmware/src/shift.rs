@@ -1,0 +1,583 @@
+//! The shift phase machine: one implementation for every kind of shift.
+//!
+//! A shift moves from `from` to `to`; the off-going element (in `from` only) and the on-coming
+//! element (in `to` only) are driven by the phase logic, elements in both gears stay at full
+//! pressure, every other element is exhausted. The [`ShiftKind`] picks the order of the torque
+//! and speed phase and which element closes the loop on turbine speed:
+//!
+//! | kind            | phases                              | speed phase by |
+//! |-----------------|-------------------------------------|----------------|
+//! | power-on up     | FILL → TP (two OG ramps) → SP → SE → ER | on-coming  |
+//! | power-off up    | FILL → TP (OG release) → SP → SE → ER   | on-coming  |
+//! | coast down      | FILL → TP (OG release) → SP → SE → ER   | on-coming  |
+//! | power-on down   | FILL → SP → TP (hand-over) → ER         | off-going  |
+//! | garage          | FILL → TP (apply ramp) → ER             | —          |
+//!
+//! Every phase has a hard time limit with a defined way out, and the whole shift is bounded by
+//! `ShiftMaxTm`: it is then closed onto the target gear.
+
+use calibration_map::{Calibration, Element, Gear, Upshift};
+
+use crate::io::{Phase, ShiftInfo, ShiftKind, Timeout};
+use crate::math::{abs, approach, clamp, smoothstep, smoothstep_slope};
+
+/// rpm/ms → rad/s².
+const RPM_PER_MS_TO_RAD_PER_S2: f32 = 2.0 * core::f32::consts::PI / 60.0 * 1000.0;
+/// Kiss stage of fills without a Table 2 set: pressure above the element's kiss pressure (bar)
+/// and its duration (ms).
+const GENERIC_KISS_OFFSET_BAR: f32 = 0.1;
+const GENERIC_KISS_MS: u32 = 100;
+
+/// What the shift logic needs from the present tick.
+#[derive(Clone, Copy, Debug)]
+pub struct Tick<'a> {
+    pub cal: &'a Calibration,
+    pub dt_ms: u32,
+    pub turbine_rpm: f32,
+    pub output_rpm: f32,
+    /// Estimated turbine torque (N·m, signed: negative in coast).
+    pub turbine_torque_nm: f32,
+}
+
+impl Tick<'_> {
+    fn ratio(&self, g: Gear) -> f32 {
+        self.cal.gear(g).map_or(0.0, |c| c.ratio)
+    }
+    fn factor(&self, g: Gear, e: Element) -> f32 {
+        self.cal.gear(g).map_or(0.0, |c| c.torque_factor(e))
+    }
+    fn speed_in(&self, g: Gear) -> f32 {
+        self.output_rpm * self.ratio(g)
+    }
+    fn kiss(&self, e: Element) -> f32 {
+        self.cal.element(e).kiss_pressure_bar
+    }
+    fn max(&self, e: Element) -> f32 {
+        self.cal.element(e).max_pressure_bar
+    }
+    fn gain(&self, e: Element) -> f32 {
+        self.cal.element(e).torque_gain_nm_per_bar
+    }
+    /// Pressure that makes `e` carry `torque_nm` (torque-to-pressure with the kiss offset).
+    fn t2p(&self, e: Element, torque_nm: f32) -> f32 {
+        self.kiss(e) + torque_nm / self.gain(e)
+    }
+    fn dt(&self) -> f32 {
+        self.dt_ms as f32
+    }
+}
+
+/// The fill plan of the on-coming element.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Fill {
+    fast_bar: f32,
+    fast_ms: u32,
+    kiss_bar: f32,
+    kiss_ms: u32,
+}
+
+/// A shift under way.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shift {
+    pub info: ShiftInfo,
+    pub phase: Phase,
+    t_phase_ms: u32,
+    t_total_ms: u32,
+    fill: Fill,
+    /// Table 2 set (power-on and power-off upshifts), or the mirrored upshift for downshifts.
+    table: Upshift,
+    og_bar: f32,
+    oc_bar: f32,
+    /// Torque-phase plan of the off-going element.
+    og_hold_bar: f32,
+    og_mid_bar: f32,
+    og_rate1: f32,
+    /// Speed-phase integrator (bar).
+    pi_bar: f32,
+    sync_ms: u32,
+    /// Pressures of a garage shift, per element.
+    garage_bar: [f32; 5],
+    /// A limit that fired on this tick.
+    pub timeout: Option<Timeout>,
+    /// Set when the shift has finished: the target gear is engaged.
+    pub done: bool,
+}
+
+fn ms(x: f32) -> u32 {
+    // Calibration times are validated finite and within [0, 10000].
+    if x.is_nan() || x <= 0.0 {
+        0
+    } else if x >= 4.0e9 {
+        u32::MAX
+    } else {
+        x as u32
+    }
+}
+
+/// The two elements a single-step shift swaps, if it is one.
+pub fn swapped_elements(from: Gear, to: Gear) -> (Option<Element>, Option<Element>) {
+    let og = Element::ALL
+        .into_iter()
+        .find(|e| from.engages(*e) && !to.engages(*e));
+    let oc = Element::ALL
+        .into_iter()
+        .find(|e| to.engages(*e) && !from.engages(*e));
+    (og, oc)
+}
+
+impl Shift {
+    /// Starts a shift. `kind` must suit `from`/`to` (see [`crate::Controller`]).
+    pub fn start(kind: ShiftKind, from: Gear, to: Gear, t: &Tick<'_>) -> Shift {
+        let (og, oc) = swapped_elements(from, to);
+        let table = match kind {
+            ShiftKind::PowerOnDownshift | ShiftKind::CoastDownshift => Upshift::from(to),
+            _ => Upshift::from(from),
+        }
+        .unwrap_or(Upshift::D1D2);
+        let fill = match (kind, oc) {
+            (ShiftKind::PowerOnUpshift | ShiftKind::PowerOffUpshift, _) => {
+                let u = t.cal.upshift(table);
+                Fill {
+                    fast_bar: u.fill_fast_pressure_bar,
+                    fast_ms: ms(u.fill_fast_time_ms),
+                    kiss_bar: u.fill_kiss_pressure_bar,
+                    kiss_ms: ms(u.fill_kiss_time_ms),
+                }
+            }
+            (_, Some(e)) => {
+                let c = t.cal.element(e);
+                Fill {
+                    fast_bar: c.fill_pressure_bar,
+                    fast_ms: ms(c.fill_time_ms),
+                    kiss_bar: c.kiss_pressure_bar + GENERIC_KISS_OFFSET_BAR,
+                    kiss_ms: GENERIC_KISS_MS,
+                }
+            }
+            (_, None) => Fill {
+                fast_bar: 0.0,
+                fast_ms: 0,
+                kiss_bar: 0.0,
+                kiss_ms: 0,
+            },
+        };
+        let og_bar = og.map_or(0.0, |e| t.max(e));
+        Shift {
+            info: ShiftInfo {
+                kind,
+                from,
+                to,
+                off_going: og,
+                on_coming: oc,
+            },
+            phase: Phase::Fill,
+            t_phase_ms: 0,
+            t_total_ms: 0,
+            fill,
+            table,
+            og_bar,
+            oc_bar: 0.0,
+            og_hold_bar: og_bar,
+            og_mid_bar: og_bar,
+            og_rate1: 0.0,
+            pi_bar: 0.0,
+            sync_ms: 0,
+            garage_bar: [0.0; 5],
+            timeout: None,
+            done: false,
+        }
+    }
+
+    fn enter(&mut self, phase: Phase) {
+        self.phase = phase;
+        self.t_phase_ms = 0;
+    }
+
+    /// +1 when the turbine must fall (upshifts), -1 when it must rise.
+    fn direction(&self) -> f32 {
+        if self.info.to.number() > self.info.from.number() {
+            1.0
+        } else {
+            -1.0
+        }
+    }
+
+    /// Holding pressure of the off-going element for the present torque, with margin.
+    fn og_hold(&self, t: &Tick<'_>, og: Element) -> f32 {
+        let margin = t.cal.shift_ctl().tp_margin;
+        let torque = abs(t.factor(self.info.from, og) * t.turbine_torque_nm) * margin;
+        clamp(t.t2p(og, torque), 0.0, t.max(og))
+    }
+
+    /// Speed-phase duration planned and its hard limit (ms).
+    fn speed_plan(&self, t: &Tick<'_>) -> (f32, u32) {
+        let c = t.cal.shift_ctl();
+        let limit = match self.info.kind {
+            ShiftKind::PowerOnDownshift | ShiftKind::CoastDownshift => t.cal.other().down_sp_ms,
+            _ => t.cal.upshift(self.table).sp_hold_time_ms,
+        };
+        (limit * c.sp_traj_frac, ms(limit))
+    }
+
+    /// Reference turbine speed and its slope (rpm/ms) at `elapsed` ms of the speed phase.
+    fn reference(&self, t: &Tick<'_>, elapsed: f32, plan: f32) -> (f32, f32) {
+        let n_old = t.speed_in(self.info.from);
+        let n_new = t.speed_in(self.info.to);
+        let x = if plan > 0.0 { elapsed / plan } else { 1.0 };
+        let n_ref = n_old + (n_new - n_old) * smoothstep(x);
+        let slope = if plan > 0.0 {
+            (n_new - n_old) * smoothstep_slope(x) / plan
+        } else {
+            0.0
+        };
+        (n_ref, slope)
+    }
+
+    /// One PI step on the turbine-speed error; returns the correction (bar, + = pull harder).
+    fn pi(&mut self, t: &Tick<'_>, n_ref: f32) -> f32 {
+        let c = t.cal.shift_ctl();
+        let behind_rpm = (t.turbine_rpm - n_ref) * self.direction();
+        let lim = c.sp_pi_limit_bar;
+        self.pi_bar = clamp(
+            self.pi_bar + c.sp_ki * behind_rpm * (t.dt() / 1000.0),
+            -lim,
+            lim,
+        );
+        clamp(c.sp_kp * behind_rpm + self.pi_bar, -lim, lim)
+    }
+
+    fn synchronised(&self, t: &Tick<'_>) -> bool {
+        abs(t.turbine_rpm - t.speed_in(self.info.to)) < t.cal.shift_ctl().sync_rpm
+    }
+
+    /// Advances one task tick.
+    pub fn step(&mut self, t: &Tick<'_>) {
+        self.timeout = None;
+        self.t_phase_ms = self.t_phase_ms.saturating_add(t.dt_ms);
+        self.t_total_ms = self.t_total_ms.saturating_add(t.dt_ms);
+        let max_ms = match self.info.kind {
+            ShiftKind::Garage => t.cal.other().garage_max_ms,
+            _ => t.cal.other().shift_max_ms,
+        };
+        if self.t_total_ms > ms(max_ms) {
+            self.timeout = Some(if self.info.kind == ShiftKind::Garage {
+                Timeout::Garage
+            } else {
+                Timeout::Shift
+            });
+            self.done = true;
+            return;
+        }
+        match self.info.kind {
+            ShiftKind::Garage => self.step_garage(t),
+            ShiftKind::PowerOnDownshift => self.step_slip_first(t),
+            _ => self.step_handover_first(t),
+        }
+    }
+
+    fn step_fill(&mut self) -> bool {
+        let f = self.fill;
+        let in_kiss = self.t_phase_ms > f.fast_ms;
+        self.oc_bar = if in_kiss { f.kiss_bar } else { f.fast_bar };
+        in_kiss
+    }
+
+    /// Power-on/off upshifts and coast downshifts.
+    fn step_handover_first(&mut self, t: &Tick<'_>) {
+        let c = t.cal.shift_ctl();
+        let n_old = t.speed_in(self.info.from);
+        let dir = self.direction();
+        let power_on = self.info.kind == ShiftKind::PowerOnUpshift;
+        match self.phase {
+            Phase::Fill => {
+                let in_kiss = self.step_fill();
+                if let Some(og) = self.info.off_going {
+                    // Off-going at line pressure through the fast fill, then at the holding
+                    // pressure, ready for the hand-over.
+                    self.og_bar = if in_kiss {
+                        self.og_hold(t, og)
+                    } else {
+                        t.max(og)
+                    };
+                }
+                let dropped = (n_old - t.turbine_rpm) * dir > c.kiss_detect_rpm;
+                let f = self.fill;
+                // The kiss point is taken when the turbine already drops (the on-coming carries
+                // torque); KT is the threshold limit of the kiss stage.
+                if (in_kiss && dropped) || self.t_phase_ms > f.fast_ms.saturating_add(f.kiss_ms) {
+                    self.start_torque_phase(t);
+                }
+            }
+            Phase::Torque => {
+                let u = t.cal.upshift(self.table);
+                let progress = match self.info.off_going {
+                    Some(og) => {
+                        let kiss = t.kiss(og);
+                        self.og_bar = if power_on {
+                            two_ramps(
+                                self.og_bar,
+                                self.og_mid_bar,
+                                self.og_rate1,
+                                u.tp_og_ramp2_bar_per_ms,
+                                t.dt(),
+                            )
+                            .max(kiss)
+                        } else {
+                            approach(
+                                self.og_bar,
+                                0.0,
+                                t.cal.other().release_ramp_bar_per_ms * t.dt(),
+                            )
+                        };
+                        let span = self.og_hold_bar - kiss;
+                        if span > 1e-3 {
+                            clamp(1.0 - (self.og_bar - kiss) / span, 0.0, 1.0)
+                        } else {
+                            1.0
+                        }
+                    }
+                    // The one-way clutch lets go by itself: the on-coming ramps up over TPTm.
+                    None => clamp(self.t_phase_ms as f32 / u.tp_time_ms, 0.0, 1.0),
+                };
+                if let Some(oc) = self.info.on_coming {
+                    let torque = if power_on {
+                        progress * (t.factor(self.info.to, oc) * t.turbine_torque_nm).max(0.0)
+                    } else {
+                        0.0
+                    };
+                    self.oc_bar = t.t2p(oc, torque).max(self.fill.kiss_bar);
+                }
+                let started = (n_old - t.turbine_rpm) * dir > c.sp_detect_rpm;
+                let released = progress >= 1.0;
+                if released || started {
+                    self.start_speed_phase();
+                } else if self.t_phase_ms > ms(c.tp_max_ms) {
+                    self.timeout = Some(Timeout::TorquePhase);
+                    self.start_speed_phase();
+                }
+            }
+            Phase::Speed | Phase::ShiftEnd => {
+                self.og_bar = 0.0;
+                let (plan, limit) = self.speed_plan(t);
+                // The speed phase and the shift end share the T5 limit.
+                let elapsed = self.t_phase_ms as f32;
+                let (n_ref, slope) = self.reference(t, elapsed, plan);
+                let correction = self.pi(t, n_ref);
+                if let Some(oc) = self.info.on_coming {
+                    let inertia_nm = c.sp_inertia_kgm2 * abs(slope) * RPM_PER_MS_TO_RAD_PER_S2;
+                    let input_nm = (dir * t.turbine_torque_nm + inertia_nm).max(0.0);
+                    let ramp = u_ramp(t, self.table, self.info.kind) * elapsed;
+                    let p = t.t2p(oc, t.factor(self.info.to, oc) * input_nm) + ramp + correction;
+                    self.oc_bar = clamp(p, 0.0, t.max(oc));
+                }
+                if self.synchronised(t) {
+                    if self.phase == Phase::Speed {
+                        self.phase = Phase::ShiftEnd;
+                        self.sync_ms = 0;
+                    }
+                    self.sync_ms = self.sync_ms.saturating_add(t.dt_ms);
+                    if self.sync_ms > ms(c.sync_ms) {
+                        self.enter(Phase::RapidRamp);
+                    }
+                } else {
+                    self.sync_ms = 0;
+                }
+                if matches!(self.phase, Phase::Speed | Phase::ShiftEnd) && self.t_phase_ms > limit {
+                    self.timeout = Some(Timeout::SpeedPhase);
+                    self.enter(Phase::RapidRamp);
+                }
+            }
+            Phase::RapidRamp | Phase::Idle => self.step_rapid_ramp(t),
+        }
+    }
+
+    fn start_torque_phase(&mut self, t: &Tick<'_>) {
+        self.enter(Phase::Torque);
+        if let Some(og) = self.info.off_going {
+            let u = t.cal.upshift(self.table);
+            let kiss = t.kiss(og);
+            self.og_hold_bar = self.og_hold(t, og).max(kiss);
+            self.og_bar = self.og_hold_bar;
+            self.og_mid_bar = kiss + 0.5 * (self.og_hold_bar - kiss);
+            let ramp2 = u.tp_og_ramp2_bar_per_ms;
+            self.og_rate1 = if u.tp_og_ramp1_bar_per_ms > 0.0 {
+                u.tp_og_ramp1_bar_per_ms
+            } else {
+                // Compensate: Ramp 1 takes whatever time Ramp 2 leaves of TPTm.
+                let t2 = (self.og_mid_bar - kiss) / ramp2;
+                let t1 = u.tp_time_ms - t2;
+                if t1 > t.dt() {
+                    (self.og_hold_bar - self.og_mid_bar) / t1
+                } else {
+                    // No time left: step straight to the midpoint.
+                    self.og_hold_bar - self.og_mid_bar + 1.0
+                }
+            };
+        }
+    }
+
+    fn start_speed_phase(&mut self) {
+        self.enter(Phase::Speed);
+        self.pi_bar = 0.0;
+        self.sync_ms = 0;
+    }
+
+    fn step_rapid_ramp(&mut self, t: &Tick<'_>) {
+        self.og_bar = 0.0;
+        match self.info.on_coming {
+            Some(oc) => {
+                let rate = t.cal.shift_ctl().end_ramp_bar_per_ms;
+                self.oc_bar = approach(self.oc_bar, t.max(oc), rate * t.dt());
+                if self.oc_bar >= t.max(oc) {
+                    self.done = true;
+                }
+            }
+            None => self.done = true,
+        }
+    }
+
+    /// Power-on downshifts: the off-going slips so the engine raises the turbine to the new
+    /// gear's speed, then the on-coming takes the torque over at synchronism.
+    fn step_slip_first(&mut self, t: &Tick<'_>) {
+        let c = t.cal.shift_ctl();
+        match self.phase {
+            Phase::Fill => {
+                self.step_fill();
+                if let Some(og) = self.info.off_going {
+                    self.og_bar = self.og_hold(t, og);
+                }
+                let f = self.fill;
+                if self.t_phase_ms > f.fast_ms.saturating_add(f.kiss_ms) {
+                    self.start_speed_phase();
+                }
+            }
+            Phase::Speed | Phase::ShiftEnd => {
+                let (plan, limit) = self.speed_plan(t);
+                let (n_ref, slope) = self.reference(t, self.t_phase_ms as f32, plan);
+                let correction = self.pi(t, n_ref);
+                if let Some(og) = self.info.off_going {
+                    let inertia_nm = c.sp_inertia_kgm2 * abs(slope) * RPM_PER_MS_TO_RAD_PER_S2;
+                    let holding_nm = (t.turbine_torque_nm - inertia_nm).max(0.0);
+                    let p = t.t2p(og, t.factor(self.info.from, og) * holding_nm) - correction;
+                    self.og_bar = clamp(p, 0.0, t.max(og));
+                }
+                self.oc_bar = self.fill.kiss_bar;
+                if self.synchronised(t) {
+                    self.start_handover(t);
+                } else if self.t_phase_ms > limit {
+                    self.timeout = Some(Timeout::SpeedPhase);
+                    self.start_handover(t);
+                }
+            }
+            Phase::Torque => {
+                let u = t.cal.upshift(self.table);
+                let progress = clamp(self.t_phase_ms as f32 / u.tp_time_ms, 0.0, 1.0);
+                if let Some(og) = self.info.off_going {
+                    self.og_bar = self.og_hold_bar * (1.0 - progress);
+                    self.og_bar = clamp(self.og_bar, 0.0, t.max(og));
+                }
+                if let Some(oc) = self.info.on_coming {
+                    let margin = c.tp_margin;
+                    let full = t.factor(self.info.to, oc) * t.turbine_torque_nm.max(0.0) * margin;
+                    self.oc_bar = clamp(t.t2p(oc, progress * full), self.fill.kiss_bar, t.max(oc));
+                }
+                if progress >= 1.0 {
+                    self.enter(Phase::RapidRamp);
+                }
+            }
+            Phase::RapidRamp | Phase::Idle => self.step_rapid_ramp(t),
+        }
+    }
+
+    fn start_handover(&mut self, _t: &Tick<'_>) {
+        self.og_hold_bar = self.og_bar;
+        self.enter(Phase::Torque);
+    }
+
+    /// Engagement from neutral: fill every element of the target gear, then ramp them up.
+    fn step_garage(&mut self, t: &Tick<'_>) {
+        let to = self.info.to;
+        match self.phase {
+            Phase::Fill => {
+                let mut all_filled = true;
+                for e in to.elements() {
+                    let c = t.cal.element(*e);
+                    let fast = ms(c.fill_time_ms);
+                    let p = if self.t_phase_ms <= fast {
+                        all_filled = false;
+                        c.fill_pressure_bar
+                    } else {
+                        c.kiss_pressure_bar + GENERIC_KISS_OFFSET_BAR
+                    };
+                    *e.pick_mut(&mut self.garage_bar) = p;
+                }
+                if all_filled && self.t_phase_ms > self.fill.fast_ms.saturating_add(GENERIC_KISS_MS)
+                {
+                    self.enter(Phase::Torque);
+                }
+            }
+            _ => {
+                let rate = t.cal.other().garage_ramp_bar_per_ms * t.dt();
+                let mut all_full = true;
+                for e in to.elements() {
+                    let p = e.pick_mut(&mut self.garage_bar);
+                    *p = approach(*p, t.max(*e), rate);
+                    all_full &= *p >= t.max(*e);
+                }
+                if all_full {
+                    self.done = true;
+                }
+            }
+        }
+    }
+
+    /// Pressure command of every element for this tick.
+    pub fn pressures(&self, t: &Tick<'_>) -> [f32; 5] {
+        let mut out = [0.0; 5];
+        for e in Element::ALL {
+            let p = if self.info.kind == ShiftKind::Garage {
+                *e.pick(&self.garage_bar)
+            } else if self.info.from.engages(e) && self.info.to.engages(e) {
+                t.max(e)
+            } else if Some(e) == self.info.off_going {
+                self.og_bar
+            } else if Some(e) == self.info.on_coming {
+                self.oc_bar
+            } else {
+                0.0
+            };
+            *e.pick_mut(&mut out) = clamp(p, 0.0, t.max(e));
+        }
+        out
+    }
+
+    /// Time since the shift started (ms).
+    pub fn elapsed_ms(&self) -> u32 {
+        self.t_total_ms
+    }
+}
+
+/// Descends `dt` ms from `p`: at `rate1` down to `mid`, at `rate2` below it, switching exactly
+/// at `mid` inside the tick so that the ramps do not depend on the task period.
+fn two_ramps(p: f32, mid: f32, rate1: f32, rate2: f32, dt: f32) -> f32 {
+    if p > mid {
+        let to_mid = if rate1 > 0.0 {
+            (p - mid) / rate1
+        } else {
+            f32::INFINITY
+        };
+        if dt <= to_mid {
+            p - rate1 * dt
+        } else {
+            mid - rate2 * (dt - to_mid)
+        }
+    } else {
+        p - rate2 * dt
+    }
+}
+
+fn u_ramp(t: &Tick<'_>, table: Upshift, kind: ShiftKind) -> f32 {
+    match kind {
+        ShiftKind::PowerOnUpshift => t.cal.upshift(table).sp_oc_ramp_bar_per_ms,
+        _ => 0.0,
+    }
+}

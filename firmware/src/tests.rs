@@ -1,0 +1,348 @@
+//! The controller, specified on scripted inputs (no plant: speeds are given by the test).
+#![allow(clippy::arithmetic_side_effects)] // test arithmetic on small known values
+extern crate std;
+use std::vec::Vec;
+
+use proptest::prelude::*;
+
+use crate::*;
+
+const D2_RATIO: f32 = 2.996268;
+const D3_RATIO: f32 = 1.633803;
+
+fn controller(period_ms: u32) -> Controller {
+    Controller::new(Calibration::DEFAULT, CalSource::Flash, period_ms)
+}
+
+/// Inputs for a car rolling in D at `output_rpm` with the turbine at `turbine_rpm`.
+fn rolling(output_rpm: f32, turbine_rpm: f32, throttle: f32) -> Inputs {
+    Inputs {
+        engine_speed_rpm: turbine_rpm * 1.05 + 50.0,
+        turbine_speed_rpm: turbine_rpm,
+        output_speed_rpm: output_rpm,
+        throttle_pct: throttle,
+        engine_torque_nm: 100.0,
+        selector: Selector::D,
+        ..Inputs::default()
+    }
+}
+
+/// A forced D2→D3 at 30 % throttle; `turbine(t_ms, outputs)` scripts the turbine speed.
+/// Returns the outputs of every tick.
+fn run_d2d3(period_ms: u32, mut turbine: impl FnMut(u32, &Outputs) -> f32) -> Vec<Outputs> {
+    let mut c = controller(period_ms);
+    c.assume_engaged(Gear::D2);
+    let n_out = 700.0;
+    let mut out = Vec::new();
+    let mut last = c.step(&Inputs {
+        gear_request: Some(Gear::D2),
+        ..rolling(n_out, n_out * D2_RATIO, 30.0)
+    });
+    let mut t = 0;
+    while t < 4000 {
+        let n_t = turbine(t, &last);
+        last = c.step(&Inputs {
+            gear_request: Some(Gear::D3),
+            ..rolling(n_out, n_t, 30.0)
+        });
+        out.push(last);
+        t += period_ms;
+        if last.shift.is_none() && t > 100 {
+            break;
+        }
+    }
+    out
+}
+
+fn phase_entry_ms(log: &[Outputs], phase: Phase, period_ms: u32) -> Option<u32> {
+    log.iter()
+        .position(|o| o.phase == phase)
+        .map(|i| (i as u32 + 1) * period_ms)
+}
+
+#[test]
+fn fill_is_fast_fill_then_kiss_point_on_the_on_coming() {
+    let log = run_d2d3(1, |_, _| 700.0 * D2_RATIO);
+    let u = Calibration::DEFAULT.upshift[1];
+    let c3 = |i: usize| log[i].pressure(Element::C3);
+    assert_eq!(log[0].phase, Phase::Fill);
+    assert_eq!(log[0].shift.unwrap().kind, ShiftKind::PowerOnUpshift);
+    assert_eq!(c3(10), u.fill_fast_pressure_bar);
+    assert_eq!(c3(199), u.fill_fast_pressure_bar);
+    assert_eq!(c3(210), u.fill_kiss_pressure_bar);
+    // Off-going B1 at line pressure during the fast fill, then at its holding pressure.
+    assert_eq!(log[10].pressure(Element::B1), 16.0);
+    let hold = log[250].pressure(Element::B1);
+    assert!(hold > 1.2 && hold < 6.0, "hold {hold}");
+    // C1 (in both gears) stays at line pressure; C2 and B2 stay exhausted.
+    assert!(log
+        .iter()
+        .all(|o| o.pressure(Element::C2) == 0.0 && o.pressure(Element::B2) == 0.0));
+    assert!(log
+        .iter()
+        .take(600)
+        .all(|o| o.pressure(Element::C1) == 16.0));
+    // KT ends the fill when no kiss point shows.
+    assert_eq!(phase_entry_ms(&log, Phase::Torque, 1), Some(501));
+}
+
+#[test]
+fn torque_phase_ramps_the_off_going_out_and_the_on_coming_in() {
+    let log = run_d2d3(1, |_, _| 700.0 * D2_RATIO);
+    let tp: Vec<&Outputs> = log.iter().filter(|o| o.phase == Phase::Torque).collect();
+    assert!(!tp.is_empty());
+    let b1: Vec<f32> = tp.iter().map(|o| o.pressure(Element::B1)).collect();
+    let c3: Vec<f32> = tp.iter().map(|o| o.pressure(Element::C3)).collect();
+    assert!(
+        b1.windows(2).all(|w| w[1] <= w[0]),
+        "off-going must only fall"
+    );
+    assert!(
+        c3.windows(2).all(|w| w[1] >= w[0] - 1e-6),
+        "on-coming must only rise"
+    );
+    // Ramp 1 compensates so that the torque phase lasts about TPTm (200 ms).
+    assert!(
+        (tp.len() as i32 - 200).abs() <= 3,
+        "torque phase {} ms",
+        tp.len()
+    );
+    // Ramp 2 is the calibrated slope of the lower half.
+    let tail = &b1[b1.len() - 20..];
+    let slope = (tail[0] - tail[tail.len() - 1]) / (tail.len() - 1) as f32;
+    assert!((slope - 0.0075).abs() < 1e-4, "ramp 2 slope {slope}");
+}
+
+#[test]
+fn a_speed_phase_that_never_synchronises_ends_at_t5() {
+    let log = run_d2d3(1, |_, _| 700.0 * D2_RATIO);
+    let sp_start = phase_entry_ms(&log, Phase::Speed, 1).unwrap();
+    let er_start = phase_entry_ms(&log, Phase::RapidRamp, 1).unwrap();
+    assert_eq!(
+        er_start - sp_start,
+        251,
+        "T5 = 250 ms of speed phase, then the rapid ramp"
+    );
+    assert!(log.iter().any(|o| o.timeout == Some(Timeout::SpeedPhase)));
+    assert_eq!(
+        log.last().unwrap().gear,
+        Gear::D3,
+        "closed onto the target gear"
+    );
+}
+
+#[test]
+fn a_synchronised_speed_phase_goes_through_shift_end() {
+    // The turbine follows the speed phase down to the new gear's speed in 150 ms.
+    let mut sp_t0 = None;
+    let log = run_d2d3(1, |t, o| {
+        let (old, new) = (700.0 * D2_RATIO, 700.0 * D3_RATIO);
+        if o.phase >= Phase::Speed {
+            let t0 = *sp_t0.get_or_insert(t);
+            let x = ((t - t0) as f32 / 150.0).min(1.0);
+            old + (new - old) * x
+        } else {
+            old
+        }
+    });
+    assert!(log.iter().any(|o| o.phase == Phase::ShiftEnd));
+    assert!(log.iter().all(|o| o.timeout.is_none()));
+    assert_eq!(log.last().unwrap().gear, Gear::D3);
+    assert_eq!(log.last().unwrap().pressure(Element::C3), 16.0);
+}
+
+#[test]
+fn a_10_ms_task_gives_the_same_phase_timing() {
+    let a = run_d2d3(1, |_, _| 700.0 * D2_RATIO);
+    let b = run_d2d3(10, |_, _| 700.0 * D2_RATIO);
+    for p in [Phase::Torque, Phase::Speed, Phase::RapidRamp] {
+        let ta = phase_entry_ms(&a, p, 1).unwrap() as i32;
+        let tb = phase_entry_ms(&b, p, 10).unwrap() as i32;
+        // Each boundary is quantised to the task period, so a phase end can move by two periods.
+        assert!(
+            (ta - tb).abs() <= 20,
+            "{p:?}: {ta} ms at 1 ms vs {tb} ms at 10 ms"
+        );
+    }
+}
+
+#[test]
+fn garage_shift_fills_then_applies_c1() {
+    let mut c = controller(1);
+    let idle = Inputs {
+        engine_speed_rpm: 850.0,
+        engine_torque_nm: 30.0,
+        ..Inputs::default()
+    };
+    assert_eq!(c.step(&idle).gear, Gear::N);
+    let mut log = Vec::new();
+    for _ in 0..3000 {
+        log.push(c.step(&Inputs {
+            selector: Selector::D,
+            ..idle
+        }));
+    }
+    assert_eq!(log[0].shift.unwrap().kind, ShiftKind::Garage);
+    assert_eq!(log[50].pressure(Element::C1), 2.4);
+    assert!(log.iter().all(|o| o.pressure(Element::C2)
+        + o.pressure(Element::C3)
+        + o.pressure(Element::B1)
+        + o.pressure(Element::B2)
+        == 0.0));
+    let done = log.iter().position(|o| o.shift.is_none()).unwrap();
+    assert!(done < 2500, "garage shift took {done} ms");
+    assert_eq!(log[done].gear, Gear::D1);
+}
+
+#[test]
+fn reverse_is_refused_while_rolling_forward() {
+    let mut c = controller(1);
+    c.assume_engaged(Gear::D3);
+    let o = c.step(&Inputs {
+        selector: Selector::R,
+        ..rolling(800.0, 800.0 * D3_RATIO, 0.0)
+    });
+    assert_eq!(o.gear, Gear::N);
+    assert_eq!(o.pressure_bar, [0.0; 5]);
+}
+
+#[test]
+fn a_lost_speed_signal_holds_the_gear_and_says_so() {
+    let mut c = controller(1);
+    c.assume_engaged(Gear::D2);
+    let mut i = rolling(900.0, 900.0 * D2_RATIO, 30.0);
+    let o = c.step(&i);
+    assert_eq!(o.fallback, Fallback::None);
+    i.output_speed_rpm = f32::NAN;
+    for _ in 0..2000 {
+        let o = c.step(&i);
+        assert_eq!(o.fallback, Fallback::HoldGear(Fault::SpeedSignal));
+        assert_eq!(o.gear, Gear::D2);
+        assert!(
+            o.shift.is_none(),
+            "no shifts while a speed signal is implausible"
+        );
+    }
+    i.output_speed_rpm = 900.0;
+    assert_eq!(
+        c.step(&i).fallback,
+        Fallback::None,
+        "recovers when the signal returns"
+    );
+}
+
+#[test]
+fn a_slipping_gear_latches_limp_home_in_d3() {
+    let mut c = controller(1);
+    c.assume_engaged(Gear::D5);
+    let mut i = rolling(1500.0, 1500.0 * 0.842158 + 600.0, 30.0);
+    i.gear_request = Some(Gear::D5);
+    let mut when = None;
+    for t in 0..1000 {
+        let o = c.step(&i);
+        if o.fallback == Fallback::LimpHome(Fault::RatioMismatch) && when.is_none() {
+            when = Some(t);
+            assert_eq!(o.gear, Gear::D3);
+            assert_eq!(o.pressure(Element::C1), 16.0);
+            assert_eq!(o.pressure(Element::C3), 16.0);
+            assert_eq!(o.pressure(Element::C2), 0.0);
+        }
+    }
+    let when = when.expect("limp home");
+    assert!(
+        (199..=201).contains(&when),
+        "after the 200 ms debounce, at {when}"
+    );
+}
+
+#[test]
+fn a_refused_image_runs_the_defaults() {
+    let c = Controller::from_region(&[0u8; 16], 1);
+    assert!(matches!(c.calibration_source(), CalSource::Defaults(_)));
+    assert_eq!(c.calibration(), &Calibration::DEFAULT);
+    let c = Controller::from_region(&crate::calibration::DEFAULT_REGION, 10);
+    assert_eq!(c.calibration_source(), CalSource::Flash);
+    assert_eq!(c.period_ms(), 10);
+}
+
+// --- Invariants over random input sequences -------------------------------------------------
+
+fn any_speed() -> impl Strategy<Value = f32> {
+    prop_oneof![
+        8 => 0.0f32..7000.0,
+        1 => Just(f32::NAN),
+        1 => Just(-500.0f32),
+        1 => Just(1.0e9f32),
+        1 => Just(f32::INFINITY),
+    ]
+}
+
+fn any_inputs() -> impl Strategy<Value = Inputs> {
+    (
+        any_speed(),
+        any_speed(),
+        any_speed(),
+        prop_oneof![8 => 0.0f32..100.0, 1 => Just(f32::NAN), 1 => Just(-40.0f32), 1 => Just(400.0f32)],
+        prop_oneof![8 => -50.0f32..350.0, 1 => Just(f32::NAN), 1 => Just(1.0e7f32)],
+        prop_oneof![1 => Just(Selector::P), 1 => Just(Selector::R), 1 => Just(Selector::N), 6 => Just(Selector::D)],
+        prop_oneof![6 => Just(None), 1 => (1i8..=6).prop_map(Gear::forward)],
+        any::<bool>(),
+    )
+        .prop_map(|(e, t, o, thr, trq, sel, req, brake)| Inputs {
+            engine_speed_rpm: e,
+            turbine_speed_rpm: t,
+            output_speed_rpm: o,
+            throttle_pct: thr,
+            brake,
+            selector: sel,
+            engine_torque_nm: trq,
+            oil_temp_degc: 60.0,
+            gear_request: req,
+        })
+}
+
+/// Each input is held for a random number of ticks, so shifts get time to run.
+fn any_sequence() -> impl Strategy<Value = Vec<(Inputs, u16)>> {
+    proptest::collection::vec((any_inputs(), 1u16..400), 1..40)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+    #[test]
+    fn outputs_are_always_safe(seq in any_sequence(), period in prop_oneof![Just(1u32), Just(10u32)]) {
+        let cal = Calibration::DEFAULT;
+        let mut c = Controller::new(cal, CalSource::Flash, period);
+        let shift_max = cal.other().shift_max_ms.max(cal.other().garage_max_ms) as u32;
+        let mut shift_ms = 0u32;
+        for (inputs, ticks) in seq {
+            for _ in 0..ticks {
+                let o = c.step(&inputs);
+                for e in Element::ALL {
+                    let p = o.pressure(e);
+                    prop_assert!(p.is_finite() && p >= 0.0 && p <= cal.element(e).max_pressure_bar, "{e:?} {p}");
+                }
+                prop_assert!(o.torque_reduction_nm.is_finite() && o.torque_reduction_nm >= 0.0);
+                // Only the elements the situation needs carry pressure.
+                let allowed = |e: Element| match (o.fallback, o.shift) {
+                    (Fallback::LimpHome(_), _) => o.gear.engages(e),
+                    (_, Some(s)) => s.from.engages(e) || s.to.engages(e),
+                    (_, None) => o.gear.engages(e),
+                };
+                for e in Element::ALL {
+                    prop_assert!(o.pressure(e) == 0.0 || allowed(e), "{e:?} pressurised in {o:?}");
+                }
+                let pressurised = Element::ALL.iter().filter(|e| o.pressure(**e) > 0.0).count();
+                prop_assert!(pressurised <= 3, "{o:?}");
+                // Every shift ends within its bound.
+                shift_ms = if o.shift.is_some() { shift_ms + period } else { 0 };
+                prop_assert!(shift_ms <= shift_max + period, "shift running {shift_ms} ms");
+                // A fault shows in the outputs.
+                let bad = |x: f32| !x.is_finite() || !(-50.0..=8000.0).contains(&x);
+                if bad(inputs.turbine_speed_rpm) || bad(inputs.output_speed_rpm) || bad(inputs.engine_speed_rpm) {
+                    prop_assert!(o.fallback != Fallback::None, "implausible speed without fallback");
+                }
+            }
+        }
+    }
+}

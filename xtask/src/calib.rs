@@ -1,0 +1,157 @@
+//! `cargo xtask calib …`: the commands a calibration engineer runs.
+
+use std::fs;
+use std::path::Path;
+
+use calibration_map::image::Region;
+use calibration_map::values::{self, Render};
+use calibration_map::{encode_region, validate_region, Calibration, LAYOUT_ID};
+
+use crate::{a2l, hexfile, outfile};
+
+/// A command failure: the message is printed, the exit status is 1.
+pub type Result<T> = std::result::Result<T, String>;
+
+fn read_text(path: &Path) -> Result<String> {
+    fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    outfile::write_atomic(path, text.as_bytes())
+        .map_err(|e| format!("{}: cannot write: {e}", path.display()))
+}
+
+/// Values file → validated calibration.
+pub fn load_values(path: &Path) -> Result<Calibration> {
+    let text = read_text(path)?;
+    values::parse(&path.display().to_string(), &text).map_err(|e| e.to_string())
+}
+
+/// HEX file → region bytes → the firmware's validation.
+pub fn load_hex(path: &Path) -> Result<(Region, Calibration)> {
+    let text = read_text(path)?;
+    let region = hexfile::decode(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    let cal = validate_region(&region).map_err(|e| {
+        format!(
+            "{}: image refused by the firmware's validation: {e}",
+            path.display()
+        )
+    })?;
+    Ok((region, cal))
+}
+
+/// `calib hex`: the whole region for a values file.
+pub fn hex(values_file: &Path, out: &Path) -> Result<String> {
+    let cal = load_values(values_file)?;
+    let region = encode_region(&cal);
+    // The firmware must accept exactly what we write.
+    validate_region(&region).map_err(|e| format!("internal: generated image refused: {e}"))?;
+    write(out, &hexfile::encode(&region))?;
+    Ok(format!(
+        "wrote {} ({} bytes at 0x{:08X}, layout 0x{LAYOUT_ID:08X}, {} values changed from defaults)",
+        out.display(),
+        region.len(),
+        calibration_map::CAL_BASE_ADDRESS,
+        values::diff(&Calibration::DEFAULT, &cal).len()
+    ))
+}
+
+/// `calib a2l`.
+pub fn a2l(out: &Path) -> Result<String> {
+    write(out, &a2l::generate())?;
+    Ok(format!(
+        "wrote {} ({} parameters)",
+        out.display(),
+        calibration_map::params().count()
+    ))
+}
+
+/// `calib read`: every value as a values file (or only the changed ones).
+pub fn read(hex_file: &Path, changed_only: bool) -> Result<String> {
+    let (_, cal) = load_hex(hex_file)?;
+    let which = if changed_only {
+        Render::Changed
+    } else {
+        Render::All
+    };
+    Ok(values::render(
+        &cal,
+        which,
+        &format!(
+            "Read by `cargo xtask calib read` from {} (layout 0x{LAYOUT_ID:08X})",
+            hex_file.display()
+        ),
+    ))
+}
+
+/// `calib verify`.
+pub fn verify(hex_file: &Path) -> Result<String> {
+    let (region, cal) = load_hex(hex_file)?;
+    let header = calibration_map::image::Header::read(&region).ok_or("no header")?;
+    Ok(format!(
+        "{}: OK: layout 0x{:08X}, payload {} bytes, CRC-32 0x{:08X}, {} parameters in range, {} differ from defaults",
+        hex_file.display(),
+        header.layout_id,
+        header.payload_len,
+        header.payload_crc,
+        calibration_map::params().count(),
+        values::diff(&Calibration::DEFAULT, &cal).len()
+    ))
+}
+
+/// `calib diff`.
+pub fn diff(a: &Path, b: &Path) -> Result<String> {
+    let (_, ca) = load_hex(a)?;
+    let (_, cb) = load_hex(b)?;
+    let d = values::diff(&ca, &cb);
+    if d.is_empty() {
+        return Ok(format!(
+            "{} and {} hold the same calibration",
+            a.display(),
+            b.display()
+        ));
+    }
+    let mut out = format!(
+        "{} parameter(s) differ ({} → {}):\n",
+        d.len(),
+        a.display(),
+        b.display()
+    );
+    for (p, old, new) in d {
+        let show = |v: &[f32]| {
+            if v.len() == 1 {
+                format!("{:?}", v[0])
+            } else {
+                format!("{v:?}")
+            }
+        };
+        out.push_str(&format!(
+            "  {p}: {} → {} {}\n",
+            show(&old),
+            show(&new),
+            p.item.unit.display()
+        ));
+    }
+    Ok(out.trim_end().to_string())
+}
+
+/// `calib docs [--check]`.
+pub fn docs(root: &Path, check: bool) -> Result<String> {
+    let path = root.join(crate::docs::PATH);
+    let text = crate::docs::generate();
+    if check {
+        let old = fs::read_to_string(&path).unwrap_or_default();
+        if old != text {
+            return Err(format!(
+                "{} is stale: run `cargo xtask calib docs`",
+                path.display()
+            ));
+        }
+        return Ok(format!("{} is up to date", path.display()));
+    }
+    if let Some(dir) = path.parent() {
+        fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    write(&path, &text)?;
+    Ok(format!("wrote {}", path.display()))
+}

@@ -1,0 +1,180 @@
+//! The calibration region as Intel HEX (I32HEX): extended linear address records wherever the
+//! upper 16 address bits change, 32-byte data records, one end-of-file record.
+//!
+//! Reading accepts any record size, extended segment or linear addressing and any order, but
+//! refuses data outside the region and conflicting duplicates; bytes a file omits read as
+//! erased flash (0xFF), which is what a flasher leaves after erasing the region.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use calibration_map::image::{Region, ERASED};
+use calibration_map::{CAL_BASE_ADDRESS, CAL_REGION_SIZE};
+use ihex::Record;
+
+const RECORD_BYTES: usize = 32;
+
+/// Encodes a whole region at [`CAL_BASE_ADDRESS`].
+pub fn encode(region: &Region) -> String {
+    let mut records = Vec::new();
+    let mut upper: Option<u16> = None;
+    let mut offset = 0usize;
+    while offset < region.len() {
+        let addr = CAL_BASE_ADDRESS as usize + offset;
+        let hi = (addr >> 16) as u16;
+        if upper != Some(hi) {
+            records.push(Record::ExtendedLinearAddress(hi));
+            upper = Some(hi);
+        }
+        // A record must not cross a 64 KiB boundary: its offset field is 16 bits.
+        let to_boundary = 0x1_0000 - (addr & 0xFFFF);
+        let n = RECORD_BYTES.min(region.len() - offset).min(to_boundary);
+        records.push(Record::Data {
+            offset: (addr & 0xFFFF) as u16,
+            value: region[offset..offset + n].to_vec(),
+        });
+        offset += n;
+    }
+    records.push(Record::EndOfFile);
+    match ihex::create_object_file_representation(&records) {
+        Ok(s) => s + "\n",
+        // Every record above is well-formed (≤ 255 bytes, one EOF, last).
+        Err(e) => unreachable!("ihex writer refused generated records: {e}"),
+    }
+}
+
+/// Why a HEX file cannot be read as a calibration region.
+#[derive(Debug, PartialEq)]
+pub enum HexError {
+    Syntax { line: usize, message: String },
+    OutsideRegion { line: usize, address: u32 },
+    Conflict { line: usize, address: u32 },
+    NoEndOfFile,
+    AfterEndOfFile { line: usize },
+}
+
+impl fmt::Display for HexError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let end = CAL_BASE_ADDRESS as usize + CAL_REGION_SIZE - 1;
+        match self {
+            HexError::Syntax { line, message } => write!(f, "line {line}: not an Intel HEX record: {message}"),
+            HexError::OutsideRegion { line, address } => write!(
+                f,
+                "line {line}: data at 0x{address:08X} lies outside the calibration region 0x{:08X}..=0x{end:08X}",
+                CAL_BASE_ADDRESS
+            ),
+            HexError::Conflict { line, address } => {
+                write!(f, "line {line}: address 0x{address:08X} is written twice with different data")
+            }
+            HexError::NoEndOfFile => write!(f, "no end-of-file record: the file is truncated"),
+            HexError::AfterEndOfFile { line } => write!(f, "line {line}: records after the end-of-file record"),
+        }
+    }
+}
+
+impl std::error::Error for HexError {}
+
+/// Decodes a HEX file into region bytes (no image validation: see `validate_region`).
+pub fn decode(text: &str) -> Result<Region, HexError> {
+    let mut bytes: BTreeMap<u32, u8> = BTreeMap::new();
+    let mut base: u32 = 0;
+    let mut eof = false;
+    for (i, raw) in text.lines().enumerate() {
+        let line = i + 1;
+        let raw = raw.trim();
+        if raw.is_empty() {
+            continue;
+        }
+        if eof {
+            return Err(HexError::AfterEndOfFile { line });
+        }
+        let record = raw.parse::<Record>().map_err(|e| HexError::Syntax {
+            line,
+            message: e.to_string(),
+        })?;
+        match record {
+            Record::Data { offset, value } => {
+                for (k, b) in value.iter().enumerate() {
+                    let address = base.wrapping_add(u32::from(offset)).wrapping_add(k as u32);
+                    let inside = address >= CAL_BASE_ADDRESS
+                        && ((address - CAL_BASE_ADDRESS) as usize) < CAL_REGION_SIZE;
+                    if !inside {
+                        return Err(HexError::OutsideRegion { line, address });
+                    }
+                    if let Some(old) = bytes.insert(address, *b) {
+                        if old != *b {
+                            return Err(HexError::Conflict { line, address });
+                        }
+                    }
+                }
+            }
+            Record::ExtendedLinearAddress(hi) => base = u32::from(hi) << 16,
+            Record::ExtendedSegmentAddress(seg) => base = u32::from(seg) << 4,
+            Record::StartLinearAddress(_) | Record::StartSegmentAddress { .. } => {}
+            Record::EndOfFile => eof = true,
+        }
+    }
+    if !eof {
+        return Err(HexError::NoEndOfFile);
+    }
+    let mut region = [ERASED; CAL_REGION_SIZE];
+    for (address, b) in bytes {
+        region[(address - CAL_BASE_ADDRESS) as usize] = b;
+    }
+    Ok(region)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use calibration_map::{encode_region, Calibration};
+
+    #[test]
+    fn encode_then_decode_is_identity() {
+        let region = encode_region(&Calibration::DEFAULT);
+        let text = encode(&region);
+        assert!(text.starts_with(":020000040003F7"), "{}", &text[..40]);
+        assert!(text.trim_end().ends_with(":00000001FF"));
+        assert_eq!(decode(&text), Ok(region));
+    }
+
+    #[test]
+    fn omitted_bytes_read_as_erased() {
+        let region = encode_region(&Calibration::DEFAULT);
+        let text = encode(&region);
+        // Drop every all-0xFF data record, as fill-stripping tools do.
+        let stripped: String = text
+            .lines()
+            .filter(|l| {
+                !(l.len() > 9 && &l[7..9] == "00" && l[9..l.len() - 2].chars().all(|c| c == 'F'))
+            })
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert!(stripped.len() < text.len());
+        assert_eq!(decode(&stripped), Ok(region));
+    }
+
+    #[test]
+    fn foreign_and_broken_files_are_refused() {
+        assert_eq!(
+            decode(":020000040003F7\n:04F00000DEADBEEFD4\n"),
+            Err(HexError::NoEndOfFile)
+        );
+        assert!(matches!(
+            decode(":0400000001020304F2\n:00000001FF\n"),
+            Err(HexError::OutsideRegion {
+                line: 1,
+                address: 0
+            })
+        ));
+        assert!(matches!(decode(":020000040003F7\n:04F00000DEADBEEFD4\n:04F00000DEADBEEFD4\n:04F00000DEADBEEED5\n:00000001FF\n"), Err(HexError::Conflict { line: 4, .. })));
+        assert!(matches!(
+            decode(":0400000001020304F3\n:00000001FF\n"),
+            Err(HexError::Syntax { line: 1, .. })
+        ));
+        assert!(matches!(
+            decode(":00000001FF\n:00000001FF\n"),
+            Err(HexError::AfterEndOfFile { line: 2 })
+        ));
+    }
+}

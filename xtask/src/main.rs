@@ -1,0 +1,89 @@
+//! `cargo xtask <command>`: see `cargo xtask --help`.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use xtask::calib;
+
+#[derive(Parser)]
+#[command(
+    name = "cargo xtask",
+    about = "Calibration pipeline, target builds and benchmarks"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Calibration images, A2L and checks.
+    #[command(subcommand)]
+    Calib(Calib),
+}
+
+#[derive(Subcommand)]
+enum Calib {
+    /// Build the Intel HEX image of the whole calibration region from a values file.
+    Hex {
+        /// Values file (TOML, `name = value`, only what differs from defaults).
+        #[arg(long)]
+        values: PathBuf,
+        /// Output .hex (written atomically; untouched on error).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write the ASAM MCD-2 MC (A2L 1.71) description of the region.
+    A2l {
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Print an image's values as a values file.
+    Read {
+        hex: PathBuf,
+        /// Only the parameters that differ from the defaults.
+        #[arg(long)]
+        changed: bool,
+    },
+    /// Run the firmware's validation on an image and say why it is refused.
+    Verify { hex: PathBuf },
+    /// List the parameters that differ between two images.
+    Diff { a: PathBuf, b: PathBuf },
+    /// Regenerate docs/calibration-parameters.md (or check it is current).
+    Docs {
+        #[arg(long)]
+        check: bool,
+    },
+}
+
+fn workspace_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .map(PathBuf::from)
+        .unwrap_or_default()
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Calib(c) => match c {
+            Calib::Hex { values, out } => calib::hex(&values, &out),
+            Calib::A2l { out } => calib::a2l(&out),
+            Calib::Read { hex, changed } => calib::read(&hex, changed),
+            Calib::Verify { hex } => calib::verify(&hex),
+            Calib::Diff { a, b } => calib::diff(&a, &b),
+            Calib::Docs { check } => calib::docs(&workspace_root(), check),
+        },
+    };
+    match result {
+        Ok(msg) => {
+            println!("{}", msg.trim_end());
+            ExitCode::SUCCESS
+        }
+        Err(msg) => {
+            eprintln!("error: {msg}");
+            ExitCode::FAILURE
+        }
+    }
+}
