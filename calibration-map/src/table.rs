@@ -203,22 +203,22 @@ calibration_table! {
     gear: GearCal[7] for ["R", "D1", "D2", "D3", "D4", "D5", "D6"] {
         /// Overall gearbox ratio, turbine speed / output speed.
         ratio: f32 => Factor "Ratio", Kind::Value,
-            range [-10.0, 10.0], default [-3.381593, 5.816338, 2.996268, 1.633803, 1.122295, 0.842158, 0.674244];
+            range [-10.0, 10.0], default [-3.381592, 5.816338, 2.996295, 1.633803, 1.122296, 0.842157, 0.674242];
         /// C1 torque per turbine torque.
         trq_fac_c1: f32 => Factor "C1TrqFac", Kind::Value,
-            range [0.0, 10.0], default [0.0, 1.633803, 1.633803, 0.890880, 0.315252, 0.0, 0.0];
+            range [0.0, 10.0], default [0.0, 1.633803, 1.633803, 0.890871, 0.315252, 0.0, 0.0];
         /// C2 torque per turbine torque.
         trq_fac_c2: f32 => Factor "C2TrqFac", Kind::Value,
-            range [0.0, 10.0], default [0.0, 0.0, 0.0, 0.0, 0.807044, 1.249041, 1.0];
+            range [0.0, 10.0], default [0.0, 0.0, 0.0, 0.0, 0.807044, 1.249042, 1.0];
         /// C3 torque per turbine torque.
         trq_fac_c3: f32 => Factor "C3TrqFac", Kind::Value,
-            range [0.0, 10.0], default [1.633803, 0.0, 0.0, 0.742924, 0.0, 0.406884, 0.0];
+            range [0.0, 10.0], default [1.633803, 0.0, 0.0, 0.742932, 0.0, 0.406885, 0.0];
         /// B1 torque per turbine torque.
         trq_fac_b1: f32 => Factor "B1TrqFac", Kind::Value,
-            range [0.0, 10.0], default [0.0, 0.0, 1.362478, 0.0, 0.0, 0.0, 0.325757];
+            range [0.0, 10.0], default [0.0, 0.0, 1.362493, 0.0, 0.0, 0.0, 0.325758];
         /// B2 torque per turbine torque.
         trq_fac_b2: f32 => Factor "B2TrqFac", Kind::Value,
-            range [0.0, 10.0], default [5.0154, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+            range [0.0, 10.0], default [5.015395, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
     }
 
     /// Shift-control settings shared by every shift.
@@ -260,34 +260,34 @@ calibration_table! {
             range [0.0, 100.0], default [[0.0, 10.0, 25.0, 50.0, 75.0, 100.0]];
         /// D1→D2 upshift line (output rpm).
         up_d1d2_rpm: [f32; 6] => Rpm "D1D2UpLine", SCHED_AXIS,
-            range [0.0, 8000.0], default [[258.0, 275.0, 344.0, 481.0, 687.0, 997.0]];
+            range [0.0, 8000.0], default [[224.0, 241.0, 266.0, 430.0, 653.0, 997.0]];
         /// D2→D3 upshift line (output rpm).
         up_d2d3_rpm: [f32; 6] => Rpm "D2D3UpLine", SCHED_AXIS,
-            range [0.0, 8000.0], default [[500.0, 533.0, 667.0, 933.0, 1333.0, 1933.0]];
+            range [0.0, 8000.0], default [[434.0, 467.0, 517.0, 834.0, 1268.0, 1936.0]];
         /// D3→D4 upshift line (output rpm).
         up_d3d4_rpm: [f32; 6] => Rpm "D3D4UpLine", SCHED_AXIS,
-            range [0.0, 8000.0], default [[918.0, 979.0, 1224.0, 1714.0, 2448.0, 3550.0]];
+            range [0.0, 8000.0], default [[796.0, 857.0, 949.0, 1530.0, 2326.0, 3550.0]];
         /// D4→D5 upshift line (output rpm).
         up_d4d5_rpm: [f32; 6] => Rpm "D4D5UpLine", SCHED_AXIS,
-            range [0.0, 8000.0], default [[1337.0, 1426.0, 1783.0, 2496.0, 3565.0, 5169.0]];
+            range [0.0, 8000.0], default [[1158.0, 1247.0, 1381.0, 2228.0, 3386.0, 5168.0]];
         /// D5→D6 upshift line (output rpm).
         up_d5d6_rpm: [f32; 6] => Rpm "D5D6UpLine", SCHED_AXIS,
-            range [0.0, 8000.0], default [[1781.0, 1900.0, 2375.0, 3325.0, 4750.0, 6888.0]];
+            range [0.0, 8000.0], default [[1544.0, 1662.0, 1841.0, 2969.0, 4512.0, 6887.0]];
         /// D2→D1 downshift line (output rpm).
         dn_d2d1_rpm: [f32; 6] => Rpm "D2D1DnLine", SCHED_AXIS,
-            range [0.0, 8000.0], default [[189.0, 198.0, 223.0, 292.0, 412.0, 653.0]];
+            range [0.0, 8000.0], default [[172.0, 181.0, 189.0, 249.0, 378.0, 602.0]];
         /// D3→D2 downshift line (output rpm).
         dn_d3d2_rpm: [f32; 6] => Rpm "D3D2DnLine", SCHED_AXIS,
-            range [0.0, 8000.0], default [[367.0, 383.0, 433.0, 567.0, 800.0, 1267.0]];
+            range [0.0, 8000.0], default [[334.0, 350.0, 367.0, 484.0, 734.0, 1168.0]];
         /// D4→D3 downshift line (output rpm).
         dn_d4d3_rpm: [f32; 6] => Rpm "D4D3DnLine", SCHED_AXIS,
-            range [0.0, 8000.0], default [[673.0, 704.0, 796.0, 1040.0, 1469.0, 2326.0]];
+            range [0.0, 8000.0], default [[612.0, 643.0, 673.0, 887.0, 1347.0, 2142.0]];
         /// D5→D4 downshift line (output rpm).
         dn_d5d4_rpm: [f32; 6] => Rpm "D5D4DnLine", SCHED_AXIS,
-            range [0.0, 8000.0], default [[980.0, 1025.0, 1159.0, 1515.0, 2139.0, 3387.0]];
+            range [0.0, 8000.0], default [[891.0, 936.0, 980.0, 1292.0, 1960.0, 3119.0]];
         /// D6→D5 downshift line (output rpm).
         dn_d6d5_rpm: [f32; 6] => Rpm "D6D5DnLine", SCHED_AXIS,
-            range [0.0, 8000.0], default [[1306.0, 1366.0, 1544.0, 2019.0, 2850.0, 4513.0]];
+            range [0.0, 8000.0], default [[1187.0, 1247.0, 1306.0, 1722.0, 2612.0, 4156.0]];
         /// Least gap between a downshift line and its upshift line (rpm), checked on every image.
         hyst_min_rpm: f32 => Rpm "SchedHystMin", Kind::Value, range [0.0, 2000.0], default [50.0];
         /// Time in a gear before the schedule may ask for another shift (ms), against hunting.

@@ -55,15 +55,15 @@ mod tests {
     #[test]
     fn upshift_above_the_line_downshift_below_the_other() {
         let c = cal();
-        // D2→D3 line at 25 % is 667 rpm, D3→D2 line at 25 % is 433 rpm.
-        assert_eq!(decide(&c, Gear::D2, 700.0, 25.0), Some(Gear::D3));
-        assert_eq!(decide(&c, Gear::D2, 600.0, 25.0), None);
+        // D2→D3 line at 25 % is 517 rpm, D3→D2 line at 25 % is 367 rpm.
+        assert_eq!(decide(&c, Gear::D2, 530.0, 25.0), Some(Gear::D3));
+        assert_eq!(decide(&c, Gear::D2, 500.0, 25.0), None);
         assert_eq!(
-            decide(&c, Gear::D3, 600.0, 25.0),
+            decide(&c, Gear::D3, 450.0, 25.0),
             None,
             "inside the hysteresis band"
         );
-        assert_eq!(decide(&c, Gear::D3, 400.0, 25.0), Some(Gear::D2));
+        assert_eq!(decide(&c, Gear::D3, 350.0, 25.0), Some(Gear::D2));
         assert_eq!(decide(&c, Gear::D6, 9000.0, 25.0), None);
         assert_eq!(decide(&c, Gear::D1, 0.0, 25.0), None);
     }

@@ -291,13 +291,10 @@ impl Shift {
             Phase::Fill => {
                 let in_kiss = self.step_fill();
                 if let Some(og) = self.info.off_going {
-                    // Off-going at line pressure through the fast fill, then at the holding
-                    // pressure, ready for the hand-over.
-                    self.og_bar = if in_kiss {
-                        self.og_hold(t, og)
-                    } else {
-                        t.max(og)
-                    };
+                    // The off-going holds the present torque with margin from the start of the fill: an
+                    // on-coming that takes capacity early (overfill) then shows as a turbine drop (kiss
+                    // detection) instead of a hidden tie-up.
+                    self.og_bar = self.og_hold(t, og);
                 }
                 let dropped = (n_old - t.turbine_rpm) * dir > c.kiss_detect_rpm;
                 let f = self.fill;

@@ -7,7 +7,7 @@ use proptest::prelude::*;
 
 use crate::*;
 
-const D2_RATIO: f32 = 2.996268;
+const D2_RATIO: f32 = 2.996295;
 const D3_RATIO: f32 = 1.633803;
 
 fn controller(period_ms: u32) -> Controller {
@@ -70,10 +70,11 @@ fn fill_is_fast_fill_then_kiss_point_on_the_on_coming() {
     assert_eq!(c3(10), u.fill_fast_pressure_bar);
     assert_eq!(c3(199), u.fill_fast_pressure_bar);
     assert_eq!(c3(210), u.fill_kiss_pressure_bar);
-    // Off-going B1 at line pressure during the fast fill, then at its holding pressure.
-    assert_eq!(log[10].pressure(Element::B1), 16.0);
-    let hold = log[250].pressure(Element::B1);
+    // Off-going B1 at its holding pressure from the start of the fill: kiss pressure plus
+    // margin × B1's share (1.362) of the estimated turbine torque.
+    let hold = log[10].pressure(Element::B1);
     assert!(hold > 1.2 && hold < 6.0, "hold {hold}");
+    assert_eq!(log[250].pressure(Element::B1), hold);
     // C1 (in both gears) stays at line pressure; C2 and B2 stay exhausted.
     assert!(log
         .iter()
@@ -235,7 +236,7 @@ fn a_lost_speed_signal_holds_the_gear_and_says_so() {
 fn a_slipping_gear_latches_limp_home_in_d3() {
     let mut c = controller(1);
     c.assume_engaged(Gear::D5);
-    let mut i = rolling(1500.0, 1500.0 * 0.842158 + 600.0, 30.0);
+    let mut i = rolling(1500.0, 1500.0 * 0.842157 + 600.0, 30.0);
     i.gear_request = Some(Gear::D5);
     let mut when = None;
     for t in 0..1000 {

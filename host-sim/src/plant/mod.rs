@@ -1,0 +1,623 @@
+//! The physical plant: engine, torque converter, Lepelletier six-speed gear set with five
+//! friction elements and a one-way clutch, output shaft, final drive, compliant half-shafts,
+//! wheels and vehicle body (paper Fig. 3).
+//!
+//! # Where each physical part lives
+//! - [`params`]: every parameter with unit and reason.
+//! - [`gearset`]: tooth counts → Willis kinematics → slip rows, mass matrix, ratios, torque
+//!   factors.
+//! - [`engine`], [`converter`]: torque sources between crankshaft and turbine.
+//! - [`hydraulics`]: valve lag, piston fill and chamber pressure per element.
+//! - [`friction`]: the shared stick–slip core (μ_s, μ_k(slip), modes).
+//! - this module: the vehicle, the half-shaft, and the step that ties them together.
+//!
+//! # The step (fixed h, semi-implicit Euler, f64)
+//! 1. Hydraulics advance; each element's clamping pressure gives its capacity.
+//! 2. External generalised forces: engine − pump torque, turbine torque − spin loss, half-shaft
+//!    torque kφ + c·φ̇ on output and wheels, road load and brake on the wheels, and μ_k·capacity
+//!    of every slipping element against its slip.
+//! 3. Locked elements (and the one-way clutch when holding) are constraints rows·ω̇ = 0. The
+//!    constrained accelerations and reactions come from precomputed projections
+//!    (nalgebra, one per set of locked elements). A reaction beyond μ_s·capacity breaks the
+//!    element away in the direction of that reaction; a one-way clutch asked to pull frees.
+//! 4. Speeds and the half-shaft twist advance. A slipping element whose slip crosses zero with
+//!    capacity locks (the residual slip is removed by an impulsive projection, whose energy is
+//!    booked as that element's friction work); the one-way clutch locks when the carrier would
+//!    turn backward.
+//!
+//! Everything is deterministic: the same inputs give bit-identical states.
+
+// The element index addresses several parallel per-element arrays at once.
+#![allow(clippy::needless_range_loop)]
+
+pub mod converter;
+pub mod engine;
+pub mod friction;
+pub mod gearset;
+pub mod hydraulics;
+pub mod params;
+#[cfg(test)]
+mod tests;
+
+use calibration_map::{Element, Gear};
+use nalgebra::{DMatrix, SMatrix};
+
+use converter::Converter;
+use engine::{Engine, RPM_PER_RAD_S};
+use friction::{mu_kinetic, mu_static, Mode};
+use gearset::{mass_matrix, GearSet, Matrix, Row, Vector, CARRIER, ENGINE, RING, TURBINE, WHEEL};
+use hydraulics::{HydraulicConsts, Hydraulics};
+use params::PlantParams;
+
+const G: f64 = 9.81;
+/// Constraint slots: the five elements, then the one-way clutch.
+const SLOTS: usize = 6;
+const OWC: usize = 5;
+/// Speed scale of the smoothed sign used for rolling resistance and brakes at standstill
+/// (rad/s at the wheel); the time constant it implies is far above the step.
+const STANDSTILL_RAD_S: f64 = 0.2;
+
+/// Inputs of one plant step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantInputs {
+    pub throttle_pct: f64,
+    /// Brake pedal 0..1.
+    pub brake: f64,
+    /// Pressure command per element (bar), C1, C2, C3, B1, B2.
+    pub pressure_bar: [f64; 5],
+    /// Engine torque reduction request (N·m).
+    pub torque_reduction_nm: f64,
+}
+
+impl Default for PlantInputs {
+    fn default() -> Self {
+        PlantInputs {
+            throttle_pct: 0.0,
+            brake: 0.0,
+            pressure_bar: [0.0; 5],
+            torque_reduction_nm: 0.0,
+        }
+    }
+}
+
+/// What one element is doing.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ElementState {
+    pub mode: Mode,
+    /// Torque transmitted (N·m, magnitude).
+    pub torque_nm: f64,
+    /// Slip speed (rpm, signed).
+    pub slip_rpm: f64,
+    pub valve_bar: f64,
+    pub chamber_bar: f64,
+    /// Fraction of the fill volume taken up.
+    pub fill_fraction: f64,
+    pub stroked: bool,
+}
+
+/// Energy bookkeeping since the start (J).
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Energy {
+    pub engine_j: f64,
+    pub converter_loss_j: f64,
+    /// Sliding work of each element, including the energy of lock-up impacts.
+    pub friction_j: [f64; 5],
+    pub owc_j: f64,
+    pub spin_loss_j: f64,
+    pub road_load_j: f64,
+    pub brake_j: f64,
+    pub halfshaft_damping_j: f64,
+}
+
+/// Precomputed solution for one set of locked constraints.
+#[derive(Clone, Copy, Debug)]
+struct Solve {
+    /// ω̇ = q·f.
+    q: Matrix,
+    /// Reactions λ = −lambda·f (one row per slot, zero rows for free slots).
+    lambda: SMatrix<f64, SLOTS, 5>,
+    /// Projection removing the constrained slips: Δω = −proj·ω.
+    proj: Matrix,
+}
+
+/// The plant model.
+#[derive(Clone, Debug)]
+pub struct Plant {
+    p: PlantParams,
+    gs: GearSet,
+    conv: Converter,
+    hc: [HydraulicConsts; 5],
+    /// Capacity per bar of clamping pressure per unit μ (N·m/bar).
+    geometry: [f64; 5],
+    rows: [Row; SLOTS],
+    m: Matrix,
+    solves: Vec<Option<Solve>>,
+    // --- state ---
+    t_s: f64,
+    omega: Vector,
+    twist_rad: f64,
+    hyd: [Hydraulics; 5],
+    mode: [Mode; 5],
+    /// Direction of an incipient slip (used when the slip is exactly zero).
+    dir: [f64; 5],
+    owc_locked: bool,
+    engine: Engine,
+    // --- last step ---
+    accel: Vector,
+    torque_nm: [f64; SLOTS],
+    engine_torque_nm: f64,
+    pump_torque_nm: f64,
+    turbine_torque_nm: f64,
+    halfshaft_nm: f64,
+    energy: Energy,
+}
+
+fn mask_of(locked: impl IntoIterator<Item = usize>) -> usize {
+    locked.into_iter().fold(0, |m, k| m | (1 << k))
+}
+
+impl Plant {
+    /// A plant at rest: engine idling at its governor speed, gearbox and car stopped, every
+    /// element exhausted.
+    pub fn new(p: PlantParams) -> Plant {
+        let gs = GearSet::new(p.driveline.teeth);
+        let wheel_side =
+            p.vehicle.mass_kg * p.vehicle.wheel_radius_m.powi(2) + p.vehicle.wheel_inertia_kgm2;
+        let m = mass_matrix(&gs, &p.driveline, p.engine.inertia_kgm2, wheel_side);
+        let rows = [
+            gs.slip_row(Element::C1),
+            gs.slip_row(Element::C2),
+            gs.slip_row(Element::C3),
+            gs.slip_row(Element::B1),
+            gs.slip_row(Element::B2),
+            gs.owc_row(),
+        ];
+        let m_inv = m.try_inverse().unwrap_or_else(Matrix::zeros);
+        let solves = (0..1usize << SLOTS)
+            .map(|mask| Self::precompute(&rows, &m_inv, mask))
+            .collect();
+        let hc = core::array::from_fn(|k| HydraulicConsts::new(&p.elements[k], &p.hydraulics));
+        let geometry = core::array::from_fn(|k| p.elements[k].geometry_nm_per_bar());
+        let mut omega = Vector::zeros();
+        omega[ENGINE] = p.engine.idle_rpm / RPM_PER_RAD_S;
+        Plant {
+            conv: Converter::new(&p.converter),
+            gs,
+            hc,
+            geometry,
+            rows,
+            m,
+            solves,
+            t_s: 0.0,
+            omega,
+            twist_rad: 0.0,
+            hyd: [Hydraulics::empty(); 5],
+            mode: [Mode::Open; 5],
+            dir: [1.0; 5],
+            owc_locked: false,
+            engine: Engine::new(),
+            accel: Vector::zeros(),
+            torque_nm: [0.0; SLOTS],
+            engine_torque_nm: 0.0,
+            pump_torque_nm: 0.0,
+            turbine_torque_nm: 0.0,
+            halfshaft_nm: 0.0,
+            energy: Energy::default(),
+            p,
+        }
+    }
+
+    fn precompute(rows: &[Row; SLOTS], m_inv: &Matrix, mask: usize) -> Option<Solve> {
+        let slots: Vec<usize> = (0..SLOTS).filter(|k| mask & (1 << k) != 0).collect();
+        if slots.is_empty() {
+            return Some(Solve {
+                q: *m_inv,
+                lambda: SMatrix::zeros(),
+                proj: Matrix::zeros(),
+            });
+        }
+        let n = slots.len();
+        let mut g = DMatrix::<f64>::zeros(n, 5);
+        for (i, &k) in slots.iter().enumerate() {
+            for j in 0..5 {
+                g[(i, j)] = rows[k][j];
+            }
+        }
+        let mi = DMatrix::from_column_slice(5, 5, m_inv.as_slice());
+        let a = &g * &mi * g.transpose();
+        // Dependent constraints (more than the gearbox's three degrees of freedom, or B2 with
+        // the one-way clutch) have no unique reactions: the solver avoids these sets.
+        let sv = a.clone().svd(false, false).singular_values;
+        let (smax, smin) = (sv.max(), sv.min());
+        if smin <= 1e-9 * smax.max(1e-300) {
+            return None;
+        }
+        let a_inv = a.try_inverse()?;
+        let w = &a_inv * &g * &mi; // n×5
+        let proj_d = &mi * g.transpose() * &a_inv * &g;
+        let q_d = &mi - &proj_d * &mi;
+        let mut lambda = SMatrix::<f64, SLOTS, 5>::zeros();
+        for (i, &k) in slots.iter().enumerate() {
+            for j in 0..5 {
+                lambda[(k, j)] = w[(i, j)];
+            }
+        }
+        Some(Solve {
+            q: Matrix::from_iterator(q_d.iter().copied()),
+            lambda,
+            proj: Matrix::from_iterator(proj_d.iter().copied()),
+        })
+    }
+
+    /// A plant rolling at `speed_m_s` in `gear` with its elements applied at `pressure_bar`,
+    /// the engine at the speed where converter and engine torque balance at `throttle_pct`,
+    /// and the half-shaft wound up by the road load: a start without transients to settle.
+    pub fn rolling(
+        p: PlantParams,
+        gear: Gear,
+        speed_m_s: f64,
+        throttle_pct: f64,
+        pressure_bar: f64,
+    ) -> Plant {
+        let mut plant = Plant::new(p);
+        let v = &plant.p.vehicle;
+        let d = &plant.p.driveline;
+        let w_wheel = speed_m_s / v.wheel_radius_m;
+        let ring = w_wheel * d.final_drive;
+        let (turbine, carrier) = plant.gs.speeds_in_gear(gear, ring).unwrap_or((0.0, 0.0));
+        plant.omega[WHEEL] = w_wheel;
+        plant.omega[RING] = ring;
+        plant.omega[TURBINE] = turbine;
+        plant.omega[CARRIER] = carrier;
+        plant.twist_rad = plant.road_load_nm(w_wheel) / d.halfshaft_stiffness_nm_per_rad;
+        for e in gear.elements() {
+            let k = e.index();
+            plant.hyd[k] = Hydraulics::applied(&plant.hc[k], pressure_bar);
+            plant.mode[k] = Mode::Locked;
+        }
+        plant.owc_locked = gear == Gear::D1;
+        // Engine speed where pump torque equals engine torque (bisection; monotone in n_e).
+        let (lo, hi) = (turbine.max(0.0), 6500.0 / RPM_PER_RAD_S);
+        let balance = |pl: &Plant, we: f64| {
+            let mut e = Engine::new();
+            let te = e.torque(&pl.p.engine, throttle_pct, we * RPM_PER_RAD_S, 0.0, 0.0);
+            te - pl.conv.torques(we, turbine).0
+        };
+        let (mut a, mut b) = (lo, hi);
+        if balance(&plant, a) > 0.0 {
+            for _ in 0..60 {
+                let mid = 0.5 * (a + b);
+                if balance(&plant, mid) > 0.0 {
+                    a = mid;
+                } else {
+                    b = mid;
+                }
+            }
+            plant.omega[ENGINE] = 0.5 * (a + b);
+        } else {
+            plant.omega[ENGINE] = lo.max(plant.p.engine.idle_rpm / RPM_PER_RAD_S);
+        }
+        plant
+    }
+
+    pub fn params(&self) -> &PlantParams {
+        &self.p
+    }
+
+    pub fn gear_set(&self) -> &GearSet {
+        &self.gs
+    }
+
+    /// Road load at the wheels (N·m) at a wheel speed: rolling resistance, drag and grade.
+    fn road_load_nm(&self, w_wheel: f64) -> f64 {
+        let v = &self.p.vehicle;
+        let speed = w_wheel * v.wheel_radius_m;
+        let roll = v.rolling_resistance * v.mass_kg * G * (w_wheel / STANDSTILL_RAD_S).tanh();
+        let aero = 0.5 * v.air_density_kg_m3 * v.drag_area_m2 * speed * speed.abs();
+        let grade = v.mass_kg * G * v.grade / (1.0 + v.grade * v.grade).sqrt();
+        (roll + aero + grade) * v.wheel_radius_m
+    }
+
+    fn locked_mask(&self) -> usize {
+        let mut mask = mask_of((0..5).filter(|&k| self.mode[k] == Mode::Locked));
+        if self.owc_locked {
+            mask |= 1 << OWC;
+        }
+        mask
+    }
+
+    /// Drops constraints until the set has unique reactions: the one-way clutch first, then the
+    /// weakest element.
+    fn valid_mask(&self, mut mask: usize, capacity: &[f64; 5]) -> usize {
+        for _ in 0..SLOTS {
+            if self.solves[mask].is_some() {
+                return mask;
+            }
+            if mask & (1 << OWC) != 0 {
+                mask &= !(1 << OWC);
+                continue;
+            }
+            let weakest = (0..5)
+                .filter(|k| mask & (1 << k) != 0)
+                .min_by(|a, b| capacity[*a].total_cmp(&capacity[*b]));
+            match weakest {
+                Some(k) => mask &= !(1 << k),
+                None => break,
+            }
+        }
+        mask
+    }
+
+    /// Advances one fixed step.
+    pub fn step(&mut self, inp: &PlantInputs) {
+        let h = self.p.step_s;
+        let w = self.omega;
+        // 1. Hydraulics and capacities (per unit μ).
+        let mut clamp_nm = [0.0; 5];
+        for k in 0..5 {
+            self.hyd[k].step(&self.hc[k], inp.pressure_bar[k], h);
+            clamp_nm[k] = self.geometry[k] * self.hyd[k].clamping_bar(&self.hc[k]);
+        }
+        let fr = self.p.friction;
+        let static_nm: [f64; 5] = core::array::from_fn(|k| mu_static(&fr) * clamp_nm[k]);
+        // 2. External forces.
+        let rpm = w[ENGINE] * RPM_PER_RAD_S;
+        let te = self.engine.torque(
+            &self.p.engine,
+            inp.throttle_pct,
+            rpm,
+            inp.torque_reduction_nm,
+            h,
+        );
+        let (tp, tt) = self.conv.torques(w[ENGINE], w[TURBINE]);
+        let d = self.p.driveline;
+        let rel = w[RING] / d.final_drive - w[WHEEL];
+        let ths = d.halfshaft_stiffness_nm_per_rad * self.twist_rad
+            + d.halfshaft_damping_nm_s_per_rad * rel;
+        let road = self.road_load_nm(w[WHEEL]);
+        let brake = inp.brake.clamp(0.0, 1.0)
+            * self.p.vehicle.brake_max_nm
+            * (w[WHEEL] / STANDSTILL_RAD_S).tanh();
+        let spin = d.spin_loss_nm_per_rad_s * w[TURBINE];
+        let mut f = Vector::zeros();
+        f[ENGINE] = te - tp;
+        f[TURBINE] = tt - spin;
+        f[RING] = -ths / d.final_drive;
+        f[WHEEL] = ths - road - brake;
+        let slip0: [f64; SLOTS] = core::array::from_fn(|k| (self.rows[k] * w)[0]);
+        let mut kinetic = [0.0; 5];
+        let mut mask = self.locked_mask();
+        for k in 0..5 {
+            if mask & (1 << k) == 0 {
+                if clamp_nm[k] > 0.0 {
+                    let s = slip0[k];
+                    let sign = if s.abs() > 1e-9 {
+                        s.signum()
+                    } else {
+                        self.dir[k]
+                    };
+                    kinetic[k] = mu_kinetic(&fr, s) * clamp_nm[k] * sign;
+                    f -= self.rows[k].transpose() * kinetic[k];
+                    self.mode[k] = Mode::Slipping;
+                } else {
+                    self.mode[k] = Mode::Open;
+                }
+            }
+        }
+        // 3. Constrained accelerations; release what cannot hold.
+        mask = self.valid_mask(mask, &static_nm);
+        let mut lam = [0.0; SLOTS];
+        for _ in 0..=SLOTS {
+            let Some(s) = self.solves[mask] else { break };
+            let l = -(s.lambda * f);
+            let mut worst: Option<(usize, f64)> = None;
+            for k in 0..SLOTS {
+                if mask & (1 << k) == 0 {
+                    continue;
+                }
+                lam[k] = l[k];
+                let over = if k == OWC {
+                    // The one-way clutch only pushes the carrier forward.
+                    if l[k] < 0.0 {
+                        f64::INFINITY
+                    } else {
+                        0.0
+                    }
+                } else if l[k].abs() > static_nm[k] {
+                    l[k].abs() / static_nm[k].max(1e-12)
+                } else {
+                    0.0
+                };
+                if over > 0.0 && worst.is_none_or(|(_, o)| over > o) {
+                    worst = Some((k, over));
+                }
+            }
+            let Some((k, _)) = worst else { break };
+            mask &= !(1 << k);
+            lam[k] = 0.0;
+            if k == OWC {
+                self.owc_locked = false;
+            } else {
+                // Break away: slip starts in the direction that keeps the torque's sign.
+                self.dir[k] = if l[k] > 0.0 { -1.0 } else { 1.0 };
+                kinetic[k] = mu_kinetic(&fr, 0.0) * clamp_nm[k] * self.dir[k];
+                f -= self.rows[k].transpose() * kinetic[k];
+                self.mode[k] = if clamp_nm[k] > 0.0 {
+                    Mode::Slipping
+                } else {
+                    Mode::Open
+                };
+            }
+        }
+        let q = self.solves[mask].map_or(Matrix::zeros(), |s| s.q);
+        let acc = q * f;
+        // 4. Integrate; book the work of this step at mid-step speeds.
+        let mut w1 = w + acc * h;
+        let mid = (w + w1) * 0.5;
+        let rel1 = w1[RING] / d.final_drive - w1[WHEEL];
+        let rel_mid = mid[RING] / d.final_drive - mid[WHEEL];
+        self.twist_rad += rel1 * h;
+        let en = &mut self.energy;
+        en.engine_j += te * mid[ENGINE] * h;
+        en.converter_loss_j += (tp * mid[ENGINE] - tt * mid[TURBINE]) * h;
+        en.spin_loss_j += spin * mid[TURBINE] * h;
+        en.road_load_j += road * mid[WHEEL] * h;
+        en.brake_j += brake * mid[WHEEL] * h;
+        en.halfshaft_damping_j += d.halfshaft_damping_nm_s_per_rad * rel * rel_mid * h;
+        for k in 0..5 {
+            en.friction_j[k] += kinetic[k] * (self.rows[k] * mid)[0] * h;
+        }
+        // Locks: slips that crossed zero with capacity, a carrier turning backward.
+        let mut new_locks = 0usize;
+        for k in 0..5 {
+            if mask & (1 << k) != 0 || clamp_nm[k] <= 0.0 {
+                continue;
+            }
+            let s0 = if slip0[k].abs() > 1e-9 {
+                slip0[k]
+            } else {
+                self.dir[k] * 1e-9
+            };
+            let s1 = (self.rows[k] * w1)[0];
+            if s0 * s1 <= 0.0 {
+                new_locks |= 1 << k;
+            }
+        }
+        if mask & (1 << OWC) == 0 && w1[CARRIER] < 0.0 && w[CARRIER] >= -1e-9 {
+            new_locks |= 1 << OWC;
+        }
+        if new_locks != 0 {
+            let mut target = mask | new_locks;
+            target = self.valid_mask(target, &static_nm);
+            let added = target & !mask;
+            if added != 0 {
+                if let Some(s) = self.solves[target] {
+                    let before = 0.5 * (w1.transpose() * self.m * w1)[0];
+                    w1 -= s.proj * w1;
+                    let after = 0.5 * (w1.transpose() * self.m * w1)[0];
+                    let loss = (before - after).max(0.0);
+                    let n = added.count_ones() as f64;
+                    for k in 0..SLOTS {
+                        if added & (1 << k) != 0 {
+                            if k == OWC {
+                                self.owc_locked = true;
+                                self.energy.owc_j += loss / n;
+                            } else {
+                                self.mode[k] = Mode::Locked;
+                                kinetic[k] = 0.0;
+                                self.energy.friction_j[k] += loss / n;
+                            }
+                        }
+                    }
+                    mask = target;
+                }
+            }
+        }
+        for k in 0..5 {
+            self.torque_nm[k] = if mask & (1 << k) != 0 {
+                lam[k].abs()
+            } else {
+                kinetic[k].abs()
+            };
+            if mask & (1 << k) == 0 && self.mode[k] == Mode::Locked {
+                self.mode[k] = if clamp_nm[k] > 0.0 {
+                    Mode::Slipping
+                } else {
+                    Mode::Open
+                };
+            }
+        }
+        self.torque_nm[OWC] = if self.owc_locked { lam[OWC].abs() } else { 0.0 };
+        self.omega = w1;
+        self.accel = acc;
+        self.engine_torque_nm = te;
+        self.pump_torque_nm = tp;
+        self.turbine_torque_nm = tt;
+        self.halfshaft_nm = ths;
+        self.t_s += h;
+    }
+
+    // --- observations ---
+
+    pub fn time_s(&self) -> f64 {
+        self.t_s
+    }
+    pub fn engine_rpm(&self) -> f64 {
+        self.omega[ENGINE] * RPM_PER_RAD_S
+    }
+    pub fn turbine_rpm(&self) -> f64 {
+        self.omega[TURBINE] * RPM_PER_RAD_S
+    }
+    /// Output shaft (Ravigneaux ring) speed.
+    pub fn output_rpm(&self) -> f64 {
+        self.omega[RING] * RPM_PER_RAD_S
+    }
+    pub fn wheel_rpm(&self) -> f64 {
+        self.omega[WHEEL] * RPM_PER_RAD_S
+    }
+    pub fn carrier_rpm(&self) -> f64 {
+        self.omega[CARRIER] * RPM_PER_RAD_S
+    }
+    pub fn vehicle_speed_m_s(&self) -> f64 {
+        self.omega[WHEEL] * self.p.vehicle.wheel_radius_m
+    }
+    /// Longitudinal acceleration of the last step (m/s²).
+    pub fn vehicle_accel_m_s2(&self) -> f64 {
+        self.accel[WHEEL] * self.p.vehicle.wheel_radius_m
+    }
+    /// Net engine torque of the last step (N·m).
+    pub fn engine_torque_nm(&self) -> f64 {
+        self.engine_torque_nm
+    }
+    pub fn turbine_torque_nm(&self) -> f64 {
+        self.turbine_torque_nm
+    }
+    pub fn pump_torque_nm(&self) -> f64 {
+        self.pump_torque_nm
+    }
+    /// Torque in the half-shafts (N·m, at the wheels): the output torque the car feels.
+    pub fn halfshaft_torque_nm(&self) -> f64 {
+        self.halfshaft_nm
+    }
+    /// Output-shaft torque (N·m): the half-shaft torque divided by the final drive.
+    pub fn output_torque_nm(&self) -> f64 {
+        self.halfshaft_nm / self.p.driveline.final_drive
+    }
+    pub fn owc_locked(&self) -> bool {
+        self.owc_locked
+    }
+    pub fn owc_torque_nm(&self) -> f64 {
+        self.torque_nm[OWC]
+    }
+    pub fn element(&self, e: Element) -> ElementState {
+        let k = e.index();
+        let (h, c) = (&self.hyd[k], &self.hc[k]);
+        ElementState {
+            mode: self.mode[k],
+            torque_nm: self.torque_nm[k],
+            slip_rpm: (self.rows[k] * self.omega)[0] * RPM_PER_RAD_S,
+            valve_bar: h.valve_bar,
+            chamber_bar: h.chamber_bar,
+            fill_fraction: h.fill_fraction(c),
+            stroked: h.stroked(c),
+        }
+    }
+    pub fn energy(&self) -> &Energy {
+        &self.energy
+    }
+    /// Kinetic energy of every inertia plus the half-shaft's potential energy (J).
+    pub fn stored_energy_j(&self) -> f64 {
+        let ke = 0.5 * (self.omega.transpose() * self.m * self.omega)[0];
+        ke + 0.5 * self.p.driveline.halfshaft_stiffness_nm_per_rad * self.twist_rad * self.twist_rad
+    }
+    /// Speeds as the solver sees them, for tests.
+    pub fn speeds_rad_s(&self) -> [f64; 5] {
+        [
+            self.omega[0],
+            self.omega[1],
+            self.omega[2],
+            self.omega[3],
+            self.omega[4],
+        ]
+    }
+}
