@@ -20,11 +20,12 @@ pub enum Unit {
     Pct,
     Factor,
     KgM2,
+    KFactor,
 }
 
 impl Unit {
     /// Every unit, for generating COMPU_METHODs.
-    pub const ALL: [Unit; 10] = [
+    pub const ALL: [Unit; 11] = [
         Unit::Bar,
         Unit::Ms,
         Unit::BarPerMs,
@@ -35,6 +36,7 @@ impl Unit {
         Unit::Pct,
         Unit::Factor,
         Unit::KgM2,
+        Unit::KFactor,
     ];
 
     /// The `<unit>` part of a parameter name (`scmwf_<unit>_…`).
@@ -50,6 +52,7 @@ impl Unit {
             Unit::Pct => "pct",
             Unit::Factor => "fac",
             Unit::KgM2 => "kgm2",
+            Unit::KFactor => "kfac",
         }
     }
 
@@ -66,6 +69,7 @@ impl Unit {
             Unit::Pct => "%",
             Unit::Factor => "-",
             Unit::KgM2 => "kg*m^2",
+            Unit::KFactor => "rpm/sqrt(Nm)",
         }
     }
 }

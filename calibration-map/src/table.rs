@@ -296,12 +296,17 @@ calibration_table! {
 
     /// Torque-converter torque ratio as the controller estimates turbine torque from engine torque.
     converter: ConverterCal[1] for [""] {
-        /// Speed-ratio breakpoints (turbine / engine speed), strictly increasing.
-        sr_axis: [f32; 6] => Factor "TcSrAxis", Kind::Axis,
-            range [0.0, 2.0], default [[0.0, 0.2, 0.4, 0.6, 0.8, 0.9]];
+        /// Speed-ratio breakpoints (turbine / engine speed), strictly increasing; dense toward
+        /// coupling, where the capacity changes fastest.
+        sr_axis: [f32; 8] => Factor "TcSrAxis", Kind::Axis,
+            range [0.0, 2.0], default [[0.0, 0.4, 0.7, 0.8, 0.85, 0.9, 0.95, 0.98]];
         /// Torque ratio (turbine / pump torque) over the speed ratio.
-        torque_ratio: [f32; 6] => Factor "TcTrqRatio", Kind::Curve { axis: "scmwf_fac_TcSrAxis" },
-            range [0.5, 3.0], default [[2.0, 1.8, 1.6, 1.35, 1.1, 1.0]];
+        torque_ratio: [f32; 8] => Factor "TcTrqRatio", Kind::Curve { axis: "scmwf_fac_TcSrAxis" },
+            range [0.5, 3.0], default [[2.0, 1.62, 1.30, 1.16, 1.07, 1.0, 1.0, 1.0]];
+        /// Capacity factor K = n_pump / sqrt(T_pump) over the speed ratio: the converter's
+        /// datasheet, from which the controller estimates pump and turbine torque.
+        k_factor: [f32; 8] => KFactor "TcKFactor", Kind::Curve { axis: "scmwf_fac_TcSrAxis" },
+            range [50.0, 10000.0], default [[150.0, 153.0, 162.0, 172.0, 182.0, 203.0, 255.0, 380.0]];
     }
 
     /// Garage shifts (N→D, N→R) and the shifts without a Table 2 set of their own.

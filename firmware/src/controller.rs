@@ -124,12 +124,13 @@ impl Controller {
 impl State {
     fn clean(&mut self, cal: &Calibration, i: &Inputs) -> Clean {
         let vmax = cal.plausibility().speed_max_rpm;
-        let plausible = |x: f32| x.is_finite() && x >= -50.0 && x <= vmax;
+        // Speed sensors do not see direction: a speed is its magnitude. Implausible (not
+        // finite, or beyond SpdMaxPlaus) holds its last plausible value and raises the fault.
+        let plausible = |x: f32| x.is_finite() && abs(x) <= vmax;
         let mut fault = None;
-        // Speeds: an implausible one holds its last plausible value.
         let mut speed = |x: f32, last: &mut f32| {
             if plausible(x) {
-                *last = x.max(0.0);
+                *last = abs(x);
             } else {
                 fault = Some(Fault::SpeedSignal);
             }
@@ -224,6 +225,7 @@ impl State {
             turbine_rpm: c.turbine_rpm,
             output_rpm: c.output_rpm,
             turbine_torque_nm,
+            engine_torque_nm: c.engine_torque_nm,
         };
 
         // A speed or load signal fault holds the gear while it lasts; a ratio mismatch latches
@@ -289,10 +291,7 @@ impl State {
                     if s.phase != self.last_phase {
                         crate::log::phase(&s.info, s.phase);
                     }
-                    if s.phase == Phase::Speed && s.info.kind == ShiftKind::PowerOnUpshift {
-                        let pct = cal.shift_ctl().sp_torque_reduction_pct;
-                        torque_reduction_nm = (c.engine_torque_nm * pct / 100.0).max(0.0);
-                    }
+                    torque_reduction_nm = s.torque_reduction_nm();
                     if s.done {
                         let to = s.info.to;
                         self.shift = None;
@@ -323,7 +322,16 @@ impl State {
     }
 }
 
-/// Turbine torque from the engine torque estimate and the converter's torque ratio.
+/// Speed ratio above which the pump-torque estimate moves from the converter's capacity
+/// factor to the engine controller's estimate (the capacity is infinite at coupling, so near it
+/// a small speed error would mean a large torque error), and the width of that blend.
+const SR_BLEND_START: f32 = 0.9;
+const SR_BLEND_WIDTH: f32 = 0.08;
+
+/// Turbine torque estimate (N·m). Driving: pump torque from the converter's capacity factor,
+/// T_p = (n_e/K(SR))², which includes the engine's inertia torque in the speed phase, blended
+/// toward the engine torque estimate near coupling; times the torque ratio TR(SR).
+/// Coasting or overrunning: the engine torque estimate itself.
 fn turbine_torque(cal: &Calibration, c: &Clean) -> f32 {
     let conv = cal.converter();
     let sr = if c.engine_rpm > 1.0 {
@@ -331,16 +339,20 @@ fn turbine_torque(cal: &Calibration, c: &Clean) -> f32 {
     } else {
         0.0
     };
-    let tr = if c.engine_torque_nm > 0.0 {
-        interp(&conv.sr_axis, &conv.torque_ratio, sr)
-    } else {
-        1.0
-    };
-    clamp(
-        c.engine_torque_nm * tr,
-        -TURBINE_TORQUE_LIMIT_NM,
-        TURBINE_TORQUE_LIMIT_NM,
-    )
+    if c.engine_torque_nm <= 0.0 || sr >= 1.0 {
+        return clamp(
+            c.engine_torque_nm,
+            -TURBINE_TORQUE_LIMIT_NM,
+            TURBINE_TORQUE_LIMIT_NM,
+        );
+    }
+    let k = interp(&conv.sr_axis, &conv.k_factor, sr);
+    let ratio = c.engine_rpm / k;
+    let pump_from_speeds = ratio * ratio;
+    let w = clamp((sr - SR_BLEND_START) / SR_BLEND_WIDTH, 0.0, 1.0);
+    let pump = pump_from_speeds * (1.0 - w) + c.engine_torque_nm * w;
+    let tr = interp(&conv.sr_axis, &conv.torque_ratio, sr);
+    clamp(pump * tr, -TURBINE_TORQUE_LIMIT_NM, TURBINE_TORQUE_LIMIT_NM)
 }
 
 /// Full pressure on a gear's elements, none elsewhere.

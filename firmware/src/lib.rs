@@ -30,6 +30,7 @@ pub mod controller;
 pub mod io;
 mod log;
 pub mod math;
+pub mod replay;
 pub mod schedule;
 pub mod shift;
 

@@ -27,6 +27,9 @@ const RPM_PER_MS_TO_RAD_PER_S2: f32 = 2.0 * core::f32::consts::PI / 60.0 * 1000.
 /// and its duration (ms).
 const GENERIC_KISS_OFFSET_BAR: f32 = 0.1;
 const GENERIC_KISS_MS: u32 = 100;
+/// Time over which an engine torque reduction is withdrawn after synchronism (ms): a step back
+/// to full torque would jolt the driveline.
+const TORQUE_REDUCTION_RAMP_OUT_MS: f32 = 100.0;
 
 /// What the shift logic needs from the present tick.
 #[derive(Clone, Copy, Debug)]
@@ -37,6 +40,8 @@ pub struct Tick<'a> {
     pub output_rpm: f32,
     /// Estimated turbine torque (N·m, signed: negative in coast).
     pub turbine_torque_nm: f32,
+    /// Engine torque estimate (N·m), as the engine controller reports it.
+    pub engine_torque_nm: f32,
 }
 
 impl Tick<'_> {
@@ -46,8 +51,10 @@ impl Tick<'_> {
     fn factor(&self, g: Gear, e: Element) -> f32 {
         self.cal.gear(g).map_or(0.0, |c| c.torque_factor(e))
     }
+    /// Turbine speed the gear would give at the present output speed. Speeds are magnitudes
+    /// (the sensors do not see direction), so reverse uses the ratio's magnitude.
     fn speed_in(&self, g: Gear) -> f32 {
-        self.output_rpm * self.ratio(g)
+        self.output_rpm * abs(self.ratio(g))
     }
     fn kiss(&self, e: Element) -> f32 {
         self.cal.element(e).kiss_pressure_bar
@@ -97,6 +104,10 @@ pub struct Shift {
     sync_ms: u32,
     /// Pressures of a garage shift, per element.
     garage_bar: [f32; 5],
+    /// Engine torque reduction requested (N·m) and the torque it is a share of, latched at
+    /// the speed-phase start (the engine's estimate falls once the reduction acts).
+    reduction_nm: f32,
+    reduction_base_nm: f32,
     /// A limit that fired on this tick.
     pub timeout: Option<Timeout>,
     /// Set when the shift has finished: the target gear is engaged.
@@ -182,6 +193,8 @@ impl Shift {
             pi_bar: 0.0,
             sync_ms: 0,
             garage_bar: [0.0; 5],
+            reduction_nm: 0.0,
+            reduction_base_nm: 0.0,
             timeout: None,
             done: false,
         }
@@ -272,6 +285,7 @@ impl Shift {
             ShiftKind::PowerOnDownshift => self.step_slip_first(t),
             _ => self.step_handover_first(t),
         }
+        self.update_reduction(t);
     }
 
     fn step_fill(&mut self) -> bool {
@@ -346,10 +360,10 @@ impl Shift {
                 let started = (n_old - t.turbine_rpm) * dir > c.sp_detect_rpm;
                 let released = progress >= 1.0;
                 if released || started {
-                    self.start_speed_phase();
+                    self.start_speed_phase(t);
                 } else if self.t_phase_ms > ms(c.tp_max_ms) {
                     self.timeout = Some(Timeout::TorquePhase);
-                    self.start_speed_phase();
+                    self.start_speed_phase(t);
                 }
             }
             Phase::Speed | Phase::ShiftEnd => {
@@ -412,10 +426,30 @@ impl Shift {
         }
     }
 
-    fn start_speed_phase(&mut self) {
+    fn start_speed_phase(&mut self, t: &Tick<'_>) {
         self.enter(Phase::Speed);
         self.pi_bar = 0.0;
         self.sync_ms = 0;
+        self.reduction_base_nm = t.engine_torque_nm.max(0.0);
+    }
+
+    /// The engine torque reduction this tick (N·m): a share of the torque at the speed-phase
+    /// start during the speed phase of power-on upshifts, withdrawn in a ramp after it.
+    pub fn torque_reduction_nm(&self) -> f32 {
+        self.reduction_nm
+    }
+
+    fn update_reduction(&mut self, t: &Tick<'_>) {
+        let full = self.reduction_base_nm * t.cal.shift_ctl().sp_torque_reduction_pct / 100.0;
+        self.reduction_nm = match (self.info.kind, self.phase) {
+            (ShiftKind::PowerOnUpshift, Phase::Speed) => full,
+            (ShiftKind::PowerOnUpshift, Phase::ShiftEnd | Phase::RapidRamp) => approach(
+                self.reduction_nm,
+                0.0,
+                full * t.dt() / TORQUE_REDUCTION_RAMP_OUT_MS,
+            ),
+            _ => 0.0,
+        };
     }
 
     fn step_rapid_ramp(&mut self, t: &Tick<'_>) {
@@ -444,7 +478,7 @@ impl Shift {
                 }
                 let f = self.fill;
                 if self.t_phase_ms > f.fast_ms.saturating_add(f.kiss_ms) {
-                    self.start_speed_phase();
+                    self.start_speed_phase(t);
                 }
             }
             Phase::Speed | Phase::ShiftEnd => {
@@ -512,8 +546,25 @@ impl Shift {
                     self.enter(Phase::Torque);
                 }
             }
-            _ => {
+            Phase::Torque => {
+                // Controlled apply until the turbine runs with the gear (stalled at standstill),
+                // confirmed for SyncTm; then the rapid ramp.
                 let rate = t.cal.other().garage_ramp_bar_per_ms * t.dt();
+                for e in to.elements() {
+                    let p = e.pick_mut(&mut self.garage_bar);
+                    *p = approach(*p, t.max(*e), rate);
+                }
+                if self.synchronised(t) {
+                    self.sync_ms = self.sync_ms.saturating_add(t.dt_ms);
+                    if self.sync_ms > ms(t.cal.shift_ctl().sync_ms) {
+                        self.enter(Phase::RapidRamp);
+                    }
+                } else {
+                    self.sync_ms = 0;
+                }
+            }
+            _ => {
+                let rate = t.cal.shift_ctl().end_ramp_bar_per_ms * t.dt();
                 let mut all_full = true;
                 for e in to.elements() {
                     let p = e.pick_mut(&mut self.garage_bar);

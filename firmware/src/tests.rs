@@ -339,7 +339,7 @@ proptest! {
                 shift_ms = if o.shift.is_some() { shift_ms + period } else { 0 };
                 prop_assert!(shift_ms <= shift_max + period, "shift running {shift_ms} ms");
                 // A fault shows in the outputs.
-                let bad = |x: f32| !x.is_finite() || !(-50.0..=8000.0).contains(&x);
+                let bad = |x: f32| !x.is_finite() || x.abs() > 8000.0;
                 if bad(inputs.turbine_speed_rpm) || bad(inputs.output_speed_rpm) || bad(inputs.engine_speed_rpm) {
                     prop_assert!(o.fallback != Fallback::None, "implausible speed without fallback");
                 }

@@ -1,4 +1,19 @@
-//! Host side of the shift-calibration toolchain: the physical plant, the sensor layer, and (in
-//! later modules) the model-in-the-loop harness, evaluation and search.
+//! Host side of the shift-calibration toolchain.
+//!
+//! - [`plant`]: the physical six-speed automatic powertrain.
+//! - [`sensors`]: the TCU's view of the plant.
+//! - [`scenario`]: runs as data (TOML or built in).
+//! - [`mil`]: the firmware controller and the plant in one loop.
+//! - [`evaluate`]: objective shift-quality indicators (paper Table 5) and batch scores.
+//! - [`ahp`]: analytic hierarchy process weights and consistency.
+//! - [`report`], [`outfile`]: tables, JSON, CSV; atomic output files.
+pub mod ahp;
+pub mod cli;
+pub mod evaluate;
+pub mod mil;
+pub mod outfile;
 pub mod plant;
+pub mod plot;
+pub mod report;
+pub mod scenario;
 pub mod sensors;

@@ -7,7 +7,9 @@ use calibration_map::image::Region;
 use calibration_map::values::{self, Render};
 use calibration_map::{encode_region, validate_region, Calibration, LAYOUT_ID};
 
-use crate::{a2l, hexfile, outfile};
+use host_sim::outfile;
+
+use crate::{a2l, hexfile};
 
 /// A command failure: the message is printed, the exit status is 1.
 pub type Result<T> = std::result::Result<T, String>;

@@ -7,5 +7,5 @@
 pub mod a2l;
 pub mod calib;
 pub mod docs;
+pub mod firmware;
 pub mod hexfile;
-pub mod outfile;

@@ -21,6 +21,17 @@ enum Command {
     /// Calibration images, A2L and checks.
     #[command(subcommand)]
     Calib(Calib),
+    /// The controller as a Cortex-M4F program.
+    #[command(subcommand)]
+    Firmware(Firmware),
+}
+
+#[derive(Subcommand)]
+enum Firmware {
+    /// Record a drive on the host and build the thumbv7em-none-eabihf program (plain and defmt).
+    Build,
+    /// Build, replay the drive under QEMU mps2-an386, and compare checksums with the host.
+    Qemu,
 }
 
 #[derive(Subcommand)]
@@ -74,6 +85,10 @@ fn main() -> ExitCode {
             Calib::Verify { hex } => calib::verify(&hex),
             Calib::Diff { a, b } => calib::diff(&a, &b),
             Calib::Docs { check } => calib::docs(&workspace_root(), check),
+        },
+        Command::Firmware(f) => match f {
+            Firmware::Build => xtask::firmware::build().map(|(_, _, msg)| msg),
+            Firmware::Qemu => xtask::firmware::qemu_run(),
         },
     };
     match result {

@@ -504,7 +504,8 @@ impl Plant {
                                 self.energy.owc_j += loss / n;
                             } else {
                                 self.mode[k] = Mode::Locked;
-                                kinetic[k] = 0.0;
+                                // It carried its sliding torque during this step.
+                                lam[k] = kinetic[k];
                                 self.energy.friction_j[k] += loss / n;
                             }
                         }

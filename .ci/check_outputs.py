@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""Independent checks of the calibration pipeline's outputs (run by .ci/run).
+
+Reads the images with two Intel HEX readers (intelhex, bincopy), checks the header with zlib's
+CRC-32, decodes every parameter at the address the A2L gives (read by pya2ldb) and compares it
+with `cargo xtask calib read`, and runs `a2ltool --check --strict` on the A2L.
+"""
+import struct
+import subprocess
+import sys
+import tempfile
+import tomllib
+import zlib
+from pathlib import Path
+
+import bincopy
+from intelhex import IntelHex
+import pya2l
+import pya2l.model as model
+
+BASE, SIZE, HEADER = 0x3F000, 0x1000, 16
+ROOT = Path(__file__).resolve().parent.parent
+failures = []
+
+
+def check(ok, what):
+    print(("ok   " if ok else "FAIL ") + what)
+    if not ok:
+        failures.append(what)
+
+
+def xtask(*args, cwd):
+    return subprocess.run(["cargo", "xtask", *args], cwd=cwd, check=True, capture_output=True, text=True).stdout
+
+
+def read_region(path):
+    ih = IntelHex(str(path))
+    a = bytes(ih.tobinarray(start=BASE, size=SIZE))
+    check(ih.minaddr() == BASE and ih.maxaddr() == BASE + SIZE - 1, f"{path.name}: intelhex sees 0x{ih.minaddr():X}..0x{ih.maxaddr():X}")
+    bf = bincopy.BinFile(str(path))
+    b = bf.as_binary(minimum_address=BASE, maximum_address=BASE + SIZE)
+    check(a == b, f"{path.name}: intelhex and bincopy read the same {len(a)} bytes")
+    magic, layout, length, crc = struct.unpack_from("<4sIII", a, 0)
+    check(magic == b"SCAL", f"{path.name}: magic {magic!r}")
+    payload = a[HEADER:HEADER + length]
+    check(zlib.crc32(payload) == crc, f"{path.name}: zlib CRC-32 0x{zlib.crc32(payload):08X} = header 0x{crc:08X}")
+    check(all(x == 0xFF for x in a[HEADER + length:]), f"{path.name}: erased after the {HEADER + length}-byte image")
+    return a
+
+
+def f32(region, addr, n):
+    off = addr - BASE
+    return list(struct.unpack_from(f"<{n}f", region, off))
+
+
+def same(a, b):
+    return struct.pack("<f", a) == struct.pack("<f", b)
+
+
+def main():
+    with tempfile.TemporaryDirectory() as t:
+        t = Path(t)
+        (t / "empty.toml").write_text("")
+        (t / "tuned.toml").write_text(
+            "scmwf_bar_D2D3FillOC1FP = 2.3\nscmwf_ms_D2D3FillOC1FT = 200\nscmwf_bar_D2D3FillOC1KP = 1.3\n"
+            "scmwf_ms_D2D3FillOC1KT = 300\nscmwf_bardt_D2D3TPOG1P1Ramp = 0.0075\n"
+            "scmwf_bardt_D2D3SPOC1Ramp = -0.00125\nscmwf_ms_D2D3SPOC1HoldTm = 250\n")
+        xtask("calib", "a2l", "--out", str(t / "cal.a2l"), cwd=ROOT)
+        a2ltool = Path(sys.executable).parent / "a2ltool"
+        r = subprocess.run([str(a2ltool), str(t / "cal.a2l"), "--check", "--strict"], capture_output=True, text=True)
+        check(r.returncode == 0, f"a2ltool --check --strict: {(r.stdout + r.stderr).strip().splitlines()[-1:]}")
+        db = pya2l.import_a2l(str(t / "cal.a2l"), in_memory=True, progress_bar=False, loglevel="ERROR")
+        chars = db.query(model.Characteristic).all()
+        axes = db.query(model.AxisPts).all()
+        check(len(chars) + len(axes) > 100, f"pya2ldb reads {len(chars)} characteristics and {len(axes)} axes")
+        for name in ["empty", "tuned"]:
+            xtask("calib", "hex", "--values", str(t / f"{name}.toml"), "--out", str(t / f"{name}.hex"), cwd=ROOT)
+            region = read_region(t / f"{name}.hex")
+            values = tomllib.loads(xtask("calib", "read", str(t / f"{name}.hex"), cwd=ROOT))
+            mismatches = []
+            for c in chars:
+                n = 1 if c.type == "VALUE" else c.axis_descr[0].maxAxisPoints
+                got = f32(region, c.address, n)
+                want = values[c.name] if isinstance(values[c.name], list) else [values[c.name]]
+                if len(got) != len(want) or not all(same(a, b) for a, b in zip(got, want)):
+                    mismatches.append(c.name)
+            for a in axes:
+                got = f32(region, a.address, a.maxAxisPoints)
+                if not all(same(x, y) for x, y in zip(got, values[a.name])):
+                    mismatches.append(a.name)
+            check(not mismatches, f"{name}.hex: every A2L address holds the value `calib read` prints {mismatches[:3]}")
+            check(len(values) == len(chars) + len(axes), f"{name}.hex: {len(values)} values read back")
+    if failures:
+        print(f"{len(failures)} check(s) failed")
+        sys.exit(1)
+    print("all independent checks passed")
+
+
+if __name__ == "__main__":
+    main()

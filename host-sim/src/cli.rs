@@ -1,0 +1,313 @@
+//! The commands behind the `host-sim` binary, as functions returning their output text (so
+//! they are testable). Every output file is written atomically and only after the run has
+//! succeeded.
+
+use std::path::Path;
+
+use calibration_map::{values, Calibration, Gear, Upshift};
+use firmware::CalSource;
+use serde_json::json;
+
+use crate::ahp::Judgments;
+use crate::evaluate::{evaluate, shifts, Indicators};
+use crate::mil::{self, Run};
+use crate::plant::params::PlantParams;
+use crate::plant::{Plant, PlantInputs};
+use crate::scenario::Scenario;
+use crate::{outfile, plot, report};
+
+pub type Result<T> = std::result::Result<T, String>;
+
+fn read(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+/// A values file on top of the defaults, through the firmware's own validation.
+pub fn load_values(path: Option<&Path>) -> Result<Calibration> {
+    match path {
+        None => Ok(Calibration::DEFAULT),
+        Some(p) => values::parse(&p.display().to_string(), &read(p)?).map_err(|e| e.to_string()),
+    }
+}
+
+/// Checks a throttle argument.
+pub fn check_throttle(t: f64) -> Result<()> {
+    if t.is_finite() && (0.0..=100.0).contains(&t) {
+        Ok(())
+    } else {
+        Err(format!("--throttle {t}: must be a number within 0..=100 %"))
+    }
+}
+
+/// Parses a shift name.
+pub fn parse_upshift(s: &str) -> Result<Upshift> {
+    Upshift::parse(s).ok_or_else(|| {
+        let all: Vec<&str> = Upshift::ALL.iter().map(|u| u.name()).collect();
+        format!("unknown shift \"{s}\": expected one of {}", all.join(", "))
+    })
+}
+
+fn write_outputs(
+    run: &Run,
+    cal: &Calibration,
+    title: &str,
+    plot: Option<&Path>,
+    csv: Option<&Path>,
+) -> Result<()> {
+    // Render everything first, then write: nothing is written if anything fails.
+    let svg = plot
+        .map(|_| plot::fig15(&run.samples, cal, title))
+        .transpose()?;
+    let table = csv.map(|_| report::csv(&run.samples));
+    if let (Some(path), Some(svg)) = (plot, svg) {
+        outfile::write_atomic(path, svg.as_bytes())
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    if let (Some(path), Some(table)) = (csv, table) {
+        outfile::write_atomic(path, table.as_bytes())
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// Runs one forced upshift and evaluates it.
+pub fn run_shift(
+    u: Upshift,
+    throttle: f64,
+    cal: Calibration,
+    period_ms: u32,
+) -> Result<(Run, Indicators)> {
+    let mut scenario = Scenario::forced_upshift(u, throttle, &cal);
+    scenario.period_ms = period_ms;
+    scenario.check()?;
+    let run = mil::run(&scenario, cal, CalSource::Flash, &PlantParams::default());
+    let spans = shifts(&run.samples);
+    let span = spans
+        .iter()
+        .find(|s| s.info.from == u.from_gear() && s.info.to == u.to_gear())
+        .ok_or_else(|| format!("{}: the controller did not shift", u.name()))?;
+    let ind = evaluate(&run.samples, span, &cal).ok_or("the shift has no speed phase")?;
+    Ok((run, ind))
+}
+
+/// `host-sim shift`.
+pub fn shift(
+    name: &str,
+    throttle: f64,
+    values_file: Option<&Path>,
+    period_ms: u32,
+    as_json: bool,
+    plot: Option<&Path>,
+    csv: Option<&Path>,
+) -> Result<String> {
+    let u = parse_upshift(name)?;
+    check_throttle(throttle)?;
+    if !(1..=50).contains(&period_ms) {
+        return Err(format!("--period-ms {period_ms}: must be within 1..=50"));
+    }
+    let cal = load_values(values_file)?;
+    let (run, ind) = run_shift(u, throttle, cal, period_ms)?;
+    let title = format!("{} power-on upshift at {throttle} % throttle", u.name());
+    write_outputs(&run, &cal, &title, plot, csv)?;
+    if as_json {
+        let mut v = report::json(&ind);
+        v["shift"] = json!(u.name());
+        v["throttle_pct"] = json!(throttle);
+        v["period_ms"] = json!(period_ms);
+        Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n")
+    } else {
+        let src = values_file.map_or("built-in defaults".to_string(), |p| p.display().to_string());
+        let mut out = report::table(
+            &format!("{title} (calibration: {src}, task {period_ms} ms)"),
+            &ind,
+        );
+        for p in [plot, csv].into_iter().flatten() {
+            out.push_str(&format!("  wrote {}\n", p.display()));
+        }
+        Ok(out)
+    }
+}
+
+/// `host-sim run`.
+pub fn run(
+    path: &Path,
+    values_file: Option<&Path>,
+    as_json: bool,
+    plot: Option<&Path>,
+    csv: Option<&Path>,
+) -> Result<String> {
+    let scenario = Scenario::from_toml(&path.display().to_string(), &read(path)?)?;
+    let cal = load_values(values_file)?;
+    let run = mil::run(&scenario, cal, CalSource::Flash, &PlantParams::default());
+    write_outputs(&run, &cal, &scenario.name, plot, csv)?;
+    let spans = shifts(&run.samples);
+    let mut items = Vec::new();
+    let mut text = format!(
+        "{} ({} s, task {} ms): {} shift(s)\n",
+        scenario.name,
+        scenario.duration_s,
+        scenario.period_ms,
+        spans.len()
+    );
+    for s in &spans {
+        let t0 = run.samples[s.start].t_s;
+        let label = format!(
+            "{:?} {}→{} at {t0:.3} s",
+            s.info.kind,
+            s.info.from.name(),
+            s.info.to.name()
+        );
+        match evaluate(&run.samples, s, &cal) {
+            Some(ind) => {
+                text.push_str(&report::table(&label, &ind));
+                let mut v = report::json(&ind);
+                v["kind"] = json!(format!("{:?}", s.info.kind));
+                v["from"] = json!(s.info.from.name());
+                v["to"] = json!(s.info.to.name());
+                v["t_start_s"] = json!(t0);
+                items.push(v);
+            }
+            None => {
+                let dur = (run.samples[s.end].t_s - t0) * 1e3;
+                text.push_str(&format!("{label}: engagement, {dur:.0} ms\n"));
+                items.push(json!({"kind": "Garage", "from": s.info.from.name(), "to": s.info.to.name(), "t_start_s": t0, "duration_ms": dur}));
+            }
+        }
+    }
+    let last = run.samples.last().ok_or("empty run")?;
+    text.push_str(&format!(
+        "end: {} at {:.1} km/h, engine {:.0} rpm\n",
+        last.gear.name(),
+        last.vehicle_speed_m_s * 3.6,
+        last.engine_rpm
+    ));
+    if as_json {
+        let v = json!({"scenario": scenario.name, "shifts": items, "end_gear": last.gear.name(), "end_speed_kph": last.vehicle_speed_m_s * 3.6});
+        Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n")
+    } else {
+        Ok(text)
+    }
+}
+
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct MatrixFile {
+    matrix: Vec<Vec<f64>>,
+    labels: Option<Vec<String>>,
+}
+
+/// `host-sim ahp`.
+pub fn ahp(path: &Path, as_json: bool) -> Result<String> {
+    let file = path.display().to_string();
+    let m: MatrixFile = toml::from_str(&read(path)?).map_err(|e| format!("{file}: {e}"))?;
+    let n = m.matrix.len();
+    let labels = m
+        .labels
+        .unwrap_or_else(|| (1..=n).map(|i| format!("C{i}")).collect());
+    if labels.len() != n {
+        return Err(format!(
+            "{file}: {} labels for a {n}×{n} matrix",
+            labels.len()
+        ));
+    }
+    let j = Judgments::new(m.matrix).map_err(|e| format!("{file}: {e}"))?;
+    let all = j.all();
+    if as_json {
+        return Ok(serde_json::to_string_pretty(&all).map_err(|e| e.to_string())? + "\n");
+    }
+    let mut s = format!("{:<12}", "method");
+    for l in &labels {
+        s.push_str(&format!(" {l:>8}"));
+    }
+    s.push_str("   lambda_max       CI       CR\n");
+    for w in &all {
+        s.push_str(&format!("{:<12}", w.method));
+        for x in &w.weights {
+            s.push_str(&format!(" {x:>8.4}"));
+        }
+        let ok = if w.cr < 0.1 {
+            "consistent"
+        } else {
+            "INCONSISTENT (CR >= 0.1)"
+        };
+        s.push_str(&format!(
+            "   {:>10.4} {:>8.4} {:>8.4}  {ok}\n",
+            w.lambda_max, w.ci, w.cr
+        ));
+    }
+    Ok(s)
+}
+
+/// Steady-state ratio of a gear held at full pressure with the car rolling.
+pub fn simulated_ratio(g: Gear) -> Option<f64> {
+    if g == Gear::N {
+        return None;
+    }
+    let line = 16.0;
+    let speed = if g == Gear::R { -3.0 } else { 12.0 };
+    let mut plant = Plant::rolling(PlantParams::default(), g, speed, 20.0, line);
+    let mut pressure = [0.0; 5];
+    for e in g.elements() {
+        pressure[e.index()] = line;
+    }
+    let inp = PlantInputs {
+        throttle_pct: 20.0,
+        pressure_bar: pressure,
+        ..PlantInputs::default()
+    };
+    let (mut t, mut o) = (0.0, 0.0);
+    for k in 0..2000 {
+        plant.step(&inp);
+        if k >= 1500 {
+            t += plant.turbine_rpm();
+            o += plant.output_rpm();
+        }
+    }
+    Some(t / o)
+}
+
+/// `host-sim gears`.
+pub fn gears(as_json: bool) -> Result<String> {
+    let plant = Plant::new(PlantParams::default());
+    let gs = plant.gear_set();
+    let rows: Vec<serde_json::Value> = Gear::ALL
+        .iter()
+        .map(|&g| {
+            let elements: Vec<&str> = g.elements().iter().map(|e| e.name()).collect();
+            json!({
+                "gear": if g == Gear::N { "N" } else { g.name() },
+                "elements": elements,
+                "ratio_kinematic": gs.ratio(g),
+                "ratio_simulated": simulated_ratio(g),
+            })
+        })
+        .collect();
+    if as_json {
+        return Ok(serde_json::to_string_pretty(&rows).map_err(|e| e.to_string())? + "\n");
+    }
+    let t = gs.teeth;
+    let mut s = format!(
+        "Lepelletier 6AT: front ring {} / sun {} ({} planets); Ravigneaux ring {}, small sun {}, large sun {} ({} planet sets)\n",
+        t.front_ring, t.front_sun, t.front_planets, t.rav_ring, t.small_sun, t.large_sun, t.rav_planets
+    );
+    s.push_str("gear  elements   kinematic  simulated\n");
+    for r in rows {
+        let els: Vec<String> = r["elements"]
+            .as_array()
+            .map(|a| {
+                a.iter()
+                    .filter_map(|x| x.as_str().map(String::from))
+                    .collect()
+            })
+            .unwrap_or_default();
+        let f = |v: &serde_json::Value| v.as_f64().map_or("-".to_string(), |x| format!("{x:.4}"));
+        s.push_str(&format!(
+            "{:<5} {:<10} {:>9} {:>10}\n",
+            r["gear"].as_str().unwrap_or(""),
+            els.join("+"),
+            f(&r["ratio_kinematic"]),
+            f(&r["ratio_simulated"])
+        ));
+    }
+    Ok(s)
+}

@@ -1,0 +1,209 @@
+//! Model-in-the-loop: the firmware's controller (compiled for the host) closes the loop with
+//! the plant through the sensor layer.
+//!
+//! The plant steps at its fixed step (1 ms); the controller runs every `period_ms` and its
+//! outputs are held between ticks (sample-and-hold), as on the TCU. Every plant step is logged.
+
+use calibration_map::{Calibration, Element, Gear};
+use firmware::{CalSource, Controller, Fallback, Phase, ShiftInfo, Timeout};
+
+use crate::plant::friction::Mode;
+use crate::plant::params::PlantParams;
+use crate::plant::{Plant, PlantInputs};
+use crate::scenario::Scenario;
+use crate::sensors::{Driver, SensorModel};
+
+/// One logged plant step: what the paper's Fig. 15 shows and what evaluation needs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    pub t_s: f64,
+    pub throttle_pct: f64,
+    pub engine_rpm: f64,
+    pub turbine_rpm: f64,
+    pub output_rpm: f64,
+    pub vehicle_speed_m_s: f64,
+    pub accel_m_s2: f64,
+    pub engine_torque_nm: f64,
+    pub output_torque_nm: f64,
+    /// Commanded pressure per element (bar).
+    pub cmd_bar: [f64; 5],
+    /// Chamber pressure per element (bar).
+    pub chamber_bar: [f64; 5],
+    /// Transmitted torque per element (N·m).
+    pub torque_nm: [f64; 5],
+    pub slip_rpm: [f64; 5],
+    pub mode: [Mode; 5],
+    /// Sliding work of all elements so far (J).
+    pub friction_j: f64,
+    pub gear: Gear,
+    pub target_gear: Gear,
+    pub phase: Phase,
+    pub shift: Option<ShiftInfo>,
+    pub timeout: Option<Timeout>,
+    pub fallback: Fallback,
+    pub torque_reduction_nm: f64,
+}
+
+/// A whole run.
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub samples: Vec<Sample>,
+    pub cal_source: CalSource,
+    pub period_ms: u32,
+}
+
+/// The closed loop at one instant: plant, controller, sensors. Cloneable, so that a settled
+/// state can be reused by many runs.
+#[derive(Clone, Debug)]
+pub struct Loop {
+    pub plant: Plant,
+    pub controller: Controller,
+    pub sensors: SensorModel,
+    outputs: Option<firmware::Outputs>,
+    step: u64,
+    /// The controller's inputs, on the plant steps where the controller ticked.
+    pub tick_inputs: Option<firmware::Inputs>,
+}
+
+impl Loop {
+    /// The loop at the start of a scenario.
+    pub fn new(
+        scenario: &Scenario,
+        cal: Calibration,
+        source: CalSource,
+        base: &PlantParams,
+    ) -> Loop {
+        let params = scenario.plant_params(base);
+        let start = scenario.start_gear();
+        let plant = if start == Gear::N {
+            Plant::new(params)
+        } else {
+            let line = f64::from(cal.element(Element::C1).max_pressure_bar);
+            Plant::rolling(
+                params,
+                start,
+                scenario.start.speed_kph / 3.6,
+                scenario.start.throttle_pct,
+                line,
+            )
+        };
+        let mut controller = Controller::new(cal, source, scenario.period_ms);
+        if start != Gear::N {
+            controller.assume_engaged(start);
+        }
+        let sensors = SensorModel {
+            torque_estimate_error: scenario.plant.torque_estimate_error.unwrap_or(0.0),
+        };
+        Loop {
+            plant,
+            controller,
+            sensors,
+            outputs: None,
+            step: 0,
+            tick_inputs: None,
+        }
+    }
+
+    /// Replaces the controller's calibration, keeping the engaged gear (for batch runs from a
+    /// settled state). Only valid while no shift is under way.
+    pub fn with_calibration(&self, cal: Calibration, scenario: &Scenario) -> Loop {
+        let mut l = self.clone();
+        let gear = self.outputs.map_or(scenario.start_gear(), |o| o.gear);
+        l.controller = Controller::new(cal, CalSource::Flash, scenario.period_ms);
+        l.controller.assume_engaged(gear);
+        l.outputs = None;
+        l
+    }
+
+    /// Time of the plant (s).
+    pub fn time_s(&self) -> f64 {
+        self.plant.time_s()
+    }
+
+    /// One plant step (and a controller tick when one is due); returns the sample.
+    pub fn step(&mut self, scenario: &Scenario) -> Sample {
+        let t = self.plant.time_s();
+        let d = scenario.driver_at(t);
+        let period = u64::from(self.controller.period_ms());
+        if self.step.is_multiple_of(period) || self.outputs.is_none() {
+            let driver = Driver {
+                throttle_pct: d.throttle_pct,
+                brake: d.brake,
+                selector: d.selector,
+                gear_request: d.gear_request,
+            };
+            let inputs = self.sensors.read(&self.plant, &driver);
+            self.outputs = Some(self.controller.step(&inputs));
+            self.tick_inputs = Some(inputs);
+        } else {
+            self.tick_inputs = None;
+        }
+        self.step += 1;
+        let o = match self.outputs {
+            Some(o) => o,
+            None => unreachable!("set above"),
+        };
+        let cmd = o.pressure_bar.map(f64::from);
+        self.plant.step(&PlantInputs {
+            throttle_pct: d.throttle_pct,
+            brake: d.brake,
+            pressure_bar: cmd,
+            torque_reduction_nm: f64::from(o.torque_reduction_nm),
+        });
+        let p = &self.plant;
+        let el = Element::ALL.map(|e| p.element(e));
+        Sample {
+            t_s: p.time_s(),
+            throttle_pct: d.throttle_pct,
+            engine_rpm: p.engine_rpm(),
+            turbine_rpm: p.turbine_rpm(),
+            output_rpm: p.output_rpm(),
+            vehicle_speed_m_s: p.vehicle_speed_m_s(),
+            accel_m_s2: p.vehicle_accel_m_s2(),
+            engine_torque_nm: p.engine_torque_nm(),
+            output_torque_nm: p.output_torque_nm(),
+            cmd_bar: cmd,
+            chamber_bar: el.map(|s| s.chamber_bar),
+            torque_nm: el.map(|s| s.torque_nm),
+            slip_rpm: el.map(|s| s.slip_rpm),
+            mode: el.map(|s| s.mode),
+            friction_j: p.energy().friction_j.iter().sum::<f64>() + p.energy().owc_j,
+            gear: o.gear,
+            target_gear: o.target_gear,
+            phase: o.phase,
+            shift: o.shift,
+            timeout: o.timeout,
+            fallback: o.fallback,
+            torque_reduction_nm: f64::from(o.torque_reduction_nm),
+        }
+    }
+
+    /// Runs until `until_s`, appending samples.
+    pub fn run_until(&mut self, scenario: &Scenario, until_s: f64, out: &mut Vec<Sample>) {
+        let h = self.plant.params().step_s;
+        while self.plant.time_s() + 0.5 * h < until_s {
+            out.push(self.step(scenario));
+        }
+    }
+
+    /// Runs without logging until `until_s`.
+    pub fn advance(&mut self, scenario: &Scenario, until_s: f64) {
+        let h = self.plant.params().step_s;
+        while self.plant.time_s() + 0.5 * h < until_s {
+            self.step(scenario);
+        }
+    }
+}
+
+/// Runs a whole scenario from its start.
+pub fn run(scenario: &Scenario, cal: Calibration, source: CalSource, base: &PlantParams) -> Run {
+    let mut l = Loop::new(scenario, cal, source, base);
+    let steps = (scenario.duration_s / base.step_s).ceil() as usize;
+    let mut samples = Vec::with_capacity(steps);
+    l.run_until(scenario, scenario.duration_s, &mut samples);
+    Run {
+        samples,
+        cal_source: source,
+        period_ms: scenario.period_ms,
+    }
+}

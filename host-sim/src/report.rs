@@ -1,0 +1,168 @@
+//! Human and machine output of evaluated shifts: the indicator table, JSON, CSV of the trace.
+
+use std::fmt::Write as _;
+
+use calibration_map::Element;
+use serde_json::{json, Value};
+
+use crate::evaluate::{
+    Indicators, GOAL_OUTPUT_PP_RPM, GOAL_TURBINE_OG_RPM, GOAL_TURBINE_SP_RPM, GOAL_T_SP_MS,
+};
+use crate::mil::Sample;
+
+fn mark(ok: bool) -> &'static str {
+    if ok {
+        "pass"
+    } else {
+        "FAIL"
+    }
+}
+
+/// The evaluation table of one shift.
+pub fn table(title: &str, i: &Indicators) -> String {
+    let g = i.goals();
+    let mut s = String::new();
+    let _ = writeln!(s, "{title}");
+    let _ = writeln!(
+        s,
+        "  {:<34} {:>10}  {:<14}",
+        "indicator", "value", "goal (Table 5)"
+    );
+    let rows: [(&str, f64, &str, String, Option<bool>); 7] = [
+        (
+            "t_delay    shift delay",
+            i.t_delay_ms,
+            "ms",
+            "minimum".into(),
+            None,
+        ),
+        (
+            "t_sp       speed-phase time",
+            i.t_sp_ms,
+            "ms",
+            format!("<= {GOAL_T_SP_MS}"),
+            Some(g.t_sp_ms),
+        ),
+        (
+            "dw_Turb-OG turbine vs old gear",
+            i.turbine_og_rpm,
+            "rpm",
+            format!("|x| < {GOAL_TURBINE_OG_RPM}"),
+            Some(g.turbine_og_rpm),
+        ),
+        (
+            "dw_out     output speed p-p",
+            i.output_pp_rpm,
+            "rpm",
+            format!("|x| < {GOAL_OUTPUT_PP_RPM}"),
+            Some(g.output_pp_rpm),
+        ),
+        (
+            "dw_Turb-SP turbine at sync",
+            i.turbine_sp_rpm,
+            "rpm",
+            format!("|x| < {GOAL_TURBINE_SP_RPM}"),
+            Some(g.turbine_sp_rpm),
+        ),
+        (
+            "j          jerk (10 Hz)",
+            i.jerk_m_s3,
+            "m/s^3",
+            "minimum".into(),
+            None,
+        ),
+        (
+            "W_f        friction work",
+            i.friction_work_kj,
+            "kJ",
+            "minimum".into(),
+            None,
+        ),
+    ];
+    for (name, v, unit, goal, ok) in rows {
+        let verdict = ok.map_or("", mark);
+        let _ = writeln!(s, "  {name:<34} {v:>10.3} {unit:<6} {goal:<14} {verdict}");
+    }
+    let _ = writeln!(
+        s,
+        "  shift time {:.0} ms{}; all Table 5 limits: {}",
+        i.shift_time_ms,
+        if i.timed_out {
+            ", a phase limit fired"
+        } else {
+            ""
+        },
+        mark(g.all())
+    );
+    s
+}
+
+/// The JSON object of one shift (keys as the issue names them).
+pub fn json(i: &Indicators) -> Value {
+    let g = i.goals();
+    json!({
+        "t_delay_ms": i.t_delay_ms,
+        "t_sp_ms": i.t_sp_ms,
+        "turbine_og_rpm": i.turbine_og_rpm,
+        "output_pp_rpm": i.output_pp_rpm,
+        "turbine_sp_rpm": i.turbine_sp_rpm,
+        "jerk_m_s3": i.jerk_m_s3,
+        "friction_work_kj": i.friction_work_kj,
+        "shift_time_ms": i.shift_time_ms,
+        "timed_out": i.timed_out,
+        "goals": {
+            "t_sp_ms": g.t_sp_ms,
+            "turbine_og_rpm": g.turbine_og_rpm,
+            "output_pp_rpm": g.output_pp_rpm,
+            "turbine_sp_rpm": g.turbine_sp_rpm,
+        },
+        "all_goals": g.all(),
+    })
+}
+
+/// The trace as CSV: one row per plant step, Fig. 15's signals and more.
+pub fn csv(samples: &[Sample]) -> String {
+    let mut s = String::with_capacity(samples.len() * 256);
+    s.push_str("t_s,throttle_pct,engine_rpm,turbine_rpm,output_rpm,vehicle_speed_m_s,accel_m_s2,engine_torque_nm,output_torque_nm");
+    for e in Element::ALL {
+        let n = e.name();
+        let _ = write!(s, ",{n}_cmd_bar,{n}_chamber_bar,{n}_torque_nm,{n}_slip_rpm");
+    }
+    s.push_str(",friction_j,gear,target_gear,phase,shift,fallback\n");
+    for x in samples {
+        let _ = write!(
+            s,
+            "{:.3},{:.2},{:.3},{:.3},{:.3},{:.5},{:.5},{:.3},{:.3}",
+            x.t_s,
+            x.throttle_pct,
+            x.engine_rpm,
+            x.turbine_rpm,
+            x.output_rpm,
+            x.vehicle_speed_m_s,
+            x.accel_m_s2,
+            x.engine_torque_nm,
+            x.output_torque_nm
+        );
+        for k in 0..5 {
+            let _ = write!(
+                s,
+                ",{:.4},{:.4},{:.3},{:.3}",
+                x.cmd_bar[k], x.chamber_bar[k], x.torque_nm[k], x.slip_rpm[k]
+            );
+        }
+        let shift = x.shift.map_or(String::new(), |i| {
+            format!("{}{}", i.from.name(), i.to.name())
+        });
+        let _ = writeln!(
+            s,
+            ",{:.3},{},{},{},{},{:?}",
+            x.friction_j,
+            x.gear.name(),
+            x.target_gear.name(),
+            x.phase.name(),
+            shift,
+            x.fallback
+        );
+    }
+    s
+}

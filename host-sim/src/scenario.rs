@@ -1,0 +1,499 @@
+//! Scenarios as data: where the car starts, what the driver does and when, and any plant
+//! variation. Read from TOML (`host-sim run FILE.toml`) or built in (the forced single shift,
+//! the NP→D launch of the paper's Fig. 4, the D2-D3-D4-D5 sequence of its vehicle test).
+//!
+//! ```toml
+//! name = "D2D3 power-on at 30 % throttle"
+//! duration_s = 3.5
+//! period_ms = 1                 # controller task period (1 or 10 ms, …)
+//! [start]
+//! gear = "D2"                   # "N": standing, engine idling
+//! speed_kph = 21.8
+//! throttle_pct = 30             # balances engine and converter at the start
+//! [[events]]                    # driver commands, each held until the next
+//! t_s = 0.0
+//! throttle_pct = 30
+//! selector = "D"
+//! gear_request = "D2"           # manual/tester request; "auto" follows the schedule
+//! [[events]]
+//! t_s = 1.0
+//! gear_request = "D3"
+//! [plant]                       # optional variation of the nominal plant
+//! mu_scale = 1.0
+//! ```
+
+use calibration_map::{Gear, Upshift};
+use firmware::Selector;
+use serde::{Deserialize, Serialize};
+
+use crate::plant::params::PlantParams;
+
+/// How the run starts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Start {
+    /// "N" (standing still, engine idling) or a gear the car is rolling in.
+    pub gear: String,
+    #[serde(default)]
+    pub speed_kph: f64,
+    #[serde(default)]
+    pub throttle_pct: f64,
+}
+
+/// A driver command from `t_s` on; absent fields keep their previous value.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Event {
+    pub t_s: f64,
+    pub throttle_pct: Option<f64>,
+    pub brake: Option<f64>,
+    /// "P", "R", "N" or "D".
+    pub selector: Option<String>,
+    /// A forward gear ("D3") or "auto".
+    pub gear_request: Option<String>,
+}
+
+/// Variations of the nominal plant (robustness studies, temperature).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantVariation {
+    /// Scale on every friction coefficient.
+    pub mu_scale: Option<f64>,
+    /// Offset on every return-spring pressure (bar).
+    pub spring_offset_bar: Option<f64>,
+    /// Scale on every fill volume.
+    pub fill_volume_scale: Option<f64>,
+    /// Oil temperature (°C).
+    pub oil_temp_degc: Option<f64>,
+    /// Relative error of the engine torque estimate the TCU receives.
+    pub torque_estimate_error: Option<f64>,
+    /// Road grade (rise over run).
+    pub grade: Option<f64>,
+}
+
+/// A whole scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub name: String,
+    pub duration_s: f64,
+    #[serde(default = "default_period")]
+    pub period_ms: u32,
+    pub start: Start,
+    pub events: Vec<Event>,
+    #[serde(default)]
+    pub plant: PlantVariation,
+}
+
+fn default_period() -> u32 {
+    1
+}
+
+/// Driver state resolved at one instant.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriverState {
+    pub throttle_pct: f64,
+    pub brake: f64,
+    pub selector: Selector,
+    pub gear_request: Option<Gear>,
+}
+
+/// Parses a selector name.
+pub fn parse_selector(s: &str) -> Option<Selector> {
+    match s {
+        "P" => Some(Selector::P),
+        "R" => Some(Selector::R),
+        "N" => Some(Selector::N),
+        "D" => Some(Selector::D),
+        _ => None,
+    }
+}
+
+fn parse_request(s: &str) -> Result<Option<Gear>, String> {
+    if s == "auto" {
+        return Ok(None);
+    }
+    match Gear::parse(s) {
+        Some(g) if g.number() >= 1 => Ok(Some(g)),
+        _ => Err(format!("gear_request \"{s}\": expected D1..D6 or \"auto\"")),
+    }
+}
+
+impl Scenario {
+    /// Reads and checks a scenario file's text.
+    pub fn from_toml(file: &str, text: &str) -> Result<Scenario, String> {
+        let s: Scenario = toml::from_str(text).map_err(|e| format!("{file}: {e}"))?;
+        s.check().map_err(|e| format!("{file}: {e}"))?;
+        Ok(s)
+    }
+
+    /// Every field within its meaning; the message names what is wrong.
+    pub fn check(&self) -> Result<(), String> {
+        let finite = |name: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(format!("{name} = {v} is not a finite number"))
+            }
+        };
+        finite("duration_s", self.duration_s)?;
+        if !(0.0..=3600.0).contains(&self.duration_s) || self.duration_s == 0.0 {
+            return Err(format!(
+                "duration_s = {} must be in (0, 3600] s",
+                self.duration_s
+            ));
+        }
+        if !(1..=50).contains(&self.period_ms) {
+            return Err(format!(
+                "period_ms = {} must be within 1..=50",
+                self.period_ms
+            ));
+        }
+        match Gear::parse(&self.start.gear) {
+            Some(g) if g != Gear::R => {}
+            _ => {
+                return Err(format!(
+                    "start.gear \"{}\": expected N or D1..D6",
+                    self.start.gear
+                ))
+            }
+        }
+        finite("start.speed_kph", self.start.speed_kph)?;
+        finite("start.throttle_pct", self.start.throttle_pct)?;
+        if !(0.0..=250.0).contains(&self.start.speed_kph) {
+            return Err(format!(
+                "start.speed_kph = {} must be within 0..=250",
+                self.start.speed_kph
+            ));
+        }
+        if self.start.gear == "N" && self.start.speed_kph != 0.0 {
+            return Err("start.gear = \"N\" starts standing: speed_kph must be 0".into());
+        }
+        if self.events.is_empty() {
+            return Err("events: at least one driver event is needed".into());
+        }
+        let mut last = f64::NEG_INFINITY;
+        for (i, e) in self.events.iter().enumerate() {
+            finite(&format!("events[{i}].t_s"), e.t_s)?;
+            if e.t_s < last {
+                return Err(format!(
+                    "events[{i}].t_s = {} comes before the previous event",
+                    e.t_s
+                ));
+            }
+            last = e.t_s;
+            if let Some(t) = e.throttle_pct {
+                if !t.is_finite() || !(0.0..=100.0).contains(&t) {
+                    return Err(format!(
+                        "events[{i}].throttle_pct = {t} must be within 0..=100 %"
+                    ));
+                }
+            }
+            if let Some(b) = e.brake {
+                if !b.is_finite() || !(0.0..=1.0).contains(&b) {
+                    return Err(format!("events[{i}].brake = {b} must be within 0..=1"));
+                }
+            }
+            if let Some(s) = &e.selector {
+                parse_selector(s).ok_or(format!(
+                    "events[{i}].selector \"{s}\": expected P, R, N or D"
+                ))?;
+            }
+            if let Some(r) = &e.gear_request {
+                parse_request(r).map_err(|m| format!("events[{i}].{m}"))?;
+            }
+        }
+        let v = &self.plant;
+        for (name, x, lo, hi) in [
+            ("plant.mu_scale", v.mu_scale, 0.3, 3.0),
+            ("plant.spring_offset_bar", v.spring_offset_bar, -1.0, 1.0),
+            ("plant.fill_volume_scale", v.fill_volume_scale, 0.3, 3.0),
+            ("plant.oil_temp_degc", v.oil_temp_degc, -40.0, 150.0),
+            (
+                "plant.torque_estimate_error",
+                v.torque_estimate_error,
+                -0.5,
+                0.5,
+            ),
+            ("plant.grade", v.grade, -0.3, 0.3),
+        ] {
+            if let Some(x) = x {
+                if !x.is_finite() || !(lo..=hi).contains(&x) {
+                    return Err(format!("{name} = {x} must be within {lo}..={hi}"));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The start gear (checked).
+    pub fn start_gear(&self) -> Gear {
+        Gear::parse(&self.start.gear).unwrap_or(Gear::N)
+    }
+
+    /// Driver commands in force at `t_s`.
+    pub fn driver_at(&self, t_s: f64) -> DriverState {
+        let mut d = DriverState {
+            throttle_pct: 0.0,
+            brake: 0.0,
+            selector: if self.start_gear() == Gear::N {
+                Selector::N
+            } else {
+                Selector::D
+            },
+            gear_request: None,
+        };
+        for e in self.events.iter().take_while(|e| e.t_s <= t_s) {
+            if let Some(t) = e.throttle_pct {
+                d.throttle_pct = t;
+            }
+            if let Some(b) = e.brake {
+                d.brake = b;
+            }
+            if let Some(s) = e.selector.as_deref().and_then(parse_selector) {
+                d.selector = s;
+            }
+            if let Some(r) = &e.gear_request {
+                d.gear_request = parse_request(r).unwrap_or(None);
+            }
+        }
+        d
+    }
+
+    /// The nominal plant with this scenario's variations applied.
+    pub fn plant_params(&self, base: &PlantParams) -> PlantParams {
+        let mut p = base.clone();
+        let v = &self.plant;
+        if let Some(x) = v.mu_scale {
+            p.friction.mu_scale = x;
+        }
+        if let Some(x) = v.spring_offset_bar {
+            p.hydraulics.spring_offset_bar = x;
+        }
+        if let Some(x) = v.fill_volume_scale {
+            p.hydraulics.fill_volume_scale = x;
+        }
+        if let Some(x) = v.oil_temp_degc {
+            p.hydraulics.oil_temp_degc = x;
+        }
+        if let Some(x) = v.grade {
+            p.vehicle.grade = x;
+        }
+        p
+    }
+
+    /// Time to settle before a forced shift (s).
+    pub const SETTLE_S: f64 = 0.6;
+    /// Time recorded after a forced shift's command (s).
+    pub const SHIFT_WINDOW_S: f64 = 2.4;
+
+    /// A forced single upshift: settled in the old gear at the speed where the schedule would
+    /// shift at this throttle, then the request for the new gear.
+    pub fn forced_upshift(
+        u: Upshift,
+        throttle_pct: f64,
+        cal: &calibration_map::Calibration,
+    ) -> Scenario {
+        let s = cal.schedule();
+        let line = firmware::math::interp(&s.throttle_axis_pct, s.up_line(u), throttle_pct as f32);
+        let p = PlantParams::default();
+        // Output rpm → vehicle speed.
+        let speed_m_s = f64::from(line) / 60.0 * 2.0 * std::f64::consts::PI
+            / p.driveline.final_drive
+            * p.vehicle.wheel_radius_m;
+        let from = u.from_gear().name().to_string();
+        let to = u.to_gear().name().to_string();
+        Scenario {
+            name: format!("{} power-on upshift at {throttle_pct} % throttle", u.name()),
+            duration_s: Self::SETTLE_S + Self::SHIFT_WINDOW_S,
+            period_ms: 1,
+            start: Start {
+                gear: from.clone(),
+                speed_kph: speed_m_s * 3.6,
+                throttle_pct,
+            },
+            events: vec![
+                Event {
+                    t_s: 0.0,
+                    throttle_pct: Some(throttle_pct),
+                    selector: Some("D".into()),
+                    gear_request: Some(from),
+                    ..Event::default()
+                },
+                Event {
+                    t_s: Self::SETTLE_S,
+                    gear_request: Some(to),
+                    ..Event::default()
+                },
+            ],
+            plant: PlantVariation::default(),
+        }
+    }
+
+    /// NP→D at constant throttle, upshifting on the schedule through D6 (paper Fig. 4).
+    pub fn launch(throttle_pct: f64, duration_s: f64) -> Scenario {
+        Scenario {
+            name: format!("NP->D launch at {throttle_pct} % throttle"),
+            duration_s,
+            period_ms: 1,
+            start: Start {
+                gear: "N".into(),
+                speed_kph: 0.0,
+                throttle_pct: 0.0,
+            },
+            events: vec![
+                Event {
+                    t_s: 0.0,
+                    selector: Some("N".into()),
+                    throttle_pct: Some(0.0),
+                    brake: Some(0.6),
+                    ..Event::default()
+                },
+                Event {
+                    t_s: 0.5,
+                    selector: Some("D".into()),
+                    ..Event::default()
+                },
+                Event {
+                    t_s: 2.5,
+                    throttle_pct: Some(throttle_pct),
+                    brake: Some(0.0),
+                    ..Event::default()
+                },
+            ],
+            plant: PlantVariation::default(),
+        }
+    }
+
+    /// A whole drive for the target replay: NP→D, up through D6 at 35 % throttle, then coasting
+    /// and braking down through the gears to a stop, then neutral.
+    pub fn d1_to_d6_and_back(period_ms: u32) -> Scenario {
+        Scenario {
+            name: "NP->D, D1..D6 at 35 %, coast and brake to a stop".into(),
+            duration_s: 60.0,
+            period_ms,
+            start: Start {
+                gear: "N".into(),
+                speed_kph: 0.0,
+                throttle_pct: 0.0,
+            },
+            events: vec![
+                Event {
+                    t_s: 0.0,
+                    selector: Some("N".into()),
+                    throttle_pct: Some(0.0),
+                    brake: Some(0.6),
+                    ..Event::default()
+                },
+                Event {
+                    t_s: 0.5,
+                    selector: Some("D".into()),
+                    ..Event::default()
+                },
+                Event {
+                    t_s: 2.5,
+                    throttle_pct: Some(35.0),
+                    brake: Some(0.0),
+                    ..Event::default()
+                },
+                Event {
+                    t_s: 38.0,
+                    throttle_pct: Some(0.0),
+                    ..Event::default()
+                },
+                Event {
+                    t_s: 42.0,
+                    brake: Some(0.25),
+                    ..Event::default()
+                },
+                Event {
+                    t_s: 57.0,
+                    selector: Some("N".into()),
+                    brake: Some(1.0),
+                    ..Event::default()
+                },
+            ],
+            plant: PlantVariation::default(),
+        }
+    }
+
+    /// Continuous power upshifts D2-D3-D4-D5 at small throttle (the paper's vehicle test).
+    pub fn d2_to_d5(throttle_pct: f64) -> Scenario {
+        let mut events = vec![Event {
+            t_s: 0.0,
+            throttle_pct: Some(throttle_pct),
+            selector: Some("D".into()),
+            gear_request: Some("D2".into()),
+            ..Event::default()
+        }];
+        events.push(Event {
+            t_s: 0.6,
+            gear_request: Some("auto".into()),
+            ..Event::default()
+        });
+        Scenario {
+            name: format!("D2-D3-D4-D5 power upshifts at {throttle_pct} % throttle"),
+            duration_s: 40.0,
+            period_ms: 1,
+            start: Start {
+                gear: "D2".into(),
+                speed_kph: 15.0,
+                throttle_pct,
+            },
+            events,
+            plant: PlantVariation::default(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Scenario, String> {
+        Scenario::from_toml("s.toml", text)
+    }
+
+    const GOOD: &str = r#"
+name = "t"
+duration_s = 2
+[start]
+gear = "D2"
+speed_kph = 20
+[[events]]
+t_s = 0
+throttle_pct = 30
+gear_request = "D2"
+[[events]]
+t_s = 1
+gear_request = "D3"
+"#;
+
+    #[test]
+    fn a_scenario_reads_and_resolves_events() {
+        let s = parse(GOOD).unwrap();
+        assert_eq!(s.driver_at(0.5).gear_request, Some(Gear::D2));
+        assert_eq!(s.driver_at(1.5).gear_request, Some(Gear::D3));
+        assert_eq!(s.driver_at(1.5).throttle_pct, 30.0);
+        assert_eq!(s.driver_at(1.5).selector, Selector::D);
+    }
+
+    #[test]
+    fn bad_scenarios_say_what_is_wrong() {
+        let e = parse(&GOOD.replace("throttle_pct = 30", "throttle_pct = 130")).unwrap_err();
+        assert!(
+            e.contains("events[0].throttle_pct = 130 must be within 0..=100 %"),
+            "{e}"
+        );
+        let e = parse(&GOOD.replace("gear = \"D2\"", "gear = \"D9\"")).unwrap_err();
+        assert!(e.contains("start.gear \"D9\""), "{e}");
+        let e = parse(&GOOD.replace("duration_s = 2", "duration_s = nan")).unwrap_err();
+        assert!(e.contains("duration_s = NaN is not a finite number"), "{e}");
+        let e = parse(&GOOD.replace("t_s = 1", "t_s = -1")).unwrap_err();
+        assert!(e.contains("events[1].t_s = -1 comes before"), "{e}");
+        let e = parse(&GOOD.replace("gear_request = \"D3\"", "gear_request = \"R\"")).unwrap_err();
+        assert!(e.contains("expected D1..D6 or \"auto\""), "{e}");
+        let e = parse(&format!("{GOOD}\nbogus = 1\n")).unwrap_err();
+        assert!(e.contains("bogus"), "{e}");
+    }
+}

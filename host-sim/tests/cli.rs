@@ -1,0 +1,171 @@
+//! `host-sim` as a new user runs it: the main job on defaults, machine-readable output, and
+//! clear refusals of bad input that leave no partial files.
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn host_sim(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_host-sim"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run host-sim")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn err(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn the_main_job_prints_every_indicator_and_writes_its_plot_and_trace() {
+    let d = scratch("main");
+    let o = host_sim(
+        &[
+            "shift",
+            "D2D3",
+            "--throttle",
+            "30",
+            "--plot",
+            "p.svg",
+            "--csv",
+            "t.csv",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    for name in [
+        "t_delay",
+        "t_sp",
+        "dw_Turb-OG",
+        "dw_out",
+        "dw_Turb-SP",
+        "jerk",
+        "W_f",
+    ] {
+        assert!(out.contains(name), "{name} missing:\n{out}");
+    }
+    let svg = fs::read_to_string(d.join("p.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("turbine"));
+    let csv = fs::read_to_string(d.join("t.csv")).unwrap();
+    assert!(csv.lines().count() > 2000 && csv.starts_with("t_s,"));
+}
+
+#[test]
+fn json_has_the_named_keys_and_goal_verdicts() {
+    let d = scratch("json");
+    let o = host_sim(&["shift", "D2D3", "--throttle", "30", "--json"], &d);
+    assert!(o.status.success(), "{}", err(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in [
+        "t_delay_ms",
+        "t_sp_ms",
+        "turbine_og_rpm",
+        "output_pp_rpm",
+        "turbine_sp_rpm",
+        "jerk_m_s3",
+        "friction_work_kj",
+    ] {
+        assert!(v[k].is_f64(), "{k}: {v}");
+    }
+    for k in [
+        "t_sp_ms",
+        "turbine_og_rpm",
+        "output_pp_rpm",
+        "turbine_sp_rpm",
+    ] {
+        assert!(v["goals"][k].is_boolean(), "goals.{k}: {v}");
+    }
+}
+
+#[test]
+fn gears_json_lists_every_gear_with_both_ratios() {
+    let d = scratch("gears");
+    let o = host_sim(&["gears", "--json"], &d);
+    assert!(o.status.success(), "{}", err(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let gears: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|g| g["gear"].as_str().unwrap())
+        .collect();
+    assert_eq!(gears, ["R", "N", "D1", "D2", "D3", "D4", "D5", "D6"]);
+    for g in v.as_array().unwrap() {
+        if g["gear"] == "N" {
+            assert!(g["ratio_kinematic"].is_null() && g["elements"].as_array().unwrap().is_empty());
+            continue;
+        }
+        let (k, s) = (
+            g["ratio_kinematic"].as_f64().unwrap(),
+            g["ratio_simulated"].as_f64().unwrap(),
+        );
+        assert!((k - s).abs() < 1e-6, "{g}");
+    }
+}
+
+#[test]
+fn bad_input_is_refused_with_a_reason_and_nothing_written() {
+    let d = scratch("bad");
+    fs::write(d.join("bad.toml"), "scmwf_bar_D2D3FillOC1FP = 99\n").unwrap();
+    fs::write(d.join("broken.toml"), "name = \n").unwrap();
+    let cases: [(&[&str], &str); 6] = [
+        (
+            &["shift", "D2D4", "--plot", "x.svg"],
+            "unknown shift \"D2D4\": expected one of D1D2, D2D3, D3D4, D4D5, D5D6",
+        ),
+        (
+            &["shift", "D2D3", "--throttle", "150", "--plot", "x.svg"],
+            "--throttle 150: must be a number within 0..=100 %",
+        ),
+        (
+            &["shift", "D2D3", "--throttle", "NaN", "--plot", "x.svg"],
+            "--throttle NaN",
+        ),
+        (
+            &["shift", "D2D3", "--values", "bad.toml", "--plot", "x.svg"],
+            "bad.toml:1: scmwf_bar_D2D3FillOC1FP = 99: outside the allowed range [1, 5] bar",
+        ),
+        (&["run", "broken.toml", "--csv", "x.csv"], "broken.toml"),
+        (&["run", "missing.toml"], "missing.toml"),
+    ];
+    for (args, want) in cases {
+        let o = host_sim(args, &d);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(err(&o).contains(want), "{args:?}: {}", err(&o));
+    }
+    assert!(
+        !d.join("x.svg").exists() && !d.join("x.csv").exists(),
+        "partial output written"
+    );
+}
+
+#[test]
+fn ahp_prints_every_method_and_refuses_a_non_reciprocal_matrix() {
+    let d = scratch("ahp");
+    fs::write(d.join("t4.toml"), "matrix = [[1, 1, 3, 5], [1, 1, 3, 5], [0.3333333, 0.3333333, 1, 1], [0.2, 0.2, 1, 1]]\nlabels = [\"B6\", \"B7\", \"B8\", \"B9\"]\n").unwrap();
+    let o = host_sim(&["ahp", "--matrix", "t4.toml", "--json"], &d);
+    assert!(o.status.success(), "{}", err(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let methods: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m["method"].as_str().unwrap())
+        .collect();
+    assert_eq!(methods, ["eigen", "geometric", "arithmetic", "row_sum"]);
+    let rs = &v[3];
+    assert!((rs["weights"][0].as_f64().unwrap() - 0.3989).abs() < 1e-4);
+    assert!((rs["cr"].as_f64().unwrap() - 0.0165).abs() < 1e-4);
+    fs::write(d.join("bad.toml"), "matrix = [[1, 2], [2, 1]]\n").unwrap();
+    let o = host_sim(&["ahp", "--matrix", "bad.toml"], &d);
+    assert!(!o.status.success());
+    assert!(err(&o).contains("not reciprocal"), "{}", err(&o));
+}

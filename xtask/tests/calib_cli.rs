@@ -1,0 +1,180 @@
+//! `cargo xtask calib …` as a calibration engineer runs it: round trips, refusals, and files
+//! that are written whole or not at all.
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn xtask(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_xtask"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run xtask")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+const TUNED: &str = "scmwf_bar_D2D3FillOC1FP = 2.3\nscmwf_ms_D2D3FillOC1FT = 190\nscmwf_bardt_D2D3SPOC1Ramp = -1.25e-3\nscmwf_rpm_D2D3UpLine = [440, 470, 520, 840, 1270, 1940]\n";
+
+#[test]
+fn values_to_hex_to_values_to_hex_is_byte_identical() {
+    let d = scratch("roundtrip");
+    fs::write(d.join("tuned.toml"), TUNED).unwrap();
+    let o = xtask(
+        &["calib", "hex", "--values", "tuned.toml", "--out", "a.hex"],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = xtask(&["calib", "read", "a.hex"], &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = String::from_utf8(o.stdout).unwrap();
+    assert!(read.contains("scmwf_bar_D2D3FillOC1FP = 2.3 "), "{read}");
+    fs::write(d.join("read.toml"), &read).unwrap();
+    let o = xtask(
+        &["calib", "hex", "--values", "read.toml", "--out", "b.hex"],
+        &d,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        fs::read(d.join("a.hex")).unwrap(),
+        fs::read(d.join("b.hex")).unwrap()
+    );
+    // Only the changed values, too.
+    let o = xtask(&["calib", "read", "--changed", "a.hex"], &d);
+    let changed = String::from_utf8(o.stdout).unwrap();
+    assert_eq!(
+        changed.lines().filter(|l| l.starts_with("scmwf_")).count(),
+        4,
+        "{changed}"
+    );
+}
+
+#[test]
+fn verify_accepts_good_images_and_says_why_it_refuses_others() {
+    let d = scratch("verify");
+    fs::write(d.join("empty.toml"), "").unwrap();
+    assert!(xtask(
+        &["calib", "hex", "--values", "empty.toml", "--out", "d.hex"],
+        &d
+    )
+    .status
+    .success());
+    let o = xtask(&["calib", "verify", "d.hex"], &d);
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).contains("OK: layout 0x"));
+    // Corrupt one data byte of the payload, fixing up the record checksum so only the CRC
+    // check can catch it.
+    let text = fs::read_to_string(d.join("d.hex")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let l = &mut lines[3];
+    let mut bytes: Vec<u8> = (1..l.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(&l[i..i + 2], 16).unwrap())
+        .collect();
+    let n = bytes.len();
+    bytes[6] ^= 0x01;
+    let sum: u8 = bytes[..n - 1].iter().fold(0u8, |a, b| a.wrapping_add(*b));
+    bytes[n - 1] = sum.wrapping_neg();
+    *l = format!(
+        ":{}",
+        bytes.iter().map(|b| format!("{b:02X}")).collect::<String>()
+    );
+    fs::write(d.join("bad.hex"), lines.join("\n") + "\n").unwrap();
+    let o = xtask(&["calib", "verify", "bad.hex"], &d);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("CRC-32"), "{}", stderr(&o));
+}
+
+#[test]
+fn diff_lists_changed_parameters_with_old_and_new_values() {
+    let d = scratch("diff");
+    fs::write(d.join("empty.toml"), "").unwrap();
+    fs::write(d.join("tuned.toml"), TUNED).unwrap();
+    assert!(xtask(
+        &["calib", "hex", "--values", "empty.toml", "--out", "a.hex"],
+        &d
+    )
+    .status
+    .success());
+    assert!(xtask(
+        &["calib", "hex", "--values", "tuned.toml", "--out", "b.hex"],
+        &d
+    )
+    .status
+    .success());
+    let o = xtask(&["calib", "diff", "a.hex", "b.hex"], &d);
+    assert!(o.status.success());
+    let out = String::from_utf8(o.stdout).unwrap();
+    assert!(out.starts_with("4 parameter(s) differ"), "{out}");
+    assert!(
+        out.contains("scmwf_bar_D2D3FillOC1FP: 2.4 → 2.3 bar"),
+        "{out}"
+    );
+}
+
+#[test]
+fn every_class_of_bad_input_is_refused_and_nothing_is_written() {
+    let d = scratch("bad");
+    fs::write(d.join("keep.hex"), "precious\n").unwrap();
+    let cases: [(&str, &str); 6] = [
+        ("scmwf_bar_D2D3FillOC1PF = 2.3\n", "bad.toml:1: unknown parameter scmwf_bar_D2D3FillOC1PF (did you mean scmwf_bar_D2D3FillOC1FP?)"),
+        ("scmwf_bar_D2D3FillOC1FP = 2.3\nscmwf_bar_D2D3FillOC1FP = 2.4\n", "bad.toml:2: not valid TOML: duplicate key"),
+        ("scmwf_ms_D2D3FillOC1FT = \"200\"\n", "bad.toml:1: scmwf_ms_D2D3FillOC1FT: expected a number, found a string"),
+        ("\n\nscmwf_bar_D2D3FillOC1KP = 9\n", "bad.toml:3: scmwf_bar_D2D3FillOC1KP = 9: outside the allowed range [0.5, 3] bar"),
+        ("scmwf_bardt_D2D3SPOC1Ramp = nan\n", "bad.toml:1: scmwf_bardt_D2D3SPOC1Ramp = NaN: not a finite number"),
+        ("scmwf_rpm_D2D3UpLine = [1, 2, 3]\n", "expected an array of 6 numbers, found 3"),
+    ];
+    for (text, want) in cases {
+        fs::write(d.join("bad.toml"), text).unwrap();
+        for out in ["new.hex", "keep.hex"] {
+            let o = xtask(&["calib", "hex", "--values", "bad.toml", "--out", out], &d);
+            assert_eq!(o.status.code(), Some(1), "{text}");
+            assert!(stderr(&o).contains(want), "{text}: {}", stderr(&o));
+        }
+        assert!(
+            !d.join("new.hex").exists(),
+            "{text}: partial output written"
+        );
+        assert_eq!(
+            fs::read_to_string(d.join("keep.hex")).unwrap(),
+            "precious\n",
+            "{text}: existing output touched"
+        );
+    }
+    let leftovers: Vec<_> = fs::read_dir(&d)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left behind");
+}
+
+#[test]
+fn a2l_is_written_and_names_every_parameter() {
+    let d = scratch("a2l");
+    let o = xtask(&["calib", "a2l", "--out", "cal.a2l"], &d);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = fs::read_to_string(d.join("cal.a2l")).unwrap();
+    for p in calibration_map::params() {
+        assert!(text.contains(&format!(" {p} ")), "{p} missing");
+    }
+}
+
+#[test]
+fn the_generated_parameter_reference_is_current() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf();
+    let o = xtask(&["calib", "docs", "--check"], &root);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
