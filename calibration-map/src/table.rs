@@ -224,15 +224,15 @@ calibration_table! {
     /// Shift-control settings shared by every shift.
     shift_ctl: ShiftCtlCal[1] for [""] {
         /// Speed-phase PI: proportional gain (bar per rpm of turbine-speed error).
-        sp_kp: f32 => BarPerRpm "SPKp", Kind::Value, range [0.0, 0.05], default [0.002];
+        sp_kp: f32 => BarPerRpm "SPKp", Kind::Value, range [0.0, 0.05], default [0.003];
         /// Speed-phase PI: integral gain (bar per rpm·s).
-        sp_ki: f32 => BarPerRpmS "SPKi", Kind::Value, range [0.0, 0.5], default [0.02];
+        sp_ki: f32 => BarPerRpmS "SPKi", Kind::Value, range [0.0, 0.5], default [0.04];
         /// Speed-phase PI: authority limit of the closed-loop part (bar, either sign).
         sp_pi_limit_bar: f32 => Bar "SPPiLim", Kind::Value, range [0.0, 5.0], default [1.5];
         /// Planned speed-phase duration as a fraction of T5 (the rest is margin to the limit).
-        sp_traj_frac: f32 => Factor "SPTrajFrac", Kind::Value, range [0.2, 1.0], default [0.8];
+        sp_traj_frac: f32 => Factor "SPTrajFrac", Kind::Value, range [0.2, 1.0], default [0.95];
         /// Input-side inertia seen at the turbine (kg·m²) for the speed-phase feed-forward torque.
-        sp_inertia_kgm2: f32 => KgM2 "SPInertia", Kind::Value, range [0.0, 2.0], default [0.1];
+        sp_inertia_kgm2: f32 => KgM2 "SPInertia", Kind::Value, range [0.0, 2.0], default [0.15];
         /// Engine torque reduction requested during the speed phase (% of the estimate).
         sp_torque_reduction_pct: f32 => Pct "SPTrqRed", Kind::Value, range [0.0, 100.0], default [0.0];
         /// Off-going holding-pressure margin on the present torque at the torque-phase start.

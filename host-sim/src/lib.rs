@@ -8,6 +8,7 @@
 //! - [`ahp`]: analytic hierarchy process weights and consistency.
 //! - [`report`], [`outfile`]: tables, JSON, CSV; atomic output files.
 pub mod ahp;
+pub mod batch;
 pub mod cli;
 pub mod evaluate;
 pub mod mil;

@@ -256,10 +256,11 @@ impl Default for PlantParams {
                 // ≈ 1 N·m at 2000 rpm of churning and bearing loss.
                 spin_loss_nm_per_rad_s: 0.005,
                 final_drive: 3.2,
-                // Chosen so that the shuffle mode sits at 2.5–9 Hz from D1 to D3 (field
-                // notes: 2–8 Hz); damping ratio ≈ 0.1.
-                halfshaft_stiffness_nm_per_rad: 6000.0,
-                halfshaft_damping_nm_s_per_rad: 35.0,
+                // Two 25 mm steel half-shafts of 0.5 m: G·J/L ≈ 6100 N·m/rad each. With the
+                // engine's inertia counted (the whole car) the shuffle mode sits at 2.7–6.4 Hz
+                // from D1 to D3 (field notes: 2–8 Hz); damping ratio ≈ 0.1.
+                halfshaft_stiffness_nm_per_rad: 12000.0,
+                halfshaft_damping_nm_s_per_rad: 50.0,
             },
             vehicle: VehicleParams {
                 // Mid-size saloon (issue: 1500–1800 kg) on 225/45 R17 tyres.

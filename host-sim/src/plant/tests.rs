@@ -486,25 +486,25 @@ fn simulations_are_bit_identical() {
 }
 
 #[test]
-fn the_shuffle_mode_sits_at_a_few_hertz() {
-    // Gearbox side reflected to the wheels against the car, through the half-shaft spring.
+fn the_shuffle_mode_of_the_whole_car_sits_at_a_few_hertz() {
+    // Engine and gearbox reflected to the wheels against the car, through the half-shaft spring
+    // (the lock-up view of the field notes); with the converter open the engine drops out and
+    // the mode moves up, which the second range checks.
     let p = PlantParams::default();
     let plant = Plant::new(p.clone());
     let gs = plant.gear_set();
-    let wheel_side =
-        p.vehicle.mass_kg * p.vehicle.wheel_radius_m.powi(2) + p.vehicle.wheel_inertia_kgm2;
-    for (g, lo, hi) in [
-        (Gear::D1, 2.0, 5.0),
-        (Gear::D2, 3.0, 7.0),
-        (Gear::D3, 5.0, 10.0),
-    ] {
+    let wheel_side = p.vehicle.mass_kg * p.vehicle.wheel_radius_m.powi(2) + p.vehicle.wheel_inertia_kgm2;
+    let k = p.driveline.halfshaft_stiffness_nm_per_rad;
+    let m = super::gearset::mass_matrix(gs, &p.driveline, p.engine.inertia_kgm2, wheel_side);
+    for (g, whole, open) in [(Gear::D1, 2.0..=4.0, 3.0..=7.0), (Gear::D2, 3.0..=6.0, 6.0..=10.0), (Gear::D3, 5.0..=8.0, 9.0..=15.0)] {
         let (t, c) = gs.speeds_in_gear(g, 1.0).unwrap();
-        let n = nalgebra::SVector::<f64, 5>::from([0.0, t, c, 1.0, 0.0]);
-        let m = super::gearset::mass_matrix(gs, &p.driveline, p.engine.inertia_kgm2, wheel_side);
-        let j_ring = (n.transpose() * m * n)[0];
-        let j_wheel = j_ring * p.driveline.final_drive.powi(2);
-        let k = p.driveline.halfshaft_stiffness_nm_per_rad;
-        let f = (k * (1.0 / j_wheel + 1.0 / wheel_side)).sqrt() / (2.0 * std::f64::consts::PI);
-        assert!((lo..=hi).contains(&f), "{g:?}: shuffle at {f:.1} Hz");
+        let freq = |engine: f64| {
+            let n = nalgebra::SVector::<f64, 5>::from([engine * t, t, c, 1.0, 0.0]);
+            let j_wheel = (n.transpose() * m * n)[0] * p.driveline.final_drive.powi(2);
+            (k * (1.0 / j_wheel + 1.0 / wheel_side)).sqrt() / (2.0 * std::f64::consts::PI)
+        };
+        let (fw, fo) = (freq(1.0), freq(0.0));
+        assert!(whole.contains(&fw), "{g:?}: whole car {fw:.1} Hz");
+        assert!(open.contains(&fo), "{g:?}: converter open {fo:.1} Hz");
     }
 }
