@@ -144,9 +144,10 @@ calibration_table! {
         /// Fast-fill time FT (ms). Table 6 sweeps 160-250 ms; up to 1.5 s for fills in cold oil.
         fill_fast_time_ms: f32 => Ms "FillOC1FT", Kind::Value,
             range [0.0, 1500.0], default [200.0, 200.0, 200.0, 200.0, 200.0];
-        /// Kiss-point pressure KP held after the fast fill (bar). Table 6 sweeps 0.8-2.0 bar.
+        /// Kiss-point pressure KP held after the fast fill (bar): by default the on-coming
+        /// element's return-spring pressure. Table 6 sweeps 0.8-2.0 bar.
         fill_kiss_pressure_bar: f32 => Bar "FillOC1KP", Kind::Value,
-            range [0.5, 3.0], default [1.4, 1.4, 1.4, 1.4, 1.4];
+            range [0.5, 3.0], default [1.2, 1.3, 1.3, 1.3, 1.2];
         /// Kiss-point time KT, the threshold limit of the kiss stage (ms): the fill ends here
         /// at the latest. Table 6: at most 300 ms; up to 1.5 s for cold oil.
         fill_kiss_time_ms: f32 => Ms "FillOC1KT", Kind::Value,

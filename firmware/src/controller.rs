@@ -218,12 +218,13 @@ impl State {
 
     fn step(&mut self, cal: &Calibration, inputs: &Inputs) -> Outputs {
         let c = self.clean(cal, inputs);
-        let turbine_torque_nm = turbine_torque(cal, &c);
+        let (input_torque_nm, turbine_torque_nm) = torque_estimates(cal, &c);
         let tick = Tick {
             cal,
             dt_ms: self.period_ms,
             turbine_rpm: c.turbine_rpm,
             output_rpm: c.output_rpm,
+            input_torque_nm,
             turbine_torque_nm,
             engine_torque_nm: c.engine_torque_nm,
         };
@@ -276,7 +277,7 @@ impl State {
                 let (kind, from) = if garage {
                     (ShiftKind::Garage, Gear::N)
                 } else {
-                    (self.kind(cal, wanted, &c, turbine_torque_nm), self.gear)
+                    (self.kind(cal, wanted, &c, input_torque_nm), self.gear)
                 };
                 self.gear = from;
                 self.shift = Some(Shift::start(kind, from, wanted, &tick));
@@ -328,31 +329,35 @@ impl State {
 const SR_BLEND_START: f32 = 0.9;
 const SR_BLEND_WIDTH: f32 = 0.08;
 
-/// Turbine torque estimate (N·m). Driving: pump torque from the converter's capacity factor,
-/// T_p = (n_e/K(SR))², which includes the engine's inertia torque in the speed phase, blended
-/// toward the engine torque estimate near coupling; times the torque ratio TR(SR).
-/// Coasting or overrunning: the engine torque estimate itself.
-fn turbine_torque(cal: &Calibration, c: &Clean) -> f32 {
+/// The two turbine-torque estimates (N·m): `(input, dynamic)`.
+///
+/// - `input`: the engine controller's torque estimate times the converter's torque ratio
+///   TR(SR) — the driver-demanded torque that holding pressures and the torque hand-over are
+///   sized for. It does not follow the gear set's own disturbances, so an on-coming element
+///   that takes capacity early shows as off-going slip rather than being hidden by it.
+/// - `dynamic`: the pump torque from the converter's capacity factor, T_p = (n_e/K(SR))², times
+///   TR(SR): it includes the engine's inertia torque when the turbine is pulled down in the
+///   speed phase. Blended into `input` toward coupling, where K is infinite.
+///
+/// Coasting or overrunning, both are the engine torque estimate.
+fn torque_estimates(cal: &Calibration, c: &Clean) -> (f32, f32) {
     let conv = cal.converter();
     let sr = if c.engine_rpm > 1.0 {
         clamp(c.turbine_rpm / c.engine_rpm, 0.0, 2.0)
     } else {
         0.0
     };
+    let limit = |x: f32| clamp(x, -TURBINE_TORQUE_LIMIT_NM, TURBINE_TORQUE_LIMIT_NM);
     if c.engine_torque_nm <= 0.0 || sr >= 1.0 {
-        return clamp(
-            c.engine_torque_nm,
-            -TURBINE_TORQUE_LIMIT_NM,
-            TURBINE_TORQUE_LIMIT_NM,
-        );
+        return (limit(c.engine_torque_nm), limit(c.engine_torque_nm));
     }
+    let tr = interp(&conv.sr_axis, &conv.torque_ratio, sr);
     let k = interp(&conv.sr_axis, &conv.k_factor, sr);
     let ratio = c.engine_rpm / k;
     let pump_from_speeds = ratio * ratio;
     let w = clamp((sr - SR_BLEND_START) / SR_BLEND_WIDTH, 0.0, 1.0);
     let pump = pump_from_speeds * (1.0 - w) + c.engine_torque_nm * w;
-    let tr = interp(&conv.sr_axis, &conv.torque_ratio, sr);
-    clamp(pump * tr, -TURBINE_TORQUE_LIMIT_NM, TURBINE_TORQUE_LIMIT_NM)
+    (limit(c.engine_torque_nm * tr), limit(pump * tr))
 }
 
 /// Full pressure on a gear's elements, none elsewhere.

@@ -38,7 +38,9 @@ pub struct Tick<'a> {
     pub dt_ms: u32,
     pub turbine_rpm: f32,
     pub output_rpm: f32,
-    /// Estimated turbine torque (N·m, signed: negative in coast).
+    /// Driver-demanded turbine torque: engine estimate × torque ratio (N·m, signed).
+    pub input_torque_nm: f32,
+    /// Turbine torque including the converter's dynamics (N·m, signed).
     pub turbine_torque_nm: f32,
     /// Engine torque estimate (N·m), as the engine controller reports it.
     pub engine_torque_nm: f32,
@@ -217,7 +219,7 @@ impl Shift {
     /// Holding pressure of the off-going element for the present torque, with margin.
     fn og_hold(&self, t: &Tick<'_>, og: Element) -> f32 {
         let margin = t.cal.shift_ctl().tp_margin;
-        let torque = abs(t.factor(self.info.from, og) * t.turbine_torque_nm) * margin;
+        let torque = abs(t.factor(self.info.from, og) * t.input_torque_nm) * margin;
         clamp(t.t2p(og, torque), 0.0, t.max(og))
     }
 
@@ -351,7 +353,7 @@ impl Shift {
                 };
                 if let Some(oc) = self.info.on_coming {
                     let torque = if power_on {
-                        progress * (t.factor(self.info.to, oc) * t.turbine_torque_nm).max(0.0)
+                        progress * (t.factor(self.info.to, oc) * t.input_torque_nm).max(0.0)
                     } else {
                         0.0
                     };
@@ -508,7 +510,7 @@ impl Shift {
                 }
                 if let Some(oc) = self.info.on_coming {
                     let margin = c.tp_margin;
-                    let full = t.factor(self.info.to, oc) * t.turbine_torque_nm.max(0.0) * margin;
+                    let full = t.factor(self.info.to, oc) * t.input_torque_nm.max(0.0) * margin;
                     self.oc_bar = clamp(t.t2p(oc, progress * full), self.fill.kiss_bar, t.max(oc));
                 }
                 if progress >= 1.0 {

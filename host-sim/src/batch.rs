@@ -34,7 +34,12 @@ pub struct ShiftCase {
 
 impl ShiftCase {
     pub fn new(upshift: Upshift, throttle_pct: f64) -> ShiftCase {
-        ShiftCase { upshift, throttle_pct, period_ms: 1, plant: PlantVariation::default() }
+        ShiftCase {
+            upshift,
+            throttle_pct,
+            period_ms: 1,
+            plant: PlantVariation::default(),
+        }
     }
 
     fn scenario(&self, cal: &Calibration) -> Scenario {
@@ -68,7 +73,13 @@ impl Prepared {
         let scenario = case.scenario(&base);
         let mut settled = Loop::new(&scenario, base, CalSource::Flash, &plant);
         settled.advance(&scenario, Scenario::SETTLE_S);
-        Prepared { case, scenario, base, settled, plant }
+        Prepared {
+            case,
+            scenario,
+            base,
+            settled,
+            plant,
+        }
     }
 
     /// Runs the shift with `cal` and returns its log from the shift command on.
@@ -106,11 +117,16 @@ impl Prepared {
             .into_iter()
             .find(|s| s.info.from == u.from_gear() && s.info.to == u.to_gear())
             .ok_or_else(|| format!("{}: no shift in the run", u.name()))?;
-        evaluate(&log, &span, cal).ok_or_else(|| format!("{}: the shift has no speed phase", u.name()))
+        evaluate(&log, &span, cal)
+            .ok_or_else(|| format!("{}: the shift has no speed phase", u.name()))
     }
 
     /// Runs every calibration, in parallel, results in input order.
-    pub fn run_all(&self, cals: &[Calibration], progress: Option<&(dyn Fn() + Sync)>) -> Vec<Result<Indicators, String>> {
+    pub fn run_all(
+        &self,
+        cals: &[Calibration],
+        progress: Option<&(dyn Fn() + Sync)>,
+    ) -> Vec<Result<Indicators, String>> {
         cals.par_iter()
             .map(|c| {
                 let r = self.run(c);

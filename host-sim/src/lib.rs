@@ -9,7 +9,9 @@
 //! - [`report`], [`outfile`]: tables, JSON, CSV; atomic output files.
 pub mod ahp;
 pub mod batch;
+pub mod bench;
 pub mod cli;
+pub mod cli_search;
 pub mod evaluate;
 pub mod mil;
 pub mod outfile;
@@ -17,4 +19,5 @@ pub mod plant;
 pub mod plot;
 pub mod report;
 pub mod scenario;
+pub mod search;
 pub mod sensors;

@@ -66,6 +66,105 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// One-at-a-time sweep of a Table 2 parameter (paper §5).
+    Sweep {
+        #[arg(long)]
+        shift: String,
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+        throttle: f64,
+        /// FP, FT, KP, KT, DP5, DP6, DP8, T5, or a full name.
+        #[arg(long)]
+        param: String,
+        /// Interval and step (defaults: Table 6 and the paper's steps).
+        #[arg(long, allow_negative_numbers = true)]
+        from: Option<f64>,
+        #[arg(long, allow_negative_numbers = true)]
+        to: Option<f64>,
+        #[arg(long, allow_negative_numbers = true)]
+        step: Option<f64>,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        /// Tendency plot (SVG).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        #[command(flatten)]
+        common: CommonArgs,
+    },
+    /// Joint search over all eight Table 2 parameters, written as a values file.
+    Optimize {
+        #[arg(long)]
+        shift: Option<String>,
+        /// Every upshift at 15, 30 and 50 % throttle, into one values file.
+        #[arg(long)]
+        all: bool,
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+        throttle: f64,
+        /// Points to evaluate per upshift (each costs one run per throttle/plant sample).
+        #[arg(long, default_value_t = 400)]
+        budget: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Optimise the worst case over plant samples instead of the nominal plant.
+        #[arg(long)]
+        robust: bool,
+        /// Plant samples for --robust.
+        #[arg(long, default_value_t = 8)]
+        samples: usize,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        /// Values file of the best calibration (accepted by `cargo xtask calib hex`).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        common: CommonArgs,
+    },
+    /// One calibration over plant variation: worst case and share meeting every goal.
+    Robust {
+        #[arg(long)]
+        shift: String,
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+        throttle: f64,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        #[arg(long, default_value_t = 64)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[command(flatten)]
+        common: CommonArgs,
+    },
+    /// Speed figures (key: value lines).
+    Bench {
+        /// Shorter measurements (for CI smoke runs).
+        #[arg(long)]
+        quick: bool,
+    },
+}
+
+#[derive(clap::Args)]
+struct CommonArgs {
+    /// Worker threads (0: every core).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    #[arg(long)]
+    json: bool,
+    /// Where every run is saved as JSON Lines (default: runs/<command>-….jsonl).
+    #[arg(long)]
+    runs: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+impl CommonArgs {
+    fn common(&self) -> host_sim::cli_search::Common {
+        host_sim::cli_search::Common {
+            threads: self.threads,
+            json: self.json,
+            runs: self.runs.clone(),
+            progress: !self.quiet,
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -103,6 +202,66 @@ fn main() -> ExitCode {
         ),
         Command::Ahp { matrix, json } => cli::ahp(Path::new(&matrix), json),
         Command::Gears { json } => cli::gears(json),
+        Command::Sweep {
+            shift,
+            throttle,
+            param,
+            from,
+            to,
+            step,
+            values,
+            plot,
+            common,
+        } => host_sim::cli_search::sweep_cmd(
+            &shift,
+            throttle,
+            &param,
+            from,
+            to,
+            step,
+            values.as_deref(),
+            plot.as_deref(),
+            &common.common(),
+        ),
+        Command::Optimize {
+            shift,
+            all,
+            throttle,
+            budget,
+            seed,
+            robust,
+            samples,
+            values,
+            out,
+            common,
+        } => host_sim::cli_search::optimize_cmd(
+            shift.as_deref(),
+            all,
+            throttle,
+            budget,
+            seed,
+            robust,
+            samples,
+            values.as_deref(),
+            out.as_deref(),
+            &common.common(),
+        ),
+        Command::Robust {
+            shift,
+            throttle,
+            values,
+            samples,
+            seed,
+            common,
+        } => host_sim::cli_search::robust_cmd(
+            &shift,
+            throttle,
+            values.as_deref(),
+            samples,
+            seed,
+            &common.common(),
+        ),
+        Command::Bench { quick } => host_sim::bench::report(quick),
     };
     match result {
         Ok(text) => {

@@ -131,7 +131,8 @@ pub struct Plant {
     geometry: [f64; 5],
     rows: [Row; SLOTS],
     m: Matrix,
-    solves: Vec<Option<Solve>>,
+    /// One per set of locked constraints; shared by clones (it depends only on the inertias).
+    solves: std::sync::Arc<[Option<Solve>]>,
     // --- state ---
     t_s: f64,
     omega: Vector,

@@ -493,10 +493,15 @@ fn the_shuffle_mode_of_the_whole_car_sits_at_a_few_hertz() {
     let p = PlantParams::default();
     let plant = Plant::new(p.clone());
     let gs = plant.gear_set();
-    let wheel_side = p.vehicle.mass_kg * p.vehicle.wheel_radius_m.powi(2) + p.vehicle.wheel_inertia_kgm2;
+    let wheel_side =
+        p.vehicle.mass_kg * p.vehicle.wheel_radius_m.powi(2) + p.vehicle.wheel_inertia_kgm2;
     let k = p.driveline.halfshaft_stiffness_nm_per_rad;
     let m = super::gearset::mass_matrix(gs, &p.driveline, p.engine.inertia_kgm2, wheel_side);
-    for (g, whole, open) in [(Gear::D1, 2.0..=4.0, 3.0..=7.0), (Gear::D2, 3.0..=6.0, 6.0..=10.0), (Gear::D3, 5.0..=8.0, 9.0..=15.0)] {
+    for (g, whole, open) in [
+        (Gear::D1, 2.0..=4.0, 3.0..=7.0),
+        (Gear::D2, 3.0..=6.0, 6.0..=10.0),
+        (Gear::D3, 5.0..=8.0, 9.0..=15.0),
+    ] {
         let (t, c) = gs.speeds_in_gear(g, 1.0).unwrap();
         let freq = |engine: f64| {
             let n = nalgebra::SVector::<f64, 5>::from([engine * t, t, c, 1.0, 0.0]);

@@ -1,0 +1,165 @@
+//! Speed figures, measured (wall clock, best of several repetitions) and printed as
+//! `key: value` lines by `host-sim bench` and `cargo xtask bench`. Not a timed test: the
+//! figures are reported, never asserted.
+
+use std::time::Instant;
+
+use calibration_map::{Calibration, Element, Gear, Upshift};
+use firmware::CalSource;
+
+use crate::batch::{Prepared, ShiftCase};
+use crate::mil;
+use crate::plant::params::PlantParams;
+use crate::plant::{Plant, PlantInputs};
+use crate::scenario::Scenario;
+use crate::search::campaign::Campaign;
+use crate::search::design::latin_hypercube;
+use crate::search::{knob, sweep, Knob, SHORT_NAMES};
+
+fn best_of<T>(reps: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut best = f64::INFINITY;
+    let mut last = None;
+    for _ in 0..reps.max(1) {
+        let t = Instant::now();
+        let r = f();
+        best = best.min(t.elapsed().as_secs_f64());
+        last = Some(r);
+    }
+    match last {
+        Some(r) => (best, r),
+        None => unreachable!("at least one repetition"),
+    }
+}
+
+/// A plant mid-shift: C1 holding, B1 and C3 both slipping below their loads (the turbine
+/// settles between the D2 and D3 speeds), so the solver runs with sliding friction throughout.
+pub fn mid_shift_plant() -> (Plant, PlantInputs) {
+    let p = Plant::rolling(PlantParams::default(), Gear::D2, 7.0, 30.0, 16.0);
+    let mut pr = [0.0; 5];
+    pr[Element::C1.index()] = 16.0;
+    pr[Element::B1.index()] = 1.9;
+    pr[Element::C3.index()] = 1.9;
+    (
+        p,
+        PlantInputs {
+            throttle_pct: 30.0,
+            pressure_bar: pr,
+            ..PlantInputs::default()
+        },
+    )
+}
+
+/// Plant steps per second on one thread, elements slipping.
+/// Measured over the first 800 ms, where both stay slipping; returns the rate and the mean
+/// number of slipping elements per step.
+pub fn plant_steps_per_s(batches: usize, reps: usize) -> (f64, f64) {
+    const STEPS: usize = 800;
+    let (plant, inp) = mid_shift_plant();
+    let mut slipping = 0usize;
+    let (t, _) = best_of(reps, || {
+        slipping = 0;
+        for _ in 0..batches {
+            let mut p = plant.clone();
+            for _ in 0..STEPS {
+                p.step(&inp);
+                slipping += Element::ALL
+                    .iter()
+                    .filter(|e| p.element(**e).mode == crate::plant::friction::Mode::Slipping)
+                    .count();
+            }
+        }
+    });
+    let steps = (batches * STEPS) as f64;
+    (steps / t, slipping as f64 / steps)
+}
+
+fn all_knobs(u: Upshift) -> Vec<Knob> {
+    SHORT_NAMES.iter().filter_map(|s| knob(u, s).ok()).collect()
+}
+
+/// The report.
+pub fn report(quick: bool) -> Result<String, String> {
+    let reps = if quick { 2 } else { 5 };
+    let mut out = String::new();
+    let (rate, slipping) = plant_steps_per_s(if quick { 25 } else { 250 }, reps);
+    out.push_str(&format!("plant_steps_per_s: {rate:.0}\n"));
+    out.push_str(&format!(
+        "plant_bench_mean_elements_slipping: {slipping:.2}\n"
+    ));
+
+    // One whole D2D3 scenario in the loop, settling included.
+    let cal = Calibration::DEFAULT;
+    let s = Scenario::forced_upshift(Upshift::D2D3, 30.0, &cal);
+    let (t, run) = best_of(reps, || {
+        mil::run(&s, cal, CalSource::Flash, &PlantParams::default())
+    });
+    let simulated = run.samples.len() as f64 * PlantParams::default().step_s;
+    out.push_str(&format!(
+        "closed_loop_realtime_factor: {:.0}\n",
+        simulated / t
+    ));
+
+    // The shift itself from the settled state, with its evaluation.
+    let prep = Prepared::new(ShiftCase::new(Upshift::D2D3, 30.0), cal);
+    let (t, r) = best_of(reps * 4, || prep.run(&cal));
+    r?;
+    out.push_str(&format!("shift_ms: {:.3}\n", t * 1e3));
+
+    // The paper's whole one-at-a-time sweep (Table 6 at its steps) on every core.
+    let (t, n) = best_of(reps, || {
+        let c = match Campaign::new(
+            "bench",
+            vec![ShiftCase::new(Upshift::D2D3, 30.0)],
+            cal,
+            0,
+            false,
+        ) {
+            Ok(c) => c,
+            Err(_) => return 0,
+        };
+        for short in ["FP", "FT", "KP", "DP5", "DP8"] {
+            if let Ok(k) = knob(Upshift::D2D3, short) {
+                sweep::sweep(&c, 0, &cal, &k, k.lo, k.hi, k.step);
+            }
+        }
+        c.runs()
+    });
+    out.push_str(&format!("table6_sweep_s: {t:.4}\ntable6_sweep_runs: {n}\n"));
+
+    // A space-filling design over all eight parameters, on 1, 2 and all threads.
+    let n_design = if quick { 200 } else { 2000 };
+    let knobs = all_knobs(Upshift::D2D3);
+    let points: Vec<Vec<_>> = latin_hypercube(n_design, knobs.len(), 1)
+        .into_iter()
+        .map(|u| {
+            knobs
+                .iter()
+                .zip(u)
+                .map(|(k, x)| (k.param, k.lo + (k.hi - k.lo) * x as f32))
+                .collect()
+        })
+        .collect();
+    let mut rates = Vec::new();
+    for threads in [1usize, 2, 0] {
+        let c = Campaign::new(
+            "bench",
+            vec![ShiftCase::new(Upshift::D2D3, 30.0)],
+            cal,
+            threads,
+            false,
+        )?;
+        let (t, _) = best_of(if quick { 1 } else { 2 }, || c.run_case(0, &cal, &points));
+        rates.push((c.threads(), n_design as f64 / t));
+    }
+    let (cores, all) = rates[2];
+    out.push_str(&format!(
+        "batch_shifts_per_s: {all:.0}\nbatch_threads: {cores}\n"
+    ));
+    out.push_str(&format!("batch_shifts_per_s_1_thread: {:.0}\n", rates[0].1));
+    out.push_str(&format!(
+        "thread_scaling_1_to_2: {:.2}\n",
+        rates[1].1 / rates[0].1
+    ));
+    out.push_str(&format!("design_10000_runs_s: {:.1}\n", 10_000.0 / all));
+    Ok(out)
+}

@@ -1,0 +1,494 @@
+//! `host-sim sweep | optimize | robust`: the search commands, as testable functions.
+
+use std::path::{Path, PathBuf};
+
+use calibration_map::Upshift;
+use serde_json::{json, Value};
+
+use crate::batch::ShiftCase;
+use crate::cli::{check_throttle, load_values, parse_upshift, Result};
+use crate::evaluate::Indicators;
+use crate::search::campaign::Campaign;
+use crate::search::optimize::{optimize, Aggregate, Optimum};
+use crate::search::robust::{summarise, variations};
+use crate::search::sweep::sweep;
+use crate::search::{knob, values_file};
+use crate::{outfile, plot, report};
+
+/// Options shared by the search commands.
+#[derive(Clone, Debug, Default)]
+pub struct Common {
+    pub threads: usize,
+    pub json: bool,
+    pub runs: Option<PathBuf>,
+    pub progress: bool,
+}
+
+fn runs_path(c: &Common, default: String) -> PathBuf {
+    c.runs
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(default))
+}
+
+fn finite(name: &str, v: f64) -> Result<()> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(format!("{name} {v}: not a finite number"))
+    }
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    outfile::write_atomic(path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
+}
+
+fn indicator_fields(i: &Indicators) -> Value {
+    report::json(i)
+}
+
+/// `host-sim sweep`.
+#[allow(clippy::too_many_arguments)]
+pub fn sweep_cmd(
+    shift: &str,
+    throttle: f64,
+    param: &str,
+    from: Option<f64>,
+    to: Option<f64>,
+    step: Option<f64>,
+    values: Option<&Path>,
+    plot_path: Option<&Path>,
+    common: &Common,
+) -> Result<String> {
+    let u = parse_upshift(shift)?;
+    check_throttle(throttle)?;
+    let k = knob(u, param)?;
+    let (from, to, step) = (
+        from.unwrap_or(f64::from(k.lo)),
+        to.unwrap_or(f64::from(k.hi)),
+        step.unwrap_or(f64::from(k.step)),
+    );
+    finite("--from", from)?;
+    finite("--to", to)?;
+    finite("--step", step)?;
+    if step <= 0.0 {
+        return Err(format!("--step {step}: must be greater than 0"));
+    }
+    if from >= to {
+        return Err(format!(
+            "--from {from} --to {to}: the interval is empty or inverted"
+        ));
+    }
+    for (flag, v) in [("--from", from), ("--to", to)] {
+        if !k.param.accepts(v as f32) {
+            return Err(format!(
+                "{flag} {v}: {} allows only [{}, {}] {}",
+                k.param,
+                k.param.item.min,
+                k.param.item.max,
+                k.param.item.unit.display()
+            ));
+        }
+    }
+    if (to - from) / step > 10_000.0 {
+        return Err(format!(
+            "--step {step}: more than 10000 points between {from} and {to}"
+        ));
+    }
+    let base = load_values(values)?;
+    let c = Campaign::new(
+        "sweep",
+        vec![ShiftCase::new(u, throttle)],
+        base,
+        common.threads,
+        common.progress,
+    )?;
+    let s = sweep(&c, 0, &base, &k, from as f32, to as f32, step as f32);
+    let runs = runs_path(
+        common,
+        format!("sweep-{}-{throttle}-{}.jsonl", u.name(), k.short),
+    );
+    // Render first, write after: an error leaves nothing behind.
+    let svg = match plot_path {
+        Some(_) => {
+            let ok: Vec<&crate::search::sweep::Point> =
+                s.points.iter().filter(|p| p.indicators.is_some()).collect();
+            let xs: Vec<f64> = ok.iter().map(|p| f64::from(p.value)).collect();
+            let col = |f: &dyn Fn(&Indicators) -> f64| {
+                ok.iter()
+                    .filter_map(|p| p.indicators.as_ref().map(f))
+                    .collect::<Vec<f64>>()
+            };
+            let series = vec![
+                ("dw_Turb-OG (rpm)", col(&|i| i.turbine_og_rpm), Some(30.0)),
+                ("t_delay (ms)", col(&|i| i.t_delay_ms), None),
+                ("dw_out (rpm)", col(&|i| i.output_pp_rpm), Some(10.0)),
+                ("dw_Turb-SP (rpm)", col(&|i| i.turbine_sp_rpm), Some(250.0)),
+                ("t_sp (ms)", col(&|i| i.t_sp_ms), None),
+                ("jerk (m/s3)", col(&|i| i.jerk_m_s3), None),
+                ("W_f (kJ)", col(&|i| i.friction_work_kj), None),
+                (
+                    "phase score",
+                    ok.iter().map(|p| p.score.unwrap_or(f64::NAN)).collect(),
+                    None,
+                ),
+            ];
+            let title = format!("{} {} sweep at {throttle} % throttle", u.name(), k.short);
+            Some(plot::tendency(
+                &title,
+                &format!("{} ({})", k.param, s.unit),
+                &xs,
+                &series,
+            )?)
+        }
+        None => None,
+    };
+    c.save(&runs)?;
+    if let (Some(p), Some(svg)) = (plot_path, svg) {
+        write(p, &svg)?;
+    }
+    if common.json {
+        let points: Vec<Value> = s
+            .points
+            .iter()
+            .map(|p| {
+                let mut v = p.indicators.as_ref().map_or(json!({}), indicator_fields);
+                v["value"] = json!(p.value);
+                v["phase_goals"] = json!(p.phase_goals);
+                v["score"] = json!(p.score);
+                if let Some(e) = &p.error {
+                    v["error"] = json!(e);
+                }
+                v
+            })
+            .collect();
+        let out = json!({
+            "shift": u.name(), "throttle_pct": throttle, "param": s.param, "short": s.short, "unit": s.unit,
+            "phase": s.phase, "phase_goals": s.goals, "points": points, "refined": s.refined, "best": s.best,
+            "runs_file": runs.display().to_string(),
+        });
+        return Ok(serde_json::to_string_pretty(&out).map_err(|e| e.to_string())? + "\n");
+    }
+    let mut t = format!(
+        "{} sweep of {} ({}) at {throttle} % throttle: {} points, phase goals {:?}\n",
+        u.name(),
+        s.param,
+        s.unit,
+        s.points.len(),
+        s.goals
+    );
+    t.push_str(
+        "      value  t_delay    t_sp  dw_TurbOG  dw_out  dw_TurbSP   jerk    W_f  goals  score\n",
+    );
+    for p in &s.points {
+        match &p.indicators {
+            Some(i) => t.push_str(&format!(
+                "{:>11.5} {:>8.0} {:>7.0} {:>10.1} {:>7.1} {:>10.1} {:>6.2} {:>6.2}  {:>5}  {}\n",
+                p.value,
+                i.t_delay_ms,
+                i.t_sp_ms,
+                i.turbine_og_rpm,
+                i.output_pp_rpm,
+                i.turbine_sp_rpm,
+                i.jerk_m_s3,
+                i.friction_work_kj,
+                if p.phase_goals { "pass" } else { "FAIL" },
+                p.score.map_or("-".into(), |s| format!("{s:.4}"))
+            )),
+            None => t.push_str(&format!(
+                "{:>11.5}  error: {}\n",
+                p.value,
+                p.error.as_deref().unwrap_or("")
+            )),
+        }
+    }
+    match s.refined {
+        Some([a, b]) => t.push_str(&format!("refined interval: [{a}, {b}] {}\n", s.unit)),
+        None => t.push_str("refined interval: none (the phase goals hold at no swept value)\n"),
+    }
+    if let Some(b) = s.best {
+        t.push_str(&format!("lowest score at {b} {}\n", s.unit));
+    }
+    t.push_str(&format!("{} runs saved to {}\n", c.runs(), runs.display()));
+    if let Some(p) = plot_path {
+        t.push_str(&format!("wrote {}\n", p.display()));
+    }
+    Ok(t)
+}
+
+/// Throttles `--all` optimises over.
+pub const ALL_THROTTLES: [f64; 3] = [15.0, 30.0, 50.0];
+
+fn optimum_json(u: Upshift, o: &Optimum, c: &Campaign) -> Value {
+    let values: serde_json::Map<String, Value> = o
+        .best
+        .values
+        .iter()
+        .map(|(p, v)| (p.to_string(), json!(v)))
+        .collect();
+    let per_case: Vec<Value> = o
+        .best
+        .per_case
+        .iter()
+        .zip(&c.cases)
+        .map(|(r, case)| {
+            let mut v = r.indicators.as_ref().map_or(
+                json!({"error": r.indicators.as_ref().err()}),
+                indicator_fields,
+            );
+            v["throttle_pct"] = json!(case.case.throttle_pct);
+            v["plant"] = json!(case.case.plant);
+            v["objective"] = json!(r.objective.value);
+            v
+        })
+        .collect();
+    json!({
+        "shift": u.name(),
+        "values": values,
+        "objective": o.best.value,
+        "evaluations": o.evaluations,
+        "runs": c.runs(),
+        "cases": per_case,
+        "sensitivity": o.sensitivity,
+    })
+}
+
+fn optimum_text(u: Upshift, o: &Optimum, c: &Campaign, default: &[Option<Indicators>]) -> String {
+    let mut t = format!(
+        "{}: best objective {:.4} after {} points ({} runs on {} thread(s))\n",
+        u.name(),
+        o.best.value,
+        o.evaluations,
+        c.runs(),
+        c.threads()
+    );
+    for (p, v) in &o.best.values {
+        t.push_str(&format!("  {p} = {v}\n"));
+    }
+    for (k, (r, case)) in o.best.per_case.iter().zip(&c.cases).enumerate() {
+        let label = format!(
+            "  at {} % throttle{}",
+            case.case.throttle_pct,
+            if case.case.plant == Default::default() {
+                String::new()
+            } else {
+                " (varied plant)".into()
+            }
+        );
+        match &r.indicators {
+            Ok(i) => {
+                t.push_str(&report::table(&label, i));
+                if let Some(Some(d)) = default.get(k) {
+                    t.push_str(&format!(
+                        "  defaults there: dw_out {:.1} rpm, dw_Turb-OG {:.1} rpm, t_sp {:.0} ms, jerk {:.1} m/s^3\n",
+                        d.output_pp_rpm, d.turbine_og_rpm, d.t_sp_ms, d.jerk_m_s3
+                    ));
+                }
+            }
+            Err(e) => t.push_str(&format!("{label}: {e}\n")),
+        }
+    }
+    if let Some(s) = &o.sensitivity {
+        t.push_str(&format!(
+            "  sensitivity (quadratic surface on {} design points, R² {:.2}):\n    main:",
+            s.samples, s.r_squared
+        ));
+        for (n, v) in s.main.iter().take(8) {
+            t.push_str(&format!(" {n} {:.0}%", v * 100.0));
+        }
+        t.push_str("\n    interactions:");
+        for (a, b, v) in s.interactions.iter().take(5) {
+            t.push_str(&format!(" {a}×{b} {:.1}%", v * 100.0));
+        }
+        t.push('\n');
+    }
+    t
+}
+
+/// `host-sim optimize`.
+#[allow(clippy::too_many_arguments)]
+pub fn optimize_cmd(
+    shift: Option<&str>,
+    all: bool,
+    throttle: f64,
+    budget: usize,
+    seed: u64,
+    robust: bool,
+    samples: usize,
+    values: Option<&Path>,
+    out: Option<&Path>,
+    common: &Common,
+) -> Result<String> {
+    check_throttle(throttle)?;
+    if budget == 0 {
+        return Err("--budget 0: at least one run is needed".into());
+    }
+    if robust && samples == 0 {
+        return Err("--samples 0: a robust optimum needs at least one plant sample".into());
+    }
+    let shifts: Vec<Upshift> = match (shift, all) {
+        (_, true) => Upshift::ALL.to_vec(),
+        (Some(s), false) => vec![parse_upshift(s)?],
+        (None, false) => return Err("give --shift D2D3 (or another upshift) or --all".into()),
+    };
+    let base = load_values(values)?;
+    let mut cal = base;
+    let mut reports = Vec::new();
+    let mut text = String::new();
+    let mut campaigns = Vec::new();
+    for u in shifts {
+        let throttles: Vec<f64> = if all {
+            ALL_THROTTLES.to_vec()
+        } else {
+            vec![throttle]
+        };
+        let mut cases: Vec<ShiftCase> = throttles.iter().map(|t| ShiftCase::new(u, *t)).collect();
+        let agg = if robust {
+            let nominal = cases.clone();
+            for v in variations(samples, seed ^ 0x5EED) {
+                for c in &nominal {
+                    cases.push(ShiftCase {
+                        plant: v.clone(),
+                        ..c.clone()
+                    });
+                }
+            }
+            Aggregate::Worst
+        } else {
+            Aggregate::Mean
+        };
+        let c = Campaign::new(
+            &format!("optimize {}", u.name()),
+            cases,
+            cal,
+            common.threads,
+            common.progress,
+        )?;
+        let defaults: Vec<Option<Indicators>> = c
+            .run_all_cases(&cal, &[vec![]])
+            .first()
+            .map_or(Vec::new(), |r| {
+                r.iter().map(|x| x.indicators.clone().ok()).collect()
+            });
+        let o = optimize(&c, &cal, u, budget, seed, agg)?;
+        cal = o.calibration;
+        text.push_str(&optimum_text(u, &o, &c, &defaults));
+        reports.push(optimum_json(u, &o, &c));
+        campaigns.push(c);
+    }
+    let runs = runs_path(
+        common,
+        format!(
+            "optimize-{}{}.jsonl",
+            if all {
+                "all".into()
+            } else {
+                shifts_name(shift)
+            },
+            if robust { "-robust" } else { "" }
+        ),
+    );
+    let header = format!(
+        "Written by `host-sim optimize` ({}{}, budget {budget}, seed {seed}); values that differ from the defaults.",
+        if all { "all upshifts at 15/30/50 %".to_string() } else { format!("{} at {throttle} %", shifts_name(shift)) },
+        if robust { format!(", worst case over {samples} plant samples") } else { String::new() }
+    );
+    let values_text = values_file(&cal, &header);
+    // Save the run log, then the values file; each atomically.
+    let all_records: String = campaigns.iter().map(Campaign::jsonl).collect();
+    if let Some(dir) = runs.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    write(&runs, &all_records)?;
+    if let Some(p) = out {
+        write(p, &values_text)?;
+    }
+    if common.json {
+        let v = json!({"optima": reports, "values_file": out.map(|p| p.display().to_string()), "runs_file": runs.display().to_string()});
+        return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
+    }
+    text.push_str(&format!("runs saved to {}\n", runs.display()));
+    match out {
+        Some(p) => text.push_str(&format!(
+            "wrote {} (feed it to `cargo xtask calib hex --values`)\n",
+            p.display()
+        )),
+        None => text.push_str(&format!(
+            "best calibration as a values file:\n{values_text}"
+        )),
+    }
+    Ok(text)
+}
+
+fn shifts_name(shift: Option<&str>) -> String {
+    shift
+        .and_then(Upshift::parse)
+        .map_or("?".into(), |u| u.name().to_string())
+}
+
+/// `host-sim robust`.
+pub fn robust_cmd(
+    shift: &str,
+    throttle: f64,
+    values: Option<&Path>,
+    samples: usize,
+    seed: u64,
+    common: &Common,
+) -> Result<String> {
+    let u = parse_upshift(shift)?;
+    check_throttle(throttle)?;
+    if samples == 0 {
+        return Err("--samples 0: at least one plant sample is needed".into());
+    }
+    let cal = load_values(values)?;
+    let vars = variations(samples, seed);
+    let cases: Vec<ShiftCase> = vars
+        .iter()
+        .map(|v| ShiftCase {
+            plant: v.clone(),
+            ..ShiftCase::new(u, throttle)
+        })
+        .collect();
+    let c = Campaign::new("robust", cases, cal, common.threads, common.progress)?;
+    let results: Vec<_> = c
+        .run_all_cases(&cal, &[vec![]])
+        .into_iter()
+        .next()
+        .unwrap_or_default();
+    let inds: Vec<std::result::Result<Indicators, String>> =
+        results.iter().map(|r| r.indicators.clone()).collect();
+    let s = summarise(&inds);
+    let runs = runs_path(common, format!("robust-{}-{throttle}.jsonl", u.name()));
+    c.save(&runs)?;
+    if common.json {
+        let per: Vec<Value> = vars
+            .iter()
+            .zip(&inds)
+            .map(|(v, r)| {
+                let mut x = r
+                    .as_ref()
+                    .map_or_else(|e| json!({"error": e}), indicator_fields);
+                x["plant"] = json!(v);
+                x
+            })
+            .collect();
+        let v = json!({"shift": u.name(), "throttle_pct": throttle, "summary": s, "samples": per, "runs_file": runs.display().to_string()});
+        return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
+    }
+    let mut t = format!(
+        "{} at {throttle} % throttle over {samples} plant samples (mu ±20 %, spring ±0.2 bar, fill volume ±15 %, torque estimate ±10 %, oil 20–100 °C)\n",
+        u.name()
+    );
+    t.push_str(&format!(
+        "  all Table 5 limits met in {:.0} % of samples; failed runs: {}\n",
+        s.all_goals * 100.0,
+        s.failed_runs
+    ));
+    for (g, f) in s.per_goal {
+        t.push_str(&format!("  {g:<15} met in {:>5.1} %\n", f * 100.0));
+    }
+    if let Some(w) = &s.worst {
+        t.push_str(&report::table("  worst case of each indicator", w));
+    }
+    t.push_str(&format!("runs saved to {}\n", runs.display()));
+    Ok(t)
+}

@@ -1,0 +1,236 @@
+//! Calibration search: one-at-a-time sweeps (the paper's method), space-filling designs, a
+//! derivative-free optimiser, sensitivities and robustness against plant variation.
+//!
+//! Everything runs on the [`crate::batch`] engine through [`campaign::Campaign`], which spreads
+//! runs over threads, shows progress and saves every run as a JSON line.
+
+pub mod campaign;
+pub mod design;
+pub mod optimize;
+pub mod robust;
+pub mod sensitivity;
+pub mod sweep;
+
+use calibration_map::{find, values, Calibration, Param, Upshift};
+use serde::Serialize;
+
+use crate::evaluate::{
+    Indicators, PhaseWeights, GOAL_OUTPUT_PP_RPM, GOAL_TURBINE_OG_RPM, GOAL_TURBINE_SP_RPM,
+    GOAL_T_SP_MS,
+};
+
+/// The eight Table 2 parameters by their short names.
+pub const SHORT_NAMES: [&str; 8] = ["FP", "FT", "KP", "KT", "DP5", "DP6", "DP8", "T5"];
+
+/// Full-name suffix of a short name.
+fn suffix(short: &str) -> Option<&'static str> {
+    Some(match short {
+        "FP" => "FillOC1FP",
+        "FT" => "FillOC1FT",
+        "KP" => "FillOC1KP",
+        "KT" => "FillOC1KT",
+        "DP5" => "TPOG1P2Ramp",
+        "DP6" => "TPOG1P1Ramp",
+        "DP8" => "SPOC1Ramp",
+        "T5" => "SPOC1HoldTm",
+        _ => return None,
+    })
+}
+
+/// The phase a Table 2 parameter acts in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhaseOf {
+    Fill,
+    Torque,
+    Speed,
+}
+
+/// A Table 2 parameter of one upshift.
+#[derive(Clone, Copy, Debug)]
+pub struct Knob {
+    pub short: &'static str,
+    pub param: Param,
+    pub phase: PhaseOf,
+    /// Initial interval (Table 6) and the paper's sweep step.
+    pub lo: f32,
+    pub hi: f32,
+    pub step: f32,
+}
+
+/// Resolves a short (FP, DP8, …) or full parameter name for an upshift.
+pub fn knob(u: Upshift, name: &str) -> Result<Knob, String> {
+    let short = SHORT_NAMES
+        .iter()
+        .copied()
+        .find(|s| s.eq_ignore_ascii_case(name))
+        .or_else(|| {
+            SHORT_NAMES.iter().copied().find(|s| {
+                suffix(s).is_some_and(|suf| {
+                    find(name)
+                        .is_some_and(|p| p.item.suffix == suf && p.instance_name() == u.name())
+                })
+            })
+        });
+    let Some(short) = short else {
+        return Err(format!(
+            "unknown parameter \"{name}\": expected one of {} or a full name such as scmwf_bar_{}FillOC1FP",
+            SHORT_NAMES.join(", "),
+            u.name()
+        ));
+    };
+    let suf = suffix(short).unwrap_or_default();
+    let param = calibration_map::params()
+        .find(|p| {
+            p.group.field == "upshift" && p.instance_name() == u.name() && p.item.suffix == suf
+        })
+        .ok_or_else(|| format!("{short}: not in the table"))?;
+    // Table 6 intervals and the paper's steps; KT, DP6 and T5 have only bounds there.
+    let (lo, hi, step, phase) = match short {
+        "FP" => (1.8, 3.0, 0.2, PhaseOf::Fill),
+        "FT" => (160.0, 250.0, 10.0, PhaseOf::Fill),
+        "KP" => (0.8, 2.0, 0.2, PhaseOf::Fill),
+        "KT" => (100.0, 300.0, 25.0, PhaseOf::Fill),
+        "DP5" => (0.005, 0.01, 0.0005, PhaseOf::Torque),
+        "DP6" => (0.0, 0.02, 0.0025, PhaseOf::Torque),
+        "DP8" => (-0.002, 0.002, 0.0005, PhaseOf::Speed),
+        _ => (150.0, 250.0, 25.0, PhaseOf::Speed),
+    };
+    Ok(Knob {
+        short,
+        param,
+        phase,
+        lo,
+        hi,
+        step,
+    })
+}
+
+/// A calibration with some parameters set, validated like the firmware; the error names them.
+pub fn apply(base: &Calibration, values: &[(Param, f32)]) -> Result<Calibration, String> {
+    let mut payload = [0u8; calibration_map::PAYLOAD_LEN];
+    base.encode(&mut payload);
+    for (p, v) in values {
+        if !p.accepts(*v) {
+            return Err(format!(
+                "{p} = {v}: outside the allowed range [{}, {}] {}",
+                p.item.min,
+                p.item.max,
+                p.item.unit.display()
+            ));
+        }
+        calibration_map::desc::set_word(&mut payload, *p, 0, *v);
+    }
+    calibration_map::validate::validate_payload(&payload).map_err(|e| e.to_string())
+}
+
+/// Values file text with the given parameters (only those that differ from the defaults).
+pub fn values_file(cal: &Calibration, header: &str) -> String {
+    values::render(cal, values::Render::Changed, header)
+}
+
+/// Fixed scales of the optimiser's objective: one unit of each indicator.
+pub const SCALES: Scales = Scales {
+    t_delay_ms: 1000.0,
+    t_sp_ms: GOAL_T_SP_MS,
+    turbine_og_rpm: GOAL_TURBINE_OG_RPM,
+    output_pp_rpm: GOAL_OUTPUT_PP_RPM,
+    turbine_sp_rpm: GOAL_TURBINE_SP_RPM,
+    jerk_m_s3: 10.0,
+    friction_work_kj: 5.0,
+};
+
+/// See [`SCALES`].
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Scales {
+    pub t_delay_ms: f64,
+    pub t_sp_ms: f64,
+    pub turbine_og_rpm: f64,
+    pub output_pp_rpm: f64,
+    pub turbine_sp_rpm: f64,
+    pub jerk_m_s3: f64,
+    pub friction_work_kj: f64,
+}
+
+/// Weight of one unit of goal violation against one unit of score.
+pub const PENALTY: f64 = 10.0;
+
+/// The optimiser's view of one shift: the weighted phase score on fixed scales (the paper's
+/// weights), and how far the Table 5 limits are exceeded (0 when every goal holds).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Objective {
+    pub score: f64,
+    pub violation: f64,
+    pub value: f64,
+}
+
+impl Objective {
+    pub fn of(i: &Indicators) -> Objective {
+        let s = SCALES;
+        let w = PhaseWeights::default();
+        let og = i.turbine_og_rpm.abs() / s.turbine_og_rpm;
+        let fill = 0.5 * og + 0.5 * i.t_delay_ms / s.t_delay_ms;
+        let torque = 0.5 * og + 0.5 * i.output_pp_rpm.abs() / s.output_pp_rpm;
+        let speed = w.speed[0] * i.turbine_sp_rpm.abs() / s.turbine_sp_rpm
+            + w.speed[1] * i.jerk_m_s3 / s.jerk_m_s3
+            + w.speed[2] * i.t_sp_ms / s.t_sp_ms
+            + w.speed[3] * i.friction_work_kj / s.friction_work_kj;
+        let score = (fill + torque + speed) / 3.0;
+        let over = |x: f64, lim: f64| (x / lim - 1.0).max(0.0);
+        let violation = over(i.turbine_og_rpm.abs(), GOAL_TURBINE_OG_RPM)
+            + over(i.output_pp_rpm.abs(), GOAL_OUTPUT_PP_RPM)
+            + over(i.turbine_sp_rpm.abs(), GOAL_TURBINE_SP_RPM)
+            + over(i.t_sp_ms, GOAL_T_SP_MS)
+            + if i.timed_out { 1.0 } else { 0.0 };
+        Objective {
+            score,
+            violation,
+            value: score + PENALTY * violation,
+        }
+    }
+
+    /// The objective of a failed run.
+    pub fn failed() -> Objective {
+        Objective {
+            score: f64::INFINITY,
+            violation: f64::INFINITY,
+            value: f64::INFINITY,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn short_and_full_names_resolve_to_the_same_parameter() {
+        let a = knob(Upshift::D2D3, "FP").unwrap();
+        let b = knob(Upshift::D2D3, "scmwf_bar_D2D3FillOC1FP").unwrap();
+        assert_eq!(a.param, b.param);
+        assert_eq!(a.param.to_string(), "scmwf_bar_D2D3FillOC1FP");
+        assert_eq!(
+            knob(Upshift::D4D5, "dp8").unwrap().param.to_string(),
+            "scmwf_bardt_D4D5SPOC1Ramp"
+        );
+        let e = knob(Upshift::D2D3, "XY").unwrap_err();
+        assert!(e.contains("unknown parameter \"XY\""), "{e}");
+        // A full name of another shift is not this shift's parameter.
+        assert!(knob(Upshift::D2D3, "scmwf_bar_D3D4FillOC1FP").is_err());
+    }
+
+    #[test]
+    fn table6_intervals_lie_inside_the_declared_ranges() {
+        for u in Upshift::ALL {
+            for s in SHORT_NAMES {
+                let k = knob(u, s).unwrap();
+                assert!(
+                    k.param.accepts(k.lo) && k.param.accepts(k.hi),
+                    "{s}: [{}, {}]",
+                    k.lo,
+                    k.hi
+                );
+            }
+        }
+    }
+}

@@ -1,0 +1,180 @@
+//! One-at-a-time sweeps, as the paper does (§5): one Table 2 parameter over its interval at
+//! its step with the others held, each point's full indicator set, the Table 7-style
+//! normalised weighted score, and the refined interval where the phase's Table 5 goals hold —
+//! coarse at the step, then fine (a fifth of the step) around each boundary.
+
+use calibration_map::Calibration;
+use serde::Serialize;
+
+use super::campaign::Campaign;
+use super::{Knob, PhaseOf};
+use crate::evaluate::{score_batch, Indicators, PhaseWeights};
+
+/// One swept value.
+#[derive(Clone, Debug, Serialize)]
+pub struct Point {
+    pub value: f32,
+    pub indicators: Option<Indicators>,
+    pub error: Option<String>,
+    /// Whether the goals of the parameter's phase hold.
+    pub phase_goals: bool,
+    /// The normalised weighted score of the parameter's phase within this sweep (lower is
+    /// better).
+    pub score: Option<f64>,
+}
+
+/// A whole sweep.
+#[derive(Clone, Debug, Serialize)]
+pub struct Sweep {
+    pub param: String,
+    pub short: &'static str,
+    pub unit: &'static str,
+    pub phase: PhaseOf,
+    pub goals: &'static [&'static str],
+    pub points: Vec<Point>,
+    pub refined: Option<[f32; 2]>,
+    /// Value with the lowest score.
+    pub best: Option<f32>,
+}
+
+/// The Table 5 goals a phase's parameters are judged by (Table 3's criteria).
+pub fn phase_goals(phase: PhaseOf) -> &'static [&'static str] {
+    match phase {
+        PhaseOf::Fill => &["turbine_og_rpm"],
+        PhaseOf::Torque => &["turbine_og_rpm", "output_pp_rpm"],
+        PhaseOf::Speed => &["t_sp_ms", "turbine_sp_rpm"],
+    }
+}
+
+fn holds(phase: PhaseOf, i: &Indicators) -> bool {
+    let g = i.goals();
+    match phase {
+        PhaseOf::Fill => g.turbine_og_rpm,
+        PhaseOf::Torque => g.turbine_og_rpm && g.output_pp_rpm,
+        PhaseOf::Speed => g.t_sp_ms && g.turbine_sp_rpm && !i.timed_out,
+    }
+}
+
+/// Values from `from` to `to` (inclusive, to a hundredth of a step) at `step`.
+pub fn grid(from: f32, to: f32, step: f32) -> Vec<f32> {
+    let n = ((to - from) / step + 0.01).floor() as usize;
+    (0..=n)
+        .map(|k| from + step * k as f32)
+        .map(|v| (v / step).round() * step)
+        .map(|v| v.clamp(from, to))
+        .collect()
+}
+
+fn run(c: &Campaign, case: usize, base: &Calibration, k: &Knob, values: &[f32]) -> Vec<Point> {
+    let pts: Vec<Vec<_>> = values.iter().map(|v| vec![(k.param, *v)]).collect();
+    c.run_case(case, base, &pts)
+        .into_iter()
+        .zip(values)
+        .map(|(r, v)| match r.indicators {
+            Ok(i) => Point {
+                value: *v,
+                phase_goals: holds(k.phase, &i),
+                indicators: Some(i),
+                error: None,
+                score: None,
+            },
+            Err(e) => Point {
+                value: *v,
+                indicators: None,
+                error: Some(e),
+                phase_goals: false,
+                score: None,
+            },
+        })
+        .collect()
+}
+
+/// Sweeps `k` over [from, to] at `step` on case `case` of the campaign.
+pub fn sweep(
+    c: &Campaign,
+    case: usize,
+    base: &Calibration,
+    k: &Knob,
+    from: f32,
+    to: f32,
+    step: f32,
+) -> Sweep {
+    let coarse = grid(from, to, step);
+    let mut points = run(c, case, base, k, &coarse);
+    // Fine: four values between each pair of neighbours whose verdicts differ.
+    let mut fine = Vec::new();
+    for w in points.windows(2) {
+        if w[0].phase_goals != w[1].phase_goals {
+            for j in 1..5 {
+                fine.push(w[0].value + (w[1].value - w[0].value) * j as f32 / 5.0);
+            }
+        }
+    }
+    if !fine.is_empty() {
+        points.extend(run(c, case, base, k, &fine));
+        points.sort_by(|a, b| a.value.total_cmp(&b.value));
+    }
+    // Table 7-style score over the batch of this sweep.
+    let evaluated: Vec<Indicators> = points.iter().filter_map(|p| p.indicators).collect();
+    let scores = score_batch(&evaluated, &PhaseWeights::default());
+    let mut it = scores.iter();
+    for p in points.iter_mut().filter(|p| p.indicators.is_some()) {
+        p.score = it.next().map(|s| match k.phase {
+            PhaseOf::Fill => s.fill,
+            PhaseOf::Torque => s.torque,
+            PhaseOf::Speed => s.speed,
+        });
+    }
+    // Refined interval: the longest contiguous run of points meeting the phase's goals.
+    let mut best_run: Option<(usize, usize)> = None;
+    let mut start = None;
+    for (i, p) in points.iter().enumerate() {
+        match (p.phase_goals, start) {
+            (true, None) => start = Some(i),
+            (false, Some(s)) => {
+                if best_run.is_none_or(|(a, b)| i - s > b - a + 1) {
+                    best_run = Some((s, i - 1));
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(s) = start {
+        let e = points.len() - 1;
+        if best_run.is_none_or(|(a, b)| e - s > b - a) {
+            best_run = Some((s, e));
+        }
+    }
+    let refined = best_run.map(|(a, b)| [points[a].value, points[b].value]);
+    let best = points
+        .iter()
+        .filter_map(|p| p.score.map(|s| (s, p.value)))
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, v)| v);
+    Sweep {
+        param: k.param.to_string(),
+        short: k.short,
+        unit: k.param.item.unit.display(),
+        phase: k.phase,
+        goals: phase_goals(k.phase),
+        points,
+        refined,
+        best,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grids_include_both_ends_at_the_papers_steps() {
+        assert_eq!(grid(1.8, 3.0, 0.2).len(), 7);
+        assert_eq!(grid(160.0, 250.0, 10.0).len(), 10);
+        assert_eq!(grid(-0.002, 0.002, 0.0005).len(), 9);
+        assert_eq!(grid(0.005, 0.01, 0.0005).len(), 11);
+        let g = grid(1.8, 3.0, 0.2);
+        assert!((g[6] - 3.0).abs() < 1e-6 && (g[0] - 1.8).abs() < 1e-6);
+    }
+}
