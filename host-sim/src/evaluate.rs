@@ -247,15 +247,17 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
     let timed_out = w
         .iter()
         .any(|s| s.timeout.is_some_and(|t| t != firmware::Timeout::KissTime));
+    // Times are whole plant steps: round away the float noise of t_s differences.
+    let ms = |dt_s: f64| (dt_s * 1e6).round() / 1e3;
     Some(Indicators {
-        t_delay_ms: (w[sp].t_s - t_cmd) * 1e3,
-        t_sp_ms: (w[sp_end].t_s - w[sp].t_s) * 1e3,
+        t_delay_ms: ms(w[sp].t_s - t_cmd),
+        t_sp_ms: ms(w[sp_end].t_s - w[sp].t_s),
         turbine_og_rpm: turbine_og,
         output_pp_rpm: hi - lo,
         turbine_sp_rpm: turbine_sp,
         jerk_m_s3: jerk,
         friction_work_kj: friction / 1e3,
-        shift_time_ms: (w.last()?.t_s - t_cmd + dt) * 1e3,
+        shift_time_ms: ms(w.last()?.t_s - t_cmd + dt),
         timed_out,
     })
 }

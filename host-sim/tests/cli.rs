@@ -169,3 +169,155 @@ fn ahp_prints_every_method_and_refuses_a_non_reciprocal_matrix() {
     assert!(!o.status.success());
     assert!(err(&o).contains("not reciprocal"), "{}", err(&o));
 }
+
+#[test]
+fn sweep_json_gives_points_goals_scores_and_the_refined_interval() {
+    let d = scratch("sweep");
+    let o = host_sim(
+        &[
+            "sweep",
+            "--shift",
+            "D2D3",
+            "--throttle",
+            "30",
+            "--param",
+            "KP",
+            "--json",
+            "--quiet",
+            "--plot",
+            "kp.svg",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let pts = v["points"].as_array().unwrap();
+    assert!(pts.len() >= 7);
+    for p in pts {
+        assert!(
+            p["value"].is_f64()
+                && p["turbine_og_rpm"].is_f64()
+                && p["goals"]["turbine_og_rpm"].is_boolean()
+                && p["score"].is_f64(),
+            "{p}"
+        );
+    }
+    assert!(v["refined"].is_array() || v["refined"].is_null());
+    assert!(d.join("kp.svg").exists());
+    let runs = fs::read_to_string(d.join("runs").join("sweep-D2D3-30-KP.jsonl")).unwrap();
+    assert_eq!(runs.lines().count(), pts.len());
+    let first: serde_json::Value = serde_json::from_str(runs.lines().next().unwrap()).unwrap();
+    assert!(
+        first["params"]["scmwf_bar_D2D3FillOC1KP"].is_f64()
+            && first["indicators"]["t_sp_ms"].is_f64()
+    );
+}
+
+#[test]
+fn optimize_writes_a_values_file_and_its_runs() {
+    let d = scratch("optimize");
+    let o = host_sim(
+        &[
+            "optimize",
+            "--shift",
+            "D2D3",
+            "--throttle",
+            "30",
+            "--budget",
+            "40",
+            "--seed",
+            "3",
+            "--out",
+            "best.toml",
+            "--quiet",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    let text = fs::read_to_string(d.join("best.toml")).unwrap();
+    assert!(
+        calibration_map::values::parse("best.toml", &text).is_ok(),
+        "{text}"
+    );
+    assert!(text.contains("scmwf_") && text.starts_with("# Written by `host-sim optimize`"));
+    // The defaults' run plus at most the budget.
+    let n = fs::read_to_string(d.join("runs").join("optimize-D2D3.jsonl"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!((21..=41).contains(&n), "{n} runs recorded");
+}
+
+#[test]
+fn search_commands_refuse_bad_input_and_write_nothing() {
+    let d = scratch("search-bad");
+    let cases: [(&[&str], &str); 8] = [
+        (
+            &["sweep", "--shift", "D2D3", "--param", "XY"],
+            "unknown parameter \"XY\"",
+        ),
+        (
+            &[
+                "sweep", "--shift", "D2D3", "--param", "FP", "--from", "2.5", "--to", "2.0",
+            ],
+            "empty or inverted",
+        ),
+        (
+            &[
+                "sweep", "--shift", "D2D3", "--param", "FP", "--from", "2.0", "--to", "2.0",
+            ],
+            "empty or inverted",
+        ),
+        (
+            &["sweep", "--shift", "D2D3", "--param", "FP", "--step", "0"],
+            "--step 0: must be greater than 0",
+        ),
+        (
+            &[
+                "sweep", "--shift", "D2D3", "--param", "FP", "--from", "0.2", "--to", "2.0",
+            ],
+            "--from 0.2: scmwf_bar_D2D3FillOC1FP allows only [1, 5] bar",
+        ),
+        (
+            &["optimize", "--shift", "D2D3", "--budget", "0"],
+            "--budget 0",
+        ),
+        (&["optimize", "--shift", "D9D9"], "unknown shift"),
+        (
+            &["robust", "--shift", "D2D3", "--samples", "0"],
+            "--samples 0",
+        ),
+    ];
+    for (args, want) in cases {
+        let mut a = args.to_vec();
+        a.extend(["--runs", "r.jsonl", "--quiet"]);
+        let o = host_sim(&a, &d);
+        assert!(!o.status.success(), "{args:?}");
+        assert!(err(&o).contains(want), "{args:?}: {}", err(&o));
+    }
+    assert!(
+        !d.join("r.jsonl").exists(),
+        "a refused command wrote its runs file"
+    );
+}
+
+#[test]
+fn every_shipped_scenario_runs_and_reports_its_shifts() {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+    let mut n = 0;
+    for e in fs::read_dir(&dir).unwrap() {
+        let path = e.unwrap().path();
+        if path.extension().is_some_and(|x| x == "toml") {
+            let o = host_sim(&["run", path.to_str().unwrap(), "--json"], &dir);
+            assert!(o.status.success(), "{}: {}", path.display(), err(&o));
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert!(
+                !v["shifts"].as_array().unwrap().is_empty(),
+                "{}",
+                path.display()
+            );
+            n += 1;
+        }
+    }
+    assert!(n >= 3);
+}

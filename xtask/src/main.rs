@@ -24,6 +24,12 @@ enum Command {
     /// The controller as a Cortex-M4F program.
     #[command(subcommand)]
     Firmware(Firmware),
+    /// Speed figures of plant, loop and search (release build), as key: value lines.
+    Bench {
+        /// Shorter measurements.
+        #[arg(long)]
+        quick: bool,
+    },
 }
 
 #[derive(Subcommand)]
@@ -75,6 +81,29 @@ fn workspace_root() -> PathBuf {
         .unwrap_or_default()
 }
 
+/// Runs the release build of `host-sim bench` (benchmarks in a debug build would mislead).
+fn bench(quick: bool) -> Result<String, String> {
+    let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+    let mut cmd = std::process::Command::new(cargo);
+    cmd.current_dir(workspace_root()).args([
+        "run",
+        "--release",
+        "--quiet",
+        "-p",
+        "host-sim",
+        "--",
+        "bench",
+    ]);
+    if quick {
+        cmd.arg("--quick");
+    }
+    let out = cmd.output().map_err(|e| format!("cargo: {e}"))?;
+    if !out.status.success() {
+        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+    }
+    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -86,6 +115,7 @@ fn main() -> ExitCode {
             Calib::Diff { a, b } => calib::diff(&a, &b),
             Calib::Docs { check } => calib::docs(&workspace_root(), check),
         },
+        Command::Bench { quick } => bench(quick),
         Command::Firmware(f) => match f {
             Firmware::Build => xtask::firmware::build().map(|(_, _, msg)| msg),
             Firmware::Qemu => xtask::firmware::qemu_run(),
