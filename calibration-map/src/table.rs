@@ -319,7 +319,8 @@ calibration_table! {
         garage_max_ms: f32 => Ms "GarMaxTm", Kind::Value, range [200.0, 5000.0], default [2500.0];
         /// Throttle above which an upshift counts as power-on (%).
         power_on_throttle_pct: f32 => Pct "PwrOnThr", Kind::Value, range [0.0, 50.0], default [5.0];
-        /// Planned speed phase of downshifts (ms).
+        /// Speed-phase time limit of downshifts and power-off upshifts (ms); the plan is
+        /// SPTrajFrac of it.
         down_sp_ms: f32 => Ms "DnSPTm", Kind::Value, range [50.0, 2000.0], default [350.0];
         /// Release ramp of the off-going element in power-off upshifts and coast downshifts (bar/ms).
         release_ramp_bar_per_ms: f32 => BarPerMs "OffRelRamp", Kind::Value,

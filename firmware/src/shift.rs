@@ -103,6 +103,9 @@ pub struct Shift {
     og_rate1: f32,
     /// Speed-phase integrator (bar).
     pi_bar: f32,
+    /// Turbine speed minus the new gear's speed when the speed phase began (rpm): the
+    /// reference trajectory takes it to zero, and its sign says which way the turbine goes.
+    sp_dev0_rpm: f32,
     sync_ms: u32,
     /// Pressures of a garage shift, per element.
     garage_bar: [f32; 5],
@@ -193,6 +196,7 @@ impl Shift {
             og_mid_bar: og_bar,
             og_rate1: 0.0,
             pi_bar: 0.0,
+            sp_dev0_rpm: 0.0,
             sync_ms: 0,
             garage_bar: [0.0; 5],
             reduction_nm: 0.0,
@@ -207,7 +211,35 @@ impl Shift {
         self.t_phase_ms = 0;
     }
 
-    /// +1 when the turbine must fall (upshifts), -1 when it must rise.
+    /// +1 when the turbine must fall, -1 when it must rise: in the speed phase from where the
+    /// turbine actually was when it began (a free turbine in a coast downshift may sit above or
+    /// below the new gear's speed), before it from the order of the gears.
+    fn sp_direction(&self) -> f32 {
+        if self.sp_dev0_rpm > 0.0 {
+            1.0
+        } else if self.sp_dev0_rpm < 0.0 {
+            -1.0
+        } else {
+            self.direction()
+        }
+    }
+
+    /// Which way more pressure on the on-coming moves the turbine: toward the new gear's speed,
+    /// from whichever side it is on now (outside the sync band), else the speed phase's way.
+    fn pull_direction(&self, t: &Tick<'_>) -> f32 {
+        let dev = t.turbine_rpm - t.speed_in(self.info.to);
+        if abs(dev) > t.cal.shift_ctl().sync_rpm {
+            if dev > 0.0 {
+                1.0
+            } else {
+                -1.0
+            }
+        } else {
+            self.sp_direction()
+        }
+    }
+
+    /// +1 for upshifts (the turbine will fall), -1 for downshifts.
     fn direction(&self) -> f32 {
         if self.info.to.number() > self.info.from.number() {
             1.0
@@ -227,20 +259,23 @@ impl Shift {
     fn speed_plan(&self, t: &Tick<'_>) -> (f32, u32) {
         let c = t.cal.shift_ctl();
         let limit = match self.info.kind {
-            ShiftKind::PowerOnDownshift | ShiftKind::CoastDownshift => t.cal.other().down_sp_ms,
+            ShiftKind::PowerOnDownshift
+            | ShiftKind::CoastDownshift
+            | ShiftKind::PowerOffUpshift => t.cal.other().down_sp_ms,
             _ => t.cal.upshift(self.table).sp_hold_time_ms,
         };
         (limit * c.sp_traj_frac, ms(limit))
     }
 
     /// Reference turbine speed and its slope (rpm/ms) at `elapsed` ms of the speed phase.
+    /// The deviation from the new gear's speed at the speed-phase start decays smoothly to zero
+    /// over the plan; the new gear's speed itself follows the output speed.
     fn reference(&self, t: &Tick<'_>, elapsed: f32, plan: f32) -> (f32, f32) {
-        let n_old = t.speed_in(self.info.from);
         let n_new = t.speed_in(self.info.to);
         let x = if plan > 0.0 { elapsed / plan } else { 1.0 };
-        let n_ref = n_old + (n_new - n_old) * smoothstep(x);
+        let n_ref = n_new + self.sp_dev0_rpm * (1.0 - smoothstep(x));
         let slope = if plan > 0.0 {
-            (n_new - n_old) * smoothstep_slope(x) / plan
+            -self.sp_dev0_rpm * smoothstep_slope(x) / plan
         } else {
             0.0
         };
@@ -248,9 +283,10 @@ impl Shift {
     }
 
     /// One PI step on the turbine-speed error; returns the correction (bar, + = pull harder).
-    fn pi(&mut self, t: &Tick<'_>, n_ref: f32) -> f32 {
+    /// `sense` is +1 when more pressure lowers the turbine speed, -1 when it raises it.
+    fn pi(&mut self, t: &Tick<'_>, n_ref: f32, sense: f32) -> f32 {
         let c = t.cal.shift_ctl();
-        let behind_rpm = (t.turbine_rpm - n_ref) * self.direction();
+        let behind_rpm = (t.turbine_rpm - n_ref) * sense;
         let lim = c.sp_pi_limit_bar;
         self.pi_bar = clamp(
             self.pi_bar + c.sp_ki * behind_rpm * (t.dt() / 1000.0),
@@ -374,10 +410,11 @@ impl Shift {
                 // The speed phase and the shift end share the T5 limit.
                 let elapsed = self.t_phase_ms as f32;
                 let (n_ref, slope) = self.reference(t, elapsed, plan);
-                let correction = self.pi(t, n_ref);
+                let pull = self.pull_direction(t);
+                let correction = self.pi(t, n_ref, pull);
                 if let Some(oc) = self.info.on_coming {
                     let inertia_nm = c.sp_inertia_kgm2 * abs(slope) * RPM_PER_MS_TO_RAD_PER_S2;
-                    let input_nm = (dir * t.turbine_torque_nm + inertia_nm).max(0.0);
+                    let input_nm = (pull * t.turbine_torque_nm + inertia_nm).max(0.0);
                     let ramp = u_ramp(t, self.table, self.info.kind) * elapsed;
                     let p = t.t2p(oc, t.factor(self.info.to, oc) * input_nm) + ramp + correction;
                     self.oc_bar = clamp(p, 0.0, t.max(oc));
@@ -432,6 +469,7 @@ impl Shift {
         self.enter(Phase::Speed);
         self.pi_bar = 0.0;
         self.sync_ms = 0;
+        self.sp_dev0_rpm = t.turbine_rpm - t.speed_in(self.info.to);
         self.reduction_base_nm = t.engine_torque_nm.max(0.0);
     }
 
@@ -486,7 +524,7 @@ impl Shift {
             Phase::Speed | Phase::ShiftEnd => {
                 let (plan, limit) = self.speed_plan(t);
                 let (n_ref, slope) = self.reference(t, self.t_phase_ms as f32, plan);
-                let correction = self.pi(t, n_ref);
+                let correction = self.pi(t, n_ref, self.sp_direction());
                 if let Some(og) = self.info.off_going {
                     let inertia_nm = c.sp_inertia_kgm2 * abs(slope) * RPM_PER_MS_TO_RAD_PER_S2;
                     let holding_nm = (t.turbine_torque_nm - inertia_nm).max(0.0);

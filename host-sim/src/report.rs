@@ -128,7 +128,7 @@ pub fn csv(samples: &[Sample]) -> String {
         let n = e.name();
         let _ = write!(s, ",{n}_cmd_bar,{n}_chamber_bar,{n}_torque_nm,{n}_slip_rpm");
     }
-    s.push_str(",friction_j,gear,target_gear,phase,shift,fallback\n");
+    s.push_str(",friction_j,gear,target_gear,phase,shift,timeout,fallback\n");
     for x in samples {
         let _ = write!(
             s,
@@ -153,14 +153,16 @@ pub fn csv(samples: &[Sample]) -> String {
         let shift = x.shift.map_or(String::new(), |i| {
             format!("{}{}", i.from.name(), i.to.name())
         });
+        let timeout = x.timeout.map_or(String::new(), |t| format!("{t:?}"));
         let _ = writeln!(
             s,
-            ",{:.3},{},{},{},{},{:?}",
+            ",{:.3},{},{},{},{},{},{:?}",
             x.friction_j,
             x.gear.name(),
             x.target_gear.name(),
             x.phase.name(),
             shift,
+            timeout,
             x.fallback
         );
     }

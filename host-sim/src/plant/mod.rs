@@ -298,6 +298,10 @@ impl Plant {
         } else {
             plant.omega[ENGINE] = lo.max(plant.p.engine.idle_rpm / RPM_PER_RAD_S);
         }
+        // Report the engine's torque at that point before the first step (a zero here would tell
+        // the controller the car is coasting).
+        let rpm = plant.omega[ENGINE] * RPM_PER_RAD_S;
+        plant.engine_torque_nm = Engine::new().torque(&plant.p.engine, throttle_pct, rpm, 0.0, 0.0);
         plant
     }
 
