@@ -18,9 +18,9 @@ use std::string::{String, ToString};
 use std::vec::Vec;
 
 use crate::desc::{params, set_word, word, Kind, Param};
+use crate::find;
 use crate::table::{Calibration, PAYLOAD_LEN};
 use crate::validate::{validate_payload, ImageError};
-use crate::{find, GROUPS};
 
 /// One problem in a values file.
 #[derive(Clone, Debug, PartialEq)]
@@ -360,11 +360,6 @@ pub fn diff(a: &Calibration, b: &Calibration) -> Vec<(Param, Vec<f32>, Vec<f32>)
             (!same).then_some((p, va, vb))
         })
         .collect()
-}
-
-/// Number of groups (for summaries).
-pub fn group_count() -> usize {
-    GROUPS.len()
 }
 
 #[cfg(test)]

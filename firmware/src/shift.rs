@@ -415,7 +415,7 @@ impl Shift {
                 if let Some(oc) = self.info.on_coming {
                     let inertia_nm = c.sp_inertia_kgm2 * abs(slope) * RPM_PER_MS_TO_RAD_PER_S2;
                     let input_nm = (pull * t.turbine_torque_nm + inertia_nm).max(0.0);
-                    let ramp = u_ramp(t, self.table, self.info.kind) * elapsed;
+                    let ramp = speed_phase_ramp(t, self.table, self.info.kind) * elapsed;
                     let p = t.t2p(oc, t.factor(self.info.to, oc) * input_nm) + ramp + correction;
                     self.oc_bar = clamp(p, 0.0, t.max(oc));
                 }
@@ -663,7 +663,7 @@ fn two_ramps(p: f32, mid: f32, rate1: f32, rate2: f32, dt: f32) -> f32 {
     }
 }
 
-fn u_ramp(t: &Tick<'_>, table: Upshift, kind: ShiftKind) -> f32 {
+fn speed_phase_ramp(t: &Tick<'_>, table: Upshift, kind: ShiftKind) -> f32 {
     match kind {
         ShiftKind::PowerOnUpshift => t.cal.upshift(table).sp_oc_ramp_bar_per_ms,
         _ => 0.0,

@@ -330,6 +330,30 @@ impl Scenario {
         }
     }
 
+    /// Standing in N with the brake held, D at 0.5 s, brake off and `throttle_pct` at 2.5 s.
+    fn launch_events(throttle_pct: f64) -> Vec<Event> {
+        vec![
+            Event {
+                t_s: 0.0,
+                selector: Some("N".into()),
+                throttle_pct: Some(0.0),
+                brake: Some(0.6),
+                ..Event::default()
+            },
+            Event {
+                t_s: 0.5,
+                selector: Some("D".into()),
+                ..Event::default()
+            },
+            Event {
+                t_s: 2.5,
+                throttle_pct: Some(throttle_pct),
+                brake: Some(0.0),
+                ..Event::default()
+            },
+        ]
+    }
+
     /// NP→D at constant throttle, upshifting on the schedule through D6 (paper Fig. 4).
     pub fn launch(throttle_pct: f64, duration_s: f64) -> Scenario {
         Scenario {
@@ -341,26 +365,7 @@ impl Scenario {
                 speed_kph: 0.0,
                 throttle_pct: 0.0,
             },
-            events: vec![
-                Event {
-                    t_s: 0.0,
-                    selector: Some("N".into()),
-                    throttle_pct: Some(0.0),
-                    brake: Some(0.6),
-                    ..Event::default()
-                },
-                Event {
-                    t_s: 0.5,
-                    selector: Some("D".into()),
-                    ..Event::default()
-                },
-                Event {
-                    t_s: 2.5,
-                    throttle_pct: Some(throttle_pct),
-                    brake: Some(0.0),
-                    ..Event::default()
-                },
-            ],
+            events: Self::launch_events(throttle_pct),
             plant: PlantVariation::default(),
         }
     }
@@ -377,42 +382,27 @@ impl Scenario {
                 speed_kph: 0.0,
                 throttle_pct: 0.0,
             },
-            events: vec![
-                Event {
-                    t_s: 0.0,
-                    selector: Some("N".into()),
-                    throttle_pct: Some(0.0),
-                    brake: Some(0.6),
-                    ..Event::default()
-                },
-                Event {
-                    t_s: 0.5,
-                    selector: Some("D".into()),
-                    ..Event::default()
-                },
-                Event {
-                    t_s: 2.5,
-                    throttle_pct: Some(35.0),
-                    brake: Some(0.0),
-                    ..Event::default()
-                },
-                Event {
-                    t_s: 38.0,
-                    throttle_pct: Some(0.0),
-                    ..Event::default()
-                },
-                Event {
-                    t_s: 42.0,
-                    brake: Some(0.25),
-                    ..Event::default()
-                },
-                Event {
-                    t_s: 57.0,
-                    selector: Some("N".into()),
-                    brake: Some(1.0),
-                    ..Event::default()
-                },
-            ],
+            events: Self::launch_events(35.0)
+                .into_iter()
+                .chain([
+                    Event {
+                        t_s: 38.0,
+                        throttle_pct: Some(0.0),
+                        ..Event::default()
+                    },
+                    Event {
+                        t_s: 42.0,
+                        brake: Some(0.25),
+                        ..Event::default()
+                    },
+                    Event {
+                        t_s: 57.0,
+                        selector: Some("N".into()),
+                        brake: Some(1.0),
+                        ..Event::default()
+                    },
+                ])
+                .collect(),
             plant: PlantVariation::default(),
         }
     }

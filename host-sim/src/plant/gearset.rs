@@ -101,23 +101,11 @@ impl GearSet {
 
     /// Turbine/output ratio of a gear from the null space of its constraints (None for N).
     pub fn ratio(&self, g: Gear) -> Option<f64> {
-        let rows = self.gear_rows(g);
-        if rows.len() != 2 {
-            return None;
-        }
-        // Unknowns ω_t, ω_C with ω_R = 1: rows · [.., ω_t, ω_C, 1, ..] = 0.
-        let m = Matrix2::new(
-            rows[0][TURBINE],
-            rows[0][CARRIER],
-            rows[1][TURBINE],
-            rows[1][CARRIER],
-        );
-        let rhs = Vector2::new(-rows[0][RING], -rows[1][RING]);
-        let x = m.lu().solve(&rhs)?;
-        Some(x[0])
+        self.speeds_in_gear(g, 1.0).map(|(turbine, _)| turbine)
     }
 
-    /// The gearbox speeds (turbine, carrier) for output speed `ring` in gear `g`.
+    /// The gearbox speeds (turbine, carrier) for output speed `ring` in gear `g`: the two
+    /// constraint rows solved for ω_t and ω_C with ω_R given.
     pub fn speeds_in_gear(&self, g: Gear, ring: f64) -> Option<(f64, f64)> {
         let rows = self.gear_rows(g);
         if rows.len() != 2 {

@@ -196,6 +196,17 @@ pub struct PlantParams {
     pub elements: [ElementParams; 5],
 }
 
+/// C1 and C3 are the same pack: 10 faces, r_eff 75 mm, 103 cm² piston, 1.3 bar spring.
+const LARGE_CLUTCH: ElementParams = ElementParams {
+    faces: 10,
+    radius_m: 0.075,
+    piston_area_m2: 0.0103,
+    spring_bar: 1.3,
+    spring_preload_bar: 1.0,
+    stroke_m: 1.5e-3,
+    feed_area_m2: 5.2e-6,
+};
+
 impl Default for PlantParams {
     fn default() -> Self {
         PlantParams {
@@ -298,16 +309,8 @@ impl Default for PlantParams {
             // 16 bar line pressure; strokes of 1.5 mm; feed areas give a 150–250 ms stroke at
             // 2–2.5 bar (see hydraulics tests).
             elements: [
-                // C1: 10 faces, r 75 mm, 103 cm² — carries 1.63 T_t in D1/D2.
-                ElementParams {
-                    faces: 10,
-                    radius_m: 0.075,
-                    piston_area_m2: 0.0103,
-                    spring_bar: 1.3,
-                    spring_preload_bar: 1.0,
-                    stroke_m: 1.5e-3,
-                    feed_area_m2: 5.2e-6,
-                },
+                // C1: carries 1.63 T_t in D1/D2.
+                LARGE_CLUTCH,
                 // C2: 6 faces, r 70 mm, 80 cm² — 1.25 T_t in D5 at most, high gears only.
                 ElementParams {
                     faces: 6,
@@ -318,16 +321,8 @@ impl Default for PlantParams {
                     stroke_m: 1.5e-3,
                     feed_area_m2: 4.0e-6,
                 },
-                // C3: 10 faces, r 75 mm, 103 cm² — 1.63 T_t in reverse.
-                ElementParams {
-                    faces: 10,
-                    radius_m: 0.075,
-                    piston_area_m2: 0.0103,
-                    spring_bar: 1.3,
-                    spring_preload_bar: 1.0,
-                    stroke_m: 1.5e-3,
-                    feed_area_m2: 5.2e-6,
-                },
+                // C3: 1.63 T_t in reverse.
+                LARGE_CLUTCH,
                 // B1: 6 faces, r 85 mm, 105 cm² — 1.36 T_t in D2.
                 ElementParams {
                     faces: 6,

@@ -130,7 +130,7 @@ pub fn values_file(cal: &Calibration, header: &str) -> String {
 }
 
 /// Fixed scales of the optimiser's objective: one unit of each indicator.
-pub const SCALES: Scales = Scales {
+pub const SCALES: Indicators = Indicators {
     t_delay_ms: 1000.0,
     t_sp_ms: GOAL_T_SP_MS,
     turbine_og_rpm: GOAL_TURBINE_OG_RPM,
@@ -138,19 +138,9 @@ pub const SCALES: Scales = Scales {
     turbine_sp_rpm: GOAL_TURBINE_SP_RPM,
     jerk_m_s3: 10.0,
     friction_work_kj: 5.0,
+    shift_time_ms: 1000.0,
+    timed_out: false,
 };
-
-/// See [`SCALES`].
-#[derive(Clone, Copy, Debug, Serialize)]
-pub struct Scales {
-    pub t_delay_ms: f64,
-    pub t_sp_ms: f64,
-    pub turbine_og_rpm: f64,
-    pub output_pp_rpm: f64,
-    pub turbine_sp_rpm: f64,
-    pub jerk_m_s3: f64,
-    pub friction_work_kj: f64,
-}
 
 /// Weight of one unit of goal violation against one unit of score.
 pub const PENALTY: f64 = 10.0;

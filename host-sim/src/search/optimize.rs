@@ -14,7 +14,7 @@ use serde::Serialize;
 use super::campaign::{Campaign, RunResult};
 use super::design::{latin_hypercube, scale};
 use super::sensitivity::{sensitivity, Sensitivity};
-use super::{knob, Knob, Objective, SHORT_NAMES};
+use super::{knob, Knob, SHORT_NAMES};
 
 /// How results over several cases combine into one objective.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -227,11 +227,6 @@ pub fn optimize(
         sensitivity: sens,
         calibration,
     })
-}
-
-/// The objective of the defaults and of a calibration, for comparison in reports.
-pub fn objective_of(r: &RunResult) -> Objective {
-    r.objective
 }
 
 #[cfg(test)]
