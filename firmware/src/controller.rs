@@ -177,8 +177,8 @@ impl State {
     }
 
     /// The kind of a shift from the present gear to `to` under the present load.
-    fn kind(&self, cal: &Calibration, to: Gear, c: &Clean, turbine_torque_nm: f32) -> ShiftKind {
-        let power = c.throttle_pct >= cal.other().power_on_throttle_pct && turbine_torque_nm > 0.0;
+    fn kind(&self, cal: &Calibration, to: Gear, c: &Clean, input_torque_nm: f32) -> ShiftKind {
+        let power = c.throttle_pct >= cal.other().power_on_throttle_pct && input_torque_nm > 0.0;
         match (to.number() > self.gear.number(), power) {
             (true, true) => ShiftKind::PowerOnUpshift,
             (true, false) => ShiftKind::PowerOffUpshift,

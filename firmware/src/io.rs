@@ -101,8 +101,6 @@ impl Phase {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Timeout {
-    /// Kiss stage reached KT (normal end of an open-loop fill, recorded for completeness).
-    KissTime,
     /// Torque phase reached TPMaxTm.
     TorquePhase,
     /// Speed phase reached T5 without synchronism.

@@ -106,7 +106,6 @@ pub fn fold(state: u32, o: &Outputs) -> u32 {
     };
     let timeout = match o.timeout {
         None => 0,
-        Some(Timeout::KissTime) => 1,
         Some(Timeout::TorquePhase) => 2,
         Some(Timeout::SpeedPhase) => 3,
         Some(Timeout::Shift) => 4,

@@ -533,10 +533,10 @@ impl Shift {
                 }
                 self.oc_bar = self.fill.kiss_bar;
                 if self.synchronised(t) {
-                    self.start_handover(t);
+                    self.start_handover();
                 } else if self.t_phase_ms > limit {
                     self.timeout = Some(Timeout::SpeedPhase);
-                    self.start_handover(t);
+                    self.start_handover();
                 }
             }
             Phase::Torque => {
@@ -559,7 +559,7 @@ impl Shift {
         }
     }
 
-    fn start_handover(&mut self, _t: &Tick<'_>) {
+    fn start_handover(&mut self) {
         self.og_hold_bar = self.og_bar;
         self.enter(Phase::Torque);
     }

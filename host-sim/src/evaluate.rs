@@ -62,7 +62,8 @@ pub struct Indicators {
     pub friction_work_kj: f64,
     /// Command to end of the rapid ramp (ms).
     pub shift_time_ms: f64,
-    /// Whether a hard limit (KT excepted) closed a phase.
+    /// Whether a hard limit (TPMaxTm, T5, ShiftMaxTm) closed a phase. KT ends every fill
+    /// that shows no kiss point: it is the fill's normal end, not a timeout.
     pub timed_out: bool,
 }
 
@@ -244,9 +245,7 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         .filter_map(|i| Some((filt.get(i + 1)? - filt.get(i.checked_sub(1)?)?) / (2.0 * dt)))
         .fold(0.0, |m: f64, j| m.max(j.abs()));
     let friction = w.last()?.friction_j - w.first()?.friction_j;
-    let timed_out = w
-        .iter()
-        .any(|s| s.timeout.is_some_and(|t| t != firmware::Timeout::KissTime));
+    let timed_out = w.iter().any(|s| s.timeout.is_some());
     // Times are whole plant steps: round away the float noise of t_s differences.
     let ms = |dt_s: f64| (dt_s * 1e6).round() / 1e3;
     Some(Indicators {

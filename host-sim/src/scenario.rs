@@ -406,34 +406,6 @@ impl Scenario {
             plant: PlantVariation::default(),
         }
     }
-
-    /// Continuous power upshifts D2-D3-D4-D5 at small throttle (the paper's vehicle test).
-    pub fn d2_to_d5(throttle_pct: f64) -> Scenario {
-        let mut events = vec![Event {
-            t_s: 0.0,
-            throttle_pct: Some(throttle_pct),
-            selector: Some("D".into()),
-            gear_request: Some("D2".into()),
-            ..Event::default()
-        }];
-        events.push(Event {
-            t_s: 0.6,
-            gear_request: Some("auto".into()),
-            ..Event::default()
-        });
-        Scenario {
-            name: format!("D2-D3-D4-D5 power upshifts at {throttle_pct} % throttle"),
-            duration_s: 40.0,
-            period_ms: 1,
-            start: Start {
-                gear: "D2".into(),
-                speed_kph: 15.0,
-                throttle_pct,
-            },
-            events,
-            plant: PlantVariation::default(),
-        }
-    }
 }
 
 #[cfg(test)]
