@@ -146,7 +146,9 @@ pub const SCALES: Indicators = Indicators {
 pub const PENALTY: f64 = 10.0;
 
 /// The optimiser's view of one shift: the weighted phase score on fixed scales (the paper's
-/// weights), and how far the Table 5 limits are exceeded (0 when every goal holds).
+/// weights), and how badly the Table 5 limits are missed (0 when every goal holds; each missed
+/// goal 1 plus its relative excess capped at 1; a phase limit firing 3, worse than any one goal:
+/// it means the designed sequence did not happen).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Objective {
     pub score: f64,
@@ -166,12 +168,20 @@ impl Objective {
             + w.speed[2] * i.t_sp_ms / s.t_sp_ms
             + w.speed[3] * i.friction_work_kj / s.friction_work_kj;
         let score = (fill + torque + speed) / 3.0;
-        let over = |x: f64, lim: f64| (x / lim - 1.0).max(0.0);
+        // A missed goal costs 1 plus its relative excess, capped at 1: one goal that cannot be
+        // met (Δω_out on low gears) must not drown the others, least of all over plant samples.
+        let over = |x: f64, lim: f64| {
+            if x > lim {
+                1.0 + (x / lim - 1.0).min(1.0)
+            } else {
+                0.0
+            }
+        };
         let violation = over(i.turbine_og_rpm.abs(), GOAL_TURBINE_OG_RPM)
             + over(i.output_pp_rpm.abs(), GOAL_OUTPUT_PP_RPM)
             + over(i.turbine_sp_rpm.abs(), GOAL_TURBINE_SP_RPM)
             + over(i.t_sp_ms, GOAL_T_SP_MS)
-            + if i.timed_out { 1.0 } else { 0.0 };
+            + if i.timed_out { 3.0 } else { 0.0 };
         Objective {
             score,
             violation,

@@ -40,8 +40,8 @@ pub struct Summary {
     pub failed_runs: usize,
     /// Fraction of samples meeting every Table 5 limit.
     pub all_goals: f64,
-    /// Fraction meeting each limit.
-    pub per_goal: [(&'static str, f64); 4],
+    /// Fraction meeting each limit, and the fraction where no phase limit fired.
+    pub per_goal: [(&'static str, f64); 5],
     /// Worst value of each indicator (signed indicators by magnitude).
     pub worst: Option<Indicators>,
 }
@@ -77,7 +77,8 @@ pub fn summarise(results: &[Result<Indicators, String>]) -> Summary {
             ("turbine_og_rpm", frac(&|i| i.goals().turbine_og_rpm)),
             ("output_pp_rpm", frac(&|i| i.goals().output_pp_rpm)),
             ("turbine_sp_rpm", frac(&|i| i.goals().turbine_sp_rpm)),
-            ("t_sp_ms", frac(&|i| i.goals().t_sp_ms && !i.timed_out)),
+            ("t_sp_ms", frac(&|i| i.goals().t_sp_ms)),
+            ("no_timeout", frac(&|i| !i.timed_out)),
         ],
         worst,
     }
