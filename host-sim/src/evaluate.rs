@@ -60,6 +60,9 @@ pub struct Indicators {
     pub turbine_sp_rpm: f64,
     pub jerk_m_s3: f64,
     pub friction_work_kj: f64,
+    /// Δω_out over the torque phase alone (rpm), where the paper's Table 3 places it (B4);
+    /// reported beside the SPEC's whole-shift value, not judged.
+    pub output_pp_tp_rpm: f64,
     /// Command to end of the rapid ramp (ms).
     pub shift_time_ms: f64,
     /// Whether a hard limit (TPMaxTm, T5, ShiftMaxTm) closed a phase. KT ends every fill
@@ -182,6 +185,32 @@ fn ratio(cal: &Calibration, g: Gear) -> f64 {
     cal.gear(g).map_or(0.0, |c| f64::from(c.ratio))
 }
 
+/// Peak-to-peak of the output-shaft speed about its least-squares line (0 for < 2 samples).
+fn pp_about_trend<'a>(samples: impl Iterator<Item = &'a Sample> + Clone) -> f64 {
+    let n = samples.clone().count();
+    if n < 2 {
+        return 0.0;
+    }
+    let nf = n as f64;
+    let (st, sy) = samples
+        .clone()
+        .fold((0.0, 0.0), |(a, b), s| (a + s.t_s, b + s.output_rpm));
+    let (mt, my) = (st / nf, sy / nf);
+    let (sxy, sxx) = samples.clone().fold((0.0, 0.0), |(a, b), s| {
+        (
+            a + (s.t_s - mt) * (s.output_rpm - my),
+            b + (s.t_s - mt).powi(2),
+        )
+    });
+    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    let (lo, hi) = samples
+        .map(|s| s.output_rpm - (my + slope * (s.t_s - mt)))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+            (a.min(r), b.max(r))
+        });
+    hi - lo
+}
+
 /// Evaluates one shift. `None` for shifts without a speed phase (garage engagements).
 pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Option<Indicators> {
     if span.info.kind == ShiftKind::Garage {
@@ -206,25 +235,9 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         .take_while(|s| matches!(s.phase, Phase::Fill | Phase::Torque))
         .map(|s| s.turbine_rpm - s.output_rpm * r_old)
         .fold(0.0, |m: f64, d| if d.abs() > m.abs() { d } else { m });
-    // Output speed about its trend over the shift.
-    let n = w.len() as f64;
-    let (st, sy) = w
-        .iter()
-        .fold((0.0, 0.0), |(a, b), s| (a + s.t_s, b + s.output_rpm));
-    let (mt, my) = (st / n, sy / n);
-    let (sxy, sxx) = w.iter().fold((0.0, 0.0), |(a, b), s| {
-        (
-            a + (s.t_s - mt) * (s.output_rpm - my),
-            b + (s.t_s - mt).powi(2),
-        )
-    });
-    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
-    let (lo, hi) = w
-        .iter()
-        .map(|s| s.output_rpm - (my + slope * (s.t_s - mt)))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
-            (a.min(r), b.max(r))
-        });
+    // Output speed about its trend, over the shift and over the torque phase.
+    let output_pp = pp_about_trend(w.iter());
+    let output_pp_tp = pp_about_trend(w.iter().filter(|s| s.phase == Phase::Torque));
     // Turbine at synchronism, taken into the samples after the shift as well.
     let sync_idx = span.start + sp_end;
     let sync_t = samples.get(sync_idx).map_or(t_cmd, |s| s.t_s);
@@ -252,7 +265,8 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         t_delay_ms: ms(w[sp].t_s - t_cmd),
         t_sp_ms: ms(w[sp_end].t_s - w[sp].t_s),
         turbine_og_rpm: turbine_og,
-        output_pp_rpm: hi - lo,
+        output_pp_rpm: output_pp,
+        output_pp_tp_rpm: output_pp_tp,
         turbine_sp_rpm: turbine_sp,
         jerk_m_s3: jerk,
         friction_work_kj: friction / 1e3,

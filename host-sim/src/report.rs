@@ -85,6 +85,11 @@ pub fn table(title: &str, i: &Indicators) -> String {
     }
     let _ = writeln!(
         s,
+        "  (dw_out over the torque phase alone, paper Table 3's B4: {:.3} rpm)",
+        i.output_pp_tp_rpm
+    );
+    let _ = writeln!(
+        s,
         "  shift time {:.0} ms{}; all Table 5 limits: {}",
         i.shift_time_ms,
         if i.timed_out {
@@ -108,6 +113,7 @@ pub fn json(i: &Indicators) -> Value {
         "turbine_sp_rpm": i.turbine_sp_rpm,
         "jerk_m_s3": i.jerk_m_s3,
         "friction_work_kj": i.friction_work_kj,
+        "output_pp_torque_phase_rpm": i.output_pp_tp_rpm,
         "shift_time_ms": i.shift_time_ms,
         "timed_out": i.timed_out,
         "goals": {

@@ -39,12 +39,19 @@ fn the_papers_final_calibration_runs_and_is_judged_against_table_5() {
         g.turbine_og_rpm && g.t_sp_ms && g.turbine_sp_rpm && !i.timed_out,
         "{i:?}"
     );
-    // What does not: the output shaft's peak-to-peak speed. The compliant half-shafts wind up
-    // with every change of output torque (Δn_out = i_fd·ΔT/(k·Δt)); the torque-phase sag and
-    // the speed-phase hump of a ≤ 250 ms speed phase move it by tens of rpm (docs/evaluation.md).
+    // What does not: the output shaft's peak-to-peak speed about one straight line over the
+    // whole shift. The line cannot follow the change from D2's to D3's acceleration (14–18 rpm
+    // by itself), and the compliant half-shafts wind up with every change of output torque
+    // (Δn_out = i_fd·ΔT/(k·Δt)) in the torque-phase sag and speed-phase hump (docs/evaluation.md).
     assert!(
         !g.output_pp_rpm && i.output_pp_rpm > 10.0 && i.output_pp_rpm < 120.0,
         "{i:?}"
+    );
+    // Over the torque phase alone — where the paper's Table 3 puts this indicator — it holds.
+    assert!(
+        i.output_pp_tp_rpm < 10.0,
+        "torque-phase output p-p {}",
+        i.output_pp_tp_rpm
     );
     // The paper's HIL result, for orientation: t_delay 700 ms, t_sp 250 ms.
     assert!(

@@ -144,6 +144,7 @@ fn batch_scores_follow_eq_2_and_the_weights() {
         turbine_sp_rpm: 30.0,
         jerk_m_s3: 3.0,
         friction_work_kj: 2.0,
+        output_pp_tp_rpm: 3.0,
         shift_time_ms: 900.0,
         timed_out: false,
     };

@@ -138,6 +138,7 @@ pub const SCALES: Indicators = Indicators {
     turbine_sp_rpm: GOAL_TURBINE_SP_RPM,
     jerk_m_s3: 10.0,
     friction_work_kj: 5.0,
+    output_pp_tp_rpm: GOAL_OUTPUT_PP_RPM,
     shift_time_ms: 1000.0,
     timed_out: false,
 };

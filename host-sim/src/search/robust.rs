@@ -65,6 +65,7 @@ pub fn summarise(results: &[Result<Indicators, String>]) -> Summary {
             turbine_sp_rpm: pick(&|i| i.turbine_sp_rpm),
             jerk_m_s3: pick(&|i| i.jerk_m_s3),
             friction_work_kj: pick(&|i| i.friction_work_kj),
+            output_pp_tp_rpm: pick(&|i| i.output_pp_tp_rpm),
             shift_time_ms: pick(&|i| i.shift_time_ms),
             timed_out: ok.iter().any(|i| i.timed_out),
         }
