@@ -47,17 +47,9 @@ pub fn parse_upshift(s: &str) -> Result<Upshift> {
     })
 }
 
-fn write_outputs(
-    run: &Run,
-    cal: &Calibration,
-    title: &str,
-    plot: Option<&Path>,
-    csv: Option<&Path>,
-) -> Result<()> {
+fn write_outputs(run: &Run, title: &str, plot: Option<&Path>, csv: Option<&Path>) -> Result<()> {
     // Render everything first, then write: nothing is written if anything fails.
-    let svg = plot
-        .map(|_| plot::fig15(&run.samples, cal, title))
-        .transpose()?;
+    let svg = plot.map(|_| plot::fig15(&run.samples, title)).transpose()?;
     let table = csv.map(|_| report::csv(&run.samples));
     if let (Some(path), Some(svg)) = (plot, svg) {
         outfile::write_atomic(path, svg.as_bytes())
@@ -108,7 +100,7 @@ pub fn shift(
     let cal = load_values(values_file)?;
     let (run, ind) = run_shift(u, throttle, cal, period_ms)?;
     let title = format!("{} power-on upshift at {throttle} % throttle", u.name());
-    write_outputs(&run, &cal, &title, plot, csv)?;
+    write_outputs(&run, &title, plot, csv)?;
     if as_json {
         let mut v = report::json(&ind);
         v["shift"] = json!(u.name());
@@ -139,7 +131,7 @@ pub fn run(
     let scenario = Scenario::from_toml(&path.display().to_string(), &read(path)?)?;
     let cal = load_values(values_file)?;
     let run = mil::run(&scenario, cal, CalSource::Flash, &PlantParams::default());
-    write_outputs(&run, &cal, &scenario.name, plot, csv)?;
+    write_outputs(&run, &scenario.name, plot, csv)?;
     let spans = shifts(&run.samples);
     let mut items = Vec::new();
     let mut text = format!(

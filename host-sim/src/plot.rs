@@ -1,6 +1,6 @@
 //! Plots (SVG): a Fig. 15-style trace of one run and tendency curves of a sweep.
 
-use calibration_map::{Calibration, Element};
+use calibration_map::Element;
 use firmware::Phase;
 use plotters::prelude::*;
 
@@ -55,8 +55,7 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 
 /// Engine, turbine and output speed; pressures commanded and in the chambers; element torques;
 /// vehicle acceleration — with the shift phases as coloured bands.
-pub fn fig15(samples: &[Sample], cal: &Calibration, title: &str) -> Result<String, String> {
-    let _ = cal;
+pub fn fig15(samples: &[Sample], title: &str) -> Result<String, String> {
     let first = samples.first().ok_or("plot: empty run")?;
     let last = samples.last().ok_or("plot: empty run")?;
     // Show the shifts and a little around them, or the whole run if there are none.
