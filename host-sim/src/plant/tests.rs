@@ -235,15 +235,7 @@ fn energy_error(p: &Plant, stored_at_start: f64) -> (f64, f64) {
 
 #[test]
 fn each_gear_held_runs_at_its_kinematic_ratio() {
-    for g in [
-        Gear::R,
-        Gear::D1,
-        Gear::D2,
-        Gear::D3,
-        Gear::D4,
-        Gear::D5,
-        Gear::D6,
-    ] {
+    for g in Gear::RATIO_GEARS {
         let v = if g == Gear::R { -3.0 } else { 10.0 };
         let mut p = Plant::rolling(PlantParams::default(), g, v, 20.0, LINE_BAR);
         let inp = PlantInputs {
