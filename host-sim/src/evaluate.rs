@@ -63,6 +63,15 @@ pub struct Indicators {
     /// Δω_out over the torque phase alone (rpm), where the paper's Table 3 places it (B4);
     /// reported beside the SPEC's whole-shift value, not judged.
     pub output_pp_tp_rpm: f64,
+    /// The part of Δω_out that only the vehicle's change of acceleration makes (rpm): the
+    /// peak-to-peak of the wheel-referred output speed (wheel × final drive) about its own
+    /// least-squares line over the shift — what a shift with a rigid driveline and no
+    /// transient at all would score. Reported, not judged.
+    pub output_trend_floor_rpm: f64,
+    /// Peak-to-peak of the half-shaft wind-up rate seen at the output shaft, n_out − i_fd·n_wheel,
+    /// over the shift (rpm): the output-speed fluctuation with the vehicle's own motion taken
+    /// out. Reported, not judged.
+    pub output_windup_pp_rpm: f64,
     /// Command to end of the rapid ramp (ms).
     pub shift_time_ms: f64,
     /// Whether a hard limit (TPMaxTm, T5, ShiftMaxTm) closed a phase. KT ends every fill
@@ -185,8 +194,11 @@ fn ratio(cal: &Calibration, g: Gear) -> f64 {
     cal.gear(g).map_or(0.0, |c| f64::from(c.ratio))
 }
 
-/// Peak-to-peak of the output-shaft speed about its least-squares line (0 for < 2 samples).
-fn pp_about_trend<'a>(samples: impl Iterator<Item = &'a Sample> + Clone) -> f64 {
+/// Peak-to-peak of `y(sample)` about its least-squares line over time (0 for < 2 samples).
+fn pp_about_trend<'a>(
+    samples: impl Iterator<Item = &'a Sample> + Clone,
+    y: impl Fn(&Sample) -> f64 + Copy,
+) -> f64 {
     let n = samples.clone().count();
     if n < 2 {
         return 0.0;
@@ -194,21 +206,32 @@ fn pp_about_trend<'a>(samples: impl Iterator<Item = &'a Sample> + Clone) -> f64 
     let nf = n as f64;
     let (st, sy) = samples
         .clone()
-        .fold((0.0, 0.0), |(a, b), s| (a + s.t_s, b + s.output_rpm));
+        .fold((0.0, 0.0), |(a, b), s| (a + s.t_s, b + y(s)));
     let (mt, my) = (st / nf, sy / nf);
     let (sxy, sxx) = samples.clone().fold((0.0, 0.0), |(a, b), s| {
-        (
-            a + (s.t_s - mt) * (s.output_rpm - my),
-            b + (s.t_s - mt).powi(2),
-        )
+        (a + (s.t_s - mt) * (y(s) - my), b + (s.t_s - mt).powi(2))
     });
     let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
     let (lo, hi) = samples
-        .map(|s| s.output_rpm - (my + slope * (s.t_s - mt)))
+        .map(|s| y(s) - (my + slope * (s.t_s - mt)))
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
             (a.min(r), b.max(r))
         });
     hi - lo
+}
+
+/// Peak-to-peak of `y(sample)` (0 for no samples).
+fn pp<'a>(samples: impl Iterator<Item = &'a Sample>, y: impl Fn(&Sample) -> f64) -> f64 {
+    let (lo, hi) = samples
+        .map(y)
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+            (a.min(r), b.max(r))
+        });
+    if hi >= lo {
+        hi - lo
+    } else {
+        0.0
+    }
 }
 
 /// Evaluates one shift. `None` for shifts without a speed phase (garage engagements).
@@ -236,8 +259,12 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         .map(|s| s.turbine_rpm - s.output_rpm * r_old)
         .fold(0.0, |m: f64, d| if d.abs() > m.abs() { d } else { m });
     // Output speed about its trend, over the shift and over the torque phase.
-    let output_pp = pp_about_trend(w.iter());
-    let output_pp_tp = pp_about_trend(w.iter().filter(|s| s.phase == Phase::Torque));
+    let output = |s: &Sample| s.output_rpm;
+    let output_pp = pp_about_trend(w.iter(), output);
+    let output_pp_tp = pp_about_trend(w.iter().filter(|s| s.phase == Phase::Torque), output);
+    // Δω_out split: the vehicle's own change of acceleration, and the driveline's wind-up.
+    let trend_floor = pp_about_trend(w.iter(), |s| s.wheel_output_rpm);
+    let windup = pp(w.iter(), |s| s.output_rpm - s.wheel_output_rpm);
     // Turbine at synchronism, taken into the samples after the shift as well.
     let sync_idx = span.start + sp_end;
     let sync_t = samples.get(sync_idx).map_or(t_cmd, |s| s.t_s);
@@ -267,6 +294,8 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         turbine_og_rpm: turbine_og,
         output_pp_rpm: output_pp,
         output_pp_tp_rpm: output_pp_tp,
+        output_trend_floor_rpm: trend_floor,
+        output_windup_pp_rpm: windup,
         turbine_sp_rpm: turbine_sp,
         jerk_m_s3: jerk,
         friction_work_kj: friction / 1e3,

@@ -21,6 +21,9 @@ pub struct Sample {
     pub engine_rpm: f64,
     pub turbine_rpm: f64,
     pub output_rpm: f64,
+    /// Output-shaft speed the wheels alone would give (wheel speed × final drive): it differs
+    /// from `output_rpm` by the wind-up rate of the half-shafts.
+    pub wheel_output_rpm: f64,
     pub vehicle_speed_m_s: f64,
     pub accel_m_s2: f64,
     pub engine_torque_nm: f64,
@@ -158,6 +161,7 @@ impl Loop {
             engine_rpm: p.engine_rpm(),
             turbine_rpm: p.turbine_rpm(),
             output_rpm: p.output_rpm(),
+            wheel_output_rpm: p.wheel_rpm() * p.params().driveline.final_drive,
             vehicle_speed_m_s: p.vehicle_speed_m_s(),
             accel_m_s2: p.vehicle_accel_m_s2(),
             engine_torque_nm: p.engine_torque_nm(),

@@ -90,6 +90,11 @@ pub fn table(title: &str, i: &Indicators) -> String {
     );
     let _ = writeln!(
         s,
+        "  (dw_out split: {:.3} rpm from the change of vehicle acceleration alone, {:.3} rpm p-p half-shaft wind-up)",
+        i.output_trend_floor_rpm, i.output_windup_pp_rpm
+    );
+    let _ = writeln!(
+        s,
         "  shift time {:.0} ms{}; all Table 5 limits: {}",
         i.shift_time_ms,
         if i.timed_out {
@@ -114,6 +119,8 @@ pub fn json(i: &Indicators) -> Value {
         "jerk_m_s3": i.jerk_m_s3,
         "friction_work_kj": i.friction_work_kj,
         "output_pp_torque_phase_rpm": i.output_pp_tp_rpm,
+        "output_trend_floor_rpm": i.output_trend_floor_rpm,
+        "output_windup_pp_rpm": i.output_windup_pp_rpm,
         "shift_time_ms": i.shift_time_ms,
         "timed_out": i.timed_out,
         "goals": {
@@ -129,7 +136,7 @@ pub fn json(i: &Indicators) -> Value {
 /// The trace as CSV: one row per plant step, Fig. 15's signals and more.
 pub fn csv(samples: &[Sample]) -> String {
     let mut s = String::with_capacity(samples.len() * 256);
-    s.push_str("t_s,throttle_pct,engine_rpm,turbine_rpm,output_rpm,vehicle_speed_m_s,accel_m_s2,engine_torque_nm,output_torque_nm");
+    s.push_str("t_s,throttle_pct,engine_rpm,turbine_rpm,output_rpm,wheel_output_rpm,vehicle_speed_m_s,accel_m_s2,engine_torque_nm,output_torque_nm");
     for e in Element::ALL {
         let n = e.name();
         let _ = write!(s, ",{n}_cmd_bar,{n}_chamber_bar,{n}_torque_nm,{n}_slip_rpm");
@@ -138,12 +145,13 @@ pub fn csv(samples: &[Sample]) -> String {
     for x in samples {
         let _ = write!(
             s,
-            "{:.3},{:.2},{:.3},{:.3},{:.3},{:.5},{:.5},{:.3},{:.3}",
+            "{:.3},{:.2},{:.3},{:.3},{:.3},{:.3},{:.5},{:.5},{:.3},{:.3}",
             x.t_s,
             x.throttle_pct,
             x.engine_rpm,
             x.turbine_rpm,
             x.output_rpm,
+            x.wheel_output_rpm,
             x.vehicle_speed_m_s,
             x.accel_m_s2,
             x.engine_torque_nm,

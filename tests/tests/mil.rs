@@ -53,6 +53,17 @@ fn the_papers_final_calibration_runs_and_is_judged_against_table_5() {
         "torque-phase output p-p {}",
         i.output_pp_tp_rpm
     );
+    // The split: the wheels' own change of acceleration alone leaves more than the goal about
+    // one straight line, and the wind-up bounds the rest (p-p about a line is sub-additive).
+    assert!(
+        i.output_trend_floor_rpm > 10.0,
+        "floor {}",
+        i.output_trend_floor_rpm
+    );
+    assert!(
+        i.output_pp_rpm <= i.output_trend_floor_rpm + i.output_windup_pp_rpm + 1e-9,
+        "{i:?}"
+    );
     // The paper's HIL result, for orientation: t_delay 700 ms, t_sp 250 ms.
     assert!(
         (500.0..1000.0).contains(&i.t_delay_ms),

@@ -141,7 +141,7 @@ pub fn generate() -> String {
             g.field, g.field
         );
         let members: Vec<String> = params()
-            .filter(|p| std::ptr::eq(p.group, g) && p.item.kind != Kind::Axis)
+            .filter(|p| p.group.field == g.field && p.item.kind != Kind::Axis)
             .map(|p| p.to_string())
             .collect();
         if !members.is_empty() {
@@ -173,6 +173,21 @@ mod tests {
         let n_axes = params().filter(|p| p.item.kind == Kind::Axis).count();
         assert_eq!(m.characteristic.len() + m.axis_pts.len(), params().count());
         assert_eq!(m.axis_pts.len(), n_axes);
+    }
+
+    #[test]
+    fn every_group_lists_its_characteristics() {
+        let text = generate();
+        let (file, _) = a2lfile::load_from_string(&text, None, true).unwrap();
+        let m = &file.project.module[0];
+        assert_eq!(m.group.len(), GROUPS.len());
+        let listed: usize = m
+            .group
+            .iter()
+            .filter_map(|g| g.ref_characteristic.as_ref())
+            .map(|r| r.identifier_list.len())
+            .sum();
+        assert_eq!(listed, m.characteristic.len());
     }
 
     #[test]

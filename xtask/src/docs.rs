@@ -45,7 +45,7 @@ pub fn generate() -> String {
             "| name | address | unit | min | max | default | meaning |"
         );
         let _ = writeln!(w, "|---|---|---|---|---|---|---|");
-        for p in params().filter(|p| std::ptr::eq(p.group, g)) {
+        for p in params().filter(|p| p.group.field == g.field) {
             let vals: Vec<String> = (0..p.item.len)
                 .map(|k| format!("{:?}", calibration_map::desc::word(&payload, p, k)))
                 .collect();
@@ -70,4 +70,23 @@ pub fn generate() -> String {
         let _ = writeln!(w);
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_parameter_has_a_row_under_its_group() {
+        let text = generate();
+        for p in params() {
+            let row = format!("| `{p}` |");
+            let at = text.find(&row).unwrap_or_else(|| panic!("{p} has no row"));
+            let heading = text[..at].rfind("## `").unwrap_or(0);
+            assert!(
+                text[heading..].starts_with(&format!("## `{}`", p.group.field)),
+                "{p} is not under its group"
+            );
+        }
+    }
 }

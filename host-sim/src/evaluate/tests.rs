@@ -13,6 +13,7 @@ fn sample(t: f64) -> Sample {
         engine_rpm: 0.0,
         turbine_rpm: 0.0,
         output_rpm: 0.0,
+        wheel_output_rpm: 0.0,
         vehicle_speed_m_s: 0.0,
         accel_m_s2: 0.0,
         engine_torque_nm: 0.0,
@@ -48,8 +49,9 @@ fn synthetic() -> Vec<Sample> {
         .map(|k| {
             let t = (k + 1) as f64 * 1e-3;
             let mut s = sample(t);
+            s.wheel_output_rpm = 600.0 + 50.0 * t;
             s.output_rpm =
-                600.0 + 50.0 * t + 4.0 * (2.0 * std::f64::consts::PI * 3.0 * (t - 1.0)).cos();
+                s.wheel_output_rpm + 4.0 * (2.0 * std::f64::consts::PI * 3.0 * (t - 1.0)).cos();
             s.accel_m_s2 = 0.5 * (2.0 * std::f64::consts::PI * 2.0 * t).sin();
             let in_shift = (1.0..2.0).contains(&t);
             s.phase = match t {
@@ -104,6 +106,17 @@ fn indicators_of_a_synthetic_shift_are_the_known_ones() {
         "output pp {}",
         i.output_pp_rpm
     );
+    // The wiggle is all wind-up; the wheels' straight line has no floor.
+    assert!(
+        (i.output_windup_pp_rpm - 8.0).abs() < 1e-9,
+        "wind-up {}",
+        i.output_windup_pp_rpm
+    );
+    assert!(
+        i.output_trend_floor_rpm < 1e-6,
+        "floor {}",
+        i.output_trend_floor_rpm
+    );
     // 0.5·2π·2 = 6.283 m/s³, barely touched by a 10 Hz filter.
     assert!(
         (i.jerk_m_s3 - std::f64::consts::TAU).abs() < 0.05,
@@ -118,6 +131,40 @@ fn indicators_of_a_synthetic_shift_are_the_known_ones() {
     assert!(!i.timed_out);
     let g = i.goals();
     assert!(g.turbine_og_rpm && g.output_pp_rpm && g.turbine_sp_rpm && g.t_sp_ms);
+}
+
+/// A flawless D2→D3 at 30 % on a rigid driveline: no wind-up, no transient, only the change
+/// of acceleration the ratio step makes (146 → 87 rpm/s at the output shaft, as our car at
+/// 30 % throttle) half-way through the speed phase. Δω_out about one straight line still
+/// misses 10 rpm: that much of it is the definition's floor, and the split shows it.
+#[test]
+fn a_flawless_shift_still_has_the_straight_line_floor_in_delta_omega_out() {
+    let mut samples = synthetic();
+    for s in &mut samples {
+        let t = s.t_s;
+        let kink = 1.6;
+        s.output_rpm = 600.0 + 146.0 * t.min(kink) + 87.0 * (t - kink).max(0.0);
+        s.wheel_output_rpm = s.output_rpm;
+    }
+    let spans = shifts(&samples);
+    let i = evaluate(&samples, &spans[0], &Calibration::DEFAULT).unwrap();
+    assert!(
+        i.output_windup_pp_rpm < 1e-9,
+        "wind-up {}",
+        i.output_windup_pp_rpm
+    );
+    assert!(
+        (i.output_pp_rpm - i.output_trend_floor_rpm).abs() < 1e-9,
+        "all of Δω_out is floor: {} vs {}",
+        i.output_pp_rpm,
+        i.output_trend_floor_rpm
+    );
+    assert!(
+        i.output_pp_rpm > GOAL_OUTPUT_PP_RPM,
+        "a kinked line of 59 rpm/s over 1 s: {} rpm",
+        i.output_pp_rpm
+    );
+    assert!(!i.goals().output_pp_rpm);
 }
 
 #[test]
@@ -145,6 +192,8 @@ fn batch_scores_follow_eq_2_and_the_weights() {
         jerk_m_s3: 3.0,
         friction_work_kj: 2.0,
         output_pp_tp_rpm: 3.0,
+        output_trend_floor_rpm: 2.0,
+        output_windup_pp_rpm: 4.0,
         shift_time_ms: 900.0,
         timed_out: false,
     };
