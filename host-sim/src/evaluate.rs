@@ -63,11 +63,12 @@ pub struct Indicators {
     /// Δω_out over the torque phase alone (rpm), where the paper's Table 3 places it (B4);
     /// reported beside the SPEC's whole-shift value, not judged.
     pub output_pp_tp_rpm: f64,
-    /// The part of Δω_out that only the vehicle's change of acceleration makes (rpm): the
-    /// peak-to-peak of the wheel-referred output speed (wheel × final drive) about its own
-    /// least-squares line over the shift — what a shift with a rigid driveline and no
-    /// transient at all would score. Reported, not judged.
-    pub output_trend_floor_rpm: f64,
+    /// Δω_out with the half-shafts' wind-up taken out (rpm): the peak-to-peak of the
+    /// wheel-referred output speed (wheel × final drive) about its own least-squares line over
+    /// the shift, i.e. what Δω_out would be on a rigid driveline. It holds the change of
+    /// acceleration from the old gear to the new one and the car's own response to the shift's
+    /// torque sag and hump. Reported, not judged.
+    pub output_rigid_pp_rpm: f64,
     /// Peak-to-peak of the half-shaft wind-up rate seen at the output shaft, n_out − i_fd·n_wheel,
     /// over the shift (rpm): the output-speed fluctuation with the vehicle's own motion taken
     /// out. Reported, not judged.
@@ -262,8 +263,8 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
     let output = |s: &Sample| s.output_rpm;
     let output_pp = pp_about_trend(w.iter(), output);
     let output_pp_tp = pp_about_trend(w.iter().filter(|s| s.phase == Phase::Torque), output);
-    // Δω_out split: the vehicle's own change of acceleration, and the driveline's wind-up.
-    let trend_floor = pp_about_trend(w.iter(), |s| s.wheel_output_rpm);
+    // Δω_out split: the car's own motion about the line, and the driveline's wind-up.
+    let rigid_pp = pp_about_trend(w.iter(), |s| s.wheel_output_rpm);
     let windup = pp(w.iter(), |s| s.output_rpm - s.wheel_output_rpm);
     // Turbine at synchronism, taken into the samples after the shift as well.
     let sync_idx = span.start + sp_end;
@@ -294,7 +295,7 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         turbine_og_rpm: turbine_og,
         output_pp_rpm: output_pp,
         output_pp_tp_rpm: output_pp_tp,
-        output_trend_floor_rpm: trend_floor,
+        output_rigid_pp_rpm: rigid_pp,
         output_windup_pp_rpm: windup,
         turbine_sp_rpm: turbine_sp,
         jerk_m_s3: jerk,

@@ -90,8 +90,8 @@ pub fn table(title: &str, i: &Indicators) -> String {
     );
     let _ = writeln!(
         s,
-        "  (dw_out split: {:.3} rpm from the change of vehicle acceleration alone, {:.3} rpm p-p half-shaft wind-up)",
-        i.output_trend_floor_rpm, i.output_windup_pp_rpm
+        "  (dw_out split: {:.3} rpm on a rigid driveline (the car's own speed about the line), {:.3} rpm p-p half-shaft wind-up)",
+        i.output_rigid_pp_rpm, i.output_windup_pp_rpm
     );
     let _ = writeln!(
         s,
@@ -119,7 +119,7 @@ pub fn json(i: &Indicators) -> Value {
         "jerk_m_s3": i.jerk_m_s3,
         "friction_work_kj": i.friction_work_kj,
         "output_pp_torque_phase_rpm": i.output_pp_tp_rpm,
-        "output_trend_floor_rpm": i.output_trend_floor_rpm,
+        "output_rigid_pp_rpm": i.output_rigid_pp_rpm,
         "output_windup_pp_rpm": i.output_windup_pp_rpm,
         "shift_time_ms": i.shift_time_ms,
         "timed_out": i.timed_out,

@@ -53,15 +53,15 @@ fn the_papers_final_calibration_runs_and_is_judged_against_table_5() {
         "torque-phase output p-p {}",
         i.output_pp_tp_rpm
     );
-    // The split: the wheels' own change of acceleration alone leaves more than the goal about
+    // The split: the car's own speed (a rigid driveline's Δω_out) already misses the goal about
     // one straight line, and the wind-up bounds the rest (p-p about a line is sub-additive).
     assert!(
-        i.output_trend_floor_rpm > 10.0,
-        "floor {}",
-        i.output_trend_floor_rpm
+        i.output_rigid_pp_rpm > 10.0,
+        "rigid-driveline Δω_out {}",
+        i.output_rigid_pp_rpm
     );
     assert!(
-        i.output_pp_rpm <= i.output_trend_floor_rpm + i.output_windup_pp_rpm + 1e-9,
+        i.output_pp_rpm <= i.output_rigid_pp_rpm + i.output_windup_pp_rpm + 1e-9,
         "{i:?}"
     );
     // The paper's HIL result, for orientation: t_delay 700 ms, t_sp 250 ms.

@@ -106,16 +106,16 @@ fn indicators_of_a_synthetic_shift_are_the_known_ones() {
         "output pp {}",
         i.output_pp_rpm
     );
-    // The wiggle is all wind-up; the wheels' straight line has no floor.
+    // The wiggle is all wind-up; the wheels' straight line leaves nothing on a rigid driveline.
     assert!(
         (i.output_windup_pp_rpm - 8.0).abs() < 1e-9,
         "wind-up {}",
         i.output_windup_pp_rpm
     );
     assert!(
-        i.output_trend_floor_rpm < 1e-6,
-        "floor {}",
-        i.output_trend_floor_rpm
+        i.output_rigid_pp_rpm < 1e-6,
+        "rigid-driveline Δω_out {}",
+        i.output_rigid_pp_rpm
     );
     // 0.5·2π·2 = 6.283 m/s³, barely touched by a 10 Hz filter.
     assert!(
@@ -136,9 +136,9 @@ fn indicators_of_a_synthetic_shift_are_the_known_ones() {
 /// A flawless D2→D3 at 30 % on a rigid driveline: no wind-up, no transient, only the change
 /// of acceleration the ratio step makes (146 → 87 rpm/s at the output shaft, as our car at
 /// 30 % throttle) half-way through the speed phase. Δω_out about one straight line still
-/// misses 10 rpm: that much of it is the definition's floor, and the split shows it.
+/// misses 10 rpm: that much of it is the definition's own, and the split shows it.
 #[test]
-fn a_flawless_shift_still_has_the_straight_line_floor_in_delta_omega_out() {
+fn a_flawless_shift_misses_the_delta_omega_out_goal_by_the_straight_line_alone() {
     let mut samples = synthetic();
     for s in &mut samples {
         let t = s.t_s;
@@ -154,16 +154,19 @@ fn a_flawless_shift_still_has_the_straight_line_floor_in_delta_omega_out() {
         i.output_windup_pp_rpm
     );
     assert!(
-        (i.output_pp_rpm - i.output_trend_floor_rpm).abs() < 1e-9,
-        "all of Δω_out is floor: {} vs {}",
+        (i.output_pp_rpm - i.output_rigid_pp_rpm).abs() < 1e-9,
+        "all of Δω_out is the car's own: {} vs {}",
         i.output_pp_rpm,
-        i.output_trend_floor_rpm
+        i.output_rigid_pp_rpm
     );
+    // 59 rpm/s kink at 0.6 of a 1 s window: ≈ 59·1·0.6·0.4 = 14.2 about the endpoints'
+    // line, 15.3 about the best one.
     assert!(
-        i.output_pp_rpm > GOAL_OUTPUT_PP_RPM,
+        (i.output_pp_rpm - 15.27).abs() < 0.05,
         "a kinked line of 59 rpm/s over 1 s: {} rpm",
         i.output_pp_rpm
     );
+    assert!(i.output_pp_rpm > GOAL_OUTPUT_PP_RPM);
     assert!(!i.goals().output_pp_rpm);
 }
 
@@ -192,7 +195,7 @@ fn batch_scores_follow_eq_2_and_the_weights() {
         jerk_m_s3: 3.0,
         friction_work_kj: 2.0,
         output_pp_tp_rpm: 3.0,
-        output_trend_floor_rpm: 2.0,
+        output_rigid_pp_rpm: 2.0,
         output_windup_pp_rpm: 4.0,
         shift_time_ms: 900.0,
         timed_out: false,

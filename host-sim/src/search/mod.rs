@@ -139,7 +139,7 @@ pub const SCALES: Indicators = Indicators {
     jerk_m_s3: 10.0,
     friction_work_kj: 5.0,
     output_pp_tp_rpm: GOAL_OUTPUT_PP_RPM,
-    output_trend_floor_rpm: GOAL_OUTPUT_PP_RPM,
+    output_rigid_pp_rpm: GOAL_OUTPUT_PP_RPM,
     output_windup_pp_rpm: GOAL_OUTPUT_PP_RPM,
     shift_time_ms: 1000.0,
     timed_out: false,

@@ -66,7 +66,7 @@ pub fn summarise(results: &[Result<Indicators, String>]) -> Summary {
             jerk_m_s3: pick(&|i| i.jerk_m_s3),
             friction_work_kj: pick(&|i| i.friction_work_kj),
             output_pp_tp_rpm: pick(&|i| i.output_pp_tp_rpm),
-            output_trend_floor_rpm: pick(&|i| i.output_trend_floor_rpm),
+            output_rigid_pp_rpm: pick(&|i| i.output_rigid_pp_rpm),
             output_windup_pp_rpm: pick(&|i| i.output_windup_pp_rpm),
             shift_time_ms: pick(&|i| i.shift_time_ms),
             timed_out: ok.iter().any(|i| i.timed_out),
