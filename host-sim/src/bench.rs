@@ -139,18 +139,32 @@ pub fn report(quick: bool) -> Result<String, String> {
                 .collect()
         })
         .collect();
-    let mut rates = Vec::new();
-    for threads in [1usize, 2, 0] {
-        let c = Campaign::new(
-            "bench",
-            vec![ShiftCase::new(Upshift::D2D3, 30.0)],
-            cal,
-            threads,
-            false,
-        )?;
-        let (t, _) = best_of(if quick { 1 } else { 2 }, || c.run_case(0, &cal, &points));
-        rates.push((c.threads(), n_design as f64 / t));
+    let campaigns = [1usize, 2, 0]
+        .into_iter()
+        .map(|threads| {
+            Campaign::new(
+                "bench",
+                vec![ShiftCase::new(Upshift::D2D3, 30.0)],
+                cal,
+                threads,
+                false,
+            )
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    // The thread counts take turns, best of each kept: on a shared machine a slow spell then
+    // hits every count alike instead of skewing the scaling.
+    let mut best_s = [f64::INFINITY; 3];
+    for _ in 0..if quick { 1 } else { 3 } {
+        for (c, b) in campaigns.iter().zip(best_s.iter_mut()) {
+            let (t, _) = best_of(1, || c.run_case(0, &cal, &points));
+            *b = b.min(t);
+        }
     }
+    let rates: Vec<(usize, f64)> = campaigns
+        .iter()
+        .zip(best_s)
+        .map(|(c, t)| (c.threads(), n_design as f64 / t))
+        .collect();
     let (cores, all) = rates[2];
     out.push_str(&format!(
         "batch_shifts_per_s: {all:.0}\nbatch_threads: {cores}\n"
