@@ -446,4 +446,58 @@ mod tests {
             ""
         );
     }
+
+    mod props {
+        use super::*;
+        use crate::{encode_region, validate_region};
+        use proptest::prelude::*;
+        use std::format;
+
+        /// A value near, inside or outside a parameter's range, or not a number at all.
+        fn value_for(p: Param, pick: u8, t: f32) -> f32 {
+            let (lo, hi) = (p.item.min, p.item.max);
+            match pick % 6 {
+                0 => lo + (hi - lo) * t,
+                1 => lo,
+                2 => hi,
+                3 => hi + (hi - lo).max(1.0) * t,
+                4 => lo - (hi - lo).max(1.0) * t,
+                _ => f32::NAN,
+            }
+        }
+
+        proptest! {
+            /// A values file the parser accepts always makes an image the firmware accepts: the
+            /// tools never hand over a calibration the controller would refuse (the fuzz target
+            /// `values_file` drives the same property with arbitrary text).
+            #[test]
+            fn what_parses_validates(
+                edits in proptest::collection::vec((0usize..1000, any::<u8>(), 0.0f32..=1.0), 0..12)
+            ) {
+                let all: std::vec::Vec<Param> = params().collect();
+                let mut text = String::new();
+                for (idx, pick, t) in edits {
+                    let p = all[idx % all.len()];
+                    let v = value_for(p, pick, t);
+                    let lit = if v.is_nan() { "nan".to_string() } else { format!("{v:?}") };
+                    if p.item.len == 1 {
+                        text.push_str(&format!("{p} = {lit}\n"));
+                    } else {
+                        // Arrays: the default curve with one element replaced.
+                        let mut vals = values_of(&Calibration::DEFAULT, p);
+                        let k = (pick as usize) % vals.len();
+                        vals[k] = v;
+                        let items: std::vec::Vec<String> = vals
+                            .iter()
+                            .map(|x| if x.is_nan() { "nan".to_string() } else { format!("{x:?}") })
+                            .collect();
+                        text.push_str(&format!("{p} = [{}]\n", items.join(", ")));
+                    }
+                }
+                if let Ok(cal) = parse("p.toml", &text) {
+                    prop_assert!(validate_region(&encode_region(&cal)).is_ok(), "{}", text);
+                }
+            }
+        }
+    }
 }

@@ -458,4 +458,34 @@ gear_request = "D3"
         let e = parse(&format!("{GOOD}\nbogus = 1\n")).unwrap_err();
         assert!(e.contains("bogus"), "{e}");
     }
+
+    mod props {
+        use super::*;
+        use proptest::prelude::*;
+
+        proptest! {
+            /// A scenario file with any of its values replaced by arbitrary text is read or
+            /// refused with a message, never a panic (the fuzz target `scenario_file` drives
+            /// arbitrary text).
+            #[test]
+            fn mangled_scenarios_never_panic(
+                field in 0usize..64,
+                junk in "[ -~]{0,12}",
+            ) {
+                let lines: Vec<&str> = GOOD.lines().collect();
+                let k = field % lines.len();
+                let text: String = lines
+                    .iter()
+                    .enumerate()
+                    .map(|(i, l)| match (i == k, l.split_once('=')) {
+                        (true, Some((key, _))) => format!("{key}= {junk}\n"),
+                        _ => format!("{l}\n"),
+                    })
+                    .collect();
+                if let Ok(s) = parse(&text) {
+                    let _ = s.driver_at(0.5);
+                }
+            }
+        }
+    }
 }

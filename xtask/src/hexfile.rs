@@ -177,4 +177,46 @@ mod tests {
             Err(HexError::AfterEndOfFile { line: 2 })
         ));
     }
+
+    mod props {
+        use super::*;
+        use proptest::prelude::*;
+
+        proptest! {
+            /// Any region survives encode → decode; the fuzz target `hex_file` drives decoding
+            /// with arbitrary text.
+            #[test]
+            fn any_region_round_trips(bytes in proptest::collection::vec(any::<u8>(), CAL_REGION_SIZE)) {
+                let mut region = [ERASED; CAL_REGION_SIZE];
+                region.copy_from_slice(&bytes);
+                prop_assert_eq!(decode(&encode(&region)), Ok(region));
+            }
+
+            /// Mangled files (bytes of a real one replaced or lines dropped) never panic; what
+            /// still decodes re-encodes to itself.
+            #[test]
+            fn mangled_files_are_refused_or_round_trip(
+                edits in proptest::collection::vec((any::<usize>(), any::<char>()), 0..8),
+                drop_line in any::<usize>(),
+            ) {
+                let mut text: Vec<char> = encode(&encode_region(&Calibration::DEFAULT)).chars().collect();
+                for (at, c) in edits {
+                    let k = at % text.len();
+                    text[k] = c;
+                }
+                let text: String = text.into_iter().collect();
+                let lines: Vec<&str> = text.lines().collect();
+                let k = drop_line % (lines.len() + 1);
+                let text: String = lines
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i != k)
+                    .map(|(_, l)| format!("{l}\n"))
+                    .collect();
+                if let Ok(region) = decode(&text) {
+                    prop_assert_eq!(decode(&encode(&region)), Ok(region));
+                }
+            }
+        }
+    }
 }
