@@ -236,6 +236,14 @@ calibration_table! {
         sp_inertia_kgm2: f32 => KgM2 "SPInertia", Kind::Value, range [0.0, 2.0], default [0.15];
         /// Engine torque reduction requested during the speed phase (% of the estimate).
         sp_torque_reduction_pct: f32 => Pct "SPTrqRed", Kind::Value, range [0.0, 100.0], default [0.0];
+        /// Share of the engine-led speed-phase reduction (%): the engine is taken along its own
+        /// trajectory to the speed at which the converter carries the demanded torque in the new
+        /// gear, so the converter does not pour the engine's inertia into the output.
+        sp_engine_lead_pct: f32 => Pct "SPEngLead", Kind::Value, range [0.0, 100.0], default [0.0];
+        /// Engine inertia the engine-led reduction decelerates (crankshaft, flywheel, impeller; kg·m²).
+        sp_engine_inertia_kgm2: f32 => KgM2 "SPEngInertia", Kind::Value, range [0.0, 2.0], default [0.25];
+        /// Time constant over which the engine-led reduction removes an engine-speed error (ms).
+        sp_engine_tc_ms: f32 => Ms "SPEngTc", Kind::Value, range [5.0, 1000.0], default [50.0];
         /// Off-going holding-pressure margin on the present torque at the torque-phase start.
         tp_margin: f32 => Factor "TPMargin", Kind::Value, range [1.0, 3.0], default [1.2];
         /// Torque-phase time limit (ms): past it the speed phase starts regardless.

@@ -222,6 +222,7 @@ impl State {
         let tick = Tick {
             cal,
             dt_ms: self.period_ms,
+            engine_rpm: c.engine_rpm,
             turbine_rpm: c.turbine_rpm,
             output_rpm: c.output_rpm,
             input_torque_nm,

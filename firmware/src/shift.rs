@@ -19,10 +19,17 @@
 use calibration_map::{Calibration, Element, Gear, Upshift};
 
 use crate::io::{Phase, ShiftInfo, ShiftKind, Timeout};
-use crate::math::{abs, approach, clamp, smoothstep, smoothstep_slope};
+use crate::math::{abs, approach, clamp, interp, smoothstep, smoothstep_slope};
 
 /// rpm/ms → rad/s².
 const RPM_PER_MS_TO_RAD_PER_S2: f32 = 2.0 * core::f32::consts::PI / 60.0 * 1000.0;
+/// rpm → rad/s.
+const RPM_TO_RAD_PER_S: f32 = 2.0 * core::f32::consts::PI / 60.0;
+/// Highest speed ratio at which the converter's capacity factor is read: toward coupling K
+/// grows without bound and the pump torque from speeds means nothing.
+const SR_MAX_FOR_K: f32 = 0.98;
+/// Bisection steps for the engine's equilibrium speed: 2⁻¹⁶ of the interval, < 0.1 rpm.
+const EQUILIBRIUM_ITERATIONS: usize = 16;
 /// Kiss stage of fills without a Table 2 set: pressure above the element's kiss pressure (bar)
 /// and its duration (ms).
 const GENERIC_KISS_OFFSET_BAR: f32 = 0.1;
@@ -36,6 +43,7 @@ const TORQUE_REDUCTION_RAMP_OUT_MS: f32 = 100.0;
 pub struct Tick<'a> {
     pub cal: &'a Calibration,
     pub dt_ms: u32,
+    pub engine_rpm: f32,
     pub turbine_rpm: f32,
     pub output_rpm: f32,
     /// Driver-demanded turbine torque: engine estimate × torque ratio (N·m, signed).
@@ -106,6 +114,8 @@ pub struct Shift {
     /// Turbine speed minus the new gear's speed when the speed phase began (rpm): the
     /// reference trajectory takes it to zero, and its sign says which way the turbine goes.
     sp_dev0_rpm: f32,
+    /// Engine speed above its new-gear equilibrium when the speed phase began (rpm).
+    eng_dev0_rpm: f32,
     sync_ms: u32,
     /// Pressures of a garage shift, per element.
     garage_bar: [f32; 5],
@@ -113,6 +123,9 @@ pub struct Shift {
     /// the speed-phase start (the engine's estimate falls once the reduction acts).
     reduction_nm: f32,
     reduction_base_nm: f32,
+    /// The reduction when the speed phase ended: it is withdrawn from there over
+    /// `TORQUE_REDUCTION_RAMP_OUT_MS`.
+    reduction_at_sync_nm: f32,
     /// A limit that fired on this tick.
     pub timeout: Option<Timeout>,
     /// Set when the shift has finished: the target gear is engaged.
@@ -197,10 +210,12 @@ impl Shift {
             og_rate1: 0.0,
             pi_bar: 0.0,
             sp_dev0_rpm: 0.0,
+            eng_dev0_rpm: 0.0,
             sync_ms: 0,
             garage_bar: [0.0; 5],
             reduction_nm: 0.0,
             reduction_base_nm: 0.0,
+            reduction_at_sync_nm: 0.0,
             timeout: None,
             done: false,
         }
@@ -414,7 +429,14 @@ impl Shift {
                 let correction = self.pi(t, n_ref, pull);
                 if let Some(oc) = self.info.on_coming {
                     let inertia_nm = c.sp_inertia_kgm2 * abs(slope) * RPM_PER_MS_TO_RAD_PER_S2;
-                    let input_nm = (pull * t.turbine_torque_nm + inertia_nm).max(0.0);
+                    // While the engine gives torque up it decelerates, and its torque no longer
+                    // tells the pump torque: take the turbine torque from the speeds alone.
+                    let turbine_nm = if self.reduction_nm > 0.0 {
+                        turbine_torque_from_speeds_nm(t.cal, t.engine_rpm, t.turbine_rpm)
+                    } else {
+                        t.turbine_torque_nm
+                    };
+                    let input_nm = (pull * turbine_nm + inertia_nm).max(0.0);
                     let ramp = speed_phase_ramp(t, self.table, self.info.kind) * elapsed;
                     let p = t.t2p(oc, t.factor(self.info.to, oc) * input_nm) + ramp + correction;
                     self.oc_bar = clamp(p, 0.0, t.max(oc));
@@ -471,6 +493,45 @@ impl Shift {
         self.sync_ms = 0;
         self.sp_dev0_rpm = t.turbine_rpm - t.speed_in(self.info.to);
         self.reduction_base_nm = t.engine_torque_nm.max(0.0);
+        self.eng_dev0_rpm = if t.cal.shift_ctl().sp_engine_lead_pct > 0.0 {
+            let n_eq = engine_equilibrium_rpm(
+                t.cal,
+                t.speed_in(self.info.to),
+                self.reduction_base_nm,
+                t.engine_rpm,
+            );
+            (t.engine_rpm - n_eq).max(0.0)
+        } else {
+            0.0
+        };
+    }
+
+    /// Engine-led speed phase of a power-on upshift: the torque the engine must give up (N·m)
+    /// so that it follows its own trajectory, shaped like the turbine's, from its speed at the
+    /// speed-phase start to the speed at which the converter carries the demanded torque in the
+    /// new gear. Without it the converter pours the engine's inertia into the on-coming element
+    /// during and after the speed phase: an output-torque hump the driveline answers with
+    /// shuffle.
+    fn engine_lead_nm(&self, t: &Tick<'_>, elapsed: f32, plan: f32) -> f32 {
+        let c = t.cal.shift_ctl();
+        let demand = self.reduction_base_nm;
+        if demand <= 0.0 || c.sp_engine_lead_pct <= 0.0 {
+            return 0.0;
+        }
+        let n_eq = engine_equilibrium_rpm(t.cal, t.speed_in(self.info.to), demand, t.engine_rpm);
+        let x = if plan > 0.0 { elapsed / plan } else { 1.0 };
+        let n_ref = n_eq + self.eng_dev0_rpm * (1.0 - smoothstep(x));
+        let slope_rpm_per_ms = if plan > 0.0 {
+            -self.eng_dev0_rpm * smoothstep_slope(x) / plan
+        } else {
+            0.0
+        };
+        let tc_s = c.sp_engine_tc_ms.max(1.0) / 1000.0;
+        let accel_rad_s2 = slope_rpm_per_ms * RPM_PER_MS_TO_RAD_PER_S2
+            - (t.engine_rpm - n_ref) * RPM_TO_RAD_PER_S / tc_s;
+        let wanted_nm = pump_torque_nm(t.cal, t.engine_rpm, t.turbine_rpm)
+            + c.sp_engine_inertia_kgm2 * accel_rad_s2;
+        clamp(demand - wanted_nm, 0.0, demand) * c.sp_engine_lead_pct / 100.0
     }
 
     /// The engine torque reduction this tick (N·m): a share of the torque at the speed-phase
@@ -480,14 +541,30 @@ impl Shift {
     }
 
     fn update_reduction(&mut self, t: &Tick<'_>) {
-        let full = self.reduction_base_nm * t.cal.shift_ctl().sp_torque_reduction_pct / 100.0;
+        let base = self.reduction_base_nm.max(0.0);
+        let flat = base * t.cal.shift_ctl().sp_torque_reduction_pct / 100.0;
+        let (plan, _) = self.speed_plan(t);
+        // The engine-led part goes on after synchronism with its trajectory finished: it fades
+        // as the engine settles at its new-gear speed.
+        let lead = match (self.info.kind, self.phase) {
+            (ShiftKind::PowerOnUpshift, Phase::Speed | Phase::ShiftEnd) => {
+                self.engine_lead_nm(t, self.t_phase_ms as f32, plan)
+            }
+            (ShiftKind::PowerOnUpshift, Phase::RapidRamp) => self.engine_lead_nm(t, plan, plan),
+            _ => 0.0,
+        };
+        let full = clamp(flat + lead, 0.0, base);
         self.reduction_nm = match (self.info.kind, self.phase) {
-            (ShiftKind::PowerOnUpshift, Phase::Speed) => full,
+            (ShiftKind::PowerOnUpshift, Phase::Speed) => {
+                self.reduction_at_sync_nm = full;
+                full
+            }
             (ShiftKind::PowerOnUpshift, Phase::ShiftEnd | Phase::RapidRamp) => approach(
                 self.reduction_nm,
                 0.0,
-                full * t.dt() / TORQUE_REDUCTION_RAMP_OUT_MS,
-            ),
+                self.reduction_at_sync_nm * t.dt() / TORQUE_REDUCTION_RAMP_OUT_MS,
+            )
+            .min(full),
             _ => 0.0,
         };
     }
@@ -667,5 +744,95 @@ fn speed_phase_ramp(t: &Tick<'_>, table: Upshift, kind: ShiftKind) -> f32 {
     match kind {
         ShiftKind::PowerOnUpshift => t.cal.upshift(table).sp_oc_ramp_bar_per_ms,
         _ => 0.0,
+    }
+}
+
+/// Pump torque the converter takes at these speeds (N·m): (n_e / K(ν))², ν = n_t / n_e.
+fn pump_torque_nm(cal: &Calibration, engine_rpm: f32, turbine_rpm: f32) -> f32 {
+    if engine_rpm <= 1.0 {
+        return 0.0;
+    }
+    let conv = cal.converter();
+    let sr = clamp(turbine_rpm / engine_rpm, 0.0, SR_MAX_FOR_K);
+    let k = interp(&conv.sr_axis, &conv.k_factor, sr).max(1.0);
+    let r = engine_rpm / k;
+    r * r
+}
+
+/// Turbine torque the converter gives at these speeds (N·m): pump torque × torque ratio.
+fn turbine_torque_from_speeds_nm(cal: &Calibration, engine_rpm: f32, turbine_rpm: f32) -> f32 {
+    let conv = cal.converter();
+    let sr = if engine_rpm > 1.0 {
+        clamp(turbine_rpm / engine_rpm, 0.0, SR_MAX_FOR_K)
+    } else {
+        0.0
+    };
+    pump_torque_nm(cal, engine_rpm, turbine_rpm) * interp(&conv.sr_axis, &conv.torque_ratio, sr)
+}
+
+/// Engine speed (rpm) at which the converter takes `torque_nm` with the turbine at
+/// `turbine_rpm`, found by bisection between the turbine's speed and `start_rpm` (the pump
+/// torque grows with engine speed at a fixed turbine speed). Never below the turbine (drive)
+/// nor above `start_rpm`: an upshift does not raise the engine.
+fn engine_equilibrium_rpm(
+    cal: &Calibration,
+    turbine_rpm: f32,
+    torque_nm: f32,
+    start_rpm: f32,
+) -> f32 {
+    let floor = turbine_rpm.max(0.0);
+    if torque_nm <= 0.0 || !torque_nm.is_finite() || !start_rpm.is_finite() || !floor.is_finite() {
+        return floor;
+    }
+    let (mut lo, mut hi) = (floor, start_rpm.max(floor));
+    if pump_torque_nm(cal, hi, turbine_rpm) <= torque_nm {
+        return hi;
+    }
+    for _ in 0..EQUILIBRIUM_ITERATIONS {
+        let mid = 0.5 * (lo + hi);
+        if pump_torque_nm(cal, mid, turbine_rpm) < torque_nm {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_engine_equilibrium_makes_the_converter_take_the_demanded_torque() {
+        let cal = Calibration::DEFAULT;
+        for (turbine_rpm, torque_nm, start_rpm) in [
+            (1000.0, 106.0, 2400.0),
+            (2900.0, 170.0, 4800.0),
+            (600.0, 40.0, 1500.0),
+        ] {
+            let n = engine_equilibrium_rpm(&cal, turbine_rpm, torque_nm, start_rpm);
+            assert!(n >= turbine_rpm && n <= start_rpm, "{n}");
+            let taken = pump_torque_nm(&cal, n, turbine_rpm);
+            assert!(
+                (taken - torque_nm).abs() < 0.01 * torque_nm,
+                "{turbine_rpm} rpm, {torque_nm} N·m: {n} rpm takes {taken} N·m"
+            );
+        }
+    }
+
+    #[test]
+    fn the_engine_equilibrium_never_leaves_its_bounds() {
+        let cal = Calibration::DEFAULT;
+        // No torque to carry: the engine may fall to the turbine.
+        assert_eq!(engine_equilibrium_rpm(&cal, 1200.0, 0.0, 2000.0), 1200.0);
+        assert_eq!(
+            engine_equilibrium_rpm(&cal, 1200.0, f32::NAN, 2000.0),
+            1200.0
+        );
+        // More torque than the present speed carries: the upshift never raises the engine.
+        assert_eq!(engine_equilibrium_rpm(&cal, 1200.0, 5000.0, 2000.0), 2000.0);
+        let n = engine_equilibrium_rpm(&cal, 1200.0, 100.0, f32::INFINITY);
+        assert_eq!(n, 1200.0);
     }
 }

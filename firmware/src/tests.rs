@@ -311,8 +311,16 @@ proptest! {
     #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
 
     #[test]
-    fn outputs_are_always_safe(seq in any_sequence(), period in prop_oneof![Just(1u32), Just(10u32)]) {
-        let cal = Calibration::DEFAULT;
+    fn outputs_are_always_safe(
+        seq in any_sequence(),
+        period in prop_oneof![Just(1u32), Just(10u32)],
+        engine_led in any::<bool>(),
+    ) {
+        let mut cal = Calibration::DEFAULT;
+        if engine_led {
+            let [s] = &mut cal.shift_ctl;
+            s.sp_engine_lead_pct = 100.0;
+        }
         let mut c = Controller::new(cal, CalSource::Flash, period);
         let shift_max = cal.other().shift_max_ms.max(cal.other().garage_max_ms) as u32;
         let mut shift_ms = 0u32;

@@ -226,3 +226,45 @@ fn every_parameter_range_holds_table_6_and_the_final_calibration() {
     }
     let _ = papers_final_calibration();
 }
+
+/// The engine-led speed phase (`SPEngLead`) on every power-on upshift: no phase limit fires at
+/// 15, 30 or 50 % throttle, friction work never rises, and at 30 and 50 % the jerk does not
+/// either; on D2D3 at 30 % it cuts the jerk by more than a quarter and the half-shaft wind-up by
+/// more than a sixth — the converter no longer pours the engine's inertia into the output.
+#[test]
+fn an_engine_led_speed_phase_costs_nothing_and_calms_the_low_gears() {
+    let mut led = Calibration::DEFAULT;
+    {
+        let [s] = &mut led.shift_ctl;
+        s.sp_engine_lead_pct = 100.0;
+    }
+    for u in Upshift::ALL {
+        for th in [15.0, 30.0, 50.0] {
+            let (_, off) = run_shift(u, th, Calibration::DEFAULT, 1).unwrap();
+            let (_, on) = run_shift(u, th, led, 1).unwrap();
+            let at = format!("{} at {th} %", u.name());
+            assert!(!on.timed_out && on.goals().t_sp_ms, "{at}: {on:?}");
+            assert!(
+                on.friction_work_kj <= off.friction_work_kj + 1e-3,
+                "{at}: W_f {} → {}",
+                off.friction_work_kj,
+                on.friction_work_kj
+            );
+            if th >= 30.0 {
+                assert!(
+                    on.jerk_m_s3 <= off.jerk_m_s3 * 1.02,
+                    "{at}: jerk {} → {}",
+                    off.jerk_m_s3,
+                    on.jerk_m_s3
+                );
+            }
+            if u == Upshift::D2D3 && th == 30.0 {
+                assert!(on.jerk_m_s3 < 0.75 * off.jerk_m_s3, "{on:?}");
+                assert!(
+                    on.output_windup_pp_rpm < 0.85 * off.output_windup_pp_rpm,
+                    "{on:?}"
+                );
+            }
+        }
+    }
+}
