@@ -286,15 +286,7 @@ impl Shift {
     /// The deviation from the new gear's speed at the speed-phase start decays smoothly to zero
     /// over the plan; the new gear's speed itself follows the output speed.
     fn reference(&self, t: &Tick<'_>, elapsed: f32, plan: f32) -> (f32, f32) {
-        let n_new = t.speed_in(self.info.to);
-        let x = if plan > 0.0 { elapsed / plan } else { 1.0 };
-        let n_ref = n_new + self.sp_dev0_rpm * (1.0 - smoothstep(x));
-        let slope = if plan > 0.0 {
-            -self.sp_dev0_rpm * smoothstep_slope(x) / plan
-        } else {
-            0.0
-        };
-        (n_ref, slope)
+        trajectory(t.speed_in(self.info.to), self.sp_dev0_rpm, elapsed, plan)
     }
 
     /// One PI step on the turbine-speed error; returns the correction (bar, + = pull harder).
@@ -519,13 +511,7 @@ impl Shift {
             return 0.0;
         }
         let n_eq = engine_equilibrium_rpm(t.cal, t.speed_in(self.info.to), demand, t.engine_rpm);
-        let x = if plan > 0.0 { elapsed / plan } else { 1.0 };
-        let n_ref = n_eq + self.eng_dev0_rpm * (1.0 - smoothstep(x));
-        let slope_rpm_per_ms = if plan > 0.0 {
-            -self.eng_dev0_rpm * smoothstep_slope(x) / plan
-        } else {
-            0.0
-        };
+        let (n_ref, slope_rpm_per_ms) = trajectory(n_eq, self.eng_dev0_rpm, elapsed, plan);
         let tc_s = c.sp_engine_tc_ms.max(1.0) / 1000.0;
         let accel_rad_s2 = slope_rpm_per_ms * RPM_PER_MS_TO_RAD_PER_S2
             - (t.engine_rpm - n_ref) * RPM_TO_RAD_PER_S / tc_s;
@@ -745,6 +731,18 @@ fn speed_phase_ramp(t: &Tick<'_>, table: Upshift, kind: ShiftKind) -> f32 {
         ShiftKind::PowerOnUpshift => t.cal.upshift(table).sp_oc_ramp_bar_per_ms,
         _ => 0.0,
     }
+}
+
+/// A speed that starts `dev0_rpm` above `target_rpm` and reaches it smoothly over `plan` ms:
+/// the speed and its slope (rpm/ms) at `elapsed` ms.
+fn trajectory(target_rpm: f32, dev0_rpm: f32, elapsed: f32, plan: f32) -> (f32, f32) {
+    let x = if plan > 0.0 { elapsed / plan } else { 1.0 };
+    let slope = if plan > 0.0 {
+        -dev0_rpm * smoothstep_slope(x) / plan
+    } else {
+        0.0
+    };
+    (target_rpm + dev0_rpm * (1.0 - smoothstep(x)), slope)
 }
 
 /// Pump torque the converter takes at these speeds (N·m): (n_e / K(ν))², ν = n_t / n_e.
