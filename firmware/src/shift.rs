@@ -520,8 +520,9 @@ impl Shift {
         clamp(demand - wanted_nm, 0.0, demand) * c.sp_engine_lead_pct / 100.0
     }
 
-    /// The engine torque reduction this tick (N·m): a share of the torque at the speed-phase
-    /// start during the speed phase of power-on upshifts, withdrawn in a ramp after it.
+    /// The engine torque reduction this tick (N·m), power-on upshifts only: during the speed
+    /// phase a flat share of the torque at its start plus the engine-led part, never more than
+    /// that torque; withdrawn in a ramp after synchronism.
     pub fn torque_reduction_nm(&self) -> f32 {
         self.reduction_nm
     }
