@@ -1,4 +1,5 @@
 //! The table and the image, specified.
+#![cfg(test)]
 extern crate std;
 use std::collections::BTreeSet;
 use std::string::{String, ToString};

@@ -5,7 +5,7 @@ use calibration_map::{Calibration, Element, Gear};
 use crate::io::{CalSource, Fallback, Fault, Inputs, Outputs, Phase, Selector, ShiftKind};
 use crate::math::{abs, clamp, finite_or, interp};
 use crate::schedule;
-use crate::shift::{Shift, Tick};
+use crate::shift::{pump_torque_nm, Shift, Tick};
 
 /// Task periods the controller accepts (ms); others are clamped into this range.
 pub const PERIOD_MS_MIN: u32 = 1;
@@ -353,9 +353,7 @@ fn torque_estimates(cal: &Calibration, c: &Clean) -> (f32, f32) {
         return (limit(c.engine_torque_nm), limit(c.engine_torque_nm));
     }
     let tr = interp(&conv.sr_axis, &conv.torque_ratio, sr);
-    let k = interp(&conv.sr_axis, &conv.k_factor, sr);
-    let ratio = c.engine_rpm / k;
-    let pump_from_speeds = ratio * ratio;
+    let pump_from_speeds = pump_torque_nm(cal, c.engine_rpm, c.turbine_rpm);
     let w = clamp((sr - SR_BLEND_START) / SR_BLEND_WIDTH, 0.0, 1.0);
     let pump = pump_from_speeds * (1.0 - w) + c.engine_torque_nm * w;
     (limit(c.engine_torque_nm * tr), limit(pump * tr))

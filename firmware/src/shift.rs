@@ -747,7 +747,7 @@ fn trajectory(target_rpm: f32, dev0_rpm: f32, elapsed: f32, plan: f32) -> (f32, 
 }
 
 /// Pump torque the converter takes at these speeds (N·m): (n_e / K(ν))², ν = n_t / n_e.
-fn pump_torque_nm(cal: &Calibration, engine_rpm: f32, turbine_rpm: f32) -> f32 {
+pub(crate) fn pump_torque_nm(cal: &Calibration, engine_rpm: f32, turbine_rpm: f32) -> f32 {
     if engine_rpm <= 1.0 {
         return 0.0;
     }

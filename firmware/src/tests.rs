@@ -1,4 +1,5 @@
 //! The controller, specified on scripted inputs (no plant: speeds are given by the test).
+#![cfg(test)]
 #![allow(clippy::arithmetic_side_effects)] // test arithmetic on small known values
 extern crate std;
 use std::vec::Vec;

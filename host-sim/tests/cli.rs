@@ -64,15 +64,7 @@ fn json_has_the_named_keys_and_goal_verdicts() {
     let o = host_sim(&["shift", "D2D3", "--throttle", "30", "--json"], &d);
     assert!(o.status.success(), "{}", err(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    for k in [
-        "t_delay_ms",
-        "t_sp_ms",
-        "turbine_og_rpm",
-        "output_pp_rpm",
-        "turbine_sp_rpm",
-        "jerk_m_s3",
-        "friction_work_kj",
-    ] {
+    for k in host_sim::evaluate::NAMES {
         assert!(v[k].is_f64(), "{k}: {v}");
     }
     for k in [
