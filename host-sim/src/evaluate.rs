@@ -6,7 +6,9 @@
 //! - **t_sp** (ms): speed-phase start → synchronism (shift end, SE) or, if T5 ran out, the
 //!   rapid ramp (ER).
 //! - **Δω_Turb-OG** (rpm): signed extreme of n_turbine − n_output·i_old over the fill and
-//!   torque phases; + is flare, − is tie-up.
+//!   torque phases; + is flare, − is tie-up. In an upshift a flare in the speed phase counts
+//!   too: the controller ends its torque phase when the off-going's command reaches the kiss
+//!   pressure, and a flare from letting go too early starts just after that.
 //! - **Δω_out** (rpm): peak-to-peak of the output-shaft speed about its least-squares line over
 //!   the shift (command → end of the rapid ramp).
 //! - **Δω_Turb-SP** (rpm): signed extreme of n_turbine − n_output·i_new from synchronism for
@@ -254,10 +256,24 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         .map_or(w.len() - 1, |k| sp + k);
     let (r_old, r_new) = (ratio(cal, span.info.from), ratio(cal, span.info.to));
     // Flare/tie-up before the speed phase.
-    let turbine_og = w
+    let dev_og = |s: &Sample| s.turbine_rpm - s.output_rpm * r_old;
+    let before_sp = w
         .iter()
         .take_while(|s| matches!(s.phase, Phase::Fill | Phase::Torque))
-        .map(|s| s.turbine_rpm - s.output_rpm * r_old)
+        .map(dev_og);
+    // In an upshift the turbine must fall from the old gear's speed to the new one's: above
+    // the old gear's speed it flares, whatever the controller calls the phase. A flare that
+    // starts as the off-going lets go falls just after the torque phase's end; it belongs to
+    // the separation all the same.
+    let flare_in_sp = w
+        .get(sp..=sp_end)
+        .into_iter()
+        .flatten()
+        .filter(|_| r_new < r_old)
+        .map(dev_og)
+        .filter(|d| *d > 0.0);
+    let turbine_og = before_sp
+        .chain(flare_in_sp)
         .fold(0.0, |m: f64, d| if d.abs() > m.abs() { d } else { m });
     // Output speed about its trend, over the shift and over the torque phase.
     let output = |s: &Sample| s.output_rpm;

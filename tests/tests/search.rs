@@ -77,6 +77,26 @@ fn too_much_fill_ties_up_and_too_little_flares() {
     assert!(og(&s, 2.6).abs() < 30.0);
 }
 
+/// With the kiss stage cut to 100 ms (the optimiser's own choice is ≈ 100 ms) nothing makes up
+/// for a wrong fast fill, and one FP sweep at FT 200 ms narrows FP from both sides, as the
+/// paper's sweeps do: too little strokes the piston short and the turbine flares as the
+/// off-going lets go; too much strokes it early, the on-coming's drag sets the driveline
+/// swinging, and the off-going, held for the steady torque, slips on the swing.
+#[test]
+fn with_a_short_kiss_stage_one_fp_sweep_is_bounded_on_both_sides() {
+    let base = with(&Calibration::DEFAULT, &[("KT", 100.0), ("FT", 200.0)]);
+    let s = run_sweep(base, "FP", 1.8, 3.0, 0.2);
+    assert!(og(&s, 1.8) > 30.0, "underfill at 1.8 bar: {}", og(&s, 1.8));
+    assert!(
+        og(&s, 3.0).abs() > 30.0,
+        "overfill at 3.0 bar: {}",
+        og(&s, 3.0)
+    );
+    assert!(og(&s, 2.4).abs() < 30.0, "2.4 bar: {}", og(&s, 2.4));
+    let r = s.refined.expect("a refined interval");
+    assert!(r[0] > 1.8 && r[1] < 3.0, "narrowed from both ends: {r:?}");
+}
+
 #[test]
 fn a_kiss_pressure_below_the_return_spring_flares_one_above_it_matters_little() {
     let s = run_sweep(Calibration::DEFAULT, "KP", 0.8, 2.0, 0.2);
@@ -112,7 +132,7 @@ fn a_kiss_pressure_below_the_return_spring_flares_one_above_it_matters_little() 
 }
 
 #[test]
-fn a_steeper_off_going_ramp_shakes_the_output_more() {
+fn a_too_steep_off_going_ramp_flares_and_shakes_the_output() {
     let s = run_sweep(Calibration::DEFAULT, "DP5", 0.005, 0.05, 0.005);
     let out: Vec<f64> = s
         .points
@@ -120,6 +140,17 @@ fn a_steeper_off_going_ramp_shakes_the_output_more() {
         .map(|p| p.indicators.unwrap().output_pp_rpm)
         .collect();
     assert!(out.last().unwrap() > &(out[0] * 1.3), "{out:?}");
+    // Within Table 6's interval the on-coming keeps up; at five times its upper end the
+    // off-going lets go before the on-coming's pressure has followed, and the turbine flares.
+    for v in [0.005, 0.0075, 0.01] {
+        assert!(og(&s, v).abs() < 30.0, "DP5 {v}: {}", og(&s, v));
+    }
+    assert!(og(&s, 0.05) > 30.0, "DP5 0.05: {}", og(&s, 0.05));
+    let flares: Vec<f64> = s.points.iter().map(|p| og(&s, p.value)).collect();
+    assert!(
+        flares.windows(2).all(|w| w[1] >= w[0] - 0.5),
+        "the flare grows with the ramp: {flares:?}"
+    );
 }
 
 #[test]

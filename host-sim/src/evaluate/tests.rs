@@ -170,6 +170,33 @@ fn a_flawless_shift_misses_the_delta_omega_out_goal_by_the_straight_line_alone()
     assert!(!i.goals().output_pp_rpm);
 }
 
+/// A flare that starts as the off-going lets go, i.e. just after the controller's torque phase
+/// has ended, is still a flare: the turbine above the old gear's speed in an upshift.
+#[test]
+fn a_flare_just_after_the_torque_phase_counts_for_delta_omega_turb_og() {
+    let mut samples = synthetic();
+    for s in &mut samples {
+        let t = s.t_s;
+        if (1.5..1.75).contains(&t) {
+            // 45 rpm above the old gear's speed 20 ms into the speed phase, then the fall.
+            let x = (t - 1.5) / 0.25;
+            let flare = 45.0 * (-(t - 1.52).powi(2) / (2.0 * 0.01f64.powi(2))).exp();
+            s.turbine_rpm = s.output_rpm * (R2 + (R3 - R2) * x * x) + flare;
+        }
+    }
+    let spans = shifts(&samples);
+    let i = evaluate(&samples, &spans[0], &Calibration::DEFAULT).unwrap();
+    // The flare's peak sits where the fall has barely begun: (R3 − R2)·0.08²·n_out ≈ −5 rpm.
+    assert!(
+        i.turbine_og_rpm > 38.0 && i.turbine_og_rpm < 45.5,
+        "og {}",
+        i.turbine_og_rpm
+    );
+    assert!(!i.goals().turbine_og_rpm);
+    // The speed phase's own fall toward the new gear is no tie-up: the synthetic without the
+    // flare reads only its fill-phase flare (+20 rpm, the first test).
+}
+
 #[test]
 fn the_jerk_filter_passes_dc_and_stops_high_frequencies() {
     let n = 4000;
