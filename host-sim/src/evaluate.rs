@@ -255,7 +255,7 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         .position(|s| s.phase != Phase::Speed)
         .map_or(w.len() - 1, |k| sp + k);
     let (r_old, r_new) = (ratio(cal, span.info.from), ratio(cal, span.info.to));
-    // Flare/tie-up before the speed phase.
+    // Flare/tie-up over the fill and torque phases.
     let dev_og = |s: &Sample| s.turbine_rpm - s.output_rpm * r_old;
     let before_sp = w
         .iter()
@@ -265,11 +265,12 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
     // the old gear's speed it flares, whatever the controller calls the phase. A flare that
     // starts as the off-going lets go falls just after the torque phase's end; it belongs to
     // the separation all the same.
+    let upshift = r_new < r_old;
     let flare_in_sp = w
         .get(sp..=sp_end)
+        .filter(|_| upshift)
         .into_iter()
         .flatten()
-        .filter(|_| r_new < r_old)
         .map(dev_og)
         .filter(|d| *d > 0.0);
     let turbine_og = before_sp

@@ -146,7 +146,11 @@ fn a_too_steep_off_going_ramp_flares_and_shakes_the_output() {
         assert!(og(&s, v).abs() < 30.0, "DP5 {v}: {}", og(&s, v));
     }
     assert!(og(&s, 0.05) > 30.0, "DP5 0.05: {}", og(&s, 0.05));
-    let flares: Vec<f64> = s.points.iter().map(|p| og(&s, p.value)).collect();
+    let flares: Vec<f64> = s
+        .points
+        .iter()
+        .map(|p| p.indicators.unwrap().turbine_og_rpm)
+        .collect();
     assert!(
         flares.windows(2).all(|w| w[1] >= w[0] - 0.5),
         "the flare grows with the ramp: {flares:?}"
