@@ -148,8 +148,10 @@ calibration_table! {
         /// element's return-spring pressure. Table 6 sweeps 0.8-2.0 bar.
         fill_kiss_pressure_bar: f32 => Bar "FillOC1KP", Kind::Value,
             range [0.5, 3.0], default [1.2, 1.3, 1.3, 1.3, 1.2];
-        /// Kiss-point time KT, the threshold limit of the kiss stage (ms): the fill ends here
-        /// at the latest. Table 6: at most 300 ms; up to 1.5 s for cold oil.
+        /// Kiss-point time KT, the threshold limit of the kiss stage (ms): the fill ends here.
+        /// The controller has no kiss-point observer (while the off-going holds, nothing it
+        /// measures shows the on-coming's first torque), so every fill is timed: FT at FP,
+        /// then KT at KP. Table 6: at most 300 ms; up to 1.5 s for cold oil.
         fill_kiss_time_ms: f32 => Ms "FillOC1KT", Kind::Value,
             range [0.0, 1500.0], default [300.0, 300.0, 300.0, 300.0, 300.0];
         /// Ramp 2 (DP5) of the off-going element (bar/ms): the calibrated slope of the lower half
@@ -163,14 +165,21 @@ calibration_table! {
         /// Accepts the paper's final 7.5e-3.
         tp_og_ramp1_bar_per_ms: f32 => BarPerMs "TPOG1P1Ramp", Kind::Value,
             range [0.0, 0.5], default [0.0, 0.0, 0.0, 0.0, 0.0];
-        /// Speed-phase ramp DP8 of the on-coming element (bar/ms), a feed-forward added to the
-        /// closed loop. Table 6: -0.002 to 0.002 bar/ms.
+        /// Speed-phase ramp DP8 of the on-coming element (bar/ms): its pressure in the speed
+        /// phase is the feed-forward for the input torque and the planned deceleration plus
+        /// DP8 × the time since the speed phase began; the closed loop trims that within
+        /// SPTrimLim. Negative: the deceleration eases toward synchronism. Table 6: -0.002 to
+        /// 0.002 bar/ms.
         sp_oc_ramp_bar_per_ms: f32 => BarPerMs "SPOC1Ramp", Kind::Value,
             range [-0.01, 0.01], default [-0.001, -0.001, -0.001, -0.001, -0.001];
-        /// Speed-phase time T5 (ms): the planned speed phase is SPTrajFrac of it, and at T5 the
-        /// shift is closed regardless (threshold limit). Table 6: at most 250 ms.
+        /// Speed-phase time T5 (ms), a threshold limit: a speed phase not synchronised by then
+        /// is closed by the rapid ramp. Table 6: at most 250 ms.
         sp_hold_time_ms: f32 => Ms "SPOC1HoldTm", Kind::Value,
             range [50.0, 2000.0], default [250.0, 250.0, 250.0, 250.0, 250.0];
+        /// Planned speed-phase time (ms): the deceleration the feed-forward asks for and the
+        /// closed loop's reference take the turbine to the new gear's speed in this time.
+        sp_target_time_ms: f32 => Ms "SPOC1TrgTm", Kind::Value,
+            range [50.0, 2000.0], default [200.0, 200.0, 200.0, 200.0, 200.0];
         /// Nominal torque-phase time (ms) that Ramp 1 compensates to; for D1D2, where the
         /// one-way clutch lets go by itself, the time the on-coming takes to reach full torque.
         tp_time_ms: f32 => Ms "TPTm", Kind::Value,
@@ -228,10 +237,10 @@ calibration_table! {
         sp_kp: f32 => BarPerRpm "SPKp", Kind::Value, range [0.0, 0.05], default [0.003];
         /// Speed-phase PI: integral gain (bar per rpm·s).
         sp_ki: f32 => BarPerRpmS "SPKi", Kind::Value, range [0.0, 0.5], default [0.04];
-        /// Speed-phase PI: authority limit of the closed-loop part (bar, either sign).
-        sp_pi_limit_bar: f32 => Bar "SPPiLim", Kind::Value, range [0.0, 5.0], default [1.5];
-        /// Planned speed-phase duration as a fraction of T5 (the rest is margin to the limit).
-        sp_traj_frac: f32 => Factor "SPTrajFrac", Kind::Value, range [0.2, 1.0], default [0.95];
+        /// Speed-phase PI: authority of the closed-loop trim on the feed-forward and DP8 ramp
+        /// (bar, either sign). Small, so that DP8 shapes the speed phase and the loop only
+        /// makes up for what the controller's models get wrong.
+        sp_pi_limit_bar: f32 => Bar "SPTrimLim", Kind::Value, range [0.0, 5.0], default [0.3];
         /// Input-side inertia seen at the turbine (kg·m²) for the speed-phase feed-forward torque.
         sp_inertia_kgm2: f32 => KgM2 "SPInertia", Kind::Value, range [0.0, 2.0], default [0.15];
         /// Engine torque reduction requested during the speed phase (% of the estimate).
@@ -244,15 +253,18 @@ calibration_table! {
         sp_engine_inertia_kgm2: f32 => KgM2 "SPEngInertia", Kind::Value, range [0.0, 2.0], default [0.25];
         /// Time constant over which the engine-led reduction removes an engine-speed error (ms).
         sp_engine_tc_ms: f32 => Ms "SPEngTc", Kind::Value, range [5.0, 1000.0], default [50.0];
-        /// Off-going holding-pressure margin on the present torque at the torque-phase start.
-        tp_margin: f32 => Factor "TPMargin", Kind::Value, range [1.0, 3.0], default [1.2];
+        /// Off-going holding-pressure margin on the present torque at the torque-phase start:
+        /// "slightly greater than the actual torque" (paper §3), so that the hand-over starts
+        /// at once.
+        tp_margin: f32 => Factor "TPMargin", Kind::Value, range [1.0, 3.0], default [1.1];
+        /// Off-going holding pressure above what the torque needs (bar): the return spring and
+        /// the valve of the built unit are not the calibration's, and at low torque a factor
+        /// on the torque covers neither.
+        tp_hold_offset_bar: f32 => Bar "TPHoldOffs", Kind::Value, range [0.0, 2.0], default [0.1];
         /// Torque-phase time limit (ms): past it the speed phase starts regardless.
         tp_max_ms: f32 => Ms "TPMaxTm", Kind::Value, range [50.0, 2000.0], default [600.0];
         /// Turbine drop below the old-gear speed that marks the start of the speed phase (rpm).
         sp_detect_rpm: f32 => Rpm "SPDetSlip", Kind::Value, range [5.0, 300.0], default [20.0];
-        /// Turbine drop below the old-gear speed during the kiss stage that shows the kiss point
-        /// taken (the on-coming already carries torque): the fill ends early (rpm).
-        kiss_detect_rpm: f32 => Rpm "KissDetSlip", Kind::Value, range [5.0, 300.0], default [25.0];
         /// Turbine within this of the new-gear speed counts as synchronised (rpm).
         sync_rpm: f32 => Rpm "SyncSlip", Kind::Value, range [2.0, 300.0], default [30.0];
         /// Time synchronised before the shift-end ramp (ms).
@@ -327,9 +339,10 @@ calibration_table! {
         garage_max_ms: f32 => Ms "GarMaxTm", Kind::Value, range [200.0, 5000.0], default [2500.0];
         /// Throttle above which an upshift counts as power-on (%).
         power_on_throttle_pct: f32 => Pct "PwrOnThr", Kind::Value, range [0.0, 50.0], default [5.0];
-        /// Speed-phase time limit of downshifts and power-off upshifts (ms); the plan is
-        /// SPTrajFrac of it.
+        /// Speed-phase time limit of downshifts and power-off upshifts (ms).
         down_sp_ms: f32 => Ms "DnSPTm", Kind::Value, range [50.0, 2000.0], default [350.0];
+        /// Planned speed-phase time of downshifts and power-off upshifts (ms).
+        down_sp_target_ms: f32 => Ms "DnSPTrgTm", Kind::Value, range [50.0, 2000.0], default [330.0];
         /// Release ramp of the off-going element in power-off upshifts and coast downshifts (bar/ms).
         release_ramp_bar_per_ms: f32 => BarPerMs "OffRelRamp", Kind::Value,
             range [0.001, 1.0], default [0.05];
@@ -337,8 +350,12 @@ calibration_table! {
         shift_max_ms: f32 => Ms "ShiftMaxTm", Kind::Value, range [500.0, 5000.0], default [2500.0];
     }
 
-    /// Sensor plausibility: limits and debounce that decide a fallback.
+    /// Speed signals: their filter, and the plausibility limits and debounce that decide a
+    /// fallback.
     plausibility: PlausibilityCal[1] for [""] {
+        /// Time constant of the first-order filter on the measured turbine and output speeds
+        /// (ms; 0 = none): it smooths the tone wheels' pitch errors at the price of its delay.
+        speed_filter_ms: f32 => Ms "SpdFiltTc", Kind::Value, range [0.0, 100.0], default [5.0];
         /// Largest plausible shaft speed (rpm).
         speed_max_rpm: f32 => Rpm "SpdMaxPlaus", Kind::Value, range [1000.0, 20000.0], default [8000.0];
         /// Largest |turbine - output x ratio| in a held gear before it counts as a ratio fault (rpm).

@@ -2,6 +2,7 @@
 
 use calibration_map::{Calibration, Element, Gear};
 
+use crate::filter::LowPass;
 use crate::io::{CalSource, Fallback, Fault, Inputs, Outputs, Phase, Selector, ShiftKind};
 use crate::math::{abs, clamp, finite_or, interp};
 use crate::schedule;
@@ -47,6 +48,9 @@ struct State {
     last_output_rpm: f32,
     last_engine_rpm: f32,
     last_phase: Phase,
+    /// The speed filter on turbine and output speed (SpdFiltTc).
+    turbine_filter: LowPass,
+    output_filter: LowPass,
 }
 
 /// Inputs after plausibility checks, always finite.
@@ -63,11 +67,13 @@ struct Clean {
 impl Controller {
     /// A controller on `cal` (which must come from validation) at a task period in ms.
     pub fn new(cal: Calibration, source: CalSource, period_ms: u32) -> Controller {
+        let period_ms = period_ms.clamp(PERIOD_MS_MIN, PERIOD_MS_MAX);
+        let filter = LowPass::new(cal.plausibility().speed_filter_ms, period_ms);
         Controller {
             cal,
             source,
             st: State {
-                period_ms: period_ms.clamp(PERIOD_MS_MIN, PERIOD_MS_MAX),
+                period_ms,
                 gear: Gear::N,
                 shift: None,
                 time_in_gear_ms: 0,
@@ -77,6 +83,8 @@ impl Controller {
                 last_output_rpm: 0.0,
                 last_engine_rpm: 0.0,
                 last_phase: Phase::Idle,
+                turbine_filter: filter,
+                output_filter: filter,
             },
         }
     }
@@ -137,8 +145,12 @@ impl State {
             *last
         };
         let engine_rpm = speed(i.engine_speed_rpm, &mut self.last_engine_rpm);
-        let turbine_rpm = speed(i.turbine_speed_rpm, &mut self.last_turbine_rpm);
-        let output_rpm = speed(i.output_speed_rpm, &mut self.last_output_rpm);
+        let turbine_rpm = self
+            .turbine_filter
+            .step(speed(i.turbine_speed_rpm, &mut self.last_turbine_rpm));
+        let output_rpm = self
+            .output_filter
+            .step(speed(i.output_speed_rpm, &mut self.last_output_rpm));
         if fault.is_none() && !(i.throttle_pct.is_finite() && i.engine_torque_nm.is_finite()) {
             fault = Some(Fault::LoadSignal);
         }

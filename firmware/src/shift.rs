@@ -263,23 +263,28 @@ impl Shift {
         }
     }
 
-    /// Holding pressure of the off-going element for the present torque, with margin.
+    /// Holding pressure of the off-going element for the present torque, with margins: a
+    /// factor on the torque and an offset for the unit's spring and valve.
     fn og_hold(&self, t: &Tick<'_>, og: Element) -> f32 {
-        let margin = t.cal.shift_ctl().tp_margin;
-        let torque = abs(t.factor(self.info.from, og) * t.input_torque_nm) * margin;
-        clamp(t.t2p(og, torque), 0.0, t.max(og))
+        let c = t.cal.shift_ctl();
+        let torque = abs(t.factor(self.info.from, og) * t.input_torque_nm) * c.tp_margin;
+        clamp(t.t2p(og, torque) + c.tp_hold_offset_bar, 0.0, t.max(og))
     }
 
     /// Speed-phase duration planned and its hard limit (ms).
     fn speed_plan(&self, t: &Tick<'_>) -> (f32, u32) {
-        let c = t.cal.shift_ctl();
-        let limit = match self.info.kind {
+        match self.info.kind {
             ShiftKind::PowerOnDownshift
             | ShiftKind::CoastDownshift
-            | ShiftKind::PowerOffUpshift => t.cal.other().down_sp_ms,
-            _ => t.cal.upshift(self.table).sp_hold_time_ms,
-        };
-        (limit * c.sp_traj_frac, ms(limit))
+            | ShiftKind::PowerOffUpshift => {
+                let o = t.cal.other();
+                (o.down_sp_target_ms, ms(o.down_sp_ms))
+            }
+            _ => {
+                let u = t.cal.upshift(self.table);
+                (u.sp_target_time_ms, ms(u.sp_hold_time_ms))
+            }
+        }
     }
 
     /// Reference turbine speed and its slope (rpm/ms) at `elapsed` ms of the speed phase.
@@ -287,6 +292,17 @@ impl Shift {
     /// over the plan; the new gear's speed itself follows the output speed.
     fn reference(&self, t: &Tick<'_>, elapsed: f32, plan: f32) -> (f32, f32) {
         trajectory(t.speed_in(self.info.to), self.sp_dev0_rpm, elapsed, plan)
+    }
+
+    /// Reference of the power-on upshift's speed phase (rpm): the slip falls at the planned
+    /// constant rate from its value at the start to zero at the planned time, and stays there.
+    fn linear_reference(&self, t: &Tick<'_>, elapsed: f32, plan: f32) -> f32 {
+        let x = if plan > 0.0 {
+            clamp(elapsed / plan, 0.0, 1.0)
+        } else {
+            1.0
+        };
+        t.speed_in(self.info.to) + self.sp_dev0_rpm * (1.0 - x)
     }
 
     /// One PI step on the turbine-speed error; returns the correction (bar, + = pull harder).
@@ -333,11 +349,13 @@ impl Shift {
         self.update_reduction(t);
     }
 
-    fn step_fill(&mut self) -> bool {
+    fn step_fill(&mut self) {
         let f = self.fill;
-        let in_kiss = self.t_phase_ms > f.fast_ms;
-        self.oc_bar = if in_kiss { f.kiss_bar } else { f.fast_bar };
-        in_kiss
+        self.oc_bar = if self.t_phase_ms > f.fast_ms {
+            f.kiss_bar
+        } else {
+            f.fast_bar
+        };
     }
 
     /// Power-on/off upshifts and coast downshifts.
@@ -348,18 +366,16 @@ impl Shift {
         let power_on = self.info.kind == ShiftKind::PowerOnUpshift;
         match self.phase {
             Phase::Fill => {
-                let in_kiss = self.step_fill();
+                self.step_fill();
                 if let Some(og) = self.info.off_going {
-                    // The off-going holds the present torque with margin from the start of the fill: an
-                    // on-coming that takes capacity early (overfill) then shows as a turbine drop (kiss
-                    // detection) instead of a hidden tie-up.
+                    // The off-going holds the present torque with margin from the start of the
+                    // fill: an on-coming that takes capacity early (overfill) drags against it,
+                    // and the car feels the tie-up.
                     self.og_bar = self.og_hold(t, og);
                 }
-                let dropped = (n_old - t.turbine_rpm) * dir > c.kiss_detect_rpm;
                 let f = self.fill;
-                // The kiss point is taken when the turbine already drops (the on-coming carries
-                // torque); KT is the threshold limit of the kiss stage.
-                if (in_kiss && dropped) || self.t_phase_ms > f.fast_ms.saturating_add(f.kiss_ms) {
+                // A timed fill: KT, the kiss stage's threshold limit, ends it.
+                if self.t_phase_ms > f.fast_ms.saturating_add(f.kiss_ms) {
                     self.start_torque_phase(t);
                 }
             }
@@ -394,17 +410,23 @@ impl Shift {
                     // The one-way clutch lets go by itself: the on-coming ramps up over TPTm.
                     None => clamp(self.t_phase_ms as f32 / u.tp_time_ms, 0.0, 1.0),
                 };
+                // The on-coming takes the torque over the fixed torque-phase time TPTm (paper
+                // §4), whatever the off-going's ramps do: ramps that let go sooner flare, ramps
+                // that hold on longer make the two elements fight.
+                let share = clamp(self.t_phase_ms as f32 / u.tp_time_ms, 0.0, 1.0);
                 if let Some(oc) = self.info.on_coming {
                     let torque = if power_on {
-                        progress * (t.factor(self.info.to, oc) * t.input_torque_nm).max(0.0)
+                        share * (t.factor(self.info.to, oc) * t.input_torque_nm).max(0.0)
                     } else {
                         0.0
                     };
                     self.oc_bar = t.t2p(oc, torque).max(self.fill.kiss_bar);
                 }
+                // The hand-over is done when the on-coming has taken the torque and the
+                // off-going is released, or when the turbine already leaves the old gear.
                 let started = (n_old - t.turbine_rpm) * dir > c.sp_detect_rpm;
-                let released = progress >= 1.0;
-                if released || started {
+                let handed_over = progress >= 1.0 && (share >= 1.0 || !power_on);
+                if handed_over || started {
                     self.start_speed_phase(t);
                 } else if self.t_phase_ms > ms(c.tp_max_ms) {
                     self.timeout = Some(Timeout::TorquePhase);
@@ -416,7 +438,17 @@ impl Shift {
                 let (plan, limit) = self.speed_plan(t);
                 // The speed phase and the shift end share the T5 limit.
                 let elapsed = self.t_phase_ms as f32;
-                let (n_ref, slope) = self.reference(t, elapsed, plan);
+                // Power-on: the paper's speed phase — a constant planned deceleration, the DP8
+                // ramp on top, a trim of limited authority on a straight-line reference. The
+                // other kinds follow a smooth reference with the inertia it needs.
+                let (n_ref, slope) = if power_on {
+                    (
+                        self.linear_reference(t, elapsed, plan),
+                        self.sp_dev0_rpm / plan.max(1.0),
+                    )
+                } else {
+                    self.reference(t, elapsed, plan)
+                };
                 let pull = self.pull_direction(t);
                 let correction = self.pi(t, n_ref, pull);
                 if let Some(oc) = self.info.on_coming {
@@ -462,19 +494,14 @@ impl Shift {
             self.og_hold_bar = self.og_hold(t, og).max(kiss);
             self.og_bar = self.og_hold_bar;
             self.og_mid_bar = kiss + 0.5 * (self.og_hold_bar - kiss);
-            let ramp2 = u.tp_og_ramp2_bar_per_ms;
             self.og_rate1 = if u.tp_og_ramp1_bar_per_ms > 0.0 {
                 u.tp_og_ramp1_bar_per_ms
             } else {
-                // Compensate: Ramp 1 takes whatever time Ramp 2 leaves of TPTm.
-                let t2 = (self.og_mid_bar - kiss) / ramp2;
-                let t1 = u.tp_time_ms - t2;
-                if t1 > t.dt() {
-                    (self.og_hold_bar - self.og_mid_bar) / t1
-                } else {
-                    // No time left: step straight to the midpoint.
-                    self.og_hold_bar - self.og_mid_bar + 1.0
-                }
+                // Compensate: Ramp 1 keeps the off-going's capacity on the on-coming's planned
+                // take-over — half the span in half of TPTm. Ramp 2 (DP5) then decides the
+                // release: steeper than that lets go before the on-coming has the torque (flare),
+                // shallower holds on after it has (the two elements fight).
+                (self.og_hold_bar - self.og_mid_bar) / (0.5 * u.tp_time_ms).max(t.dt())
             };
         }
     }

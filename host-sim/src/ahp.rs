@@ -234,16 +234,19 @@ pub fn table4() -> Judgments {
     .unwrap_or_else(|e| unreachable!("Table 4 is reciprocal: {e}"))
 }
 
-/// Min–max normalisation of the paper's eq. (2) over a batch: (x − min)/(max − min); a batch
-/// without spread maps to zeros.
-pub fn normalise(xs: &[f64]) -> Vec<f64> {
+/// Min–max normalisation of the paper's eq. (2) over a batch, (x − min)/(max − min), with the
+/// span floored at the indicator's `resolution` (SPEC §6): a spread below the resolution — float
+/// noise, a step's worth of timing — cannot stretch over 0…1 and rank points; it stays below
+/// spread/resolution. A batch without spread maps to zeros.
+pub fn normalise(xs: &[f64], resolution: f64) -> Vec<f64> {
     let (lo, hi) = xs
         .iter()
         .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
             (a.min(x), b.max(x))
         });
+    let span = (hi - lo).max(resolution.max(0.0));
     xs.iter()
-        .map(|&x| if hi > lo { (x - lo) / (hi - lo) } else { 0.0 })
+        .map(|&x| if span > 0.0 { (x - lo) / span } else { 0.0 })
         .collect()
 }
 
@@ -317,7 +320,17 @@ mod tests {
 
     #[test]
     fn normalisation_maps_the_batch_onto_zero_to_one() {
-        assert_eq!(normalise(&[2.0, 4.0, 3.0]), vec![0.0, 1.0, 0.5]);
-        assert_eq!(normalise(&[7.0, 7.0]), vec![0.0, 0.0]);
+        assert_eq!(normalise(&[2.0, 4.0, 3.0], 0.0), vec![0.0, 1.0, 0.5]);
+        assert_eq!(normalise(&[2.0, 4.0, 3.0], 1.0), vec![0.0, 1.0, 0.5]);
+        assert_eq!(normalise(&[7.0, 7.0], 0.0), vec![0.0, 0.0]);
+    }
+
+    #[test]
+    fn a_spread_below_the_resolution_does_not_rank() {
+        // A few 1e-6 rpm of float noise on a 1 rpm indicator: nothing near the full range.
+        let n = normalise(&[0.000_284, 0.000_281, 0.000_287], 1.0);
+        assert!(n.iter().all(|x| *x < 1e-5), "{n:?}");
+        // Half the resolution spreads over half the range, not all of it.
+        assert_eq!(normalise(&[10.0, 10.5], 1.0), vec![0.0, 0.5]);
     }
 }

@@ -2,8 +2,9 @@
 //! optimisation and robustness.
 //!
 //! A [`ShiftCase`] is a forced power-on upshift at a throttle on a (possibly varied) plant.
-//! [`Prepared`] settles the car in the old gear once and keeps that state; every run clones it,
-//! swaps in its calibration and runs only the shift. The settled state does not depend on the
+//! [`Prepared`] settles the car in the old gear once and keeps that state with the last
+//! [`PRE_S`] of its log (the evaluation's pre-shift references); every run clones it, swaps in
+//! its calibration and runs only the shift. The settled state does not depend on the
 //! Table 2 parameters (the old gear is held at line pressure), so this is exact for runs that
 //! change only the upshift group; any other change settles afresh.
 //!
@@ -15,7 +16,7 @@ use firmware::CalSource;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::evaluate::{evaluate, shifts, Indicators};
+use crate::evaluate::{evaluate, shifts, Indicators, PRE_S};
 use crate::mil::{Loop, Sample};
 use crate::plant::params::PlantParams;
 use crate::scenario::{PlantVariation, Scenario};
@@ -57,6 +58,9 @@ pub struct Prepared {
     scenario: Scenario,
     base: Calibration,
     settled: Loop,
+    /// The log of the last [`PRE_S`] before the command (the old gear held, the calibration's
+    /// upshift group not yet in use).
+    pre: Vec<Sample>,
     plant: PlantParams,
 }
 
@@ -71,33 +75,43 @@ impl Prepared {
     pub fn new(case: ShiftCase, base: Calibration) -> Prepared {
         let plant = PlantParams::default();
         let scenario = case.scenario(&base);
-        let mut settled = Loop::new(&scenario, base, CalSource::Flash, &plant);
-        settled.advance(&scenario, Scenario::SETTLE_S);
+        let (settled, pre) = Self::settle(&scenario, base, &plant);
         Prepared {
             case,
             scenario,
             base,
             settled,
+            pre,
             plant,
         }
     }
 
-    /// Runs the shift with `cal` and returns its log from the shift command on.
+    fn settle(scenario: &Scenario, cal: Calibration, plant: &PlantParams) -> (Loop, Vec<Sample>) {
+        let mut l = Loop::new(scenario, cal, CalSource::Flash, plant);
+        l.advance(scenario, Scenario::SETTLE_S - PRE_S);
+        let mut pre = Vec::new();
+        l.run_until(scenario, Scenario::SETTLE_S, &mut pre);
+        (l, pre)
+    }
+
+    /// Runs the shift with `cal` and returns its log from [`PRE_S`] before the shift command on.
     pub fn trace(&self, cal: &Calibration) -> Vec<Sample> {
-        let mut l = if same_outside_upshifts(cal, &self.base) {
-            self.settled.with_calibration(*cal, &self.scenario)
+        let (mut l, mut out) = if same_outside_upshifts(cal, &self.base) {
+            (
+                self.settled.with_calibration(*cal, &self.scenario),
+                self.pre.clone(),
+            )
         } else {
-            let mut l = Loop::new(&self.scenario, *cal, CalSource::Flash, &self.plant);
-            l.advance(&self.scenario, Scenario::SETTLE_S);
-            l
+            Self::settle(&self.scenario, *cal, &self.plant)
         };
         let end = self.scenario.duration_s;
         let h = self.plant.step_s;
-        let mut out = Vec::with_capacity(((end - Scenario::SETTLE_S) / h) as usize + 1);
+        out.reserve(((end - Scenario::SETTLE_S) / h) as usize + 1);
         let mut done_at: Option<f64> = None;
+        let mut started = false;
         while l.time_s() + 0.5 * h < end {
             let s = l.step(&self.scenario);
-            let started = out.iter().any(|x: &Sample| x.shift.is_some()) || s.shift.is_some();
+            started |= s.shift.is_some();
             out.push(s);
             if started && s.shift.is_none() && done_at.is_none() {
                 done_at = Some(s.t_s);

@@ -62,17 +62,34 @@ fn write_outputs(run: &Run, title: &str, plot: Option<&Path>, csv: Option<&Path>
     Ok(())
 }
 
-/// Runs one forced upshift and evaluates it.
+/// Runs one forced upshift on the nominal plant and evaluates it.
 pub fn run_shift(
     u: Upshift,
     throttle: f64,
     cal: Calibration,
     period_ms: u32,
 ) -> Result<(Run, Indicators)> {
+    run_shift_on(u, throttle, cal, period_ms, &PlantParams::default())
+}
+
+/// Runs one forced upshift on `plant` and evaluates it.
+pub fn run_shift_on(
+    u: Upshift,
+    throttle: f64,
+    cal: Calibration,
+    period_ms: u32,
+    plant: &PlantParams,
+) -> Result<(Run, Indicators)> {
     let mut scenario = Scenario::forced_upshift(u, throttle, &cal);
     scenario.period_ms = period_ms;
     scenario.check()?;
-    let run = mil::run(&scenario, cal, CalSource::Flash, &PlantParams::default());
+    if mil::steps_per_tick(period_ms, plant.step_s).is_none() {
+        return Err(format!(
+            "a plant step of {} ms does not divide the {period_ms} ms task period",
+            plant.step_s * 1e3
+        ));
+    }
+    let run = mil::run(&scenario, cal, CalSource::Flash, plant);
     let spans = shifts(&run.samples);
     let span = spans
         .iter()
@@ -118,6 +135,72 @@ pub fn shift(
         }
         Ok(out)
     }
+}
+
+/// Plant steps of the convergence table (s), coarsest first; the last is the reference.
+pub const CONVERGENCE_STEPS_S: [f64; 4] = [1e-3, 5e-4, 2.5e-4, 1e-4];
+
+/// One shift at every step of [`CONVERGENCE_STEPS_S`].
+pub fn convergence(u: Upshift, throttle: f64, cal: Calibration) -> Result<Vec<(f64, Indicators)>> {
+    CONVERGENCE_STEPS_S
+        .iter()
+        .map(|&h| {
+            let plant = PlantParams {
+                step_s: h,
+                ..PlantParams::default()
+            };
+            run_shift_on(u, throttle, cal, 1, &plant).map(|(_, i)| (h, i))
+        })
+        .collect()
+}
+
+/// `host-sim converge`.
+pub fn converge(name: &str, throttle: f64, values_file: Option<&Path>, as_json: bool) -> Result<String> {
+    use crate::evaluate::{NAMES, RESOLUTION};
+    let u = parse_upshift(name)?;
+    check_throttle(throttle)?;
+    let cal = load_values(values_file)?;
+    let rows = convergence(u, throttle, cal)?;
+    let finest = rows.last().map(|r| r.1.values()).ok_or("no runs")?;
+    if as_json {
+        let v: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(h, i)| {
+                let mut o = report::json(i);
+                o["step_ms"] = json!(h * 1e3);
+                o
+            })
+            .collect();
+        return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
+    }
+    let mut s = format!(
+        "{} at {throttle} % throttle, task 1 ms: each indicator at plant steps of 1, 0.5, 0.25 and 0.1 ms,\nand its difference from the 0.1 ms value (in % of it, or in resolutions where that is larger)\n",
+        u.name()
+    );
+    s.push_str(&format!("{:<18}", "indicator"));
+    for (h, _) in &rows {
+        s.push_str(&format!(" {:>10}", format!("{} ms", h * 1e3)));
+    }
+    s.push_str("   1 ms vs 0.1 ms\n");
+    for (k, name) in NAMES.iter().enumerate() {
+        s.push_str(&format!("{name:<18}"));
+        for (_, i) in &rows {
+            s.push_str(&format!(" {:>10.3}", i.values()[k]));
+        }
+        let (a, b) = (rows[0].1.values()[k], finest[k]);
+        let diff = (a - b).abs();
+        let rel = if b.abs() > 0.0 { 100.0 * diff / b.abs() } else { 0.0 };
+        let verdict = if diff <= RESOLUTION[k] || rel <= 2.0 {
+            "ok"
+        } else {
+            "OFF"
+        };
+        s.push_str(&format!(
+            "   {diff:.3} ({rel:.1} %, {:.1} res.) {verdict}\n",
+            diff / RESOLUTION[k]
+        ));
+    }
+    Ok(s)
 }
 
 /// `host-sim run`.

@@ -120,6 +120,7 @@ pub fn sweep_cmd(
             };
             let series = vec![
                 ("dw_Turb-OG (rpm)", col(&|i| i.turbine_og_rpm), Some(30.0)),
+                ("fill dip (m/s2)", col(&|i| i.fill_dip_m_s2), None),
                 ("t_delay (ms)", col(&|i| i.t_delay_ms), None),
                 ("dw_out (rpm)", col(&|i| i.output_pp_rpm), Some(10.0)),
                 ("dw_Turb-SP (rpm)", col(&|i| i.turbine_sp_rpm), Some(250.0)),
@@ -177,16 +178,18 @@ pub fn sweep_cmd(
         s.goals
     );
     t.push_str(
-        "      value  t_delay    t_sp  dw_TurbOG  dw_out  dw_TurbSP   jerk    W_f  goals  score\n",
+        "      value  t_delay    t_sp  dw_TurbOG   dip  late  dw_out  dw_TurbSP   jerk    W_f  goals  score\n",
     );
     for p in &s.points {
         match &p.indicators {
             Some(i) => t.push_str(&format!(
-                "{:>11.5} {:>8.0} {:>7.0} {:>10.1} {:>7.1} {:>10.1} {:>6.2} {:>6.2}  {:>5}  {}\n",
+                "{:>11.5} {:>8.0} {:>7.0} {:>10.1} {:>5.2} {:>5.0} {:>7.1} {:>10.1} {:>6.2} {:>6.2}  {:>5}  {}\n",
                 p.value,
                 i.t_delay_ms,
                 i.t_sp_ms,
                 i.turbine_og_rpm,
+                i.fill_dip_m_s2,
+                i.fill_late_ms,
                 i.output_pp_rpm,
                 i.turbine_sp_rpm,
                 i.jerk_m_s3,

@@ -1,18 +1,41 @@
 //! Objective shift quality from a logged run (paper §4, Table 5; SPEC §6).
 //!
-//! A shift is the stretch of samples in which the controller reports it under way; its phase
-//! log gives the boundaries. Definitions:
-//! - **t_delay** (ms): shift command (first tick of the shift) → first tick of the speed phase.
-//! - **t_sp** (ms): speed-phase start → synchronism (shift end, SE) or, if T5 ran out, the
-//!   rapid ramp (ER).
-//! - **Δω_Turb-OG** (rpm): signed extreme of n_turbine − n_output·i_old over the fill and
-//!   torque phases; + is flare, − is tie-up. In an upshift a flare in the speed phase counts
-//!   too: the controller ends its torque phase when the off-going's command reaches the kiss
-//!   pressure, and a flare from letting go too early starts just after that.
+//! A shift is the stretch of samples in which the controller reports it under way. Its phase
+//! boundaries are taken from what the plant physically did, not from what the controller
+//! commanded (the off-going lets go some tens of ms after its command says so):
+//! - the **fill** runs from the shift command to the controller's torque-phase start (nothing
+//!   is meant to happen in the driveline before it);
+//! - the **torque phase** from there until the off-going element carries nothing any more —
+//!   its torque handed over (below 2 % of what it carried at the torque phase's start) or its
+//!   clamping gone (chamber at or below its return spring; for D1D2 the one-way clutch
+//!   unlocked), whichever comes first;
+//! - the **speed phase** from the off-going's release (its clamping gone) until the on-coming
+//!   element locks (synchronism).
+//!
+//! Definitions:
+//! - **t_delay** (ms): shift command → the off-going's release.
+//! - **t_sp** (ms): the off-going's release → the on-coming locked.
+//! - **Δω_Turb-OG** (rpm): signed extreme of n_turbine − i_old·i_fd·n_wheel, the turbine speed
+//!   the car's own speed (wheel speed, which a TCU receives over CAN) gives in the old gear,
+//!   from the command until the off-going has released; + flare, − tie-up. The output shaft is
+//!   no reference: while the off-going holds, n_output·i_old *is* the turbine speed. In an
+//!   upshift a turbine above the car's old-gear speed later in the speed phase counts too: the
+//!   turbine must only fall, so a flare that goes on after the release is still a flare.
+//!   Beside it, the same extreme against the turbine's own pre-shift trend (a line fitted over
+//!   [`PRE_S`] before the command): a second, independent reading.
+//! - **fill dip** (m/s²): the largest fall of the vehicle's acceleration below its pre-shift
+//!   level during the fill — what a driver feels when the on-coming grabs early.
+//! - **fill late** (ms): how long after the torque phase began the on-coming's piston still
+//!   needed to reach the plates (0 when it was there in time). The fill's purpose is to take up
+//!   the clearance by then (paper §3); a fill that falls short leaves the torque phase handing
+//!   torque to an element that cannot take it yet.
 //! - **Δω_out** (rpm): peak-to-peak of the output-shaft speed about its least-squares line over
-//!   the shift (command → end of the rapid ramp).
-//! - **Δω_Turb-SP** (rpm): signed extreme of n_turbine − n_output·i_new from synchronism for
-//!   [`SYNC_WINDOW_S`]: the overshoot or undershoot at synchronisation.
+//!   the torque phase (paper Table 3's B4; SPEC §6). The same over the whole shift (command →
+//!   end of the rapid ramp) is reported as a comfort figure with no Table 5 goal, with its split
+//!   into the car's own speed about the line and the half-shafts' wind-up.
+//! - **Δω_Turb-SP** (rpm): signed extreme of n_turbine − i_new·i_fd·n_wheel from synchronism
+//!   (the on-coming locked) for [`SYNC_WINDOW_S`]: how far the lock-up makes the turbine swing
+//!   about the car's speed in the new gear.
 //! - **j** (m/s³): largest |da/dt| of the vehicle's longitudinal acceleration after a
 //!   second-order Butterworth low-pass at [`JERK_FILTER_HZ`], run forward and backward (zero
 //!   phase), over the shift and [`TAIL_S`] after it.
@@ -20,13 +43,15 @@
 //!   the energy of lock-up impacts (the plant books both exactly).
 //!
 //! Goals (Table 5): |Δω_Turb-OG| < 30 rpm, |Δω_out| < 10 rpm, |Δω_Turb-SP| < 250 rpm,
-//! t_sp ≤ 250 ms; t_delay, j and W_f are to be minimised.
+//! t_sp ≤ 250 ms; t_delay, j, W_f and the fill dip are to be minimised. Beside them the fill
+//! phase's own requirement: the fill is complete when the torque phase begins.
 
-use calibration_map::{Calibration, Gear};
+use calibration_map::{Calibration, Element, Gear};
 use firmware::{Phase, ShiftInfo, ShiftKind};
 use serde::Serialize;
 
 use crate::mil::Sample;
+use crate::plant::friction::Mode;
 
 /// Cut-off of the jerk filter (Hz).
 pub const JERK_FILTER_HZ: f64 = 10.0;
@@ -35,6 +60,15 @@ pub const SYNC_WINDOW_S: f64 = 0.3;
 /// Time after the shift over which jerk is still taken (s): the shuffle that a shift end
 /// excites belongs to the shift.
 pub const TAIL_S: f64 = 0.3;
+/// Time before the shift command that gives the pre-shift references (s): the turbine's trend
+/// and the vehicle's acceleration.
+pub const PRE_S: f64 = 0.2;
+/// Of that, the last part over which the pre-shift acceleration is averaged (s).
+const PRE_ACCEL_S: f64 = 0.1;
+/// The off-going's torque is gone below this share of what it carried when the torque phase
+/// began, or below [`TORQUE_GONE_MIN_NM`]: the hand-over is complete.
+const TORQUE_GONE: f64 = 0.02;
+const TORQUE_GONE_MIN_NM: f64 = 1.0;
 
 /// Table 5 goals.
 pub const GOAL_TURBINE_OG_RPM: f64 = 30.0;
@@ -57,43 +91,58 @@ pub struct ShiftSpan {
 pub struct Indicators {
     pub t_delay_ms: f64,
     pub t_sp_ms: f64,
+    /// Δω_Turb-OG against the car's speed in the old gear (judged).
     pub turbine_og_rpm: f64,
+    /// Δω_Turb-OG against the turbine's pre-shift trend: the second reading (not judged).
+    pub turbine_og_trend_rpm: f64,
+    /// Fill-phase disturbance: the vehicle acceleration's largest fall below its pre-shift
+    /// level during the fill (m/s², ≥ 0).
+    pub fill_dip_m_s2: f64,
+    /// Fill shortfall: torque-phase start → the on-coming stroked (ms, 0 when it was in time).
+    pub fill_late_ms: f64,
+    /// Δω_out over the torque phase (judged, Table 5).
     pub output_pp_rpm: f64,
+    /// Δω_out over the whole shift: a comfort figure, not judged.
+    pub output_pp_shift_rpm: f64,
     pub turbine_sp_rpm: f64,
     pub jerk_m_s3: f64,
     pub friction_work_kj: f64,
-    /// Δω_out over the torque phase alone (rpm), where the paper's Table 3 places it (B4);
-    /// reported beside the SPEC's whole-shift value, not judged.
-    pub output_pp_tp_rpm: f64,
-    /// Δω_out with the half-shafts' wind-up taken out (rpm): the peak-to-peak of the
-    /// wheel-referred output speed (wheel × final drive) about its own least-squares line over
-    /// the shift, i.e. what Δω_out would be on a rigid driveline. It holds the change of
-    /// acceleration from the old gear to the new one and the car's own response to the shift's
-    /// torque sag and hump. Reported, not judged.
+    /// The whole-shift Δω_out with the half-shafts' wind-up taken out (rpm): the peak-to-peak
+    /// of the wheel-referred output speed (wheel × final drive) about its own least-squares
+    /// line over the shift, i.e. what it would be on a rigid driveline. Reported, not judged.
     pub output_rigid_pp_rpm: f64,
     /// Peak-to-peak of the half-shaft wind-up rate seen at the output shaft, n_out − i_fd·n_wheel,
-    /// over the shift (rpm): the output-speed fluctuation with the vehicle's own motion taken
-    /// out. Reported, not judged.
+    /// over the shift (rpm). Reported, not judged.
     pub output_windup_pp_rpm: f64,
+    /// Torque phase as the plant did it: torque-phase command → the off-going's torque gone or
+    /// its clamping released (ms).
+    pub torque_phase_ms: f64,
     /// Command to end of the rapid ramp (ms).
     pub shift_time_ms: f64,
-    /// Whether a hard limit (TPMaxTm, T5, ShiftMaxTm) closed a phase. KT ends every fill
-    /// that shows no kiss point: it is the fill's normal end, not a timeout.
+    /// Whether a hard limit (TPMaxTm, T5, ShiftMaxTm) closed a phase.
     pub timed_out: bool,
 }
 
-/// Pass/fail of each indicator that has a Table 5 limit.
+/// Pass/fail of each indicator that has a Table 5 limit, and of the fill's completeness.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Goals {
     pub turbine_og_rpm: bool,
     pub output_pp_rpm: bool,
     pub turbine_sp_rpm: bool,
     pub t_sp_ms: bool,
+    /// The on-coming at its kiss point when the torque phase begins.
+    pub fill_complete: bool,
 }
 
 impl Goals {
-    pub fn all(&self) -> bool {
+    /// The four Table 5 limits.
+    pub fn table5(&self) -> bool {
         self.turbine_og_rpm && self.output_pp_rpm && self.turbine_sp_rpm && self.t_sp_ms
+    }
+
+    /// Table 5 and the fill's completeness.
+    pub fn all(&self) -> bool {
+        self.table5() && self.fill_complete
     }
 }
 
@@ -104,15 +153,22 @@ impl Indicators {
             output_pp_rpm: self.output_pp_rpm.abs() < GOAL_OUTPUT_PP_RPM,
             turbine_sp_rpm: self.turbine_sp_rpm.abs() < GOAL_TURBINE_SP_RPM,
             t_sp_ms: self.t_sp_ms <= GOAL_T_SP_MS,
+            fill_complete: self.fill_late_ms <= 0.0,
         }
     }
 
+    /// Every goal met (Table 5's and the fill's) and no phase limit fired.
+    pub fn all_goals(&self) -> bool {
+        self.goals().all() && !self.timed_out
+    }
+
     /// Indicator values in a fixed order, for tables and normalisation.
-    pub fn values(&self) -> [f64; 7] {
+    pub fn values(&self) -> [f64; 8] {
         [
             self.t_delay_ms,
             self.t_sp_ms,
             self.turbine_og_rpm,
+            self.fill_dip_m_s2,
             self.output_pp_rpm,
             self.turbine_sp_rpm,
             self.jerk_m_s3,
@@ -122,15 +178,22 @@ impl Indicators {
 }
 
 /// Names that go with [`Indicators::values`] (the JSON keys).
-pub const NAMES: [&str; 7] = [
+pub const NAMES: [&str; 8] = [
     "t_delay_ms",
     "t_sp_ms",
     "turbine_og_rpm",
+    "fill_dip_m_s2",
     "output_pp_rpm",
     "turbine_sp_rpm",
     "jerk_m_s3",
     "friction_work_kj",
 ];
+
+/// The resolution of each indicator of [`Indicators::values`]: differences below it are not
+/// the calibration's, they are the model's and the instrument's (float noise, the 1 ms step,
+/// the sample at which a threshold is crossed). Normalisation never stretches a smaller spread
+/// over 0…1.
+pub const RESOLUTION: [f64; 8] = [1.0, 1.0, 1.0, 0.01, 0.5, 1.0, 0.1, 0.01];
 
 /// Every shift in a log, in order (garage engagements included).
 pub fn shifts(samples: &[Sample]) -> Vec<ShiftSpan> {
@@ -197,30 +260,37 @@ fn ratio(cal: &Calibration, g: Gear) -> f64 {
     cal.gear(g).map_or(0.0, |c| f64::from(c.ratio))
 }
 
-/// Peak-to-peak of `y(sample)` about its least-squares line over time (0 for < 2 samples).
-fn pp_about_trend<'a>(
+/// Least-squares line of `y(sample)` over time: (mean time, mean value, slope); `None` for
+/// fewer than two samples.
+fn line<'a>(
     samples: impl Iterator<Item = &'a Sample> + Clone,
     y: impl Fn(&Sample) -> f64 + Copy,
-) -> f64 {
+) -> Option<(f64, f64, f64)> {
     let n = samples.clone().count();
     if n < 2 {
-        return 0.0;
+        return None;
     }
     let nf = n as f64;
     let (st, sy) = samples
         .clone()
         .fold((0.0, 0.0), |(a, b), s| (a + s.t_s, b + y(s)));
     let (mt, my) = (st / nf, sy / nf);
-    let (sxy, sxx) = samples.clone().fold((0.0, 0.0), |(a, b), s| {
+    let (sxy, sxx) = samples.fold((0.0, 0.0), |(a, b), s| {
         (a + (s.t_s - mt) * (y(s) - my), b + (s.t_s - mt).powi(2))
     });
     let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
-    let (lo, hi) = samples
-        .map(|s| y(s) - (my + slope * (s.t_s - mt)))
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
-            (a.min(r), b.max(r))
-        });
-    hi - lo
+    Some((mt, my, slope))
+}
+
+/// Peak-to-peak of `y(sample)` about its least-squares line over time (0 for < 2 samples).
+fn pp_about_trend<'a>(
+    samples: impl Iterator<Item = &'a Sample> + Clone,
+    y: impl Fn(&Sample) -> f64 + Copy,
+) -> f64 {
+    let Some((mt, my, slope)) = line(samples.clone(), y) else {
+        return 0.0;
+    };
+    pp(samples, |s| y(s) - (my + slope * (s.t_s - mt)))
 }
 
 /// Peak-to-peak of `y(sample)` (0 for no samples).
@@ -237,6 +307,20 @@ fn pp<'a>(samples: impl Iterator<Item = &'a Sample>, y: impl Fn(&Sample) -> f64)
     }
 }
 
+/// The value of largest magnitude, keeping its sign (0 for none).
+fn signed_extreme(xs: impl Iterator<Item = f64>) -> f64 {
+    xs.fold(0.0, |m: f64, d| if d.abs() > m.abs() { d } else { m })
+}
+
+/// Whether the off-going of this shift still has capacity (it holds, or slips under clamping
+/// pressure): its chamber above the return spring, or for D1D2 the one-way clutch locked.
+fn off_going_engaged(s: &Sample, og: Option<Element>) -> bool {
+    match og {
+        Some(e) => *e.pick(&s.mode) != Mode::Open,
+        None => s.owc_locked,
+    }
+}
+
 /// Evaluates one shift. `None` for shifts without a speed phase (garage engagements).
 pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Option<Indicators> {
     if span.info.kind == ShiftKind::Garage {
@@ -248,50 +332,109 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         .zip(samples.first())
         .map_or(1e-3, |(b, a)| b.t_s - a.t_s);
     let t_cmd = w.first()?.t_s;
-    let sp = w.iter().position(|s| s.phase == Phase::Speed)?;
-    let sp_end = w
+    // Phase boundaries by physics: the fill ends with the torque-phase command; the torque
+    // phase with the off-going's release; the speed phase with the on-coming locked.
+    let tp = w.iter().position(|s| s.phase != Phase::Fill)?;
+    w.iter().position(|s| s.phase == Phase::Speed)?;
+    let og = span.info.off_going;
+    let release = tp + w
         .iter()
-        .skip(sp)
-        .position(|s| s.phase != Phase::Speed)
-        .map_or(w.len() - 1, |k| sp + k);
+        .skip(tp)
+        .position(|s| !off_going_engaged(s, og))
+        .unwrap_or(w.len() - 1 - tp);
+    // The torque transfer is complete when the off-going carries (almost) nothing any more —
+    // [`TORQUE_GONE`] of what it carried when the torque phase began — or has let go.
+    let transfer_end = match og {
+        Some(e) => {
+            let gone = (TORQUE_GONE * *e.pick(&w[tp].torque_nm)).max(TORQUE_GONE_MIN_NM);
+            tp + w
+                .iter()
+                .skip(tp)
+                .position(|s| *e.pick(&s.torque_nm) <= gone || !off_going_engaged(s, og))
+                .unwrap_or(w.len() - 1 - tp)
+        }
+        None => release,
+    };
+    let lock = span.info.on_coming.and_then(|e| {
+        samples
+            .iter()
+            .skip(span.start + release)
+            .position(|s| *e.pick(&s.mode) == Mode::Locked)
+            .map(|k| span.start + release + k)
+    });
+    let lock = lock.unwrap_or(span.end);
     let (r_old, r_new) = (ratio(cal, span.info.from), ratio(cal, span.info.to));
-    // Flare/tie-up over the fill and torque phases.
-    let dev_og = |s: &Sample| s.turbine_rpm - s.output_rpm * r_old;
-    let before_sp = w
-        .iter()
-        .take_while(|s| matches!(s.phase, Phase::Fill | Phase::Torque))
-        .map(dev_og);
-    // In an upshift the turbine must fall from the old gear's speed to the new one's: above
-    // the old gear's speed it flares, whatever the controller calls the phase. A flare that
-    // starts as the off-going lets go falls just after the torque phase's end; it belongs to
-    // the separation all the same.
     let upshift = r_new < r_old;
-    let flare_in_sp = w
-        .get(sp..=sp_end)
-        .filter(|_| upshift)
+    // The car's speed at the output shaft's side of the final drive: wheel speed × i_fd.
+    let car = |s: &Sample| s.wheel_output_rpm;
+    let pre: Vec<&Sample> = samples
+        .get(..span.start)
+        .unwrap_or(&[])
+        .iter()
+        .rev()
+        .take_while(|s| s.t_s > t_cmd - PRE_S - 0.5 * dt)
+        .collect();
+    // Δω_Turb-OG: the fill and the torque phase until the release, and in an upshift any rise
+    // above the old gear's speed until synchronism.
+    let og_window = |dev: &dyn Fn(&Sample) -> f64| {
+        let held = w.get(..=release).into_iter().flatten().map(dev);
+        let flare = samples
+            .get(span.start + release..=lock)
+            .filter(|_| upshift)
+            .into_iter()
+            .flatten()
+            .map(dev)
+            .filter(|d| *d > 0.0);
+        signed_extreme(held.chain(flare))
+    };
+    let turbine_og = og_window(&|s| s.turbine_rpm - car(s) * r_old);
+    let trend = line(pre.iter().copied(), |s| s.turbine_rpm)
+        .or_else(|| w.first().map(|s| (s.t_s, s.turbine_rpm, 0.0)));
+    let turbine_og_trend = trend.map_or(0.0, |(mt, my, slope)| {
+        og_window(&|s| s.turbine_rpm - (my + slope * (s.t_s - mt)))
+    });
+    // Fill dip: the acceleration's fall below its pre-shift level while the on-coming fills.
+    let pre_accel: Vec<f64> = pre
+        .iter()
+        .take_while(|s| s.t_s > t_cmd - PRE_ACCEL_S - 0.5 * dt)
+        .map(|s| s.accel_m_s2)
+        .collect();
+    let a_ref = if pre_accel.is_empty() {
+        w.first()?.accel_m_s2
+    } else {
+        pre_accel.iter().sum::<f64>() / pre_accel.len() as f64
+    };
+    let fill_dip = w
+        .get(..tp)
         .into_iter()
         .flatten()
-        .map(dev_og)
-        .filter(|d| *d > 0.0);
-    let turbine_og = before_sp
-        .chain(flare_in_sp)
-        .fold(0.0, |m: f64, d| if d.abs() > m.abs() { d } else { m });
-    // Output speed about its trend, over the shift and over the torque phase.
+        .map(|s| a_ref - s.accel_m_s2)
+        .fold(0.0, f64::max);
+    // Fill shortfall: the on-coming not yet at its kiss point when the torque phase begins.
+    let fill_late = span.info.on_coming.map_or(0.0, |e| {
+        let t_tp = w[tp].t_s;
+        samples
+            .iter()
+            .skip(span.start + tp)
+            .find(|s| *e.pick(&s.stroked))
+            .map_or(w.last().map_or(0.0, |s| s.t_s) - t_tp, |s| s.t_s - t_tp)
+    });
+    // Output speed about its trend: over the torque phase (judged) and over the shift.
     let output = |s: &Sample| s.output_rpm;
-    let output_pp = pp_about_trend(w.iter(), output);
-    let output_pp_tp = pp_about_trend(w.iter().filter(|s| s.phase == Phase::Torque), output);
-    // Δω_out split: the car's own motion about the line, and the driveline's wind-up.
-    let rigid_pp = pp_about_trend(w.iter(), |s| s.wheel_output_rpm);
+    let output_pp = pp_about_trend(w.get(tp..=transfer_end)?.iter(), output);
+    let output_pp_shift = pp_about_trend(w.iter(), output);
+    // The whole-shift figure split: the car's own motion about the line, and the wind-up.
+    let rigid_pp = pp_about_trend(w.iter(), car);
     let windup = pp(w.iter(), |s| s.output_rpm - s.wheel_output_rpm);
-    // Turbine at synchronism, taken into the samples after the shift as well.
-    let sync_idx = span.start + sp_end;
-    let sync_t = samples.get(sync_idx).map_or(t_cmd, |s| s.t_s);
-    let turbine_sp = samples
-        .iter()
-        .skip(sync_idx)
-        .take_while(|s| s.t_s <= sync_t + SYNC_WINDOW_S)
-        .map(|s| s.turbine_rpm - s.output_rpm * r_new)
-        .fold(0.0, |m: f64, d| if d.abs() > m.abs() { d } else { m });
+    // Synchronism: the turbine's swing about the car's new-gear speed after the lock-up.
+    let sync_t = samples.get(lock).map_or(t_cmd, |s| s.t_s);
+    let turbine_sp = signed_extreme(
+        samples
+            .iter()
+            .skip(lock)
+            .take_while(|s| s.t_s <= sync_t + SYNC_WINDOW_S + 0.5 * dt)
+            .map(|s| s.turbine_rpm - car(s) * r_new),
+    );
     // Jerk of the filtered acceleration, with margins so the filter has settled.
     let margin = (0.3 / dt) as usize;
     let a0 = span.start.saturating_sub(margin);
@@ -306,26 +449,36 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
     let timed_out = w.iter().any(|s| s.timeout.is_some());
     // Times are whole plant steps: round away the float noise of t_s differences.
     let ms = |dt_s: f64| (dt_s * 1e6).round() / 1e3;
+    let t_release = w[release].t_s;
     Some(Indicators {
-        t_delay_ms: ms(w[sp].t_s - t_cmd),
-        t_sp_ms: ms(w[sp_end].t_s - w[sp].t_s),
+        t_delay_ms: ms(t_release - t_cmd),
+        t_sp_ms: ms(sync_t - t_release),
         turbine_og_rpm: turbine_og,
+        turbine_og_trend_rpm: turbine_og_trend,
+        fill_dip_m_s2: fill_dip,
+        fill_late_ms: ms(fill_late),
         output_pp_rpm: output_pp,
-        output_pp_tp_rpm: output_pp_tp,
-        output_rigid_pp_rpm: rigid_pp,
-        output_windup_pp_rpm: windup,
+        output_pp_shift_rpm: output_pp_shift,
         turbine_sp_rpm: turbine_sp,
         jerk_m_s3: jerk,
         friction_work_kj: friction / 1e3,
+        output_rigid_pp_rpm: rigid_pp,
+        output_windup_pp_rpm: windup,
+        torque_phase_ms: ms(w[transfer_end].t_s - w[tp].t_s),
         shift_time_ms: ms(w.last()?.t_s - t_cmd + dt),
         timed_out,
     })
 }
 
-/// Paper Table 3/4 phase weights. Speed phase: B6 Δω_Turb-SP, B7 j, B8 t_sp, B9 W_f from the
-/// AHP of Table 4 (row-sum method, as the paper).
+/// Paper Table 3/4 phase weights. Fill: B1 Δω_Turb-OG and B2 t_delay weigh half each (Table 3);
+/// we split B1's half between the turbine's and the vehicle's view of the same disturbance
+/// (Δω_Turb-OG and the fill dip), so smoothness and response still weigh alike. Torque phase:
+/// B3 Δω_Turb-OG and B4 Δω_out, half each. Speed phase: B6 Δω_Turb-SP, B7 j, B8 t_sp, B9 W_f
+/// from the AHP of Table 4 (row-sum method, as the paper).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct PhaseWeights {
+    /// Δω_Turb-OG, fill dip, t_delay.
+    pub fill: [f64; 3],
     pub speed: [f64; 4],
 }
 
@@ -335,6 +488,7 @@ impl Default for PhaseWeights {
             .weights(crate::ahp::Method::RowSum)
             .weights;
         PhaseWeights {
+            fill: [0.25, 0.25, 0.5],
             speed: [w[0], w[1], w[2], w[3]],
         }
     }
@@ -343,7 +497,7 @@ impl Default for PhaseWeights {
 /// Normalised, weighted phase scores of one run within a batch (lower is better).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Scores {
-    /// 0.5·B1 (|Δω_Turb-OG|) + 0.5·B2 (t_delay).
+    /// 0.25·B1 (|Δω_Turb-OG|) + 0.25·(fill dip) + 0.5·B2 (t_delay).
     pub fill: f64,
     /// 0.5·B3 (|Δω_Turb-OG|) + 0.5·B4 (Δω_out).
     pub torque: f64,
@@ -353,20 +507,24 @@ pub struct Scores {
     pub total: f64,
 }
 
-/// Scores a batch by the paper's eq. (2) (min–max over the batch) and the phase weights.
+/// Scores a batch by the paper's eq. (2) (min–max over the batch, the span floored at each
+/// indicator's [`RESOLUTION`]) and the phase weights.
 pub fn score_batch(batch: &[Indicators], w: &PhaseWeights) -> Vec<Scores> {
     use crate::ahp::normalise;
-    let col = |f: &dyn Fn(&Indicators) -> f64| normalise(&batch.iter().map(f).collect::<Vec<_>>());
-    let og = col(&|i| i.turbine_og_rpm.abs());
-    let delay = col(&|i| i.t_delay_ms);
-    let out = col(&|i| i.output_pp_rpm.abs());
-    let tsp_dev = col(&|i| i.turbine_sp_rpm.abs());
-    let jerk = col(&|i| i.jerk_m_s3);
-    let tsp = col(&|i| i.t_sp_ms);
-    let wf = col(&|i| i.friction_work_kj);
+    let col = |k: usize, f: &dyn Fn(&Indicators) -> f64| {
+        normalise(&batch.iter().map(f).collect::<Vec<_>>(), RESOLUTION[k])
+    };
+    let delay = col(0, &|i| i.t_delay_ms);
+    let tsp = col(1, &|i| i.t_sp_ms);
+    let og = col(2, &|i| i.turbine_og_rpm.abs());
+    let dip = col(3, &|i| i.fill_dip_m_s2);
+    let out = col(4, &|i| i.output_pp_rpm.abs());
+    let tsp_dev = col(5, &|i| i.turbine_sp_rpm.abs());
+    let jerk = col(6, &|i| i.jerk_m_s3);
+    let wf = col(7, &|i| i.friction_work_kj);
     (0..batch.len())
         .map(|k| {
-            let fill = 0.5 * og[k] + 0.5 * delay[k];
+            let fill = w.fill[0] * og[k] + w.fill[1] * dip[k] + w.fill[2] * delay[k];
             let torque = 0.5 * og[k] + 0.5 * out[k];
             let speed = w.speed[0] * tsp_dev[k]
                 + w.speed[1] * jerk[k]

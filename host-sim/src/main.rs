@@ -41,6 +41,18 @@ enum Command {
         #[arg(long)]
         csv: Option<PathBuf>,
     },
+    /// Step-size convergence: the same shift at plant steps of 1, 0.5, 0.25 and 0.1 ms, every
+    /// indicator against the finest.
+    Converge {
+        /// D1D2, D2D3, D3D4, D4D5 or D5D6.
+        shift: String,
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+        throttle: f64,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+    },
     /// Run a scenario file and evaluate every shift in it.
     Run {
         scenario: PathBuf,
@@ -187,6 +199,12 @@ fn main() -> ExitCode {
             plot.as_deref(),
             csv.as_deref(),
         ),
+        Command::Converge {
+            shift,
+            throttle,
+            values,
+            json,
+        } => cli::converge(&shift, throttle, values.as_deref(), json),
         Command::Run {
             scenario,
             values,

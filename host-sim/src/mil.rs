@@ -1,8 +1,9 @@
 //! Model-in-the-loop: the firmware's controller (compiled for the host) closes the loop with
 //! the plant through the sensor layer.
 //!
-//! The plant steps at its fixed step (1 ms); the controller runs every `period_ms` and its
-//! outputs are held between ticks (sample-and-hold), as on the TCU. Every plant step is logged.
+//! The plant steps at its fixed step (1 ms by default, any whole fraction of the controller's
+//! period); the controller runs every `period_ms` on what the sensors show it, and its outputs
+//! are held between ticks (sample-and-hold), as on the TCU. Every plant step is logged.
 
 use calibration_map::{Calibration, Element, Gear};
 use firmware::{CalSource, Controller, Fallback, Phase, ShiftInfo, Timeout};
@@ -11,7 +12,7 @@ use crate::plant::friction::Mode;
 use crate::plant::params::PlantParams;
 use crate::plant::{Plant, PlantInputs};
 use crate::scenario::Scenario;
-use crate::sensors::{Driver, SensorModel};
+use crate::sensors::{Driver, Sensors};
 
 /// One logged plant step: what the paper's Fig. 15 shows and what evaluation needs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -36,6 +37,11 @@ pub struct Sample {
     pub torque_nm: [f64; 5],
     pub slip_rpm: [f64; 5],
     pub mode: [Mode; 5],
+    /// Whether each element's piston has taken up its clearance (at the kiss point or beyond).
+    pub stroked: [bool; 5],
+    /// Whether the one-way clutch holds the Ravigneaux carrier (D1's reaction; D1D2's
+    /// off-going).
+    pub owc_locked: bool,
     /// Sliding work of all elements so far (J).
     pub friction_j: f64,
     pub gear: Gear,
@@ -61,9 +67,11 @@ pub struct Run {
 pub struct Loop {
     pub plant: Plant,
     pub controller: Controller,
-    pub sensors: SensorModel,
+    pub sensors: Sensors,
     outputs: Option<firmware::Outputs>,
     step: u64,
+    /// Plant steps per controller tick.
+    steps_per_tick: u64,
     /// The controller's inputs, on the plant steps where the controller ticked.
     pub tick_inputs: Option<firmware::Inputs>,
 }
@@ -94,15 +102,16 @@ impl Loop {
         if start != Gear::N {
             controller.assume_engaged(start);
         }
-        let sensors = SensorModel {
-            torque_estimate_error: scenario.plant.torque_estimate_error.unwrap_or(0.0),
-        };
+        let sensors = Sensors::new(plant.params().sensors, &plant);
+        let steps_per_tick =
+            steps_per_tick(controller.period_ms(), plant.params().step_s).unwrap_or(1);
         Loop {
             plant,
             controller,
             sensors,
             outputs: None,
             step: 0,
+            steps_per_tick,
             tick_inputs: None,
         }
     }
@@ -126,9 +135,9 @@ impl Loop {
     /// One plant step (and a controller tick when one is due); returns the sample.
     pub fn step(&mut self, scenario: &Scenario) -> Sample {
         let t = self.plant.time_s();
-        let d = scenario.driver_at(t);
-        let period = u64::from(self.controller.period_ms());
-        if self.step.is_multiple_of(period) || self.outputs.is_none() {
+        // Events take effect on the step that begins at their time, to within half a step.
+        let d = scenario.driver_at(t + 0.5 * self.plant.params().step_s);
+        if self.step.is_multiple_of(self.steps_per_tick) || self.outputs.is_none() {
             let driver = Driver {
                 throttle_pct: d.throttle_pct,
                 brake: d.brake,
@@ -151,8 +160,10 @@ impl Loop {
             throttle_pct: d.throttle_pct,
             brake: d.brake,
             pressure_bar: cmd,
-            torque_reduction_nm: f64::from(o.torque_reduction_nm),
+            torque_reduction_nm: self.sensors.requested_reduction_nm(),
         });
+        self.sensors
+            .observe(&self.plant, f64::from(o.torque_reduction_nm));
         let p = &self.plant;
         let el = Element::ALL.map(|e| p.element(e));
         Sample {
@@ -171,6 +182,8 @@ impl Loop {
             torque_nm: el.map(|s| s.torque_nm),
             slip_rpm: el.map(|s| s.slip_rpm),
             mode: el.map(|s| s.mode),
+            stroked: el.map(|s| s.stroked),
+            owc_locked: p.owc_locked(),
             friction_j: p.energy().friction_j.iter().sum::<f64>() + p.energy().owc_j,
             gear: o.gear,
             target_gear: o.target_gear,
@@ -197,6 +210,14 @@ impl Loop {
             self.step(scenario);
         }
     }
+}
+
+/// Plant steps per controller tick, if the plant's step divides the period into whole steps
+/// (to a millionth).
+pub fn steps_per_tick(period_ms: u32, step_s: f64) -> Option<u64> {
+    let n = f64::from(period_ms) * 1e-3 / step_s;
+    let k = n.round();
+    (step_s > 0.0 && k >= 1.0 && (n - k).abs() < 1e-6 * k).then_some(k as u64)
 }
 
 /// Runs a whole scenario from its start.

@@ -28,7 +28,7 @@ pub fn table(title: &str, i: &Indicators) -> String {
         "  {:<34} {:>10}  {:<14}",
         "indicator", "value", "goal (Table 5)"
     );
-    let rows: [(&str, f64, &str, String, Option<bool>); 7] = [
+    let rows: [(&str, f64, &str, String, Option<bool>); 8] = [
         (
             "t_delay    shift delay",
             i.t_delay_ms,
@@ -44,21 +44,28 @@ pub fn table(title: &str, i: &Indicators) -> String {
             Some(g.t_sp_ms),
         ),
         (
-            "dw_Turb-OG turbine vs old gear",
+            "dw_Turb-OG turbine vs car, old gear",
             i.turbine_og_rpm,
             "rpm",
             format!("|x| < {GOAL_TURBINE_OG_RPM}"),
             Some(g.turbine_og_rpm),
         ),
         (
-            "dw_out     output speed p-p",
+            "fill dip   acceleration in the fill",
+            i.fill_dip_m_s2,
+            "m/s^2",
+            "minimum".into(),
+            None,
+        ),
+        (
+            "dw_out     output p-p, torque phase",
             i.output_pp_rpm,
             "rpm",
             format!("|x| < {GOAL_OUTPUT_PP_RPM}"),
             Some(g.output_pp_rpm),
         ),
         (
-            "dw_Turb-SP turbine at sync",
+            "dw_Turb-SP turbine vs car at sync",
             i.turbine_sp_rpm,
             "rpm",
             format!("|x| < {GOAL_TURBINE_SP_RPM}"),
@@ -85,13 +92,19 @@ pub fn table(title: &str, i: &Indicators) -> String {
     }
     let _ = writeln!(
         s,
-        "  (dw_out over the torque phase alone, paper Table 3's B4: {:.3} rpm)",
-        i.output_pp_tp_rpm
+        "  fill late   kiss point after TP start  {:>9.3} ms     0              {}",
+        i.fill_late_ms,
+        mark(g.fill_complete)
     );
     let _ = writeln!(
         s,
-        "  (dw_out split: {:.3} rpm on a rigid driveline (the car's own speed about the line), {:.3} rpm p-p half-shaft wind-up)",
-        i.output_rigid_pp_rpm, i.output_windup_pp_rpm
+        "  (dw_Turb-OG against the turbine's pre-shift trend: {:.3} rpm; torque phase {:.0} ms, command to the off-going's release)",
+        i.turbine_og_trend_rpm, i.torque_phase_ms
+    );
+    let _ = writeln!(
+        s,
+        "  (output p-p over the whole shift, a comfort figure: {:.3} rpm = {:.3} rpm on a rigid driveline (the car's own speed about the line) with {:.3} rpm p-p half-shaft wind-up)",
+        i.output_pp_shift_rpm, i.output_rigid_pp_rpm, i.output_windup_pp_rpm
     );
     let _ = writeln!(
         s,
@@ -102,7 +115,7 @@ pub fn table(title: &str, i: &Indicators) -> String {
         } else {
             ""
         },
-        mark(g.all())
+        mark(i.all_goals())
     );
     s
 }
@@ -114,13 +127,17 @@ pub fn json(i: &Indicators) -> Value {
         "t_delay_ms": i.t_delay_ms,
         "t_sp_ms": i.t_sp_ms,
         "turbine_og_rpm": i.turbine_og_rpm,
+        "turbine_og_trend_rpm": i.turbine_og_trend_rpm,
+        "fill_dip_m_s2": i.fill_dip_m_s2,
+        "fill_late_ms": i.fill_late_ms,
         "output_pp_rpm": i.output_pp_rpm,
+        "output_pp_shift_rpm": i.output_pp_shift_rpm,
         "turbine_sp_rpm": i.turbine_sp_rpm,
         "jerk_m_s3": i.jerk_m_s3,
         "friction_work_kj": i.friction_work_kj,
-        "output_pp_torque_phase_rpm": i.output_pp_tp_rpm,
         "output_rigid_pp_rpm": i.output_rigid_pp_rpm,
         "output_windup_pp_rpm": i.output_windup_pp_rpm,
+        "torque_phase_ms": i.torque_phase_ms,
         "shift_time_ms": i.shift_time_ms,
         "timed_out": i.timed_out,
         "goals": {
@@ -128,8 +145,9 @@ pub fn json(i: &Indicators) -> Value {
             "turbine_og_rpm": g.turbine_og_rpm,
             "output_pp_rpm": g.output_pp_rpm,
             "turbine_sp_rpm": g.turbine_sp_rpm,
+            "fill_complete": g.fill_complete,
         },
-        "all_goals": g.all(),
+        "all_goals": i.all_goals(),
     })
 }
 

@@ -65,7 +65,8 @@ pub struct PlantVariation {
     pub fill_volume_scale: Option<f64>,
     /// Oil temperature (°C).
     pub oil_temp_degc: Option<f64>,
-    /// Relative error of the engine torque estimate the TCU receives.
+    /// Relative error of the engine torque estimate the TCU receives, on top of the nominal
+    /// unit's own.
     pub torque_estimate_error: Option<f64>,
     /// Road grade (rise over run).
     pub grade: Option<f64>,
@@ -278,6 +279,9 @@ impl Scenario {
         }
         if let Some(x) = v.grade {
             p.vehicle.grade = x;
+        }
+        if let Some(x) = v.torque_estimate_error {
+            p.sensors.torque_estimate_gain_error += x;
         }
         p
     }

@@ -83,7 +83,13 @@ impl Engine {
         } else {
             0.0
         };
-        self.reduction_nm += (req - self.reduction_nm) * (h / p.reduction_lag_s).min(1.0);
+        // First-order lag, exact for a request held over the step.
+        let decay = if p.reduction_lag_s > 0.0 {
+            (-h / p.reduction_lag_s).exp()
+        } else {
+            0.0
+        };
+        self.reduction_nm = req + (self.reduction_nm - req) * decay;
         t = (t - self.reduction_nm).max(-fr);
         if rpm > p.limiter_rpm {
             t = -fr;

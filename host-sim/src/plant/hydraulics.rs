@@ -1,20 +1,30 @@
 //! Hydraulics of one shift element: pressure valve, piston fill, chamber pressure.
 //!
 //! ```text
-//! command ─► valve (1st-order lag τ_v) ─► feed orifice ─► piston chamber ─► plates
+//! command ─► valve (characteristic, 1st-order lag τ_v) ─► feed orifice ─► piston chamber ─► plates
 //! ```
-//! - The valve output follows the command with lag τ_v (field notes: 20–50 ms).
-//! - While the piston strokes (fill volume V < V_fill) the chamber pressure is the return-spring
-//!   pressure at that stroke, p_rs(x) = p_pre + (p_spring − p_pre)·x, x = V/V_fill, and the
-//!   plates carry nothing. Oil flows through the feed orifice, Q = CdA·√(2|Δp|/ρ)·sign(Δp),
-//!   with Δp = p_valve − p_chamber: the piston advances when the valve is above the spring and
-//!   returns (exhaust) when it is below. A partly stroked piston keeps its volume.
-//! - Once stroked, the chamber pressure follows the valve with the short lag τ_c of line and
-//!   chamber compliance; falling below p_spring starts the return stroke.
+//! - The valve delivers `gain·command + offset` (its characteristic, a part tolerance) through a
+//!   first-order lag τ_v (field notes: 20–50 ms), never below zero.
+//! - While the piston strokes (fill volume V < V_fill) it moves against its return spring,
+//!   p_rs(x) = p_pre + (p_spring − p_pre)·x with x = V/V_fill, and against the friction of its
+//!   seals, p_seal: it advances only while the valve is above p_rs + p_seal, the chamber then
+//!   at p_rs + p_seal, and returns only while the valve is below p_rs − p_seal; in between the
+//!   seals hold it where it is. Oil flows through the feed orifice, Q = CdA·√(2|Δp|/ρ)·sign(Δp)
+//!   with Δp = p_valve − p_chamber. A partly stroked piston keeps its volume. The plates carry
+//!   nothing until the stroke is complete.
+//! - Once stroked, the piston sits on the plates; the chamber pressure follows the valve with the
+//!   short lag τ_c of line and chamber compliance, and clamps the plates with whatever it has
+//!   above the return spring. The seals hold the piston on the plates until the chamber falls
+//!   below p_spring − p_seal: then it returns.
 //!
-//! Overfill (too much pressure × time) therefore strokes the piston early and the element
-//! carries torque too soon; underfill leaves it short of the kiss point when the off-going lets
-//! go. Nothing here knows about either: both follow from the fill volume and the flow.
+//! So the kiss point is a band, not a rounding: a command within p_seal of the return spring
+//! leaves a stroked piston stroked with no capacity, which is what a kiss-point pressure is for.
+//! Overfill (too much pressure × time) strokes the piston early and the element carries torque
+//! too soon; underfill leaves it short of the kiss point when the off-going lets go. Nothing here
+//! knows about either: both follow from the fill volume and the flow.
+//!
+//! Both lags are discretised exactly for a command held over the step (the controller's
+//! sample-and-hold): x ← u + (x − u)·e^(−h/τ).
 //!
 //! Cold oil: flow area and valve speed scale with (ν_ref/ν)^k, a partly laminar-flow
 //! approximation; ν falls exponentially with temperature (35 mm²/s at 40 °C, 7.5 at 100 °C).
@@ -35,16 +45,26 @@ pub struct Hydraulics {
     pub volume_m3: f64,
 }
 
-/// Per-element constants after temperature and robustness scaling.
+/// Per-element constants after temperature and robustness scaling, for one step size.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct HydraulicConsts {
     pub fill_volume_m3: f64,
     pub spring_bar: f64,
     pub preload_bar: f64,
+    pub seal_bar: f64,
     /// Q = flow_coeff · √(Δp in Pa) (m³/s).
     pub flow_coeff: f64,
     pub valve_lag_s: f64,
     pub chamber_lag_s: f64,
+    pub valve_gain: f64,
+    pub valve_offset_bar: f64,
+    /// Step (s) and the lags' decay over it, e^(−h/τ).
+    pub step_s: f64,
+    valve_decay: f64,
+    chamber_decay: f64,
+    /// What the valve's initial error adds to the chamber over a step of the cascade:
+    /// τ_v/(τ_v − τ_c)·(e^(−h/τ_v) − e^(−h/τ_c)).
+    cascade: f64,
 }
 
 /// Kinematic viscosity of the ATF at `temp` (mm²/s).
@@ -52,18 +72,52 @@ pub fn viscosity(h: &HydraulicParams, temp_degc: f64) -> f64 {
     h.viscosity_40c_mm2_s * (-(h.viscosity_per_degc) * (temp_degc - 40.0)).exp()
 }
 
+/// e^(−h/τ): what is left of a first-order lag's error after one step (0 for τ ≤ 0).
+pub fn decay(step_s: f64, lag_s: f64) -> f64 {
+    if lag_s > 0.0 {
+        (-step_s / lag_s).exp()
+    } else {
+        0.0
+    }
+}
+
+/// The valve's share in the chamber's response over one step of two first-order lags in
+/// cascade (valve τ_v, then chamber τ_c) with the command held: the exact solution is
+/// x_c(h) = u + (x_c − u)·e_c + (x_v − u)·τ_v/(τ_v − τ_c)·(e_v − e_c); for equal lags the
+/// limit (h/τ)·e^(−h/τ).
+pub fn cascade(step_s: f64, valve_lag_s: f64, chamber_lag_s: f64) -> f64 {
+    if valve_lag_s <= 0.0 || chamber_lag_s <= 0.0 {
+        return 0.0;
+    }
+    let (ev, ec) = (decay(step_s, valve_lag_s), decay(step_s, chamber_lag_s));
+    let d = valve_lag_s - chamber_lag_s;
+    if d.abs() < 1e-9 * valve_lag_s {
+        step_s / valve_lag_s * ev
+    } else {
+        valve_lag_s / d * (ev - ec)
+    }
+}
+
 impl HydraulicConsts {
-    pub fn new(e: &ElementParams, h: &HydraulicParams) -> HydraulicConsts {
+    pub fn new(e: &ElementParams, h: &HydraulicParams, step_s: f64) -> HydraulicConsts {
         let slow = (viscosity(h, h.oil_temp_degc) / viscosity(h, h.reference_temp_degc))
             .powf(h.viscosity_exponent);
         let spring = e.spring_bar + h.spring_offset_bar;
+        let valve_lag_s = h.valve_lag_s * slow;
         HydraulicConsts {
             fill_volume_m3: e.fill_volume_m3() * h.fill_volume_scale,
             spring_bar: spring,
             preload_bar: (e.spring_preload_bar + h.spring_offset_bar).min(spring),
+            seal_bar: h.seal_friction_bar,
             flow_coeff: e.feed_area_m2 * (2.0 / h.oil_density_kg_m3).sqrt() / slow,
-            valve_lag_s: h.valve_lag_s * slow,
+            valve_lag_s,
             chamber_lag_s: h.chamber_lag_s,
+            valve_gain: e.valve_gain,
+            valve_offset_bar: e.valve_offset_bar,
+            step_s,
+            valve_decay: decay(step_s, valve_lag_s),
+            chamber_decay: decay(step_s, h.chamber_lag_s),
+            cascade: cascade(step_s, valve_lag_s, h.chamber_lag_s),
         }
     }
 
@@ -75,6 +129,20 @@ impl HydraulicConsts {
             1.0
         };
         self.preload_bar + (self.spring_bar - self.preload_bar) * x
+    }
+
+    /// What the valve delivers, in steady state, for a command (bar).
+    pub fn valve_output(&self, command_bar: f64) -> f64 {
+        let cmd = if command_bar.is_finite() {
+            command_bar.max(0.0)
+        } else {
+            0.0
+        };
+        if cmd > 0.0 {
+            (self.valve_gain * cmd + self.valve_offset_bar).max(0.0)
+        } else {
+            0.0
+        }
     }
 }
 
@@ -88,11 +156,12 @@ impl Hydraulics {
         }
     }
 
-    /// Stroked and at `bar` (an element that has been applied for a long time).
+    /// Stroked and commanded to `bar` for a long time (an applied element).
     pub fn applied(c: &HydraulicConsts, bar: f64) -> Hydraulics {
+        let p = c.valve_output(bar);
         Hydraulics {
-            valve_bar: bar,
-            chamber_bar: bar.max(c.spring_bar),
+            valve_bar: p,
+            chamber_bar: p.max(c.spring_bar),
             volume_m3: c.fill_volume_m3,
         }
     }
@@ -120,36 +189,40 @@ impl Hydraulics {
         }
     }
 
-    /// Advances by `h` seconds with the valve commanded to `command_bar`.
-    pub fn step(&mut self, c: &HydraulicConsts, command_bar: f64, h: f64) {
-        let cmd = if command_bar.is_finite() {
-            command_bar.max(0.0)
-        } else {
-            0.0
-        };
-        self.valve_bar += (cmd - self.valve_bar) * (h / c.valve_lag_s).min(1.0);
-        if self.stroked(c) && self.valve_bar >= c.spring_bar {
-            // Plates in contact: the chamber follows the valve.
-            self.chamber_bar +=
-                (self.valve_bar - self.chamber_bar) * (h / c.chamber_lag_s).min(1.0);
-            self.chamber_bar = self.chamber_bar.max(c.spring_bar);
-            return;
-        }
-        if self.stroked(c) && self.chamber_bar > c.spring_bar {
-            // Valve below the spring: the chamber pressure decays to the spring first.
-            self.chamber_bar +=
-                (self.valve_bar - self.chamber_bar) * (h / c.chamber_lag_s).min(1.0);
-            if self.chamber_bar > c.spring_bar {
+    /// Advances one step of [`HydraulicConsts::step_s`] with the valve commanded to `command_bar`.
+    pub fn step(&mut self, c: &HydraulicConsts, command_bar: f64) {
+        let h = c.step_s;
+        let target = c.valve_output(command_bar);
+        let valve0 = self.valve_bar;
+        self.valve_bar = target + (valve0 - target) * c.valve_decay;
+        if self.stroked(c) {
+            // On the plates: the chamber follows the valve, the two lags in cascade solved
+            // exactly over the step; the seals keep the piston there until the chamber falls
+            // clearly below the spring.
+            self.chamber_bar = target
+                + (self.chamber_bar - target) * c.chamber_decay
+                + (valve0 - target) * c.cascade;
+            if self.chamber_bar >= c.spring_bar - c.seal_bar {
                 return;
             }
         }
-        // Stroking or returning: the spring sets the chamber pressure, the orifice the flow.
+        // Stroking, returning or held by the seals: the spring and seals set the chamber
+        // pressure, the orifice the flow.
         let p_rs = c.spring_at(self.volume_m3);
-        let dp_pa = (self.valve_bar - p_rs) * PA_PER_BAR;
+        let chamber = if self.valve_bar > p_rs + c.seal_bar {
+            p_rs + c.seal_bar
+        } else if self.valve_bar < p_rs - c.seal_bar {
+            p_rs - c.seal_bar
+        } else {
+            // Held: no flow, so no drop across the orifice.
+            self.chamber_bar = self.valve_bar;
+            return;
+        };
+        let dp_pa = (self.valve_bar - chamber) * PA_PER_BAR;
         let q = c.flow_coeff * dp_pa.abs().sqrt() * dp_pa.signum();
         self.volume_m3 = (self.volume_m3 + q * h).clamp(0.0, c.fill_volume_m3);
         self.chamber_bar = if self.volume_m3 > 0.0 {
-            c.spring_at(self.volume_m3)
+            chamber
         } else {
             self.valve_bar.min(c.preload_bar)
         };
@@ -165,10 +238,10 @@ mod tests {
     fn stroke_ms(e: usize, bar: f64, temp: f64) -> Option<f64> {
         let mut p = PlantParams::default();
         p.hydraulics.oil_temp_degc = temp;
-        let c = HydraulicConsts::new(&p.elements[e], &p.hydraulics);
+        let c = HydraulicConsts::new(&p.elements[e], &p.hydraulics, 1e-3);
         let mut h = Hydraulics::empty();
         for k in 0..2000 {
-            h.step(&c, bar, 1e-3);
+            h.step(&c, bar);
             if h.stroked(&c) {
                 return Some(k as f64 + 1.0);
             }
@@ -204,23 +277,23 @@ mod tests {
     #[test]
     fn no_capacity_until_stroked_then_pressure_follows_the_valve() {
         let p = PlantParams::default();
-        let c = HydraulicConsts::new(&p.elements[2], &p.hydraulics);
+        let c = HydraulicConsts::new(&p.elements[2], &p.hydraulics, 1e-3);
         let mut h = Hydraulics::empty();
         let mut t = 0;
         while !h.stroked(&c) {
-            h.step(&c, 2.4, 1e-3);
+            h.step(&c, 2.4);
             assert_eq!(h.clamping_bar(&c), 0.0);
             assert!(h.chamber_bar <= c.spring_bar + 1e-12);
             t += 1;
         }
         for _ in 0..300 {
-            h.step(&c, 6.0, 1e-3);
+            h.step(&c, 6.0);
         }
         assert!((h.chamber_bar - 6.0).abs() < 0.01, "{}", h.chamber_bar);
         assert!((h.clamping_bar(&c) - (6.0 - c.spring_bar)).abs() < 0.01);
         // Exhaust: the piston returns and keeps a partial stroke if re-applied early.
         for _ in 0..60 {
-            h.step(&c, 0.0, 1e-3);
+            h.step(&c, 0.0);
         }
         assert!(!h.stroked(&c) && h.volume_m3 > 0.0, "partly returned");
         assert!(t > 100);

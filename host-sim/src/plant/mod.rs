@@ -12,7 +12,8 @@
 //! - this module: the vehicle, the half-shaft, and the step that ties them together.
 //!
 //! # The step (fixed h, semi-implicit Euler, f64)
-//! 1. Hydraulics advance; each element's clamping pressure gives its capacity.
+//! 1. Hydraulics advance (exact lags); each element's clamping pressure, the mean over the
+//!    step, gives its capacity.
 //! 2. External generalised forces: engine − pump torque, turbine torque − spin loss, half-shaft
 //!    torque kφ + c·φ̇ on output and wheels, road load and brake on the wheels, and μ_k·capacity
 //!    of every slipping element against its slip.
@@ -134,7 +135,9 @@ pub struct Plant {
     /// One per set of locked constraints; shared by clones (it depends only on the inertias).
     solves: std::sync::Arc<[Option<Solve>]>,
     // --- state ---
-    t_s: f64,
+    /// Steps taken: the time is steps × h, never a sum of steps (events must fall on the same
+    /// instant whatever the step).
+    steps: u64,
     omega: Vector,
     twist_rad: f64,
     hyd: [Hydraulics; 5],
@@ -177,8 +180,12 @@ impl Plant {
         let solves = (0..1usize << SLOTS)
             .map(|mask| Self::precompute(&rows, &m_inv, mask))
             .collect();
-        let hc = core::array::from_fn(|k| HydraulicConsts::new(&p.elements[k], &p.hydraulics));
-        let geometry = core::array::from_fn(|k| p.elements[k].geometry_nm_per_bar());
+        let hc = core::array::from_fn(|k| {
+            HydraulicConsts::new(&p.elements[k], &p.hydraulics, p.step_s)
+        });
+        // This element's own μ is the lining's times its factor: fold the factor in here.
+        let geometry =
+            core::array::from_fn(|k| p.elements[k].geometry_nm_per_bar() * p.elements[k].mu_factor);
         let mut omega = Vector::zeros();
         omega[ENGINE] = p.engine.idle_rpm / RPM_PER_RAD_S;
         Plant {
@@ -189,7 +196,7 @@ impl Plant {
             rows,
             m,
             solves,
-            t_s: 0.0,
+            steps: 0,
             omega,
             twist_rad: 0.0,
             hyd: [Hydraulics::empty(); 5],
@@ -302,6 +309,65 @@ impl Plant {
         // the controller the car is coasting).
         let rpm = plant.omega[ENGINE] * RPM_PER_RAD_S;
         plant.engine_torque_nm = Engine::new().torque(&plant.p.engine, throttle_pct, rpm, 0.0, 0.0);
+        // Start as the accelerating car runs, not as a car at rest: the half-shafts wound up so
+        // that both their ends accelerate alike, and the engine at the speed where it keeps its
+        // speed ratio to the turbine. Both unknowns enter the accelerations smoothly; a few
+        // Newton steps on trial steps of the plant find them, so no shuffle starts.
+        let inputs = PlantInputs {
+            throttle_pct,
+            pressure_bar: core::array::from_fn(|k| {
+                if gear.elements().iter().any(|e| e.index() == k) {
+                    pressure_bar
+                } else {
+                    0.0
+                }
+            }),
+            ..PlantInputs::default()
+        };
+        let residual = |pl: &Plant, x: [f64; 2]| -> [f64; 2] {
+            let mut probe = pl.clone();
+            probe.omega[ENGINE] = x[0];
+            probe.twist_rad = x[1];
+            let w0 = probe.omega;
+            probe.step(&inputs);
+            let a = (probe.omega - w0) / probe.p.step_s;
+            let fd = probe.p.driveline.final_drive;
+            let ratio = if w0[TURBINE] > 1.0 {
+                w0[ENGINE] / w0[TURBINE]
+            } else {
+                0.0
+            };
+            [a[RING] / fd - a[WHEEL], a[ENGINE] - ratio * a[TURBINE]]
+        };
+        if plant.omega[TURBINE] > 1.0 {
+            let mut x = [plant.omega[ENGINE], plant.twist_rad];
+            let steps = [1e-2, 1e-4];
+            for _ in 0..4 {
+                let r = residual(&plant, x);
+                let mut j = [[0.0; 2]; 2];
+                for (k, dx) in steps.iter().enumerate() {
+                    let mut y = x;
+                    y[k] += dx;
+                    let ry = residual(&plant, y);
+                    for i in 0..2 {
+                        j[i][k] = (ry[i] - r[i]) / dx;
+                    }
+                }
+                let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+                if det.abs() < 1e-12 {
+                    break;
+                }
+                x[0] -= (j[1][1] * r[0] - j[0][1] * r[1]) / det;
+                x[1] -= (-j[1][0] * r[0] + j[0][0] * r[1]) / det;
+            }
+            if x.iter().all(|v| v.is_finite()) && x[0] >= plant.omega[TURBINE] {
+                plant.omega[ENGINE] = x[0];
+                plant.twist_rad = x[1];
+                let rpm = x[0] * RPM_PER_RAD_S;
+                plant.engine_torque_nm =
+                    Engine::new().torque(&plant.p.engine, throttle_pct, rpm, 0.0, 0.0);
+            }
+        }
         plant
     }
 
@@ -357,11 +423,15 @@ impl Plant {
     pub fn step(&mut self, inp: &PlantInputs) {
         let h = self.p.step_s;
         let w = self.omega;
-        // 1. Hydraulics and capacities (per unit μ).
+        // 1. Hydraulics and capacities (per unit μ): the mechanics of this step see the mean of
+        // the capacity at its start and its end, so that a release or a lock falls inside the
+        // step where it belongs, not at one of its ends.
         let mut clamp_nm = [0.0; 5];
         for k in 0..5 {
-            self.hyd[k].step(&self.hc[k], inp.pressure_bar[k], h);
-            clamp_nm[k] = self.geometry[k] * self.hyd[k].clamping_bar(&self.hc[k]);
+            let before = self.hyd[k].clamping_bar(&self.hc[k]);
+            self.hyd[k].step(&self.hc[k], inp.pressure_bar[k]);
+            let after = self.hyd[k].clamping_bar(&self.hc[k]);
+            clamp_nm[k] = self.geometry[k] * 0.5 * (before + after);
         }
         let fr = self.p.friction;
         let static_nm: [f64; 5] = core::array::from_fn(|k| mu_static(&fr) * clamp_nm[k]);
@@ -456,24 +526,12 @@ impl Plant {
         }
         let q = self.solves[mask].map_or(Matrix::zeros(), |s| s.q);
         let acc = q * f;
-        // 4. Integrate; book the work of this step at mid-step speeds.
-        let mut w1 = w + acc * h;
-        let mid = (w + w1) * 0.5;
-        let rel1 = w1[RING] / d.final_drive - w1[WHEEL];
-        let rel_mid = mid[RING] / d.final_drive - mid[WHEEL];
-        self.twist_rad += rel1 * h;
-        let en = &mut self.energy;
-        en.engine_j += te * mid[ENGINE] * h;
-        en.converter_loss_j += (tp * mid[ENGINE] - tt * mid[TURBINE]) * h;
-        en.spin_loss_j += spin * mid[TURBINE] * h;
-        en.road_load_j += road * mid[WHEEL] * h;
-        en.brake_j += brake * mid[WHEEL] * h;
-        en.halfshaft_damping_j += d.halfshaft_damping_nm_s_per_rad * rel * rel_mid * h;
-        for k in 0..5 {
-            en.friction_j[k] += kinetic[k] * (self.rows[k] * mid)[0] * h;
-        }
-        // Locks: slips that crossed zero with capacity, a carrier turning backward.
+        // 4. Integrate. A slip that crosses zero inside the step locks its element at the
+        // crossing, not at the step's end: the step runs to that instant, the element locks,
+        // and the rest of the step runs with it locked (event location to first order).
+        let w_end = w + acc * h;
         let mut new_locks = 0usize;
+        let mut theta = 1.0f64;
         for k in 0..5 {
             if mask & (1 << k) != 0 || clamp_nm[k] <= 0.0 {
                 continue;
@@ -483,42 +541,83 @@ impl Plant {
             } else {
                 self.dir[k] * 1e-9
             };
-            let s1 = (self.rows[k] * w1)[0];
+            let s1 = (self.rows[k] * w_end)[0];
             if s0 * s1 <= 0.0 {
                 new_locks |= 1 << k;
+                theta = theta.min(s0 / (s0 - s1));
             }
         }
-        if mask & (1 << OWC) == 0 && w1[CARRIER] < 0.0 && w[CARRIER] >= -1e-9 {
+        if mask & (1 << OWC) == 0 && w_end[CARRIER] < 0.0 && w[CARRIER] >= -1e-9 {
             new_locks |= 1 << OWC;
+            let (c0, c1) = (w[CARRIER].max(0.0), w_end[CARRIER]);
+            theta = theta.min(c0 / (c0 - c1));
         }
-        if new_locks != 0 {
-            let mut target = mask | new_locks;
-            target = self.valid_mask(target, &static_nm);
-            let added = target & !mask;
-            if added != 0 {
-                if let Some(s) = self.solves[target] {
-                    let before = 0.5 * (w1.transpose() * self.m * w1)[0];
-                    w1 -= s.proj * w1;
-                    let after = 0.5 * (w1.transpose() * self.m * w1)[0];
-                    let loss = (before - after).max(0.0);
-                    let n = added.count_ones() as f64;
-                    for k in 0..SLOTS {
-                        if added & (1 << k) != 0 {
-                            if k == OWC {
-                                self.owc_locked = true;
-                                self.energy.owc_j += loss / n;
-                            } else {
-                                self.mode[k] = Mode::Locked;
-                                // It carried its sliding torque during this step.
-                                lam[k] = kinetic[k];
-                                self.energy.friction_j[k] += loss / n;
-                            }
-                        }
-                    }
-                    mask = target;
-                }
+        let theta = theta.clamp(0.0, 1.0);
+        let target = if new_locks != 0 {
+            let t = self.valid_mask(mask | new_locks, &static_nm);
+            Some(t).filter(|t| t & !mask != 0 && self.solves[*t].is_some())
+        } else {
+            None
+        };
+        let w1 = match target {
+            None => {
+                self.advance_twist_and_book(&w, &w_end, h, &kinetic, [te, tp, tt, spin, road, brake, rel]);
+                w_end
             }
-        }
+            Some(target) => {
+                let added = target & !mask;
+                let mut wa = w + acc * (theta * h);
+                self.advance_twist_and_book(
+                    &w,
+                    &wa,
+                    theta * h,
+                    &kinetic,
+                    [te, tp, tt, spin, road, brake, rel],
+                );
+                let solve = self.solves[target].unwrap_or_else(|| unreachable!("checked above"));
+                let before = 0.5 * (wa.transpose() * self.m * wa)[0];
+                wa -= solve.proj * wa;
+                let after = 0.5 * (wa.transpose() * self.m * wa)[0];
+                let loss = (before - after).max(0.0);
+                let n = added.count_ones() as f64;
+                // The rest of the step: the newly locked elements hold by reaction.
+                let mut f2 = f;
+                let mut kinetic2 = kinetic;
+                for k in 0..SLOTS {
+                    if added & (1 << k) == 0 {
+                        continue;
+                    }
+                    if k == OWC {
+                        self.owc_locked = true;
+                        self.energy.owc_j += loss / n;
+                    } else {
+                        self.mode[k] = Mode::Locked;
+                        self.energy.friction_j[k] += loss / n;
+                        f2 += self.rows[k].transpose() * kinetic[k];
+                        kinetic2[k] = 0.0;
+                    }
+                }
+                let acc2 = solve.q * f2;
+                let l2 = -(solve.lambda * f2);
+                for k in 0..SLOTS {
+                    if target & (1 << k) != 0 {
+                        lam[k] = l2[k];
+                    }
+                }
+                let wb = wa + acc2 * ((1.0 - theta) * h);
+                self.advance_twist_and_book(
+                    &wa,
+                    &wb,
+                    (1.0 - theta) * h,
+                    &kinetic2,
+                    [te, tp, tt, spin, road, brake, rel],
+                );
+                kinetic = kinetic2;
+                mask = target;
+                wb
+            }
+        };
+        let acc = (w1 - w) / h;
         for k in 0..5 {
             self.torque_nm[k] = if mask & (1 << k) != 0 {
                 lam[k].abs()
@@ -540,13 +639,43 @@ impl Plant {
         self.pump_torque_nm = tp;
         self.turbine_torque_nm = tt;
         self.halfshaft_nm = ths;
-        self.t_s += h;
+        self.steps += 1;
+    }
+
+    /// Advances the half-shaft twist over `dt` (with the end speeds: semi-implicit) and books
+    /// this part of the step's energy at its mid speeds. `loads` are the step's torques:
+    /// engine, pump, turbine, spin loss, road, brake, and the half-shaft's relative speed at the
+    /// step's start (its damping force).
+    fn advance_twist_and_book(
+        &mut self,
+        from: &Vector,
+        to: &Vector,
+        dt: f64,
+        kinetic: &[f64; 5],
+        loads: [f64; 7],
+    ) {
+        let [te, tp, tt, spin, road, brake, rel] = loads;
+        let d = self.p.driveline;
+        let mid = (from + to) * 0.5;
+        let rel_end = to[RING] / d.final_drive - to[WHEEL];
+        let rel_mid = mid[RING] / d.final_drive - mid[WHEEL];
+        self.twist_rad += rel_end * dt;
+        let en = &mut self.energy;
+        en.engine_j += te * mid[ENGINE] * dt;
+        en.converter_loss_j += (tp * mid[ENGINE] - tt * mid[TURBINE]) * dt;
+        en.spin_loss_j += spin * mid[TURBINE] * dt;
+        en.road_load_j += road * mid[WHEEL] * dt;
+        en.brake_j += brake * mid[WHEEL] * dt;
+        en.halfshaft_damping_j += d.halfshaft_damping_nm_s_per_rad * rel * rel_mid * dt;
+        for k in 0..5 {
+            en.friction_j[k] += kinetic[k] * (self.rows[k] * mid)[0] * dt;
+        }
     }
 
     // --- observations ---
 
     pub fn time_s(&self) -> f64 {
-        self.t_s
+        self.steps as f64 * self.p.step_s
     }
     pub fn engine_rpm(&self) -> f64 {
         self.omega[ENGINE] * RPM_PER_RAD_S

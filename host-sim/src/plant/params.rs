@@ -1,8 +1,14 @@
 //! Every plant parameter in one reviewed place, with its unit and a reason or source.
 //!
-//! The defaults describe a plausible mid-size passenger car (1650 kg, 2.0 L turbo petrol,
-//! 320 N·m) with a Lepelletier six-speed automatic whose tooth counts reproduce the paper's
-//! Table 1. Ranges seen in public models are in `../shared/design/FIELD-NOTES.md`.
+//! [`PlantParams::design`] is the car as drawn: a plausible mid-size passenger car (1650 kg,
+//! 2.0 L turbo petrol, 320 N·m) with a Lepelletier six-speed automatic whose tooth counts
+//! reproduce the paper's Table 1. The calibration's nominal figures (torque-to-pressure gains,
+//! kiss pressures, the converter curve) describe that drawing. The nominal plant we simulate,
+//! [`PlantParams::default`], is one built unit of it: [`THIS_UNIT`] states how far its friction
+//! coefficients, return springs, fill volumes, valves, converter and sensors are off the
+//! drawing, each within its part-to-part tolerance, so the controller never knows its plant
+//! exactly. Robustness studies vary around this unit. Ranges seen in public models are in
+//! `../shared/design/FIELD-NOTES.md`.
 
 use serde::{Deserialize, Serialize};
 
@@ -42,6 +48,11 @@ pub struct ElementParams {
     pub stroke_m: f64,
     /// Effective feed-flow area Cd·A of valve and feed orifice (m²).
     pub feed_area_m2: f64,
+    /// This element's friction coefficient relative to the lining's (all μ scale with it).
+    pub mu_factor: f64,
+    /// Pressure-control valve characteristic: delivered = gain·command + offset (bar).
+    pub valve_gain: f64,
+    pub valve_offset_bar: f64,
 }
 
 impl ElementParams {
@@ -179,7 +190,85 @@ pub struct HydraulicParams {
     pub fill_volume_scale: f64,
     /// Offset on every element's return-spring pressure (bar; robustness studies).
     pub spring_offset_bar: f64,
+    /// Friction of the piston seals, as a pressure (bar): a stroking piston needs this much
+    /// above its return spring to move on, and returns only this much below it. Lip seals of a
+    /// ≈ 115 mm piston drag with some 50–100 N, i.e. 0.05–0.1 bar on 103 cm².
+    pub seal_friction_bar: f64,
 }
+
+/// The sensors as the TCU sees them: tone wheels with edge-time capture, and the engine
+/// controller's signals over CAN.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensorParams {
+    /// Teeth of the turbine-speed tone wheel (on the C2 drum, which turns with the turbine).
+    pub turbine_teeth: u32,
+    /// Teeth of the output-speed tone wheel (the parking-lock gear on the output shaft).
+    pub output_teeth: u32,
+    /// Pitch error of the tone wheels: largest displacement of a tooth edge from its nominal
+    /// angle, as a fraction of the pitch (a fixed pattern per wheel).
+    pub pitch_error: f64,
+    /// Resolution of the TCU's edge-capture timer (s).
+    pub timer_resolution_s: f64,
+    /// The speed is measured over the edges of at least this long (s), at least one pitch.
+    pub min_span_s: f64,
+    /// Time without an edge after which a shaft reads stopped (s).
+    pub stall_s: f64,
+    /// Engine controller frames (engine speed, torque estimate; the TCU's torque request back):
+    /// period and latency (s).
+    pub can_period_s: f64,
+    pub can_latency_s: f64,
+    /// Resolution of engine speed (rpm) and torque (N·m) in those frames.
+    pub can_speed_res_rpm: f64,
+    pub can_torque_res_nm: f64,
+    /// The engine controller's torque estimate against the truth: relative gain error and
+    /// offset (N·m).
+    pub torque_estimate_gain_error: f64,
+    pub torque_estimate_offset_nm: f64,
+}
+
+/// How one built unit differs from the drawing, element by element (C1, C2, C3, B1, B2), each
+/// deviation within its part-to-part tolerance.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PartToPart {
+    /// Friction coefficient factor: wet paper linings spread ±5–8 % with batch, plate finish
+    /// and break-in.
+    pub mu_factor: [f64; 5],
+    /// Return-spring pressure offset (bar), preload and full stroke alike: spring rate and
+    /// installed length hold ±5 % of ≈ 1.3 bar.
+    pub spring_offset_bar: [f64; 5],
+    /// Fill-volume factor: the piston clearance is the stack-up of every plate's thickness,
+    /// ±10 %.
+    pub fill_volume_factor: [f64; 5],
+    /// Valve characteristic: gain and offset (bar). Pressure-control solenoids hold ±3 % and
+    /// ±0.05 bar over their range.
+    pub valve_gain: [f64; 5],
+    pub valve_offset_bar: [f64; 5],
+    /// Converter capacity factor K and torque ratio, relative (blade casting and assembly:
+    /// ±3–5 % on K).
+    pub converter_k_factor: f64,
+    pub converter_torque_ratio: f64,
+    /// The engine controller's torque estimate: relative gain error and offset (N·m); ±5 %
+    /// or ±10 N·m is typical of a torque-structure ECU.
+    pub torque_estimate_gain_error: f64,
+    pub torque_estimate_offset_nm: f64,
+}
+
+/// The unit we simulate. The signs are chosen, not found: each deviation is what production
+/// spread allows, and together they make a unit on which the drawing's calibration is a start,
+/// not the answer — the on-coming C3 of D2D3 grips less and fills more than drawn, its
+/// off-going B1 grips more, the converter slips a little more, and the engine controller
+/// reports more torque than there is.
+pub const THIS_UNIT: PartToPart = PartToPart {
+    mu_factor: [1.02, 0.97, 0.94, 1.05, 0.98],
+    spring_offset_bar: [0.03, -0.03, 0.05, -0.04, 0.04],
+    fill_volume_factor: [1.04, 0.94, 1.08, 0.95, 1.03],
+    valve_gain: [1.01, 0.99, 0.98, 1.02, 1.0],
+    valve_offset_bar: [0.02, -0.02, 0.03, -0.02, 0.01],
+    converter_k_factor: 1.03,
+    converter_torque_ratio: 0.98,
+    torque_estimate_gain_error: 0.04,
+    torque_estimate_offset_nm: 3.0,
+};
 
 /// The whole plant.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -194,6 +283,7 @@ pub struct PlantParams {
     pub hydraulics: HydraulicParams,
     /// C1, C2, C3, B1, B2.
     pub elements: [ElementParams; 5],
+    pub sensors: SensorParams,
 }
 
 /// C1 and C3 are the same pack: 10 faces, r_eff 75 mm, 103 cm² piston, 1.3 bar spring.
@@ -205,10 +295,43 @@ const LARGE_CLUTCH: ElementParams = ElementParams {
     spring_preload_bar: 1.0,
     stroke_m: 1.5e-3,
     feed_area_m2: 5.2e-6,
+    mu_factor: 1.0,
+    valve_gain: 1.0,
+    valve_offset_bar: 0.0,
 };
 
 impl Default for PlantParams {
+    /// The nominal plant: [`THIS_UNIT`] built to [`PlantParams::design`].
     fn default() -> Self {
+        PlantParams::design().built(&THIS_UNIT)
+    }
+}
+
+impl PlantParams {
+    /// This drawing, built with a unit's deviations.
+    pub fn built(mut self, u: &PartToPart) -> PlantParams {
+        for (k, e) in self.elements.iter_mut().enumerate() {
+            e.mu_factor *= u.mu_factor[k];
+            e.spring_bar += u.spring_offset_bar[k];
+            e.spring_preload_bar += u.spring_offset_bar[k];
+            e.stroke_m *= u.fill_volume_factor[k];
+            e.valve_gain *= u.valve_gain[k];
+            e.valve_offset_bar += u.valve_offset_bar[k];
+        }
+        for k in self.converter.k_factor.iter_mut() {
+            *k *= u.converter_k_factor;
+        }
+        // The torque ratio's deviation is in the multiplication above one: coupling stays 1.
+        for tr in self.converter.torque_ratio.iter_mut() {
+            *tr = 1.0 + (*tr - 1.0) * u.converter_torque_ratio;
+        }
+        self.sensors.torque_estimate_gain_error += u.torque_estimate_gain_error;
+        self.sensors.torque_estimate_offset_nm += u.torque_estimate_offset_nm;
+        self
+    }
+
+    /// The car as drawn: what the calibration's nominal figures describe.
+    pub fn design() -> PlantParams {
         PlantParams {
             step_s: 1.0e-3,
             engine: EngineParams {
@@ -304,6 +427,7 @@ impl Default for PlantParams {
                 oil_temp_degc: 60.0,
                 fill_volume_scale: 1.0,
                 spring_offset_bar: 0.0,
+                seal_friction_bar: 0.05,
             },
             // Sized so that each element holds its worst gear at stall torque with margin at
             // 16 bar line pressure; strokes of 1.5 mm; feed areas give a 150–250 ms stroke at
@@ -320,9 +444,16 @@ impl Default for PlantParams {
                     spring_preload_bar: 1.0,
                     stroke_m: 1.5e-3,
                     feed_area_m2: 4.0e-6,
+                    ..LARGE_CLUTCH
                 },
-                // C3: 1.63 T_t in reverse.
-                LARGE_CLUTCH,
+                // C3: 1.63 T_t in reverse. Its stroke is identified from the paper's optimised fill
+                // (§5: FT 190–215 ms with FP 2.3–2.6 bar on D2D3 at 30 %): 1.40 mm puts this
+                // unit's fill window, from the kiss point reached in time to the −30 rpm tie-up,
+                // at FT 196–216 ms (FP 2.3 bar) and FP 2.28–2.44 bar (FT 200 ms).
+                ElementParams {
+                    stroke_m: 1.40e-3,
+                    ..LARGE_CLUTCH
+                },
                 // B1: 6 faces, r 85 mm, 105 cm² — 1.36 T_t in D2.
                 ElementParams {
                     faces: 6,
@@ -332,6 +463,7 @@ impl Default for PlantParams {
                     spring_preload_bar: 0.9,
                     stroke_m: 1.5e-3,
                     feed_area_m2: 5.2e-6,
+                    ..LARGE_CLUTCH
                 },
                 // B2: 12 faces, r 100 mm, 200 cm² — 5.0 T_t in reverse.
                 ElementParams {
@@ -342,8 +474,29 @@ impl Default for PlantParams {
                     spring_preload_bar: 1.1,
                     stroke_m: 1.5e-3,
                     feed_area_m2: 1.0e-5,
+                    ..LARGE_CLUTCH
                 },
             ],
+            sensors: SensorParams {
+                // Hall sensors on a 36-tooth ring of the C2 drum and the 24-tooth parking gear.
+                turbine_teeth: 36,
+                output_teeth: 24,
+                // Sintered and stamped tone wheels: edges within ±0.3 % of a pitch.
+                pitch_error: 0.003,
+                // A 1 MHz capture timer.
+                timer_resolution_s: 1.0e-6,
+                // At least 4 ms of edges: ≈ 40 edges of the output wheel at 100 km/h, one at
+                // walking pace; the measured speed is the mean over that span, ≈ 2 ms old.
+                min_span_s: 4.0e-3,
+                stall_s: 0.1,
+                // Powertrain CAN: the engine controller's 10 ms frame, ≈ 2 ms to the TCU.
+                can_period_s: 0.01,
+                can_latency_s: 0.002,
+                can_speed_res_rpm: 0.25,
+                can_torque_res_nm: 0.5,
+                torque_estimate_gain_error: 0.0,
+                torque_estimate_offset_nm: 0.0,
+            },
         }
     }
 }

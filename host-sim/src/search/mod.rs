@@ -134,13 +134,18 @@ pub const SCALES: Indicators = Indicators {
     t_delay_ms: 1000.0,
     t_sp_ms: GOAL_T_SP_MS,
     turbine_og_rpm: GOAL_TURBINE_OG_RPM,
+    turbine_og_trend_rpm: GOAL_TURBINE_OG_RPM,
+    // A dip a driver just notices in a shift (a tenth of a g would be a jolt).
+    fill_dip_m_s2: 0.3,
+    fill_late_ms: 50.0,
     output_pp_rpm: GOAL_OUTPUT_PP_RPM,
+    output_pp_shift_rpm: GOAL_OUTPUT_PP_RPM,
     turbine_sp_rpm: GOAL_TURBINE_SP_RPM,
     jerk_m_s3: 10.0,
     friction_work_kj: 5.0,
-    output_pp_tp_rpm: GOAL_OUTPUT_PP_RPM,
     output_rigid_pp_rpm: GOAL_OUTPUT_PP_RPM,
     output_windup_pp_rpm: GOAL_OUTPUT_PP_RPM,
+    torque_phase_ms: 1000.0,
     shift_time_ms: 1000.0,
     timed_out: false,
 };
@@ -164,7 +169,9 @@ impl Objective {
         let s = SCALES;
         let w = PhaseWeights::default();
         let og = i.turbine_og_rpm.abs() / s.turbine_og_rpm;
-        let fill = 0.5 * og + 0.5 * i.t_delay_ms / s.t_delay_ms;
+        let fill = w.fill[0] * og
+            + w.fill[1] * i.fill_dip_m_s2 / s.fill_dip_m_s2
+            + w.fill[2] * i.t_delay_ms / s.t_delay_ms;
         let torque = 0.5 * og + 0.5 * i.output_pp_rpm.abs() / s.output_pp_rpm;
         let speed = w.speed[0] * i.turbine_sp_rpm.abs() / s.turbine_sp_rpm
             + w.speed[1] * i.jerk_m_s3 / s.jerk_m_s3
@@ -184,6 +191,11 @@ impl Objective {
             + over(i.output_pp_rpm.abs(), GOAL_OUTPUT_PP_RPM)
             + over(i.turbine_sp_rpm.abs(), GOAL_TURBINE_SP_RPM)
             + over(i.t_sp_ms, GOAL_T_SP_MS)
+            + if i.fill_late_ms > 0.0 {
+                1.0 + (i.fill_late_ms / s.fill_late_ms).min(1.0)
+            } else {
+                0.0
+            }
             + if i.timed_out { 3.0 } else { 0.0 };
         Objective {
             score,

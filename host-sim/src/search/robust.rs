@@ -41,7 +41,7 @@ pub struct Summary {
     /// Fraction of samples meeting every Table 5 limit.
     pub all_goals: f64,
     /// Fraction meeting each limit, and the fraction where no phase limit fired.
-    pub per_goal: [(&'static str, f64); 5],
+    pub per_goal: [(&'static str, f64); 6],
     /// Worst value of each indicator (signed indicators by magnitude).
     pub worst: Option<Indicators>,
 }
@@ -61,13 +61,17 @@ pub fn summarise(results: &[Result<Indicators, String>]) -> Summary {
             t_delay_ms: pick(&|i| i.t_delay_ms),
             t_sp_ms: pick(&|i| i.t_sp_ms),
             turbine_og_rpm: pick(&|i| i.turbine_og_rpm),
+            turbine_og_trend_rpm: pick(&|i| i.turbine_og_trend_rpm),
+            fill_dip_m_s2: pick(&|i| i.fill_dip_m_s2),
+            fill_late_ms: pick(&|i| i.fill_late_ms),
             output_pp_rpm: pick(&|i| i.output_pp_rpm),
+            output_pp_shift_rpm: pick(&|i| i.output_pp_shift_rpm),
             turbine_sp_rpm: pick(&|i| i.turbine_sp_rpm),
             jerk_m_s3: pick(&|i| i.jerk_m_s3),
             friction_work_kj: pick(&|i| i.friction_work_kj),
-            output_pp_tp_rpm: pick(&|i| i.output_pp_tp_rpm),
             output_rigid_pp_rpm: pick(&|i| i.output_rigid_pp_rpm),
             output_windup_pp_rpm: pick(&|i| i.output_windup_pp_rpm),
+            torque_phase_ms: pick(&|i| i.torque_phase_ms),
             shift_time_ms: pick(&|i| i.shift_time_ms),
             timed_out: ok.iter().any(|i| i.timed_out),
         }
@@ -75,12 +79,13 @@ pub fn summarise(results: &[Result<Indicators, String>]) -> Summary {
     Summary {
         samples: results.len(),
         failed_runs: results.len() - ok.len(),
-        all_goals: frac(&|i| i.goals().all() && !i.timed_out),
+        all_goals: frac(&|i| i.all_goals()),
         per_goal: [
             ("turbine_og_rpm", frac(&|i| i.goals().turbine_og_rpm)),
             ("output_pp_rpm", frac(&|i| i.goals().output_pp_rpm)),
             ("turbine_sp_rpm", frac(&|i| i.goals().turbine_sp_rpm)),
             ("t_sp_ms", frac(&|i| i.goals().t_sp_ms)),
+            ("fill_complete", frac(&|i| i.goals().fill_complete)),
             ("no_timeout", frac(&|i| !i.timed_out)),
         ],
         worst,

@@ -33,14 +33,15 @@ pub struct Sweep {
     pub goals: &'static [&'static str],
     pub points: Vec<Point>,
     pub refined: Option<[f32; 2]>,
-    /// Value with the lowest score.
+    /// Value with the lowest score among the points that meet every Table 5 goal, else among
+    /// those that meet the phase's goals, else among all.
     pub best: Option<f32>,
 }
 
 /// The Table 5 goals a phase's parameters are judged by (Table 3's criteria).
 pub fn phase_goals(phase: PhaseOf) -> &'static [&'static str] {
     match phase {
-        PhaseOf::Fill => &["turbine_og_rpm"],
+        PhaseOf::Fill => &["turbine_og_rpm", "fill_complete"],
         PhaseOf::Torque => &["turbine_og_rpm", "output_pp_rpm"],
         PhaseOf::Speed => &["t_sp_ms", "turbine_sp_rpm"],
     }
@@ -49,7 +50,7 @@ pub fn phase_goals(phase: PhaseOf) -> &'static [&'static str] {
 fn holds(phase: PhaseOf, i: &Indicators) -> bool {
     let g = i.goals();
     match phase {
-        PhaseOf::Fill => g.turbine_og_rpm,
+        PhaseOf::Fill => g.turbine_og_rpm && g.fill_complete,
         PhaseOf::Torque => g.turbine_og_rpm && g.output_pp_rpm,
         PhaseOf::Speed => g.t_sp_ms && g.turbine_sp_rpm && !i.timed_out,
     }
@@ -147,11 +148,7 @@ pub fn sweep(
         }
     }
     let refined = best_run.map(|(a, b)| [points[a].value, points[b].value]);
-    let best = points
-        .iter()
-        .filter_map(|p| p.score.map(|s| (s, p.value)))
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, v)| v);
+    let best = best_point(&points);
     Sweep {
         param: k.param.to_string(),
         short: k.short,
@@ -162,6 +159,24 @@ pub fn sweep(
         refined,
         best,
     }
+}
+
+/// The best point of a sweep: the lowest score among those meeting every Table 5 goal; if none
+/// does, among those meeting the phase's goals; if none does either, among all. A score ranks
+/// points within a batch, it does not judge them: a low score must never pick a point that
+/// misses a goal another point meets.
+fn best_point(points: &[Point]) -> Option<f32> {
+    let lowest = |keep: &dyn Fn(&Point) -> bool| {
+        points
+            .iter()
+            .filter(|p| keep(p))
+            .filter_map(|p| p.score.map(|s| (s, p.value)))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, v)| v)
+    };
+    lowest(&|p| p.indicators.is_some_and(|i| i.all_goals()))
+        .or_else(|| lowest(&|p| p.phase_goals))
+        .or_else(|| lowest(&|_| true))
 }
 
 #[cfg(test)]
