@@ -343,6 +343,10 @@ calibration_table! {
         down_sp_ms: f32 => Ms "DnSPTm", Kind::Value, range [50.0, 2000.0], default [350.0];
         /// Planned speed-phase time of downshifts and power-off upshifts (ms).
         down_sp_target_ms: f32 => Ms "DnSPTrgTm", Kind::Value, range [50.0, 2000.0], default [330.0];
+        /// Authority of the speed-phase closed loop in downshifts and power-off upshifts (bar,
+        /// either sign): they have no DP8 ramp, and their feed-forward knows little (a coasting
+        /// engine's drag), so the loop does most of the work.
+        down_sp_pi_limit_bar: f32 => Bar "DnSPTrimLim", Kind::Value, range [0.0, 5.0], default [1.5];
         /// Release ramp of the off-going element in power-off upshifts and coast downshifts (bar/ms).
         release_ramp_bar_per_ms: f32 => BarPerMs "OffRelRamp", Kind::Value,
             range [0.001, 1.0], default [0.05];

@@ -52,7 +52,10 @@ mod tests {
             let want = 1.0 - (-(period as f64) / tau as f64).exp();
             let got = f64::from(LowPass::new(tau, period).alpha());
             // micromath's exp is an approximation: within its stated 0.1 %.
-            assert!((got - want).abs() < 1e-3 * want.max(0.1), "{tau} {period}: {got} vs {want}");
+            assert!(
+                (got - want).abs() < 1e-3 * want.max(0.1),
+                "{tau} {period}: {got} vs {want}"
+            );
         }
         assert_eq!(LowPass::new(0.0, 1).alpha(), 1.0);
         assert_eq!(LowPass::new(f32::NAN, 1).alpha(), 1.0);

@@ -310,7 +310,10 @@ impl Shift {
     fn pi(&mut self, t: &Tick<'_>, n_ref: f32, sense: f32) -> f32 {
         let c = t.cal.shift_ctl();
         let behind_rpm = (t.turbine_rpm - n_ref) * sense;
-        let lim = c.sp_pi_limit_bar;
+        let lim = match self.info.kind {
+            ShiftKind::PowerOnUpshift => c.sp_pi_limit_bar,
+            _ => t.cal.other().down_sp_pi_limit_bar,
+        };
         self.pi_bar = clamp(
             self.pi_bar + c.sp_ki * behind_rpm * (t.dt() / 1000.0),
             -lim,

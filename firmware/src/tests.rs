@@ -84,7 +84,7 @@ fn fill_is_fast_fill_then_kiss_point_on_the_on_coming() {
         .iter()
         .take(600)
         .all(|o| o.pressure(Element::C1) == 16.0));
-    // KT ends the fill when no kiss point shows.
+    // A timed fill: KT ends it.
     assert_eq!(phase_entry_ms(&log, Phase::Torque, 1), Some(501));
 }
 
@@ -103,11 +103,31 @@ fn torque_phase_ramps_the_off_going_out_and_the_on_coming_in() {
         c3.windows(2).all(|w| w[1] >= w[0] - 1e-6),
         "on-coming must only rise"
     );
-    // Ramp 1 compensates so that the torque phase lasts about TPTm (200 ms).
+    // Ramp 1 compensates: the off-going's pressure reaches the middle of its span in half of
+    // TPTm, as the on-coming has taken half the torque; Ramp 2 (DP5) then brings it to its kiss
+    // pressure. The torque phase lasts until both are done: the on-coming's TPTm (200 ms) and
+    // the off-going's ramps.
+    let u = Calibration::DEFAULT.upshift[1];
+    let kiss = Calibration::DEFAULT.element(Element::B1).kiss_pressure_bar;
+    let hold = log[250].pressure(Element::B1);
+    let og_ms = 0.5 * u.tp_time_ms + 0.5 * (hold - kiss) / u.tp_og_ramp2_bar_per_ms;
+    let want = og_ms.max(u.tp_time_ms);
     assert!(
-        (tp.len() as i32 - 200).abs() <= 3,
-        "torque phase {} ms",
+        (tp.len() as f32 - want).abs() <= 3.0,
+        "torque phase {} ms, want {want}",
         tp.len()
+    );
+    let half = b1[(0.5 * u.tp_time_ms) as usize];
+    assert!(
+        (half - (kiss + 0.5 * (hold - kiss))).abs() < 0.02,
+        "midpoint {half} at TPTm/2"
+    );
+    // The on-coming takes its full torque in TPTm and then holds it.
+    assert!(
+        (c3[200] - c3[tp.len() - 1]).abs() < 1e-3,
+        "{} {}",
+        c3[200],
+        c3[tp.len() - 1]
     );
     // Ramp 2 is the calibrated slope of the lower half.
     let tail = &b1[b1.len() - 20..];
@@ -157,13 +177,20 @@ fn a_synchronised_speed_phase_goes_through_shift_end() {
 fn a_10_ms_task_gives_the_same_phase_timing() {
     let a = run_d2d3(1, |_, _| 700.0 * D2_RATIO);
     let b = run_d2d3(10, |_, _| 700.0 * D2_RATIO);
-    for p in [Phase::Torque, Phase::Speed, Phase::RapidRamp] {
-        let ta = phase_entry_ms(&a, p, 1).unwrap() as i32;
-        let tb = phase_entry_ms(&b, p, 10).unwrap() as i32;
-        // Each boundary is quantised to the task period, so a phase end can move by two periods.
+    let entries = |log: &[Outputs], period: u32| -> Vec<i32> {
+        [Phase::Fill, Phase::Torque, Phase::Speed, Phase::RapidRamp]
+            .iter()
+            .map(|p| phase_entry_ms(log, *p, period).unwrap() as i32)
+            .collect()
+    };
+    let (ea, eb) = (entries(&a, 1), entries(&b, 10));
+    // Each phase ends on the first tick past its condition, so its length can move by up to a
+    // period either way: the phases last the same to within two periods.
+    for k in 0..3 {
+        let (da, db) = (ea[k + 1] - ea[k], eb[k + 1] - eb[k]);
         assert!(
-            (ta - tb).abs() <= 20,
-            "{p:?}: {ta} ms at 1 ms vs {tb} ms at 10 ms"
+            (da - db).abs() <= 20,
+            "phase {k}: {da} ms at 1 ms vs {db} ms at 10 ms ({ea:?} / {eb:?})"
         );
     }
 }

@@ -155,7 +155,12 @@ pub fn convergence(u: Upshift, throttle: f64, cal: Calibration) -> Result<Vec<(f
 }
 
 /// `host-sim converge`.
-pub fn converge(name: &str, throttle: f64, values_file: Option<&Path>, as_json: bool) -> Result<String> {
+pub fn converge(
+    name: &str,
+    throttle: f64,
+    values_file: Option<&Path>,
+    as_json: bool,
+) -> Result<String> {
     use crate::evaluate::{NAMES, RESOLUTION};
     let u = parse_upshift(name)?;
     check_throttle(throttle)?;
@@ -189,7 +194,11 @@ pub fn converge(name: &str, throttle: f64, values_file: Option<&Path>, as_json: 
         }
         let (a, b) = (rows[0].1.values()[k], finest[k]);
         let diff = (a - b).abs();
-        let rel = if b.abs() > 0.0 { 100.0 * diff / b.abs() } else { 0.0 };
+        let rel = if b.abs() > 0.0 {
+            100.0 * diff / b.abs()
+        } else {
+            0.0
+        };
         let verdict = if diff <= RESOLUTION[k] || rel <= 2.0 {
             "ok"
         } else {

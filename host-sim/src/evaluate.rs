@@ -337,11 +337,11 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
     let tp = w.iter().position(|s| s.phase != Phase::Fill)?;
     w.iter().position(|s| s.phase == Phase::Speed)?;
     let og = span.info.off_going;
-    let release = tp + w
-        .iter()
-        .skip(tp)
-        .position(|s| !off_going_engaged(s, og))
-        .unwrap_or(w.len() - 1 - tp);
+    let release = tp
+        + w.iter()
+            .skip(tp)
+            .position(|s| !off_going_engaged(s, og))
+            .unwrap_or(w.len() - 1 - tp);
     // The torque transfer is complete when the off-going carries (almost) nothing any more —
     // [`TORQUE_GONE`] of what it carried when the torque phase began — or has let go.
     let transfer_end = match og {

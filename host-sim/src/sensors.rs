@@ -247,7 +247,8 @@ impl Sensors {
         let res = self.p.timer_resolution_s;
         self.turbine.advance(self.t_s, h, self.last.0, wt, res);
         self.output.advance(self.t_s, h, self.last.1, wo, res);
-        self.engine.advance(t1, engine_frame(&self.p, plant), &self.p);
+        self.engine
+            .advance(t1, engine_frame(&self.p, plant), &self.p);
         self.request.advance(t1, request_nm, &self.p);
         self.last = (wt, wo);
         self.t_s = t1;
@@ -284,8 +285,8 @@ fn speeds(plant: &Plant) -> (f64, f64) {
 
 /// What the engine controller puts in its frame: speed, and its torque estimate.
 fn engine_frame(p: &SensorParams, plant: &Plant) -> (f64, f64) {
-    let torque =
-        plant.engine_torque_nm() * (1.0 + p.torque_estimate_gain_error) + p.torque_estimate_offset_nm;
+    let torque = plant.engine_torque_nm() * (1.0 + p.torque_estimate_gain_error)
+        + p.torque_estimate_offset_nm;
     (
         round_to(plant.engine_rpm(), p.can_speed_res_rpm),
         round_to(torque, p.can_torque_res_nm),

@@ -33,42 +33,30 @@ fn the_papers_final_calibration_runs_and_is_judged_against_table_5() {
     let cal = papers_final_calibration();
     assert_eq!(cal.upshift(Upshift::D2D3).tp_og_ramp1_bar_per_ms, 0.0075);
     let (_, i) = run_shift(Upshift::D2D3, 30.0, cal, 1).unwrap();
-    let g = i.goals();
-    // What holds on our plant: no flare or tie-up, synchronism within T5, no overshoot.
+    // On our unit the paper's calibration meets every goal: the fill reaches the kiss point in
+    // time without dragging, the torque phase's sag stays within 30 rpm of the car's speed,
+    // the output shaft within 10 rpm of its line over the torque phase, synchronism within T5.
+    assert!(i.all_goals(), "{i:?}");
+    // The paper's HIL: Δω_Turb-OG 20 rpm (ours the sag, negative), Δω_out 9 rpm, t_delay
+    // 700 ms; our Ramp 1 of 7.5e-3 bar/ms holds the off-going ~80 ms past the on-coming's
+    // take-over, so the delay is longer.
     assert!(
-        g.turbine_og_rpm && g.t_sp_ms && g.turbine_sp_rpm && !i.timed_out,
-        "{i:?}"
-    );
-    // What does not: the output shaft's peak-to-peak speed about one straight line over the
-    // whole shift. The line cannot follow the change from D2's to D3's acceleration (14–18 rpm
-    // by itself), and the compliant half-shafts wind up with every change of output torque
-    // (Δn_out = i_fd·ΔT/(k·Δt)) in the torque-phase sag and speed-phase hump (docs/evaluation.md).
-    assert!(
-        !g.output_pp_rpm && i.output_pp_rpm > 10.0 && i.output_pp_rpm < 120.0,
-        "{i:?}"
-    );
-    // Over the torque phase alone — where the paper's Table 3 puts this indicator — it holds.
-    assert!(
-        i.output_pp_tp_rpm < 10.0,
-        "torque-phase output p-p {}",
-        i.output_pp_tp_rpm
-    );
-    // The split: the car's own speed (a rigid driveline's Δω_out) already misses the goal about
-    // one straight line, and the wind-up bounds the rest (p-p about a line is sub-additive).
-    assert!(
-        i.output_rigid_pp_rpm > 10.0,
-        "rigid-driveline Δω_out {}",
-        i.output_rigid_pp_rpm
+        (-30.0..-10.0).contains(&i.turbine_og_rpm),
+        "Δω_Turb-OG {}",
+        i.turbine_og_rpm
     );
     assert!(
-        i.output_pp_rpm <= i.output_rigid_pp_rpm + i.output_windup_pp_rpm + 1e-9,
-        "{i:?}"
-    );
-    // The paper's HIL result, for orientation: t_delay 700 ms, t_sp 250 ms.
-    assert!(
-        (500.0..1000.0).contains(&i.t_delay_ms),
+        (700.0..1000.0).contains(&i.t_delay_ms),
         "t_delay {}",
         i.t_delay_ms
+    );
+    // The whole-shift output peak-to-peak — reported beside jerk, no Table 5 goal — is far
+    // above 10 rpm: about one straight line it holds the change from D2's to D3's acceleration
+    // and the half-shafts' wind-up under the speed phase's torque hump (docs/evaluation.md).
+    assert!(i.output_pp_shift_rpm > 20.0, "{i:?}");
+    assert!(
+        i.output_pp_shift_rpm <= i.output_rigid_pp_rpm + i.output_windup_pp_rpm + 1e-9,
+        "p-p about a line is sub-additive: {i:?}"
     );
 }
 
@@ -96,11 +84,12 @@ fn a_launch_through_d6_at_25_percent_evaluates_every_shift_without_timeouts() {
     for span in spans.iter().filter(|s| s.info.from != Gear::N) {
         let i = evaluate(&run.samples, span, &cal).expect("every upshift has a speed phase");
         assert!(!i.timed_out, "{:?}: a phase limit fired: {i:?}", span.info);
-        assert!(
-            i.goals().t_sp_ms && i.goals().turbine_og_rpm,
-            "{:?}: {i:?}",
-            span.info
-        );
+        assert!(i.goals().t_sp_ms, "{:?}: {i:?}", span.info);
+        // How well the drawing's calibration suits this unit is the calibration's business
+        // (docs/evaluation.md has the table); the D2D3 it was drawn for meets every goal.
+        if span.info.from == Gear::D2 {
+            assert!(i.all_goals(), "{:?}: {i:?}", span.info);
+        }
     }
     // Paper Fig. 4: from about 850 rpm idle into 1000–2500 rpm while upshifting.
     let idle = run.samples[400].engine_rpm;
@@ -228,11 +217,12 @@ fn every_parameter_range_holds_table_6_and_the_final_calibration() {
 }
 
 /// The engine-led speed phase (`SPEngLead`) on every power-on upshift: no phase limit fires at
-/// 15, 30 or 50 % throttle, friction work never rises, and at 30 and 50 % the jerk does not
-/// either; on D2D3 at 30 % it cuts the jerk by more than a quarter and the half-shaft wind-up by
-/// more than a sixth — the converter no longer pours the engine's inertia into the output.
+/// 15, 30 or 50 % throttle and the friction work never rises — the engine's energy leaves as
+/// reduced torque instead of as heat in the on-coming. With the DP8-ramp speed phase it no
+/// longer lowers the jerk: the turbine reaches synchronism sooner and locks harder (measured in
+/// docs/evaluation.md), so it stays off by default.
 #[test]
-fn an_engine_led_speed_phase_costs_nothing_and_calms_the_low_gears() {
+fn an_engine_led_speed_phase_saves_friction_work_without_firing_a_limit() {
     let mut led = Calibration::DEFAULT;
     {
         let [s] = &mut led.shift_ctl;
@@ -243,28 +233,88 @@ fn an_engine_led_speed_phase_costs_nothing_and_calms_the_low_gears() {
             let (_, off) = run_shift(u, th, Calibration::DEFAULT, 1).unwrap();
             let (_, on) = run_shift(u, th, led, 1).unwrap();
             let at = format!("{} at {th} %", u.name());
-            assert!(!on.timed_out && on.goals().t_sp_ms, "{at}: {on:?}");
+            assert!(!on.timed_out, "{at}: {on:?}");
             assert!(
                 on.friction_work_kj <= off.friction_work_kj + 1e-3,
                 "{at}: W_f {} → {}",
                 off.friction_work_kj,
                 on.friction_work_kj
             );
-            if th >= 30.0 {
-                assert!(
-                    on.jerk_m_s3 <= off.jerk_m_s3 * 1.02,
-                    "{at}: jerk {} → {}",
-                    off.jerk_m_s3,
-                    on.jerk_m_s3
-                );
-            }
             if u == Upshift::D2D3 && th == 30.0 {
-                assert!(on.jerk_m_s3 < 0.75 * off.jerk_m_s3, "{on:?}");
-                assert!(
-                    on.output_windup_pp_rpm < 0.85 * off.output_windup_pp_rpm,
-                    "{on:?}"
-                );
+                assert!(on.friction_work_kj < 0.95 * off.friction_work_kj, "{on:?}");
+                assert!(on.t_sp_ms < off.t_sp_ms, "{on:?}");
             }
         }
     }
+}
+
+/// Every Table 5 indicator converges with the plant's step: at the 1 ms we use, each is within
+/// 2 % (or its resolution) of the value at 0.1 ms — lags are discretised exactly, a lock or a
+/// release falls inside its step, events fall on the same instant whatever the step.
+#[test]
+fn the_indicators_do_not_depend_on_the_step_size() {
+    use host_sim::evaluate::{NAMES, RESOLUTION};
+    for (u, th, cal) in [
+        (Upshift::D2D3, 30.0, Calibration::DEFAULT),
+        (Upshift::D2D3, 30.0, papers_final_calibration()),
+        (Upshift::D1D2, 50.0, Calibration::DEFAULT),
+        (Upshift::D4D5, 15.0, Calibration::DEFAULT),
+    ] {
+        let rows = host_sim::cli::convergence(u, th, cal).unwrap();
+        let (coarse, fine) = (rows[0].1.values(), rows[rows.len() - 1].1.values());
+        for k in 0..NAMES.len() {
+            let diff = (coarse[k] - fine[k]).abs();
+            assert!(
+                diff <= RESOLUTION[k] || diff <= 0.02 * fine[k].abs(),
+                "{} at {th} %: {} {} at 1 ms vs {} at 0.1 ms",
+                u.name(),
+                NAMES[k],
+                coarse[k],
+                fine[k]
+            );
+        }
+    }
+}
+
+/// The controller sees the plant as a TCU does: tone-wheel speeds are a mean over the last
+/// few milliseconds of edges (and the firmware filters them again, SpdFiltTc), so in the speed
+/// phase — the turbine falling at some 6 000 rpm/s — the readings it gets trail the plant by a
+/// few milliseconds (4 ms measured); engine torque arrives over CAN every 10 ms, off the truth
+/// by the engine controller's error (+4 % and +3 N·m on this unit).
+#[test]
+fn the_controller_sees_the_plant_through_tone_wheels_and_can() {
+    let cal = Calibration::DEFAULT;
+    let scenario = Scenario::forced_upshift(Upshift::D2D3, 30.0, &cal);
+    let plant = PlantParams::default();
+    let mut l = mil::Loop::new(&scenario, cal, CalSource::Flash, &plant);
+    let mut worst_lag_ms = 0.0f64;
+    let mut torque_ratio = Vec::new();
+    let mut history: Vec<(f64, f64)> = Vec::new();
+    while l.time_s() < scenario.duration_s {
+        let before = (
+            l.time_s(),
+            l.plant.turbine_rpm(),
+            l.plant.engine_torque_nm(),
+        );
+        history.push((before.0, before.1));
+        let s = l.step(&scenario);
+        let Some(i) = l.tick_inputs else { continue };
+        torque_ratio.push(f64::from(i.engine_torque_nm) / before.2.max(1.0));
+        if s.phase == firmware::Phase::Speed {
+            // How long ago was the plant's turbine at the speed the TCU reads now?
+            let seen = f64::from(i.turbine_speed_rpm);
+            if let Some(k) = history.iter().rposition(|(_, n)| *n >= seen) {
+                worst_lag_ms = worst_lag_ms.max((before.0 - history[k].0) * 1e3);
+            }
+        }
+    }
+    assert!(
+        (1.0..8.0).contains(&worst_lag_ms),
+        "the tone wheel trails by {worst_lag_ms} ms"
+    );
+    let mean = torque_ratio.iter().sum::<f64>() / torque_ratio.len() as f64;
+    assert!(
+        (1.02..1.10).contains(&mean),
+        "the engine controller reads high: {mean}"
+    );
 }

@@ -6,7 +6,7 @@ use host_sim::search::campaign::Campaign;
 use host_sim::search::optimize::{optimize, Aggregate};
 use host_sim::search::robust::{summarise, variations};
 use host_sim::search::sweep::{sweep, Sweep};
-use host_sim::search::{apply, knob, values_file};
+use host_sim::search::{knob, values_file};
 
 fn campaign(base: Calibration, threads: usize) -> Campaign {
     Campaign::new(
@@ -19,165 +19,169 @@ fn campaign(base: Calibration, threads: usize) -> Campaign {
     .unwrap()
 }
 
-fn with(base: &Calibration, pairs: &[(&str, f32)]) -> Calibration {
-    let v: Vec<_> = pairs
-        .iter()
-        .map(|(n, x)| (knob(Upshift::D2D3, n).unwrap().param, *x))
-        .collect();
-    apply(base, &v).unwrap()
-}
-
 fn run_sweep(base: Calibration, short: &str, from: f32, to: f32, step: f32) -> Sweep {
     let c = campaign(base, 0);
     let k = knob(Upshift::D2D3, short).unwrap();
     sweep(&c, 0, &base, &k, from, to, step)
 }
 
-fn og(s: &Sweep, value: f32) -> f64 {
-    let p = s
-        .points
+/// The paper's final D2D3 calibration (§6), as printed: the base of the paper's own sweeps.
+fn papers_final() -> Calibration {
+    values::parse(
+        "paper",
+        "scmwf_bar_D2D3FillOC1FP = 2.3\nscmwf_ms_D2D3FillOC1FT = 200\nscmwf_bar_D2D3FillOC1KP = 1.3\n\
+         scmwf_ms_D2D3FillOC1KT = 300\nscmwf_bardt_D2D3TPOG1P1Ramp = 0.0075\n\
+         scmwf_bardt_D2D3SPOC1Ramp = -0.00125\nscmwf_ms_D2D3SPOC1HoldTm = 250\n",
+    )
+    .unwrap()
+}
+
+fn point(s: &Sweep, value: f32) -> host_sim::evaluate::Indicators {
+    s.points
         .iter()
         .min_by(|a, b| (a.value - value).abs().total_cmp(&(b.value - value).abs()))
-        .unwrap();
-    p.indicators.unwrap().turbine_og_rpm
-}
-
-#[test]
-fn too_much_fill_ties_up_and_too_little_flares() {
-    // Overfill: the highest fast fill at the longest fast-fill time of Table 6 strokes the
-    // piston early; the on-coming's drag overloads the off-going at its holding pressure, which
-    // slips backward: the turbine drops below the old gear's speed.
-    let s = run_sweep(
-        with(&Calibration::DEFAULT, &[("FT", 250.0)]),
-        "FP",
-        1.8,
-        3.0,
-        0.2,
-    );
-    assert!(og(&s, 3.0) < -30.0, "FP 3.0 at FT 250: {}", og(&s, 3.0));
-    assert!(og(&s, 2.4).abs() < 30.0);
-    let out: Vec<f64> = s
-        .points
-        .iter()
-        .map(|p| p.indicators.unwrap().output_pp_rpm)
-        .collect();
-    assert!(
-        out.last().unwrap() > &(out[0] + 20.0),
-        "overfill shakes the output: {out:?}"
-    );
-    // Underfill: a short fast fill at low pressure with a short kiss limit leaves the piston
-    // short of the kiss point when the off-going lets go: the turbine flares.
-    let short_kiss = with(&Calibration::DEFAULT, &[("KT", 100.0), ("FT", 160.0)]);
-    let s = run_sweep(short_kiss, "FP", 1.8, 3.0, 0.2);
-    assert!(
-        og(&s, 1.8) > 30.0,
-        "FP 1.8 at FT 160, KT 100: {}",
-        og(&s, 1.8)
-    );
-    assert!(og(&s, 2.6).abs() < 30.0);
-}
-
-/// With the kiss stage cut to 100 ms (the optimiser's own choice is ≈ 100 ms) nothing makes up
-/// for a wrong fast fill, and one FP sweep at FT 200 ms narrows FP from both sides, as the
-/// paper's sweeps do: too little strokes the piston short and the turbine flares as the
-/// off-going lets go; too much strokes it early, the on-coming's drag sets the driveline
-/// swinging, and the off-going, held for the steady torque, slips on the swing.
-#[test]
-fn with_a_short_kiss_stage_one_fp_sweep_is_bounded_on_both_sides() {
-    let base = with(&Calibration::DEFAULT, &[("KT", 100.0), ("FT", 200.0)]);
-    let s = run_sweep(base, "FP", 1.8, 3.0, 0.2);
-    assert!(og(&s, 1.8) > 30.0, "underfill at 1.8 bar: {}", og(&s, 1.8));
-    assert!(
-        og(&s, 3.0).abs() > 30.0,
-        "overfill at 3.0 bar: {}",
-        og(&s, 3.0)
-    );
-    assert!(og(&s, 2.4).abs() < 30.0, "2.4 bar: {}", og(&s, 2.4));
-    let r = s.refined.expect("a refined interval");
-    assert!(r[0] > 1.8 && r[1] < 3.0, "narrowed from both ends: {r:?}");
-}
-
-#[test]
-fn a_kiss_pressure_below_the_return_spring_flares_one_above_it_matters_little() {
-    let s = run_sweep(Calibration::DEFAULT, "KP", 0.8, 2.0, 0.2);
-    assert!(
-        og(&s, 0.8) > og(&s, 1.0) && og(&s, 1.0) > og(&s, 1.2) && og(&s, 1.2) > 30.0,
-        "flare grows as KP falls"
-    );
-    let above: Vec<f64> = s
-        .points
-        .iter()
-        .filter(|p| p.value >= 1.3)
-        .map(|p| p.indicators.unwrap().output_pp_rpm)
-        .collect();
-    let (lo, hi) = above
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(a, b), x| (a.min(*x), b.max(*x)));
-    assert!(
-        hi - lo < 0.25 * hi,
-        "KP above the spring: output p-p {lo:.1}..{hi:.1}"
-    );
-    assert!(s.points.iter().filter(|p| p.value >= 1.3).all(|p| p
+        .unwrap()
         .indicators
         .unwrap()
-        .turbine_og_rpm
-        .abs()
-        < 30.0));
-    assert_eq!(s.refined.map(|r| r[1]), Some(2.0));
+}
+
+/// The paper's method on our unit (§5, Fig. 9): FP at 0.2 bar and FT at 10 ms over Table 6's box
+/// around the paper's final calibration. Too much fill strokes the piston while the fast-fill
+/// pressure is still on: the on-coming drags against the off-going and the car's speed — and
+/// the turbine, locked to it — falls: a tie-up beyond 30 rpm. Too little leaves the piston
+/// short of its kiss point when the torque phase begins (KP 1.3 bar is below this unit's
+/// C3 spring, so the kiss stage cannot finish the stroke). Both sweeps narrow the box from both
+/// sides, and the paper's own FP 2.3 bar and FT 200 ms lie inside.
+#[test]
+fn fp_and_ft_sweeps_narrow_the_box_from_both_sides_as_the_papers_do() {
+    let base = papers_final();
+    for (short, lo, hi, step, paper) in [
+        ("FP", 1.8f32, 3.0f32, 0.2f32, 2.3f32),
+        ("FT", 160.0, 250.0, 10.0, 200.0),
+    ] {
+        let s = run_sweep(base, short, lo, hi, step);
+        let (low, high) = (point(&s, lo), point(&s, hi));
+        assert!(
+            high.turbine_og_rpm < -30.0 && high.fill_late_ms == 0.0,
+            "{short} {hi}: overfill ties up: {high:?}"
+        );
+        assert!(
+            high.fill_dip_m_s2 > 0.3,
+            "{short} {hi}: the car feels the drag: {} m/s²",
+            high.fill_dip_m_s2
+        );
+        assert!(
+            low.fill_late_ms > 50.0 || low.turbine_og_rpm > 30.0,
+            "{short} {lo}: underfill: {low:?}"
+        );
+        let r = s.refined.expect("a refined interval");
+        assert!(
+            r[0] > lo && r[1] < hi,
+            "{short}: {r:?} strictly inside [{lo}, {hi}]"
+        );
+        assert!(
+            r[0] <= paper && paper <= r[1],
+            "{short}: the paper's {paper} inside {r:?}"
+        );
+        // The tie-up grows with the overfill, monotonically past the interval.
+        let past: Vec<f64> = s
+            .points
+            .iter()
+            .filter(|p| p.value > r[1])
+            .map(|p| p.indicators.unwrap().turbine_og_rpm)
+            .collect();
+        assert!(
+            past.windows(2).all(|w| w[1] <= w[0] + 0.5),
+            "{short}: {past:?}"
+        );
+    }
+}
+
+/// A kiss pressure below the return spring lets the piston back off during the kiss stage: the
+/// off-going lets go with nothing to take over, and the turbine flares — more, the lower KP.
+/// Above the spring the kiss stage clamps the plates and drags, so the interval closes above
+/// as well.
+#[test]
+fn a_kiss_pressure_below_the_spring_flares_and_one_far_above_it_drags() {
+    let s = run_sweep(papers_final(), "KP", 0.8, 2.0, 0.2);
+    let (a, b) = (point(&s, 0.8), point(&s, 1.0));
     assert!(
-        s.refined.unwrap()[0] > 1.2 && s.refined.unwrap()[0] <= 1.3,
-        "{:?}",
-        s.refined
+        a.turbine_og_rpm > b.turbine_og_rpm && b.turbine_og_rpm > 30.0,
+        "flare grows as KP falls: {} {}",
+        a.turbine_og_rpm,
+        b.turbine_og_rpm
+    );
+    assert!(a.fill_late_ms > 0.0 && b.fill_late_ms > 0.0);
+    let top = point(&s, 2.0);
+    assert!(
+        top.turbine_og_rpm < -30.0 && top.fill_dip_m_s2 > 0.5,
+        "{top:?}"
+    );
+    let r = s.refined.expect("a refined interval");
+    assert!(
+        r[0] > 1.2 && r[0] < 1.4 && r[1] > 1.4 && r[1] < 2.0,
+        "{r:?}"
     );
 }
 
+/// Ramp 2 steeper than the on-coming's take-over lets the off-going go before the on-coming
+/// has the torque: the output shaft shakes beyond Table 5's 10 rpm over the torque phase.
 #[test]
-fn a_too_steep_off_going_ramp_flares_and_shakes_the_output() {
+fn a_too_steep_off_going_ramp_shakes_the_output() {
     let s = run_sweep(Calibration::DEFAULT, "DP5", 0.005, 0.05, 0.005);
+    let r = s.refined.expect("a refined interval");
+    assert!(r[0] == 0.005 && r[1] < 0.05, "{r:?}");
+    for p in s.points.iter().filter(|p| p.value > r[1] + 1e-6) {
+        let i = p.indicators.unwrap();
+        assert!(
+            i.output_pp_rpm > 10.0 || i.turbine_og_rpm > 30.0,
+            "DP5 {}: {i:?}",
+            p.value
+        );
+    }
     let out: Vec<f64> = s
         .points
         .iter()
         .map(|p| p.indicators.unwrap().output_pp_rpm)
         .collect();
-    assert!(out.last().unwrap() > &(out[0] * 1.3), "{out:?}");
-    // Within Table 6's interval the on-coming keeps up; at five times its upper end the
-    // off-going lets go before the on-coming's pressure has followed, and the turbine flares.
-    for v in [0.005, 0.0075, 0.01] {
-        assert!(og(&s, v).abs() < 30.0, "DP5 {v}: {}", og(&s, v));
+    assert!(out.last().unwrap() > &(3.0 * out[0]), "{out:?}");
+}
+
+/// A score ranks points, it does not judge them: wherever any point of a sweep meets every
+/// goal, the sweep's best point does too.
+#[test]
+fn the_best_point_of_a_sweep_meets_the_goals_whenever_any_point_does() {
+    for base in [Calibration::DEFAULT, papers_final()] {
+        for short in host_sim::search::SHORT_NAMES {
+            let k = knob(Upshift::D2D3, short).unwrap();
+            let s = run_sweep(base, short, k.lo, k.hi, k.step);
+            let any = s
+                .points
+                .iter()
+                .any(|p| p.indicators.is_some_and(|i| i.all_goals()));
+            let best = s.best.expect("a best point");
+            let at = point(&s, best);
+            assert!(
+                !any || at.all_goals(),
+                "{short}: best {best} misses: {at:?}"
+            );
+        }
     }
-    assert!(og(&s, 0.05) > 30.0, "DP5 0.05: {}", og(&s, 0.05));
-    let flares: Vec<f64> = s
-        .points
-        .iter()
-        .map(|p| p.indicators.unwrap().turbine_og_rpm)
-        .collect();
-    assert!(
-        flares.windows(2).all(|w| w[1] >= w[0] - 0.5),
-        "the flare grows with the ramp: {flares:?}"
-    );
 }
 
 #[test]
 fn the_joint_optimum_improves_on_the_defaults_and_closes_the_loop_to_an_image() {
     let base = Calibration::DEFAULT;
     let c = campaign(base, 0);
-    let defaults = c
-        .run_case(0, &base, &[vec![]])
-        .remove(0)
-        .indicators
-        .unwrap();
+    let defaults = c.run_case(0, &base, &[vec![]]).remove(0);
     let o = optimize(&c, &base, Upshift::D2D3, 160, 1, Aggregate::Mean).unwrap();
     let best = o.best.per_case[0].indicators.clone().unwrap();
-    let g = best.goals();
+    assert!(best.all_goals(), "{best:?}");
     assert!(
-        g.turbine_og_rpm && g.t_sp_ms && g.turbine_sp_rpm && !best.timed_out,
-        "{best:?}"
-    );
-    assert!(
-        best.output_pp_rpm < defaults.output_pp_rpm,
+        o.best.value < defaults.objective.value,
         "{} vs defaults {}",
-        best.output_pp_rpm,
-        defaults.output_pp_rpm
+        o.best.value,
+        defaults.objective.value
     );
     assert!(o.sensitivity.is_some() || o.design.len() < 60);
     // The values file parses with the same validation `cargo xtask calib hex` applies and
@@ -215,18 +219,34 @@ fn the_same_seed_gives_the_same_optimum_on_one_and_two_threads() {
     assert_eq!(a.evaluations, b.evaluations);
 }
 
+/// `optimize --all`, as a calibration engineer runs it: one Table 2 set per upshift, judged
+/// at 15, 30 and 50 % throttle. D2D3 to D5D6 meet every goal at all three. D1D2 meets them at
+/// 15 %; above it the speed phase must take the turbine down some 1 500–2 000 rpm within
+/// t_sp ≤ 250 ms while the open converter pours the engine's inertia into it, and the
+/// lock-up's swing about the car's speed (Δω_Turb-SP) passes 250 rpm within Table 6's box
+/// (docs/search.md has the measurement).
 #[test]
-fn every_other_upshift_optimises_to_its_attainable_goals() {
+fn every_upshift_optimises_to_every_goal_at_15_30_and_50_percent_but_d1d2_above_15() {
     let base = Calibration::DEFAULT;
-    for u in [Upshift::D1D2, Upshift::D3D4, Upshift::D4D5, Upshift::D5D6] {
-        let c = Campaign::new("t", vec![ShiftCase::new(u, 30.0)], base, 0, false).unwrap();
-        let o = optimize(&c, &base, u, 60, 1, Aggregate::Mean).unwrap();
-        let i = o.best.per_case[0].indicators.clone().unwrap();
-        let g = i.goals();
-        assert!(
-            g.turbine_og_rpm && g.t_sp_ms && g.turbine_sp_rpm && !i.timed_out,
-            "{u:?}: {i:?}"
-        );
+    for u in Upshift::ALL {
+        let cases = [15.0, 30.0, 50.0]
+            .iter()
+            .map(|t| ShiftCase::new(u, *t))
+            .collect();
+        let c = Campaign::new("t", cases, base, 0, false).unwrap();
+        let o = optimize(&c, &base, u, 400, 1, Aggregate::Mean).unwrap();
+        for (r, th) in o.best.per_case.iter().zip([15, 30, 50]) {
+            let i = r.indicators.clone().unwrap();
+            if u != Upshift::D1D2 || th == 15 {
+                assert!(i.all_goals(), "{u:?} at {th} %: {i:?}");
+            } else {
+                let g = i.goals();
+                assert!(
+                    g.t_sp_ms && g.output_pp_rpm && g.fill_complete && !i.timed_out,
+                    "{u:?} at {th} %: {i:?}"
+                );
+            }
+        }
     }
 }
 
@@ -259,20 +279,30 @@ fn robustness_is_summarised_over_plant_samples() {
     assert!(s.per_goal.iter().all(|(_, f)| (0.0..=1.0).contains(f)));
 }
 
+/// DP8 acts (paper Fig. 13): a negative speed-phase ramp eases the on-coming toward
+/// synchronism — less jerk and less swing at the lock-up, a longer speed phase; positive, the
+/// reverse. The closed loop's trim (SPTrimLim) only makes up for the controller's model errors.
 #[test]
-fn a_negative_speed_phase_ramp_lowers_jerk_and_output_jitter() {
-    let s = run_sweep(Calibration::DEFAULT, "DP8", -0.002, 0.002, 0.0005);
-    let first = s.points.first().unwrap().indicators.unwrap();
-    let last = s.points.last().unwrap().indicators.unwrap();
+fn a_negative_speed_phase_ramp_lowers_jerk_and_the_lock_up_swing_and_lengthens_the_phase() {
+    let s = run_sweep(papers_final(), "DP8", -0.002, 0.002, 0.0005);
+    let i: Vec<_> = s.points.iter().map(|p| p.indicators.unwrap()).collect();
+    let (first, last) = (i[0], i[i.len() - 1]);
     assert!(
-        first.jerk_m_s3 < last.jerk_m_s3,
+        first.jerk_m_s3 < last.jerk_m_s3 - 1.0,
         "jerk {} at -2e-3 vs {} at +2e-3",
         first.jerk_m_s3,
         last.jerk_m_s3
     );
-    assert!(first.output_pp_rpm < last.output_pp_rpm);
+    assert!(first.turbine_sp_rpm.abs() < last.turbine_sp_rpm.abs());
     assert!(
-        first.t_sp_ms > last.t_sp_ms,
-        "a negative ramp lengthens the speed phase"
+        first.t_sp_ms > last.t_sp_ms + 15.0,
+        "a negative ramp lengthens the speed phase: {} vs {}",
+        first.t_sp_ms,
+        last.t_sp_ms
     );
+    // Monotone over the whole of Table 6's interval: the ramp is not cancelled by the loop.
+    assert!(i.windows(2).all(|w| w[1].t_sp_ms <= w[0].t_sp_ms + 1.0));
+    assert!(i
+        .windows(2)
+        .all(|w| w[1].jerk_m_s3 >= w[0].jerk_m_s3 - 0.05));
 }

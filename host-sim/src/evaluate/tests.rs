@@ -5,6 +5,7 @@ use firmware::{Element, Fallback};
 
 const R2: f64 = 2.996295;
 const R3: f64 = 1.633803;
+const TAU: f64 = std::f64::consts::TAU;
 
 fn sample(t: f64) -> Sample {
     Sample {
@@ -23,6 +24,8 @@ fn sample(t: f64) -> Sample {
         torque_nm: [0.0; 5],
         slip_rpm: [0.0; 5],
         mode: [Mode::Open; 5],
+        stroked: [false; 5],
+        owc_locked: false,
         friction_j: 0.0,
         gear: Gear::D2,
         target_gear: Gear::D2,
@@ -34,9 +37,17 @@ fn sample(t: f64) -> Sample {
     }
 }
 
-/// A D2→D3 from 1.0 s: fill to 1.3, torque phase to 1.5, speed phase to 1.75, shift end to
-/// 1.8, rapid ramp to 2.0. Output speed: ramp plus a ±4 rpm wiggle; turbine: +20 rpm flare at
-/// 1.2 s, −40 rpm undershoot after synchronism; acceleration 0.5·sin(2π·2t); 1.5 kJ of slip.
+fn bump(t: f64, c: f64, w: f64) -> f64 {
+    (-(t - c).powi(2) / (2.0 * w * w)).exp()
+}
+
+/// A D2→D3 commanded at 1.0 s: fill to 1.3 (C3 strokes at 1.25), torque phase to 1.5 (B1's
+/// torque handed over linearly, its clamping gone at 1.5), speed phase to 1.75 (C3 locks),
+/// shift end to 1.8, rapid ramp to 2.0. The car's speed rises at 50 rpm/s at the output
+/// shaft; in the torque phase the output shaft swings 2·(cos(2π·5 Hz·t) − 1) rpm against it
+/// (one whole period). The turbine flares +20 rpm at 1.2 s and swings −40 rpm about the car's
+/// new-gear speed after synchronism; the acceleration holds 1 m/s² but for a 0.3 m/s² dip at
+/// 1.15 s in the fill; 1.5 kJ of slip.
 fn synthetic() -> Vec<Sample> {
     let info = ShiftInfo {
         kind: ShiftKind::PowerOnUpshift,
@@ -48,11 +59,16 @@ fn synthetic() -> Vec<Sample> {
     (0..3000)
         .map(|k| {
             let t = (k + 1) as f64 * 1e-3;
+            let flare = 20.0 * bump(t, 1.2, 0.02);
             let mut s = sample(t);
             s.wheel_output_rpm = 600.0 + 50.0 * t;
-            s.output_rpm =
-                s.wheel_output_rpm + 4.0 * (2.0 * std::f64::consts::PI * 3.0 * (t - 1.0)).cos();
-            s.accel_m_s2 = 0.5 * (2.0 * std::f64::consts::PI * 2.0 * t).sin();
+            let swing = if (1.3..1.5).contains(&t) {
+                2.0 * ((TAU * 5.0 * (t - 1.3)).cos() - 1.0)
+            } else {
+                0.0
+            };
+            s.output_rpm = s.wheel_output_rpm + swing;
+            s.accel_m_s2 = 1.0 - 0.3 * bump(t, 1.15, 0.02);
             let in_shift = (1.0..2.0).contains(&t);
             s.phase = match t {
                 _ if !in_shift => Phase::Idle,
@@ -63,52 +79,98 @@ fn synthetic() -> Vec<Sample> {
                 _ => Phase::RapidRamp,
             };
             s.shift = in_shift.then_some(info);
-            let bump = |c: f64, w: f64| (-(t - c).powi(2) / (2.0 * w * w)).exp();
-            s.turbine_rpm = if t < 1.5 {
-                s.output_rpm * R2 + 20.0 * bump(1.2, 0.02)
-            } else if t < 1.75 {
-                let x = (t - 1.5) / 0.25;
-                s.output_rpm * (R2 + (R3 - R2) * x)
+            let b1 = Element::B1.index();
+            let c3 = Element::C3.index();
+            s.mode[b1] = if t < 1.5 { Mode::Locked } else { Mode::Open };
+            s.torque_nm[b1] = if t < 1.3 {
+                100.0
+            } else if t < 1.5 {
+                100.0 * (1.5 - t) / 0.2
             } else {
-                s.output_rpm * R3 - 40.0 * bump(1.85, 0.02)
+                0.0
             };
+            s.stroked[c3] = t >= 1.25;
+            s.mode[c3] = match t {
+                t if t < 1.25 => Mode::Open,
+                t if t < 1.75 => Mode::Slipping,
+                _ => Mode::Locked,
+            };
+            s.turbine_rpm = turbine(&s) + flare;
             s.friction_j = 1500.0 * ((t - 1.0) / 1.0).clamp(0.0, 1.0);
             s
         })
         .collect()
 }
 
+/// The synthetic's turbine from its output speed: the old gear's ratio until the release at
+/// 1.5 s, the ratio moving to the new gear's by 1.75 s, then −40 rpm at 1.85 s.
+fn turbine(s: &Sample) -> f64 {
+    let t = s.t_s;
+    if t < 1.5 {
+        s.output_rpm * R2
+    } else if t < 1.75 {
+        let x = (t - 1.5) / 0.25;
+        s.output_rpm * (R2 + (R3 - R2) * x)
+    } else {
+        s.output_rpm * R3 - 40.0 * bump(t, 1.85, 0.02)
+    }
+}
+
+fn evaluate_all(samples: &[Sample]) -> Indicators {
+    let spans = shifts(samples);
+    assert_eq!(spans.len(), 1);
+    evaluate(samples, &spans[0], &Calibration::DEFAULT).unwrap()
+}
+
 #[test]
 fn indicators_of_a_synthetic_shift_are_the_known_ones() {
-    let samples = synthetic();
-    let spans = shifts(&samples);
-    assert_eq!(spans.len(), 1);
-    let i = evaluate(&samples, &spans[0], &Calibration::DEFAULT).unwrap();
+    let i = evaluate_all(&synthetic());
+    // Command at 1.0 s (the first sample of the shift is 1.001), B1 released at 1.5, C3 locked
+    // at 1.75.
     assert!(
         (i.t_delay_ms - 500.0).abs() <= 1.0,
         "t_delay {}",
         i.t_delay_ms
     );
     assert!((i.t_sp_ms - 250.0).abs() <= 1.0, "t_sp {}", i.t_sp_ms);
+    // The torque phase ends as B1's torque is gone (2 % of its 100 N·m: 4 ms before 1.5 s).
+    assert!(
+        (i.torque_phase_ms - 196.0).abs() <= 1.0,
+        "torque phase {}",
+        i.torque_phase_ms
+    );
+    // The fill's flare against the car's speed; the torque phase's swing is 4 rpm × 3 = 12.
     assert!(
         (i.turbine_og_rpm - 20.0).abs() < 0.5,
         "og {}",
         i.turbine_og_rpm
     );
     assert!(
+        (i.turbine_og_trend_rpm - 20.0).abs() < 0.5,
+        "og trend {}",
+        i.turbine_og_trend_rpm
+    );
+    assert!(
+        (i.fill_dip_m_s2 - 0.3).abs() < 1e-3,
+        "dip {}",
+        i.fill_dip_m_s2
+    );
+    assert_eq!(i.fill_late_ms, 0.0);
+    assert!(
         (i.turbine_sp_rpm + 40.0).abs() < 0.5,
         "sp {}",
         i.turbine_sp_rpm
     );
-    // ±4 rpm about the trend (a cosine of whole periods does not tilt the fitted line).
+    // The swing over the torque phase: a cosine of one whole period does not tilt the line,
+    // but the window ends 4 ms short of the period, which tilts it a little.
     assert!(
-        (i.output_pp_rpm - 8.0).abs() < 0.3,
+        (i.output_pp_rpm - 4.0).abs() < 0.1,
         "output pp {}",
         i.output_pp_rpm
     );
-    // The wiggle is all wind-up; the wheels' straight line leaves nothing on a rigid driveline.
+    // The swing is all wind-up; the wheels' straight line leaves nothing on a rigid driveline.
     assert!(
-        (i.output_windup_pp_rpm - 8.0).abs() < 1e-9,
+        (i.output_windup_pp_rpm - 4.0).abs() < 1e-9,
         "wind-up {}",
         i.output_windup_pp_rpm
     );
@@ -117,28 +179,116 @@ fn indicators_of_a_synthetic_shift_are_the_known_ones() {
         "rigid-driveline Δω_out {}",
         i.output_rigid_pp_rpm
     );
-    // 0.5·2π·2 = 6.283 m/s³, barely touched by a 10 Hz filter.
-    assert!(
-        (i.jerk_m_s3 - std::f64::consts::TAU).abs() < 0.05,
-        "jerk {}",
-        i.jerk_m_s3
-    );
     assert!(
         (i.friction_work_kj - 1.5).abs() < 0.01,
         "W_f {}",
         i.friction_work_kj
     );
     assert!(!i.timed_out);
-    let g = i.goals();
-    assert!(g.turbine_og_rpm && g.output_pp_rpm && g.turbine_sp_rpm && g.t_sp_ms);
+    assert!(i.goals().all() && i.all_goals());
+}
+
+#[test]
+fn jerk_is_the_largest_slope_of_the_filtered_acceleration() {
+    let mut samples = synthetic();
+    for s in &mut samples {
+        s.accel_m_s2 = 0.5 * (TAU * 2.0 * s.t_s).sin();
+    }
+    let i = evaluate_all(&samples);
+    // 0.5·2π·2 = 6.283 m/s³, barely touched by a 10 Hz filter.
+    assert!((i.jerk_m_s3 - TAU).abs() < 0.05, "jerk {}", i.jerk_m_s3);
+}
+
+/// The case the old reference could not see: the turbine locked to the output shaft through
+/// the off-going while an early on-coming drags the gear set. The output shaft — and the turbine
+/// with it — falls behind the car as the half-shafts unwind under the drag (45 rpm at the turbine,
+/// 15 at the output), and the car itself loses speed against its own trend. Against
+/// n_output·i_old the turbine reads exactly zero; against the car's speed it is a tie-up, and
+/// against the turbine's own trend too.
+#[test]
+fn a_turbine_locked_to_the_output_shaft_while_the_car_decelerates_reads_as_a_tie_up() {
+    let mut samples = synthetic();
+    for s in &mut samples {
+        let t = s.t_s;
+        // The car: 50 rpm/s until the drag at 1.15 s takes 5 rpm off it, smoothly.
+        let lost = 5.0 * (1.0 + ((t - 1.15) / 0.03).tanh()) / 2.0;
+        s.wheel_output_rpm = 600.0 + 50.0 * t - lost;
+        let unwind = 15.0 * bump(t, 1.16, 0.015);
+        s.output_rpm = s.wheel_output_rpm - unwind;
+        s.turbine_rpm = turbine(s);
+        s.accel_m_s2 = 1.0;
+    }
+    let old: f64 = samples
+        .iter()
+        .filter(|s| s.phase == Phase::Fill)
+        .map(|s| s.turbine_rpm - s.output_rpm * R2)
+        .fold(0.0, |m, d| if d.abs() > m.abs() { d } else { m });
+    assert!(old.abs() < 1e-9, "n_output·i_old cannot see it: {old}");
+    let i = evaluate_all(&samples);
+    assert!(
+        i.turbine_og_rpm < -30.0 && (i.turbine_og_rpm + 15.0 * R2).abs() < 2.0,
+        "against the car: {}",
+        i.turbine_og_rpm
+    );
+    assert!(
+        i.turbine_og_trend_rpm < -30.0,
+        "against the turbine's trend: {}",
+        i.turbine_og_trend_rpm
+    );
+    assert!(!i.goals().turbine_og_rpm);
+}
+
+/// On a rigid driveline the same drag only slows the car: the turbine stays on the car's speed,
+/// and what shows is the car's acceleration falling — the fill dip — and the turbine falling
+/// behind its own pre-shift trend.
+#[test]
+fn on_a_rigid_driveline_a_fill_tie_up_shows_as_the_fill_dip_and_against_the_trend() {
+    let mut samples = synthetic();
+    for s in &mut samples {
+        let t = s.t_s;
+        let lost = 20.0 * (1.0 + ((t - 1.15) / 0.03).tanh()) / 2.0;
+        s.wheel_output_rpm = 600.0 + 50.0 * t - lost;
+        s.output_rpm = s.wheel_output_rpm;
+        s.turbine_rpm = turbine(s);
+        // d/dt of the lost speed (rpm/s at the output shaft), in m/s² at this car: 1 rpm/s
+        // there is 0.317 m · 2π/60 / 3.2 per second.
+        let sech2 = 1.0 / ((t - 1.15) / 0.03).cosh().powi(2);
+        let drag_rpm_s = 20.0 / (2.0 * 0.03) * sech2;
+        s.accel_m_s2 = 1.0 - drag_rpm_s * 0.317 * TAU / 60.0 / 3.2;
+    }
+    let i = evaluate_all(&samples);
+    // (Zero but for the f32 ratio of the calibration against the f64 one here.)
+    assert!(i.turbine_og_rpm.abs() < 1e-3, "{}", i.turbine_og_rpm);
+    assert!(
+        i.turbine_og_trend_rpm < -30.0 && (i.turbine_og_trend_rpm + 20.0 * R2).abs() < 3.0,
+        "{}",
+        i.turbine_og_trend_rpm
+    );
+    assert!(i.fill_dip_m_s2 > 0.1, "dip {}", i.fill_dip_m_s2);
+}
+
+/// A fill that leaves the on-coming short of its kiss point when the torque phase begins has
+/// failed its purpose, even where nothing else shows it yet.
+#[test]
+fn a_fill_that_ends_short_of_the_kiss_point_is_late() {
+    let mut samples = synthetic();
+    let c3 = Element::C3.index();
+    for s in &mut samples {
+        s.stroked[c3] = s.t_s >= 1.35;
+    }
+    let i = evaluate_all(&samples);
+    assert!((i.fill_late_ms - 50.0).abs() <= 1.0, "{}", i.fill_late_ms);
+    assert!(!i.goals().fill_complete && !i.goals().all());
+    assert!(i.goals().table5(), "no Table 5 goal is about it");
 }
 
 /// A flawless D2→D3 at 30 % on a rigid driveline: no wind-up, no transient, only the change
 /// of acceleration the ratio step makes (146 → 87 rpm/s at the output shaft, as our car at
-/// 30 % throttle) half-way through the speed phase. Δω_out about one straight line still
-/// misses 10 rpm: that much of it is the definition's own, and the split shows it.
+/// 30 % throttle) half-way through the speed phase. The whole-shift figure about one straight
+/// line still reads 15 rpm: that much of it is the definition's own, which is why Table 5's
+/// 10 rpm is judged over the torque phase and the whole shift is only reported.
 #[test]
-fn a_flawless_shift_misses_the_delta_omega_out_goal_by_the_straight_line_alone() {
+fn a_flawless_shift_reads_15_rpm_over_the_whole_shift_and_nothing_in_the_torque_phase() {
     let mut samples = synthetic();
     for s in &mut samples {
         let t = s.t_s;
@@ -146,46 +296,45 @@ fn a_flawless_shift_misses_the_delta_omega_out_goal_by_the_straight_line_alone()
         s.output_rpm = 600.0 + 146.0 * t.min(kink) + 87.0 * (t - kink).max(0.0);
         s.wheel_output_rpm = s.output_rpm;
     }
-    let spans = shifts(&samples);
-    let i = evaluate(&samples, &spans[0], &Calibration::DEFAULT).unwrap();
+    let i = evaluate_all(&samples);
     assert!(
         i.output_windup_pp_rpm < 1e-9,
         "wind-up {}",
         i.output_windup_pp_rpm
     );
     assert!(
-        (i.output_pp_rpm - i.output_rigid_pp_rpm).abs() < 1e-9,
-        "all of Δω_out is the car's own: {} vs {}",
-        i.output_pp_rpm,
+        (i.output_pp_shift_rpm - i.output_rigid_pp_rpm).abs() < 1e-9,
+        "all of the whole-shift figure is the car's own: {} vs {}",
+        i.output_pp_shift_rpm,
         i.output_rigid_pp_rpm
     );
     // 59 rpm/s kink at 0.6 of a 1 s window: ≈ 59·1·0.6·0.4 = 14.2 about the endpoints'
     // line, 15.3 about the best one.
     assert!(
-        (i.output_pp_rpm - 15.27).abs() < 0.05,
+        (i.output_pp_shift_rpm - 15.27).abs() < 0.05,
         "a kinked line of 59 rpm/s over 1 s: {} rpm",
-        i.output_pp_rpm
+        i.output_pp_shift_rpm
     );
-    assert!(i.output_pp_rpm > GOAL_OUTPUT_PP_RPM);
-    assert!(!i.goals().output_pp_rpm);
+    assert!(i.output_pp_rpm < 1e-6, "{}", i.output_pp_rpm);
+    assert!(i.goals().output_pp_rpm);
 }
 
-/// A flare that starts as the off-going lets go, i.e. just after the controller's torque phase
-/// has ended, is still a flare: the turbine above the old gear's speed in an upshift.
+/// A flare that starts as the off-going lets go — after its clamping is gone, in the speed
+/// phase — is still a flare: in an upshift the turbine must only fall.
 #[test]
-fn a_flare_just_after_the_torque_phase_counts_for_delta_omega_turb_og() {
+fn a_flare_after_the_release_counts_for_delta_omega_turb_og() {
     let mut samples = synthetic();
     for s in &mut samples {
         let t = s.t_s;
         if (1.5..1.75).contains(&t) {
             // 45 rpm above the old gear's speed 20 ms into the speed phase, then the fall.
             let x = (t - 1.5) / 0.25;
-            let flare = 45.0 * (-(t - 1.52).powi(2) / (2.0 * 0.01f64.powi(2))).exp();
-            s.turbine_rpm = s.output_rpm * (R2 + (R3 - R2) * x * x) + flare;
+            s.turbine_rpm = s.output_rpm * (R2 + (R3 - R2) * x * x) + 45.0 * bump(t, 1.52, 0.01);
+        } else if t < 1.5 {
+            s.turbine_rpm = turbine(s);
         }
     }
-    let spans = shifts(&samples);
-    let i = evaluate(&samples, &spans[0], &Calibration::DEFAULT).unwrap();
+    let i = evaluate_all(&samples);
     // The flare's peak sits where the fall has barely begun: (R3 − R2)·0.08²·n_out ≈ −5 rpm.
     assert!(
         i.turbine_og_rpm > 38.0 && i.turbine_og_rpm < 45.5,
@@ -193,8 +342,6 @@ fn a_flare_just_after_the_torque_phase_counts_for_delta_omega_turb_og() {
         i.turbine_og_rpm
     );
     assert!(!i.goals().turbine_og_rpm);
-    // The speed phase's own fall toward the new gear is no tie-up: the synthetic without the
-    // flare reads only its fill-phase flare (+20 rpm, the first test).
 }
 
 #[test]
@@ -203,7 +350,7 @@ fn the_jerk_filter_passes_dc_and_stops_high_frequencies() {
     let dc = zero_phase_lowpass(&vec![2.0; n], 10.0, 1e-3);
     assert!(dc.iter().all(|y| (y - 2.0).abs() < 1e-12));
     let hf: Vec<f64> = (0..n)
-        .map(|k| (2.0 * std::f64::consts::PI * 100.0 * k as f64 * 1e-3).sin())
+        .map(|k| (TAU * 100.0 * k as f64 * 1e-3).sin())
         .collect();
     let y = zero_phase_lowpass(&hf, 10.0, 1e-3);
     let amp = y[1000..3000].iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -211,22 +358,30 @@ fn the_jerk_filter_passes_dc_and_stops_high_frequencies() {
     assert!(amp < 2e-4, "{amp}");
 }
 
-#[test]
-fn batch_scores_follow_eq_2_and_the_weights() {
-    let base = Indicators {
+fn base_indicators() -> Indicators {
+    Indicators {
         t_delay_ms: 500.0,
         t_sp_ms: 200.0,
         turbine_og_rpm: -10.0,
+        turbine_og_trend_rpm: -12.0,
+        fill_dip_m_s2: 0.05,
+        fill_late_ms: 0.0,
         output_pp_rpm: 5.0,
+        output_pp_shift_rpm: 20.0,
         turbine_sp_rpm: 30.0,
         jerk_m_s3: 3.0,
         friction_work_kj: 2.0,
-        output_pp_tp_rpm: 3.0,
         output_rigid_pp_rpm: 2.0,
         output_windup_pp_rpm: 4.0,
+        torque_phase_ms: 200.0,
         shift_time_ms: 900.0,
         timed_out: false,
-    };
+    }
+}
+
+#[test]
+fn batch_scores_follow_eq_2_and_the_weights() {
+    let base = base_indicators();
     let worse = Indicators {
         turbine_og_rpm: 40.0,
         t_delay_ms: 600.0,
@@ -234,12 +389,32 @@ fn batch_scores_follow_eq_2_and_the_weights() {
         ..base
     };
     let s = score_batch(&[base, worse], &PhaseWeights::default());
-    assert_eq!(s[0].fill, 0.0);
-    assert_eq!(s[1].fill, 1.0);
-    assert_eq!(s[1].torque, 0.5);
     let w = PhaseWeights::default();
+    assert_eq!(s[0].fill, 0.0);
+    assert!((s[1].fill - (w.fill[0] + w.fill[2])).abs() < 1e-12, "{s:?}");
+    assert_eq!(s[1].torque, 0.5);
     assert!(
         (s[1].speed - w.speed[1]).abs() < 1e-12,
         "only jerk differs in the speed phase"
     );
+}
+
+/// The FP sweep's complaint: a spread of a few 1e-6 rpm made min–max normalisation call the
+/// worst point the best. Below an indicator's resolution a spread ranks nothing.
+#[test]
+fn float_noise_does_not_rank_points() {
+    let a = Indicators {
+        turbine_og_rpm: 0.000_284,
+        output_pp_rpm: 9.0,
+        ..base_indicators()
+    };
+    let b = Indicators {
+        turbine_og_rpm: 0.000_281,
+        output_pp_rpm: 9.2,
+        ..base_indicators()
+    };
+    let s = score_batch(&[a, b], &PhaseWeights::default());
+    // Δω_Turb-OG differs by 3e-6 rpm (resolution 1 rpm), Δω_out by 0.2 (resolution 0.5).
+    assert!(s[0].fill.abs() < 1e-5 && s[1].fill.abs() < 1e-5, "{s:?}");
+    assert!((s[1].torque - 0.5 * 0.2 / 0.5).abs() < 1e-5, "{s:?}");
 }

@@ -67,10 +67,11 @@ mod tests {
 
     #[test]
     fn stall_torque_follows_the_capacity_factor() {
-        let c = Converter::new(&PlantParams::default().converter);
+        let p = PlantParams::default().converter;
+        let c = Converter::new(&p);
         let (tp, tt) = c.torques(rad(1500.0), 0.0);
-        assert!((tp - (1500.0f64 / 150.0).powi(2)).abs() < 1e-9);
-        assert!((tt / tp - 2.0).abs() < 1e-12);
+        assert!((tp - (1500.0f64 / p.k_factor[0]).powi(2)).abs() < 1e-9);
+        assert!((tt / tp - p.torque_ratio[0]).abs() < 1e-12);
     }
 
     #[test]

@@ -234,6 +234,64 @@ mod tests {
     use super::*;
     use crate::plant::params::PlantParams;
 
+    /// The kiss point is a band: a stroked piston commanded anywhere within the seals' friction
+    /// of its return spring stays on the plates without capacity — an f32 command one ulp
+    /// either side of the spring decides nothing — and only a command clearly below it returns
+    /// the piston.
+    #[test]
+    fn a_kiss_command_at_the_return_spring_keeps_the_piston_stroked_whatever_its_rounding() {
+        let p = PlantParams::design();
+        let c = HydraulicConsts::new(&p.elements[2], &p.hydraulics, 1e-3);
+        let spring = c.spring_bar;
+        for cmd in [
+            f64::from(spring as f32),
+            f64::from(f32::from_bits((spring as f32).to_bits() - 1)),
+            f64::from(f32::from_bits((spring as f32).to_bits() + 1)),
+            spring - 0.5 * c.seal_bar,
+        ] {
+            let mut h = Hydraulics::applied(&c, 3.0);
+            for _ in 0..2000 {
+                h.step(&c, cmd);
+            }
+            assert!(h.stroked(&c), "{cmd} bar: the piston left the plates");
+            assert!(
+                h.clamping_bar(&c) < 1e-6,
+                "{cmd} bar: {}",
+                h.clamping_bar(&c)
+            );
+        }
+        let mut h = Hydraulics::applied(&c, 3.0);
+        for _ in 0..2000 {
+            h.step(&c, spring - 2.0 * c.seal_bar);
+        }
+        assert!(
+            !h.stroked(&c),
+            "clearly below the spring the piston returns"
+        );
+    }
+
+    /// The two lags in cascade are solved exactly: ten steps of 0.1 ms land where one of 1 ms
+    /// does.
+    #[test]
+    fn the_lags_do_not_depend_on_the_step() {
+        let p = PlantParams::default();
+        let coarse = HydraulicConsts::new(&p.elements[2], &p.hydraulics, 1e-3);
+        let fine = HydraulicConsts::new(&p.elements[2], &p.hydraulics, 1e-4);
+        let (mut a, mut b) = (
+            Hydraulics::applied(&coarse, 2.0),
+            Hydraulics::applied(&fine, 2.0),
+        );
+        for k in 0..50 {
+            let cmd = if k < 20 { 6.0 } else { 3.0 };
+            a.step(&coarse, cmd);
+            for _ in 0..10 {
+                b.step(&fine, cmd);
+            }
+        }
+        assert!((a.valve_bar - b.valve_bar).abs() < 1e-12, "{a:?} {b:?}");
+        assert!((a.chamber_bar - b.chamber_bar).abs() < 1e-12, "{a:?} {b:?}");
+    }
+
     /// Time to stroke from empty at a constant command (ms), or None within 2 s.
     fn stroke_ms(e: usize, bar: f64, temp: f64) -> Option<f64> {
         let mut p = PlantParams::default();
@@ -281,16 +339,22 @@ mod tests {
         let mut h = Hydraulics::empty();
         let mut t = 0;
         while !h.stroked(&c) {
-            h.step(&c, 2.4);
             assert_eq!(h.clamping_bar(&c), 0.0);
-            assert!(h.chamber_bar <= c.spring_bar + 1e-12);
+            h.step(&c, 2.4);
+            // Moving the piston takes the spring and the seals' friction, no more.
+            assert!(h.chamber_bar <= c.spring_bar + c.seal_bar + 1e-12);
             t += 1;
         }
         for _ in 0..300 {
             h.step(&c, 6.0);
         }
-        assert!((h.chamber_bar - 6.0).abs() < 0.01, "{}", h.chamber_bar);
-        assert!((h.clamping_bar(&c) - (6.0 - c.spring_bar)).abs() < 0.01);
+        let delivered = c.valve_output(6.0);
+        assert!(
+            (h.chamber_bar - delivered).abs() < 0.01,
+            "{}",
+            h.chamber_bar
+        );
+        assert!((h.clamping_bar(&c) - (delivered - c.spring_bar)).abs() < 0.01);
         // Exhaust: the piston returns and keeps a partial stroke if re-applied early.
         for _ in 0..60 {
             h.step(&c, 0.0);

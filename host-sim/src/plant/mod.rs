@@ -180,9 +180,8 @@ impl Plant {
         let solves = (0..1usize << SLOTS)
             .map(|mask| Self::precompute(&rows, &m_inv, mask))
             .collect();
-        let hc = core::array::from_fn(|k| {
-            HydraulicConsts::new(&p.elements[k], &p.hydraulics, p.step_s)
-        });
+        let hc =
+            core::array::from_fn(|k| HydraulicConsts::new(&p.elements[k], &p.hydraulics, p.step_s));
         // This element's own μ is the lining's times its factor: fold the factor in here.
         let geometry =
             core::array::from_fn(|k| p.elements[k].geometry_nm_per_bar() * p.elements[k].mu_factor);
@@ -561,7 +560,13 @@ impl Plant {
         };
         let w1 = match target {
             None => {
-                self.advance_twist_and_book(&w, &w_end, h, &kinetic, [te, tp, tt, spin, road, brake, rel]);
+                self.advance_twist_and_book(
+                    &w,
+                    &w_end,
+                    h,
+                    &kinetic,
+                    [te, tp, tt, spin, road, brake, rel],
+                );
                 w_end
             }
             Some(target) => {

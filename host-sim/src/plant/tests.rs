@@ -98,6 +98,8 @@ struct Trace {
     engine: Vec<f64>,
     turbine: Vec<f64>,
     output: Vec<f64>,
+    /// Wheel speed × final drive: the car's speed at the output shaft.
+    car: Vec<f64>,
     speed: Vec<f64>,
     out_torque: Vec<f64>,
 }
@@ -108,6 +110,8 @@ impl Trace {
         self.engine.push(p.engine_rpm());
         self.turbine.push(p.turbine_rpm());
         self.output.push(p.output_rpm());
+        self.car
+            .push(p.wheel_rpm() * p.params().driveline.final_drive);
         self.speed.push(p.vehicle_speed_m_s());
         self.out_torque.push(p.output_torque_nm());
     }
@@ -141,13 +145,14 @@ fn scripted_d2d3(s: &Script) -> (Trace, Plant) {
     (tr, p)
 }
 
-/// Turbine-speed deviation from the old gear's speed: its minimum over the fill (tie-up) and
-/// its maximum over fill and hand-over (flare), and the minimum output torque during the fill.
+/// Turbine-speed deviation from the speed the car gives in the old gear: its minimum over the
+/// fill (tie-up) and its maximum over fill and hand-over (flare), and the minimum output torque
+/// during the fill.
 fn d2d3_signature(s: &Script, tr: &Trace) -> (f64, f64, f64) {
     let r2 = 2.996295;
     let fill_end = (s.fill_ms + s.kiss_ms) as usize;
     let ho_end = fill_end + s.handover_ms as usize;
-    let dev = |i: usize| tr.turbine[i] - tr.output[i] * r2;
+    let dev = |i: usize| tr.turbine[i] - tr.car[i] * r2;
     let tie = (0..fill_end).map(dev).fold(0.0, f64::min);
     let flare = (0..ho_end).map(dev).fold(0.0, f64::max);
     let sag = (0..fill_end)
@@ -504,4 +509,65 @@ fn the_shuffle_mode_of_the_whole_car_sits_at_a_few_hertz() {
         assert!(whole.contains(&fw), "{g:?}: whole car {fw:.1} Hz");
         assert!(open.contains(&fo), "{g:?}: converter open {fo:.1} Hz");
     }
+}
+
+/// The controller does not know its plant: the calibration's nominal figures describe the
+/// drawing, and the unit we simulate is off the drawing by `THIS_UNIT`, each deviation within
+/// its part-to-part tolerance.
+#[test]
+fn the_nominal_plant_is_one_unit_off_the_calibrations_drawing() {
+    use super::params::THIS_UNIT;
+    let cal = calibration_map::Calibration::DEFAULT;
+    let (design, unit) = (PlantParams::design(), PlantParams::default());
+    for e in Element::ALL {
+        let k = e.index();
+        let (d, u) = (design.elements[k], unit.elements[k]);
+        let c = cal.element(e);
+        // The drawing: torque gain = a mid-slip μ_k of 0.12 × geometry, kiss = return spring.
+        let gain = 0.12 * d.geometry_nm_per_bar();
+        assert!(
+            (f64::from(c.torque_gain_nm_per_bar) / gain - 1.0).abs() < 2e-3,
+            "{e:?}: TrqGain {} vs drawing {gain}",
+            c.torque_gain_nm_per_bar
+        );
+        assert!(
+            (f64::from(c.kiss_pressure_bar) - d.spring_bar).abs() < 1e-6,
+            "{e:?}"
+        );
+        // The unit: off by the stated amounts, within tolerance.
+        assert!((u.mu_factor - THIS_UNIT.mu_factor[k]).abs() < 1e-12);
+        assert!((u.spring_bar - d.spring_bar - THIS_UNIT.spring_offset_bar[k]).abs() < 1e-12);
+        assert!(
+            (u.fill_volume_m3() / d.fill_volume_m3() - THIS_UNIT.fill_volume_factor[k]).abs()
+                < 1e-12
+        );
+        assert!((u.valve_gain - THIS_UNIT.valve_gain[k]).abs() < 1e-12);
+        assert!((u.valve_offset_bar - THIS_UNIT.valve_offset_bar[k]).abs() < 1e-12);
+        assert!((u.mu_factor - 1.0).abs() <= 0.08, "{e:?}: μ ±8 %");
+        assert!(u.spring_bar != d.spring_bar && (u.spring_bar - d.spring_bar).abs() <= 0.07);
+        assert!((u.fill_volume_m3() / d.fill_volume_m3() - 1.0).abs() <= 0.10);
+        assert!((u.valve_gain - 1.0).abs() <= 0.03 && u.valve_offset_bar.abs() <= 0.05);
+    }
+    // The converter: the calibration's K curve is the drawing's datasheet, the unit's is 3 %
+    // looser; the engine controller reports more torque than there is.
+    let conv = cal.converter();
+    for (sr, k) in conv.sr_axis.iter().zip(conv.k_factor) {
+        let drawn = super::engine::lookup(
+            &design.converter.speed_ratio,
+            &design.converter.k_factor,
+            f64::from(*sr),
+        );
+        let built = super::engine::lookup(
+            &unit.converter.speed_ratio,
+            &unit.converter.k_factor,
+            f64::from(*sr),
+        );
+        assert!(
+            (f64::from(k) - drawn).abs() < 0.5,
+            "K at {sr}: {k} vs {drawn}"
+        );
+        assert!((built / drawn - THIS_UNIT.converter_k_factor).abs() < 1e-9);
+    }
+    assert!(unit.sensors.torque_estimate_gain_error > 0.0);
+    assert!(unit.sensors.torque_estimate_offset_nm > 0.0);
 }

@@ -22,6 +22,23 @@ use crate::evaluate::{
 /// The eight Table 2 parameters by their short names.
 pub const SHORT_NAMES: [&str; 8] = ["FP", "FT", "KP", "KT", "DP5", "DP6", "DP8", "T5"];
 
+/// Every short name a sweep accepts: Table 2's, the torque-phase time TPTm and the planned
+/// speed-phase time TrgTm.
+pub const ALL_SHORT_NAMES: [&str; 10] = [
+    "FP", "FT", "KP", "KT", "DP5", "DP6", "DP8", "T5", "TPTm", "TrgTm",
+];
+
+/// The parameters the joint search varies for an upshift: Table 2's eight, except for D1D2,
+/// whose off-going is the one-way clutch — there are no off-going ramps (DP5, DP6) to
+/// calibrate, and the torque phase is the on-coming's take-over time TPTm.
+pub fn search_names(u: Upshift) -> &'static [&'static str] {
+    if u == Upshift::D1D2 {
+        &["FP", "FT", "KP", "KT", "TPTm", "DP8", "T5"]
+    } else {
+        &SHORT_NAMES
+    }
+}
+
 /// Full-name suffix of a short name.
 fn suffix(short: &str) -> Option<&'static str> {
     Some(match short {
@@ -33,6 +50,8 @@ fn suffix(short: &str) -> Option<&'static str> {
         "DP6" => "TPOG1P1Ramp",
         "DP8" => "SPOC1Ramp",
         "T5" => "SPOC1HoldTm",
+        "TPTm" => "TPTm",
+        "TrgTm" => "SPOC1TrgTm",
         _ => return None,
     })
 }
@@ -60,12 +79,12 @@ pub struct Knob {
 
 /// Resolves a short (FP, DP8, …) or full parameter name for an upshift.
 pub fn knob(u: Upshift, name: &str) -> Result<Knob, String> {
-    let short = SHORT_NAMES
+    let short = ALL_SHORT_NAMES
         .iter()
         .copied()
         .find(|s| s.eq_ignore_ascii_case(name))
         .or_else(|| {
-            SHORT_NAMES.iter().copied().find(|s| {
+            ALL_SHORT_NAMES.iter().copied().find(|s| {
                 suffix(s).is_some_and(|suf| {
                     find(name)
                         .is_some_and(|p| p.item.suffix == suf && p.instance_name() == u.name())
@@ -75,7 +94,7 @@ pub fn knob(u: Upshift, name: &str) -> Result<Knob, String> {
     let Some(short) = short else {
         return Err(format!(
             "unknown parameter \"{name}\": expected one of {} or a full name such as scmwf_bar_{}FillOC1FP",
-            SHORT_NAMES.join(", "),
+            ALL_SHORT_NAMES.join(", "),
             u.name()
         ));
     };
@@ -85,7 +104,8 @@ pub fn knob(u: Upshift, name: &str) -> Result<Knob, String> {
             p.group.field == "upshift" && p.instance_name() == u.name() && p.item.suffix == suf
         })
         .ok_or_else(|| format!("{short}: not in the table"))?;
-    // Table 6 intervals and the paper's steps; KT, DP6 and T5 have only bounds there.
+    // Table 6 intervals and the paper's steps; KT, DP6 and T5 have only bounds there, and
+    // TPTm and TrgTm are not the paper's.
     let (lo, hi, step, phase) = match short {
         "FP" => (1.8, 3.0, 0.2, PhaseOf::Fill),
         "FT" => (160.0, 250.0, 10.0, PhaseOf::Fill),
@@ -94,6 +114,8 @@ pub fn knob(u: Upshift, name: &str) -> Result<Knob, String> {
         "DP5" => (0.005, 0.01, 0.0005, PhaseOf::Torque),
         "DP6" => (0.0, 0.02, 0.0025, PhaseOf::Torque),
         "DP8" => (-0.002, 0.002, 0.0005, PhaseOf::Speed),
+        "TPTm" => (100.0, 600.0, 50.0, PhaseOf::Torque),
+        "TrgTm" => (150.0, 250.0, 10.0, PhaseOf::Speed),
         _ => (150.0, 250.0, 25.0, PhaseOf::Speed),
     };
     Ok(Knob {
@@ -237,7 +259,7 @@ mod tests {
     #[test]
     fn table6_intervals_lie_inside_the_declared_ranges() {
         for u in Upshift::ALL {
-            for s in SHORT_NAMES {
+            for s in ALL_SHORT_NAMES {
                 let k = knob(u, s).unwrap();
                 assert!(
                     k.param.accepts(k.lo) && k.param.accepts(k.hi),

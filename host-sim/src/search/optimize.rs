@@ -14,7 +14,7 @@ use serde::Serialize;
 use super::campaign::{Campaign, RunResult};
 use super::design::{latin_hypercube, scale};
 use super::sensitivity::{sensitivity, Sensitivity};
-use super::{knob, Knob, SHORT_NAMES};
+use super::{knob, search_names, Knob};
 
 /// How results over several cases combine into one objective.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -122,7 +122,7 @@ pub fn optimize(
     if budget == 0 {
         return Err("--budget 0: at least one run is needed".into());
     }
-    let knobs: Vec<Knob> = SHORT_NAMES
+    let knobs: Vec<Knob> = search_names(u)
         .iter()
         .map(|s| knob(u, s))
         .collect::<Result<_, _>>()?;
