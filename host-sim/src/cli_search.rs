@@ -9,7 +9,7 @@ use crate::batch::ShiftCase;
 use crate::cli::{check_throttle, load_values, parse_upshift, Result};
 use crate::evaluate::Indicators;
 use crate::search::campaign::Campaign;
-use crate::search::optimize::{optimize, Aggregate, Optimum};
+use crate::search::optimize::{optimize_in, Aggregate, Optimum};
 use crate::search::robust::{summarise, variations};
 use crate::search::sweep::sweep;
 use crate::search::{knob, values_file};
@@ -318,10 +318,18 @@ pub fn optimize_cmd(
     robust: bool,
     samples: usize,
     values: Option<&Path>,
+    box_file: Option<&Path>,
     out: Option<&Path>,
     common: &Common,
 ) -> Result<String> {
     check_throttle(throttle)?;
+    let entries = match box_file {
+        Some(p) => crate::search::parse_box(
+            &p.display().to_string(),
+            &std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?,
+        )?,
+        None => Vec::new(),
+    };
     if budget == 0 {
         return Err("--budget 0: at least one run is needed".into());
     }
@@ -372,7 +380,8 @@ pub fn optimize_cmd(
             .map_or(Vec::new(), |r| {
                 r.iter().map(|x| x.indicators.clone().ok()).collect()
             });
-        let o = optimize(&c, &cal, u, budget, seed, agg)?;
+        let knobs = crate::search::search_box(u, &entries)?;
+        let o = optimize_in(&c, &cal, &knobs, budget, seed, agg)?;
         cal = o.calibration;
         text.push_str(&optimum_text(u, &o, &c, &defaults));
         reports.push(optimum_json(u, &o, &c));
@@ -482,7 +491,7 @@ pub fn robust_cmd(
         u.name()
     );
     t.push_str(&format!(
-        "  all Table 5 limits met in {:.0} % of samples; failed runs: {}\n",
+        "  every goal (Table 5's, the fill's, no phase limit) met in {:.0} % of samples; failed runs: {}\n",
         s.all_goals * 100.0,
         s.failed_runs
     ));

@@ -124,6 +124,10 @@ enum Command {
         samples: usize,
         #[arg(long)]
         values: Option<PathBuf>,
+        /// Search box: `NAME = [lo, hi]` per line, replacing Table 6's interval or adding a
+        /// parameter (short names for every shift, full names for one).
+        #[arg(long = "box")]
+        box_file: Option<PathBuf>,
         /// Values file of the best calibration (accepted by `cargo xtask calib hex`).
         #[arg(long)]
         out: Option<PathBuf>,
@@ -250,6 +254,7 @@ fn main() -> ExitCode {
             robust,
             samples,
             values,
+            box_file,
             out,
             common,
         } => host_sim::cli_search::optimize_cmd(
@@ -261,6 +266,7 @@ fn main() -> ExitCode {
             robust,
             samples,
             values.as_deref(),
+            box_file.as_deref(),
             out.as_deref(),
             &common.common(),
         ),

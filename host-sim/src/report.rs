@@ -98,7 +98,7 @@ pub fn table(title: &str, i: &Indicators) -> String {
     );
     let _ = writeln!(
         s,
-        "  (dw_Turb-OG against the turbine's pre-shift trend: {:.3} rpm; torque phase {:.0} ms, command to the off-going's release)",
+        "  (dw_Turb-OG against the turbine's pre-shift trend: {:.3} rpm; torque phase {:.0} ms, until the off-going's torque is handed over)",
         i.turbine_og_trend_rpm, i.torque_phase_ms
     );
     let _ = writeln!(
@@ -108,7 +108,7 @@ pub fn table(title: &str, i: &Indicators) -> String {
     );
     let _ = writeln!(
         s,
-        "  shift time {:.0} ms{}; all Table 5 limits: {}",
+        "  shift time {:.0} ms{}; every goal (Table 5's, the fill's, no phase limit): {}",
         i.shift_time_ms,
         if i.timed_out {
             ", a phase limit fired"

@@ -72,9 +72,42 @@ fn json_has_the_named_keys_and_goal_verdicts() {
         "turbine_og_rpm",
         "output_pp_rpm",
         "turbine_sp_rpm",
+        "fill_complete",
     ] {
         assert!(v["goals"][k].is_boolean(), "goals.{k}: {v}");
     }
+    for k in [
+        "turbine_og_trend_rpm",
+        "fill_late_ms",
+        "output_pp_shift_rpm",
+        "output_rigid_pp_rpm",
+        "output_windup_pp_rpm",
+        "torque_phase_ms",
+    ] {
+        assert!(v[k].is_f64(), "{k}: {v}");
+    }
+    // The old torque-phase key is gone: it is output_pp_rpm now.
+    assert!(v.get("output_pp_torque_phase_rpm").is_none(), "{v}");
+    assert_eq!(v["all_goals"], true, "{v}");
+}
+
+#[test]
+fn converge_shows_every_indicator_at_four_steps_and_each_within_its_tolerance() {
+    let d = scratch("converge");
+    let o = host_sim(&["converge", "D2D3", "--throttle", "30"], &d);
+    assert!(o.status.success(), "{}", err(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    for k in host_sim::evaluate::NAMES {
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(k))
+            .unwrap_or_else(|| panic!("{k} missing:\n{out}"));
+        assert!(line.ends_with(" ok"), "{line}");
+    }
+    assert!(out.contains("0.1 ms") && out.contains("0.25 ms"), "{out}");
+    let o = host_sim(&["converge", "D2D3", "--json"], &d);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v.as_array().map(Vec::len), Some(4));
 }
 
 #[test]
@@ -243,7 +276,9 @@ fn optimize_writes_a_values_file_and_its_runs() {
 #[test]
 fn search_commands_refuse_bad_input_and_write_nothing() {
     let d = scratch("search-bad");
-    let cases: [(&[&str], &str); 8] = [
+    fs::write(d.join("box.toml"), "DP8 = [-0.5, 0.0]\n").unwrap();
+    fs::write(d.join("flat.toml"), "FP = 2.4\n").unwrap();
+    let cases: [(&[&str], &str); 10] = [
         (
             &["sweep", "--shift", "D2D3", "--param", "XY"],
             "unknown parameter \"XY\"",
@@ -275,6 +310,14 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
             "--budget 0",
         ),
         (&["optimize", "--shift", "D9D9"], "unknown shift"),
+        (
+            &["optimize", "--shift", "D2D3", "--box", "box.toml"],
+            "box: scmwf_bardt_D2D3SPOC1Ramp = [-0.5, 0]: outside the allowed range",
+        ),
+        (
+            &["optimize", "--shift", "D2D3", "--box", "flat.toml"],
+            "flat.toml: FP: expected [lo, hi]",
+        ),
         (
             &["robust", "--shift", "D2D3", "--samples", "0"],
             "--samples 0",

@@ -219,25 +219,34 @@ fn the_same_seed_gives_the_same_optimum_on_one_and_two_threads() {
     assert_eq!(a.evaluations, b.evaluations);
 }
 
-/// `optimize --all`, as a calibration engineer runs it: one Table 2 set per upshift, judged
-/// at 15, 30 and 50 % throttle. D2D3 to D5D6 meet every goal at all three. D1D2 meets them at
-/// 15 %; above it the speed phase must take the turbine down some 1 500–2 000 rpm within
-/// t_sp ≤ 250 ms while the open converter pours the engine's inertia into it, and the
-/// lock-up's swing about the car's speed (Δω_Turb-SP) passes 250 rpm within Table 6's box
-/// (docs/search.md has the measurement).
+/// `optimize --all`, as a calibration engineer runs it: one set per upshift, judged at 15, 30
+/// and 50 % throttle. D2D3 to D5D6 meet every goal at all three within Table 6's box. D1D2's
+/// speed phase takes the turbine 1 500–2 000 rpm down while the open converter pours the
+/// engine's inertia into it; with a box that lets its ramp ease the lock-up further (DP8 down
+/// to −0.01 bar/ms) and plans its speed phase (SPOC1TrgTm up to 250 ms) it meets every goal at
+/// 15 and 30 %. At 50 % the lock-up's swing about the car's speed stays beyond 250 rpm within
+/// t_sp ≤ 250 ms (docs/search.md has the measurement); everything else holds there.
 #[test]
-fn every_upshift_optimises_to_every_goal_at_15_30_and_50_percent_but_d1d2_above_15() {
+fn every_upshift_optimises_to_every_goal_at_15_30_and_50_percent_but_d1d2_at_50() {
+    use host_sim::search::optimize::optimize_in;
+    use host_sim::search::{parse_box, search_box};
     let base = Calibration::DEFAULT;
+    let d1d2_box = parse_box(
+        "box",
+        "scmwf_bardt_D1D2SPOC1Ramp = [-0.01, 0.002]\nscmwf_ms_D1D2SPOC1TrgTm = [150, 250]\n",
+    )
+    .unwrap();
     for u in Upshift::ALL {
         let cases = [15.0, 30.0, 50.0]
             .iter()
             .map(|t| ShiftCase::new(u, *t))
             .collect();
         let c = Campaign::new("t", cases, base, 0, false).unwrap();
-        let o = optimize(&c, &base, u, 400, 1, Aggregate::Mean).unwrap();
+        let knobs = search_box(u, &d1d2_box).unwrap();
+        let o = optimize_in(&c, &base, &knobs, 400, 1, Aggregate::Mean).unwrap();
         for (r, th) in o.best.per_case.iter().zip([15, 30, 50]) {
             let i = r.indicators.clone().unwrap();
-            if u != Upshift::D1D2 || th == 15 {
+            if u != Upshift::D1D2 || th < 50 {
                 assert!(i.all_goals(), "{u:?} at {th} %: {i:?}");
             } else {
                 let g = i.goals();
@@ -245,6 +254,7 @@ fn every_upshift_optimises_to_every_goal_at_15_30_and_50_percent_but_d1d2_above_
                     g.t_sp_ms && g.output_pp_rpm && g.fill_complete && !i.timed_out,
                     "{u:?} at {th} %: {i:?}"
                 );
+                assert!(i.turbine_sp_rpm < -250.0, "{u:?} at {th} %: {i:?}");
             }
         }
     }

@@ -128,6 +128,94 @@ pub fn knob(u: Upshift, name: &str) -> Result<Knob, String> {
     })
 }
 
+/// One interval of a search box: a parameter (short name, or full name of one shift's) and
+/// its bounds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoxEntry {
+    pub name: String,
+    pub lo: f32,
+    pub hi: f32,
+}
+
+/// Longest box file read (bytes): a box names a handful of parameters.
+const BOX_FILE_MAX: usize = 64 * 1024;
+
+/// Reads a box file: `name = [lo, hi]` per line, names short (`DP8`, for every shift) or full
+/// (`scmwf_bardt_D1D2SPOC1Ramp`, for that shift only). Errors name the file and the key.
+pub fn parse_box(file: &str, text: &str) -> Result<Vec<BoxEntry>, String> {
+    if text.len() > BOX_FILE_MAX {
+        return Err(format!(
+            "{file}: {} bytes, more than a box file's {BOX_FILE_MAX}",
+            text.len()
+        ));
+    }
+    let table: toml::Table = toml::from_str(text).map_err(|e| format!("{file}: {e}"))?;
+    table
+        .iter()
+        .map(|(name, v)| {
+            let pair = v
+                .as_array()
+                .filter(|a| a.len() == 2)
+                .and_then(|a| {
+                    let num = |x: &toml::Value| x.as_float().or(x.as_integer().map(|i| i as f64));
+                    Some((num(&a[0])?, num(&a[1])?))
+                })
+                .ok_or_else(|| format!("{file}: {name}: expected [lo, hi], two numbers"))?;
+            let (lo, hi) = pair;
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return Err(format!(
+                    "{file}: {name} = [{lo}, {hi}]: need finite lo < hi"
+                ));
+            }
+            Ok(BoxEntry {
+                name: name.clone(),
+                lo: lo as f32,
+                hi: hi as f32,
+            })
+        })
+        .collect()
+}
+
+/// The joint search's parameters for `u` with their intervals: [`search_names`] at Table 6's
+/// intervals, then the box's entries — replacing an interval, or adding a parameter (any of
+/// [`ALL_SHORT_NAMES`]). A full name of another shift's parameter is not this shift's and is
+/// skipped; anything else unknown, or an interval the parameter's range refuses, is an error
+/// that names it.
+pub fn search_box(u: Upshift, entries: &[BoxEntry]) -> Result<Vec<Knob>, String> {
+    let mut knobs: Vec<Knob> = search_names(u)
+        .iter()
+        .map(|s| knob(u, s))
+        .collect::<Result<_, _>>()?;
+    for e in entries {
+        let k = match knob(u, &e.name) {
+            Ok(k) => k,
+            Err(_) if find(&e.name).is_some() => continue,
+            Err(m) => return Err(format!("box: {m}")),
+        };
+        if !(k.param.accepts(e.lo) && k.param.accepts(e.hi)) {
+            return Err(format!(
+                "box: {} = [{}, {}]: outside the allowed range [{}, {}] {}",
+                k.param,
+                e.lo,
+                e.hi,
+                k.param.item.min,
+                k.param.item.max,
+                k.param.item.unit.display()
+            ));
+        }
+        let k = Knob {
+            lo: e.lo,
+            hi: e.hi,
+            ..k
+        };
+        match knobs.iter_mut().find(|x| x.param == k.param) {
+            Some(x) => *x = k,
+            None => knobs.push(k),
+        }
+    }
+    Ok(knobs)
+}
+
 /// A calibration with some parameters set, validated like the firmware; the error names them.
 pub fn apply(base: &Calibration, values: &[(Param, f32)]) -> Result<Calibration, String> {
     let mut payload = [0u8; calibration_map::PAYLOAD_LEN];
@@ -254,6 +342,41 @@ mod tests {
         assert!(e.contains("unknown parameter \"XY\""), "{e}");
         // A full name of another shift is not this shift's parameter.
         assert!(knob(Upshift::D2D3, "scmwf_bar_D3D4FillOC1FP").is_err());
+    }
+
+    #[test]
+    fn a_box_widens_an_interval_adds_a_parameter_and_refuses_what_the_range_refuses() {
+        let entries = parse_box(
+            "b.toml",
+            "DP8 = [-0.008, 0.002]\nscmwf_ms_D1D2SPOC1TrgTm = [150, 250]\nscmwf_ms_D2D3TPTm = [100, 300]\n",
+        )
+        .unwrap();
+        let k = search_box(Upshift::D1D2, &entries).unwrap();
+        let dp8 = k.iter().find(|k| k.short == "DP8").unwrap();
+        assert_eq!((dp8.lo, dp8.hi), (-0.008, 0.002));
+        assert!(k.iter().any(|k| k.short == "TrgTm"), "added");
+        // D2D3's TPTm is not D1D2's: skipped; D1D2 searches its own TPTm at Table 6's box.
+        let tp = k.iter().find(|k| k.short == "TPTm").unwrap();
+        assert_eq!((tp.lo, tp.hi), (100.0, 600.0));
+        let e = search_box(
+            Upshift::D2D3,
+            &parse_box("b.toml", "DP8 = [-0.5, 0.0]").unwrap(),
+        )
+        .unwrap_err();
+        assert!(
+            e.contains("scmwf_bardt_D2D3SPOC1Ramp = [-0.5, 0]: outside"),
+            "{e}"
+        );
+        let e = parse_box("b.toml", "FP = [3, 2]").unwrap_err();
+        assert!(
+            e.contains("b.toml: FP = [3, 2]: need finite lo < hi"),
+            "{e}"
+        );
+        let e = parse_box("b.toml", "FP = 2").unwrap_err();
+        assert!(e.contains("expected [lo, hi]"), "{e}");
+        let e =
+            search_box(Upshift::D2D3, &parse_box("b.toml", "XY = [0, 1]").unwrap()).unwrap_err();
+        assert!(e.contains("unknown parameter \"XY\""), "{e}");
     }
 
     #[test]

@@ -14,7 +14,7 @@ use serde::Serialize;
 use super::campaign::{Campaign, RunResult};
 use super::design::{latin_hypercube, scale};
 use super::sensitivity::{sensitivity, Sensitivity};
-use super::{knob, search_names, Knob};
+use super::Knob;
 
 /// How results over several cases combine into one objective.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -110,7 +110,8 @@ fn lin(a: &[f64], b: &[f64], t: f64) -> Vec<f64> {
     a.iter().zip(b).map(|(x, y)| x + t * (y - x)).collect()
 }
 
-/// Runs the search with `budget` point evaluations (each costs one run per case).
+/// Runs the search over `u`'s Table 2 parameters at Table 6's intervals
+/// ([`super::search_names`]) with `budget` point evaluations (each costs one run per case).
 pub fn optimize(
     c: &Campaign,
     base: &Calibration,
@@ -119,13 +120,25 @@ pub fn optimize(
     seed: u64,
     agg: Aggregate,
 ) -> Result<Optimum, String> {
+    optimize_in(c, base, &super::search_box(u, &[])?, budget, seed, agg)
+}
+
+/// Runs the search over `knobs` (a [`super::search_box`]).
+pub fn optimize_in(
+    c: &Campaign,
+    base: &Calibration,
+    knobs: &[Knob],
+    budget: usize,
+    seed: u64,
+    agg: Aggregate,
+) -> Result<Optimum, String> {
     if budget == 0 {
         return Err("--budget 0: at least one run is needed".into());
     }
-    let knobs: Vec<Knob> = search_names(u)
-        .iter()
-        .map(|s| knob(u, s))
-        .collect::<Result<_, _>>()?;
+    if knobs.is_empty() {
+        return Err("no parameter to search".into());
+    }
+    let knobs: Vec<Knob> = knobs.to_vec();
     let d = knobs.len();
     let n_design = (budget / 2).max((d + 1).min(budget)).min(budget);
     let design = evaluate(c, base, &knobs, agg, &latin_hypercube(n_design, d, seed));
