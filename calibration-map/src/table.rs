@@ -154,15 +154,16 @@ calibration_table! {
         /// then KT at KP. Table 6: at most 300 ms; up to 1.5 s for cold oil.
         fill_kiss_time_ms: f32 => Ms "FillOC1KT", Kind::Value,
             range [0.0, 1500.0], default [300.0, 300.0, 300.0, 300.0, 300.0];
-        /// Ramp 2 (DP5) of the off-going element (bar/ms): the calibrated slope of the lower half
-        /// of its torque-phase ramp, where the hand-over completes. Table 6: 0.005-0.01 bar/ms.
-        /// Above zero so the torque phase always ends.
+        /// Ramp 2 (DP5) of the off-going element (bar/ms): the slope of the lower half of its
+        /// torque-phase ramp, which decides its release: steeper than the on-coming's take-over
+        /// lets go before the on-coming has the torque, shallower holds on after it has. Table
+        /// 6: 0.005-0.01 bar/ms. Above zero so the torque phase always ends.
         tp_og_ramp2_bar_per_ms: f32 => BarPerMs "TPOG1P2Ramp", Kind::Value,
             range [0.0005, 0.05], default [0.0075, 0.0075, 0.0075, 0.0075, 0.0075];
         /// Ramp 1 (DP6) of the off-going element (bar/ms): the slope of the upper half of its
-        /// torque-phase ramp. 0 means "compensate": the controller picks the slope that brings
-        /// the off-going torque to zero at the end of the torque-phase time TPTm (Table 6).
-        /// Accepts the paper's final 7.5e-3.
+        /// torque-phase ramp. 0 means "compensate" (Table 6): the slope that keeps the off-going
+        /// on the on-coming's planned take-over, half its span in half of TPTm. Accepts the
+        /// paper's final 7.5e-3.
         tp_og_ramp1_bar_per_ms: f32 => BarPerMs "TPOG1P1Ramp", Kind::Value,
             range [0.0, 0.5], default [0.0, 0.0, 0.0, 0.0, 0.0];
         /// Speed-phase ramp DP8 of the on-coming element (bar/ms): its pressure in the speed
@@ -180,8 +181,9 @@ calibration_table! {
         /// closed loop's reference take the turbine to the new gear's speed in this time.
         sp_target_time_ms: f32 => Ms "SPOC1TrgTm", Kind::Value,
             range [50.0, 2000.0], default [200.0, 200.0, 200.0, 200.0, 200.0];
-        /// Nominal torque-phase time (ms) that Ramp 1 compensates to; for D1D2, where the
-        /// one-way clutch lets go by itself, the time the on-coming takes to reach full torque.
+        /// Torque-phase time (ms): the on-coming takes the torque over it (paper §4: "the torque
+        /// phase time is used as a fixed time"), and Ramp 1 compensates to it. For D1D2, where
+        /// the one-way clutch lets go by itself, it is the whole of the torque phase.
         tp_time_ms: f32 => Ms "TPTm", Kind::Value,
             range [20.0, 1000.0], default [150.0, 200.0, 200.0, 200.0, 200.0];
     }

@@ -51,7 +51,8 @@ mod tests {
         for (tau, period) in [(5.0f32, 1u32), (5.0, 10), (20.0, 1), (1.0, 1)] {
             let want = 1.0 - (-(period as f64) / tau as f64).exp();
             let got = f64::from(LowPass::new(tau, period).alpha());
-            // micromath's exp is an approximation: within its stated 0.1 %.
+            // micromath's exp is an approximation (its own tests allow 1e-3): the gain within
+            // 0.1 % of itself, or 1e-4 absolute for the small gains of long time constants.
             assert!(
                 (got - want).abs() < 1e-3 * want.max(0.1),
                 "{tau} {period}: {got} vs {want}"

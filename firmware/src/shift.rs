@@ -443,12 +443,17 @@ impl Shift {
                 let elapsed = self.t_phase_ms as f32;
                 // Power-on: the paper's speed phase — a constant planned deceleration, the DP8
                 // ramp on top, a trim of limited authority on a straight-line reference. The
-                // other kinds follow a smooth reference with the inertia it needs.
+                // deceleration's feed-forward is held until synchronism, past the planned time
+                // too: a turbine not yet down still has to come down, and the loop's reference
+                // sits at the new gear's speed. The other kinds follow a smooth reference with
+                // the inertia it needs.
                 let (n_ref, slope) = if power_on {
-                    (
-                        self.linear_reference(t, elapsed, plan),
-                        self.sp_dev0_rpm / plan.max(1.0),
-                    )
+                    let planned = if plan > 0.0 {
+                        -self.sp_dev0_rpm / plan
+                    } else {
+                        0.0
+                    };
+                    (self.linear_reference(t, elapsed, plan), planned)
                 } else {
                     self.reference(t, elapsed, plan)
                 };

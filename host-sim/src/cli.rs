@@ -161,7 +161,7 @@ pub fn converge(
     values_file: Option<&Path>,
     as_json: bool,
 ) -> Result<String> {
-    use crate::evaluate::{NAMES, RESOLUTION};
+    use crate::evaluate::INDICATORS;
     let u = parse_upshift(name)?;
     check_throttle(throttle)?;
     let cal = load_values(values_file)?;
@@ -187,7 +187,8 @@ pub fn converge(
         s.push_str(&format!(" {:>10}", format!("{} ms", h * 1e3)));
     }
     s.push_str("   1 ms vs 0.1 ms\n");
-    for (k, name) in NAMES.iter().enumerate() {
+    for (k, d) in INDICATORS.iter().enumerate() {
+        let name = d.name;
         s.push_str(&format!("{name:<18}"));
         for (_, i) in &rows {
             s.push_str(&format!(" {:>10.3}", i.values()[k]));
@@ -196,17 +197,19 @@ pub fn converge(
         let diff = (a - b).abs();
         let rel = if b.abs() > 0.0 {
             100.0 * diff / b.abs()
+        } else if diff > 0.0 {
+            f64::INFINITY
         } else {
             0.0
         };
-        let verdict = if diff <= RESOLUTION[k] || rel <= 2.0 {
+        let verdict = if diff <= d.resolution || rel <= 2.0 {
             "ok"
         } else {
             "OFF"
         };
         s.push_str(&format!(
             "   {diff:.3} ({rel:.1} %, {:.1} res.) {verdict}\n",
-            diff / RESOLUTION[k]
+            diff / d.resolution
         ));
     }
     Ok(s)

@@ -66,9 +66,19 @@ pub const PRE_S: f64 = 0.2;
 /// Of that, the last part over which the pre-shift acceleration is averaged (s).
 const PRE_ACCEL_S: f64 = 0.1;
 /// The off-going's torque is gone below this share of what it carried when the torque phase
-/// began, or below [`TORQUE_GONE_MIN_NM`]: the hand-over is complete.
+/// began, or below [`TORQUE_GONE_MIN_NM`], for [`TORQUE_GONE_DWELL_S`]: the hand-over is complete
+/// (a shuffle's zero crossing of its reaction lasts a millisecond or two). An off-going that
+/// carries less than [`TORQUE_TO_HAND_OVER_NM`] at the torque phase's start (a power-off
+/// upshift) has nothing to hand over: its torque phase runs until it lets go.
 const TORQUE_GONE: f64 = 0.02;
 const TORQUE_GONE_MIN_NM: f64 = 1.0;
+const TORQUE_GONE_DWELL_S: f64 = 0.005;
+const TORQUE_TO_HAND_OVER_NM: f64 = 10.0;
+
+/// A fill that takes up the clearance within this of the torque phase's start (ms) is in
+/// time: the on-coming's command has only just begun to rise from its kiss pressure, and its
+/// valve lags it by 25 ms.
+pub const FILL_LATE_TOL_MS: f64 = 10.0;
 
 /// Table 5 goals.
 pub const GOAL_TURBINE_OG_RPM: f64 = 30.0;
@@ -139,11 +149,6 @@ impl Goals {
     pub fn table5(&self) -> bool {
         self.turbine_og_rpm && self.output_pp_rpm && self.turbine_sp_rpm && self.t_sp_ms
     }
-
-    /// Table 5 and the fill's completeness.
-    pub fn all(&self) -> bool {
-        self.table5() && self.fill_complete
-    }
 }
 
 impl Indicators {
@@ -153,47 +158,100 @@ impl Indicators {
             output_pp_rpm: self.output_pp_rpm.abs() < GOAL_OUTPUT_PP_RPM,
             turbine_sp_rpm: self.turbine_sp_rpm.abs() < GOAL_TURBINE_SP_RPM,
             t_sp_ms: self.t_sp_ms <= GOAL_T_SP_MS,
-            fill_complete: self.fill_late_ms <= 0.0,
+            fill_complete: self.fill_late_ms <= FILL_LATE_TOL_MS,
         }
     }
 
     /// Every goal met (Table 5's and the fill's) and no phase limit fired.
     pub fn all_goals(&self) -> bool {
-        self.goals().all() && !self.timed_out
+        let g = self.goals();
+        g.table5() && g.fill_complete && !self.timed_out
     }
 
-    /// Indicator values in a fixed order, for tables and normalisation.
-    pub fn values(&self) -> [f64; 8] {
-        [
-            self.t_delay_ms,
-            self.t_sp_ms,
-            self.turbine_og_rpm,
-            self.fill_dip_m_s2,
-            self.output_pp_rpm,
-            self.turbine_sp_rpm,
-            self.jerk_m_s3,
-            self.friction_work_kj,
-        ]
+    /// Indicator values in the order of [`INDICATORS`], for tables and convergence.
+    pub fn values(&self) -> [f64; 9] {
+        INDICATORS.map(|d| (d.get)(self))
     }
 }
 
-/// Names that go with [`Indicators::values`] (the JSON keys).
-pub const NAMES: [&str; 8] = [
-    "t_delay_ms",
-    "t_sp_ms",
-    "turbine_og_rpm",
-    "fill_dip_m_s2",
-    "output_pp_rpm",
-    "turbine_sp_rpm",
-    "jerk_m_s3",
-    "friction_work_kj",
+/// One indicator with a goal or a score: its JSON key, its resolution, and how to read it.
+#[derive(Clone, Copy, Debug)]
+pub struct IndicatorDesc {
+    pub name: &'static str,
+    /// Differences below it are not the calibration's but the model's and the instrument's
+    /// (float noise, the 1 ms step, the sample at which a threshold is crossed):
+    /// normalisation never stretches a smaller spread over 0…1.
+    pub resolution: f64,
+    pub get: fn(&Indicators) -> f64,
+}
+
+/// The indicators Table 5 and the fill judge, in table order.
+pub const INDICATORS: [IndicatorDesc; 9] = [
+    IndicatorDesc {
+        name: "t_delay_ms",
+        resolution: 1.0,
+        get: |i| i.t_delay_ms,
+    },
+    IndicatorDesc {
+        name: "t_sp_ms",
+        resolution: 1.0,
+        get: |i| i.t_sp_ms,
+    },
+    IndicatorDesc {
+        name: "turbine_og_rpm",
+        resolution: 1.0,
+        get: |i| i.turbine_og_rpm,
+    },
+    IndicatorDesc {
+        name: "fill_dip_m_s2",
+        resolution: 0.01,
+        get: |i| i.fill_dip_m_s2,
+    },
+    IndicatorDesc {
+        name: "fill_late_ms",
+        resolution: 1.0,
+        get: |i| i.fill_late_ms,
+    },
+    IndicatorDesc {
+        name: "output_pp_rpm",
+        resolution: 0.5,
+        get: |i| i.output_pp_rpm,
+    },
+    IndicatorDesc {
+        name: "turbine_sp_rpm",
+        resolution: 1.0,
+        get: |i| i.turbine_sp_rpm,
+    },
+    IndicatorDesc {
+        name: "jerk_m_s3",
+        resolution: 0.1,
+        get: |i| i.jerk_m_s3,
+    },
+    IndicatorDesc {
+        name: "friction_work_kj",
+        resolution: 0.01,
+        get: |i| i.friction_work_kj,
+    },
 ];
 
-/// The resolution of each indicator of [`Indicators::values`]: differences below it are not
-/// the calibration's, they are the model's and the instrument's (float noise, the 1 ms step,
-/// the sample at which a threshold is crossed). Normalisation never stretches a smaller spread
-/// over 0…1.
-pub const RESOLUTION: [f64; 8] = [1.0, 1.0, 1.0, 0.01, 0.5, 1.0, 0.1, 0.01];
+/// The JSON keys of [`INDICATORS`].
+pub const NAMES: [&str; 9] = {
+    let mut out = [""; 9];
+    let mut k = 0;
+    while k < 9 {
+        out[k] = INDICATORS[k].name;
+        k += 1;
+    }
+    out
+};
+
+/// The resolution of an indicator by its key (0 for an unknown key).
+pub fn resolution(name: &str) -> f64 {
+    INDICATORS
+        .iter()
+        .find(|d| d.name == name)
+        .map_or(0.0, |d| d.resolution)
+}
 
 /// Every shift in a log, in order (garage engagements included).
 pub fn shifts(samples: &[Sample]) -> Vec<ShiftSpan> {
@@ -331,34 +389,42 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         .get(1)
         .zip(samples.first())
         .map_or(1e-3, |(b, a)| b.t_s - a.t_s);
+    if !(dt > 0.0 && dt.is_finite()) {
+        return None;
+    }
     let t_cmd = w.first()?.t_s;
     // Phase boundaries by physics: the fill ends with the torque-phase command; the torque
-    // phase with the off-going's release; the speed phase with the on-coming locked.
+    // phase when the off-going's torque is handed over; the speed phase begins when the
+    // off-going lets go and ends with the on-coming locked.
     let tp = w.iter().position(|s| s.phase != Phase::Fill)?;
+    // A shift the controller never took into a speed phase (dropped to neutral, a fault) has
+    // no indicators.
     w.iter().position(|s| s.phase == Phase::Speed)?;
     let og = span.info.off_going;
-    let release = tp
-        + w.iter()
-            .skip(tp)
-            .position(|s| !off_going_engaged(s, og))
-            .unwrap_or(w.len() - 1 - tp);
-    // The torque transfer is complete when the off-going carries (almost) nothing any more —
-    // [`TORQUE_GONE`] of what it carried when the torque phase began — or has let go.
+    // The off-going lets go when it does — an early grab of the on-coming can overrun the
+    // one-way clutch in the fill.
+    let release = w
+        .iter()
+        .position(|s| !off_going_engaged(s, og))
+        .unwrap_or(w.len() - 1);
+    let dwell = ((TORQUE_GONE_DWELL_S / dt).round() as usize).max(1);
     let transfer_end = match og {
-        Some(e) => {
+        Some(e) if *e.pick(&w[tp].torque_nm) >= TORQUE_TO_HAND_OVER_NM => {
             let gone = (TORQUE_GONE * *e.pick(&w[tp].torque_nm)).max(TORQUE_GONE_MIN_NM);
-            tp + w
-                .iter()
-                .skip(tp)
-                .position(|s| *e.pick(&s.torque_nm) <= gone || !off_going_engaged(s, og))
-                .unwrap_or(w.len() - 1 - tp)
+            let below = |s: &Sample| *e.pick(&s.torque_nm) <= gone || !off_going_engaged(s, og);
+            (tp..w.len())
+                .find(|&k| w.get(k..k + dwell).is_some_and(|r| r.iter().all(below)))
+                .unwrap_or(release)
+                .min(release.max(tp))
         }
-        None => release,
+        _ => release,
     };
+    // At least two samples in the torque-phase window.
+    let transfer_end = transfer_end.max(tp + 1).min(w.len() - 1);
     let lock = span.info.on_coming.and_then(|e| {
         samples
+            .get(span.start + release..=span.end)?
             .iter()
-            .skip(span.start + release)
             .position(|s| *e.pick(&s.mode) == Mode::Locked)
             .map(|k| span.start + release + k)
     });
@@ -413,9 +479,8 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
     // Fill shortfall: the on-coming not yet at its kiss point when the torque phase begins.
     let fill_late = span.info.on_coming.map_or(0.0, |e| {
         let t_tp = w[tp].t_s;
-        samples
-            .iter()
-            .skip(span.start + tp)
+        w.iter()
+            .skip(tp)
             .find(|s| *e.pick(&s.stroked))
             .map_or(w.last().map_or(0.0, |s| s.t_s) - t_tp, |s| s.t_s - t_tp)
     });
@@ -438,8 +503,11 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
     // Jerk of the filtered acceleration, with margins so the filter has settled.
     let margin = (0.3 / dt) as usize;
     let a0 = span.start.saturating_sub(margin);
-    let tail_end = (span.end + (TAIL_S / dt) as usize).min(samples.len() - 1);
-    let a1 = (tail_end + margin).min(samples.len() - 1);
+    let tail_end = span
+        .end
+        .saturating_add((TAIL_S / dt) as usize)
+        .min(samples.len() - 1);
+    let a1 = tail_end.saturating_add(margin).min(samples.len() - 1);
     let acc: Vec<f64> = samples[a0..=a1].iter().map(|s| s.accel_m_s2).collect();
     let filt = zero_phase_lowpass(&acc, JERK_FILTER_HZ, dt);
     let jerk = (span.start - a0..=tail_end - a0)
@@ -508,20 +576,20 @@ pub struct Scores {
 }
 
 /// Scores a batch by the paper's eq. (2) (min–max over the batch, the span floored at each
-/// indicator's [`RESOLUTION`]) and the phase weights.
+/// indicator's resolution, [`INDICATORS`]) and the phase weights.
 pub fn score_batch(batch: &[Indicators], w: &PhaseWeights) -> Vec<Scores> {
     use crate::ahp::normalise;
-    let col = |k: usize, f: &dyn Fn(&Indicators) -> f64| {
-        normalise(&batch.iter().map(f).collect::<Vec<_>>(), RESOLUTION[k])
+    let col = |name: &str, f: &dyn Fn(&Indicators) -> f64| {
+        normalise(&batch.iter().map(f).collect::<Vec<_>>(), resolution(name))
     };
-    let delay = col(0, &|i| i.t_delay_ms);
-    let tsp = col(1, &|i| i.t_sp_ms);
-    let og = col(2, &|i| i.turbine_og_rpm.abs());
-    let dip = col(3, &|i| i.fill_dip_m_s2);
-    let out = col(4, &|i| i.output_pp_rpm.abs());
-    let tsp_dev = col(5, &|i| i.turbine_sp_rpm.abs());
-    let jerk = col(6, &|i| i.jerk_m_s3);
-    let wf = col(7, &|i| i.friction_work_kj);
+    let delay = col("t_delay_ms", &|i| i.t_delay_ms);
+    let tsp = col("t_sp_ms", &|i| i.t_sp_ms);
+    let og = col("turbine_og_rpm", &|i| i.turbine_og_rpm.abs());
+    let dip = col("fill_dip_m_s2", &|i| i.fill_dip_m_s2);
+    let out = col("output_pp_rpm", &|i| i.output_pp_rpm.abs());
+    let tsp_dev = col("turbine_sp_rpm", &|i| i.turbine_sp_rpm.abs());
+    let jerk = col("jerk_m_s3", &|i| i.jerk_m_s3);
+    let wf = col("friction_work_kj", &|i| i.friction_work_kj);
     (0..batch.len())
         .map(|k| {
             let fill = w.fill[0] * og[k] + w.fill[1] * dip[k] + w.fill[2] * delay[k];

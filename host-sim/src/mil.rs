@@ -103,8 +103,17 @@ impl Loop {
             controller.assume_engaged(start);
         }
         let sensors = Sensors::new(plant.params().sensors, &plant);
-        let steps_per_tick =
-            steps_per_tick(controller.period_ms(), plant.params().step_s).unwrap_or(1);
+        // A step that does not divide the period (the checked paths refuse it) ticks the
+        // controller on the nearest whole number of steps, never on every step.
+        let steps_per_tick = steps_per_tick(controller.period_ms(), plant.params().step_s)
+            .unwrap_or_else(|| {
+                let n = f64::from(controller.period_ms()) * 1e-3 / plant.params().step_s;
+                if n.is_finite() {
+                    n.round().max(1.0) as u64
+                } else {
+                    1
+                }
+            });
         Loop {
             plant,
             controller,

@@ -92,8 +92,9 @@ pub fn table(title: &str, i: &Indicators) -> String {
     }
     let _ = writeln!(
         s,
-        "  fill late   kiss point after TP start  {:>9.3} ms     0              {}",
+        "  fill late   kiss point after TP start  {:>9.3} ms     <= {:<11} {}",
         i.fill_late_ms,
+        crate::evaluate::FILL_LATE_TOL_MS,
         mark(g.fill_complete)
     );
     let _ = writeln!(

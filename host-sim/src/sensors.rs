@@ -161,35 +161,52 @@ fn round_to(x: f64, resolution: f64) -> f64 {
     }
 }
 
-/// A periodic CAN frame: sampled at whole periods, received a latency later, held until the
-/// next one arrives.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// A periodic CAN frame: sampled at whole periods, received a latency later (frames in flight
+/// queue, so a latency longer than the period delays without losing any), held until the next
+/// one arrives. A period of zero or less samples every step.
+#[derive(Clone, Debug, PartialEq)]
 struct Frame<T: Copy> {
     received: T,
-    in_flight: Option<(f64, T)>,
+    in_flight: VecDeque<(f64, T)>,
     next_sample_s: f64,
 }
 
 impl<T: Copy> Frame<T> {
     fn new(value: T, t_s: f64, period_s: f64) -> Frame<T> {
+        let next_sample_s = if period_s > 0.0 {
+            (t_s / period_s).floor() * period_s + period_s
+        } else {
+            t_s
+        };
         Frame {
             received: value,
-            in_flight: None,
-            next_sample_s: (t_s / period_s).floor() * period_s + period_s,
+            in_flight: VecDeque::new(),
+            next_sample_s,
         }
     }
 
     /// Time has reached `t_s`; `value` is what the sender has now.
     fn advance(&mut self, t_s: f64, value: T, p: &SensorParams) {
-        if let Some((arrival, v)) = self.in_flight {
-            if t_s + 1e-12 >= arrival {
-                self.received = v;
-                self.in_flight = None;
+        while let Some(&(arrival, v)) = self.in_flight.front() {
+            if t_s + 1e-12 < arrival {
+                break;
             }
+            self.received = v;
+            self.in_flight.pop_front();
         }
         if t_s + 1e-12 >= self.next_sample_s {
-            self.in_flight = Some((self.next_sample_s + p.can_latency_s, value));
-            self.next_sample_s += p.can_period_s;
+            let latency = p.can_latency_s.max(0.0);
+            if latency <= 0.0 {
+                self.received = value;
+            } else {
+                self.in_flight
+                    .push_back((self.next_sample_s + latency, value));
+            }
+            self.next_sample_s = if p.can_period_s > 0.0 {
+                self.next_sample_s + p.can_period_s
+            } else {
+                t_s
+            };
         }
     }
 }
@@ -338,6 +355,27 @@ mod tests {
         let later = w.rpm(0.25, &p);
         assert!(later < 0.25 * steady, "{steady} → {later}");
         assert_eq!(w.rpm(0.2 + p.stall_s + 0.01, &p), 0.0);
+    }
+
+    #[test]
+    fn a_latency_longer_than_the_period_delays_frames_without_losing_them() {
+        let p = SensorParams {
+            can_period_s: 0.01,
+            can_latency_s: 0.025,
+            ..PlantParams::default().sensors
+        };
+        let mut f = Frame::new(0.0, 0.0, p.can_period_s);
+        let mut seen = Vec::new();
+        for k in 1..=60 {
+            let t = k as f64 * 1e-3;
+            f.advance(t, t, &p);
+            seen.push(f.received);
+        }
+        // Sampled at 10, 20, 30 ms; received at 35, 45, 55 ms.
+        assert_eq!(seen[33], 0.0);
+        assert!((seen[34] - 0.010).abs() < 1e-12, "{seen:?}");
+        assert!((seen[44] - 0.020).abs() < 1e-12);
+        assert!((seen[54] - 0.030).abs() < 1e-12);
     }
 
     #[test]

@@ -38,8 +38,8 @@ fn the_papers_final_calibration_runs_and_is_judged_against_table_5() {
     // the output shaft within 10 rpm of its line over the torque phase, synchronism within T5.
     assert!(i.all_goals(), "{i:?}");
     // The paper's HIL: Δω_Turb-OG 20 rpm (ours the sag, negative), Δω_out 9 rpm, t_delay
-    // 700 ms; our Ramp 1 of 7.5e-3 bar/ms holds the off-going ~80 ms past the on-coming's
-    // take-over, so the delay is longer.
+    // 700 ms; our Ramp 1 of 7.5e-3 bar/ms, set explicitly, holds the off-going some 180 ms
+    // past the on-coming's take-over, so the delay is longer.
     assert!(
         (-30.0..-10.0).contains(&i.turbine_og_rpm),
         "Δω_Turb-OG {}",
@@ -253,7 +253,7 @@ fn an_engine_led_speed_phase_saves_friction_work_without_firing_a_limit() {
 /// release falls inside its step, events fall on the same instant whatever the step.
 #[test]
 fn the_indicators_do_not_depend_on_the_step_size() {
-    use host_sim::evaluate::{NAMES, RESOLUTION};
+    use host_sim::evaluate::INDICATORS;
     for (u, th, cal) in [
         (Upshift::D2D3, 30.0, Calibration::DEFAULT),
         (Upshift::D2D3, 30.0, papers_final_calibration()),
@@ -262,13 +262,13 @@ fn the_indicators_do_not_depend_on_the_step_size() {
     ] {
         let rows = host_sim::cli::convergence(u, th, cal).unwrap();
         let (coarse, fine) = (rows[0].1.values(), rows[rows.len() - 1].1.values());
-        for k in 0..NAMES.len() {
+        for (k, d) in INDICATORS.iter().enumerate() {
             let diff = (coarse[k] - fine[k]).abs();
             assert!(
-                diff <= RESOLUTION[k] || diff <= 0.02 * fine[k].abs(),
+                diff <= d.resolution || diff <= 0.02 * fine[k].abs(),
                 "{} at {th} %: {} {} at 1 ms vs {} at 0.1 ms",
                 u.name(),
-                NAMES[k],
+                d.name,
                 coarse[k],
                 fine[k]
             );

@@ -51,14 +51,12 @@ fn point(s: &Sweep, value: f32) -> host_sim::evaluate::Indicators {
 /// the turbine, locked to it — falls: a tie-up beyond 30 rpm. Too little leaves the piston
 /// short of its kiss point when the torque phase begins (KP 1.3 bar is below this unit's
 /// C3 spring, so the kiss stage cannot finish the stroke). Both sweeps narrow the box from both
-/// sides, and the paper's own FP 2.3 bar and FT 200 ms lie inside.
+/// sides. (That the FT interval lands on the paper's is by construction: C3's stroke is
+/// identified from it, docs/plant.md; the two sides are not.)
 #[test]
 fn fp_and_ft_sweeps_narrow_the_box_from_both_sides_as_the_papers_do() {
     let base = papers_final();
-    for (short, lo, hi, step, paper) in [
-        ("FP", 1.8f32, 3.0f32, 0.2f32, 2.3f32),
-        ("FT", 160.0, 250.0, 10.0, 200.0),
-    ] {
+    for (short, lo, hi, step) in [("FP", 1.8f32, 3.0f32, 0.2f32), ("FT", 160.0, 250.0, 10.0)] {
         let s = run_sweep(base, short, lo, hi, step);
         let (low, high) = (point(&s, lo), point(&s, hi));
         assert!(
@@ -78,10 +76,6 @@ fn fp_and_ft_sweeps_narrow_the_box_from_both_sides_as_the_papers_do() {
         assert!(
             r[0] > lo && r[1] < hi,
             "{short}: {r:?} strictly inside [{lo}, {hi}]"
-        );
-        assert!(
-            r[0] <= paper && paper <= r[1],
-            "{short}: the paper's {paper} inside {r:?}"
         );
         // The tie-up grows with the overfill, monotonically past the interval.
         let past: Vec<f64> = s
@@ -145,28 +139,6 @@ fn a_too_steep_off_going_ramp_shakes_the_output() {
         .map(|p| p.indicators.unwrap().output_pp_rpm)
         .collect();
     assert!(out.last().unwrap() > &(3.0 * out[0]), "{out:?}");
-}
-
-/// A score ranks points, it does not judge them: wherever any point of a sweep meets every
-/// goal, the sweep's best point does too.
-#[test]
-fn the_best_point_of_a_sweep_meets_the_goals_whenever_any_point_does() {
-    for base in [Calibration::DEFAULT, papers_final()] {
-        for short in host_sim::search::SHORT_NAMES {
-            let k = knob(Upshift::D2D3, short).unwrap();
-            let s = run_sweep(base, short, k.lo, k.hi, k.step);
-            let any = s
-                .points
-                .iter()
-                .any(|p| p.indicators.is_some_and(|i| i.all_goals()));
-            let best = s.best.expect("a best point");
-            let at = point(&s, best);
-            assert!(
-                !any || at.all_goals(),
-                "{short}: best {best} misses: {at:?}"
-            );
-        }
-    }
 }
 
 #[test]

@@ -125,8 +125,7 @@ fn evaluate_all(samples: &[Sample]) -> Indicators {
 #[test]
 fn indicators_of_a_synthetic_shift_are_the_known_ones() {
     let i = evaluate_all(&synthetic());
-    // Command at 1.0 s (the first sample of the shift is 1.001), B1 released at 1.5, C3 locked
-    // at 1.75.
+    // Command at 1.0 s (the first sample of the shift), B1 released at 1.5, C3 locked at 1.75.
     assert!(
         (i.t_delay_ms - 500.0).abs() <= 1.0,
         "t_delay {}",
@@ -185,7 +184,7 @@ fn indicators_of_a_synthetic_shift_are_the_known_ones() {
         i.friction_work_kj
     );
     assert!(!i.timed_out);
-    assert!(i.goals().all() && i.all_goals());
+    assert!(i.goals().table5() && i.goals().fill_complete && i.all_goals());
 }
 
 #[test]
@@ -223,6 +222,7 @@ fn a_turbine_locked_to_the_output_shaft_while_the_car_decelerates_reads_as_a_tie
         .filter(|s| s.phase == Phase::Fill)
         .map(|s| s.turbine_rpm - s.output_rpm * R2)
         .fold(0.0, |m, d| if d.abs() > m.abs() { d } else { m });
+    // The old reference, computed here: zero on this trace by construction — the blindness.
     assert!(old.abs() < 1e-9, "n_output·i_old cannot see it: {old}");
     let i = evaluate_all(&samples);
     assert!(
@@ -278,7 +278,7 @@ fn a_fill_that_ends_short_of_the_kiss_point_is_late() {
     }
     let i = evaluate_all(&samples);
     assert!((i.fill_late_ms - 50.0).abs() <= 1.0, "{}", i.fill_late_ms);
-    assert!(!i.goals().fill_complete && !i.goals().all());
+    assert!(!i.goals().fill_complete && !i.all_goals());
     assert!(i.goals().table5(), "no Table 5 goal is about it");
 }
 

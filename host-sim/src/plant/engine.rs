@@ -84,11 +84,7 @@ impl Engine {
             0.0
         };
         // First-order lag, exact for a request held over the step.
-        let decay = if p.reduction_lag_s > 0.0 {
-            (-h / p.reduction_lag_s).exp()
-        } else {
-            0.0
-        };
+        let decay = super::hydraulics::decay(h, p.reduction_lag_s);
         self.reduction_nm = req + (self.reduction_nm - req) * decay;
         t = (t - self.reduction_nm).max(-fr);
         if rpm > p.limiter_rpm {

@@ -530,7 +530,8 @@ impl Plant {
         // and the rest of the step runs with it locked (event location to first order).
         let w_end = w + acc * h;
         let mut new_locks = 0usize;
-        let mut theta = 1.0f64;
+        // Where in the step each slip crosses zero (fraction of the step).
+        let mut crossing = [1.0f64; SLOTS];
         for k in 0..5 {
             if mask & (1 << k) != 0 || clamp_nm[k] <= 0.0 {
                 continue;
@@ -543,21 +544,29 @@ impl Plant {
             let s1 = (self.rows[k] * w_end)[0];
             if s0 * s1 <= 0.0 {
                 new_locks |= 1 << k;
-                theta = theta.min(s0 / (s0 - s1));
+                crossing[k] = s0 / (s0 - s1);
             }
         }
         if mask & (1 << OWC) == 0 && w_end[CARRIER] < 0.0 && w[CARRIER] >= -1e-9 {
             new_locks |= 1 << OWC;
             let (c0, c1) = (w[CARRIER].max(0.0), w_end[CARRIER]);
-            theta = theta.min(c0 / (c0 - c1));
+            crossing[OWC] = c0 / (c0 - c1);
         }
-        let theta = theta.clamp(0.0, 1.0);
         let target = if new_locks != 0 {
             let t = self.valid_mask(mask | new_locks, &static_nm);
             Some(t).filter(|t| t & !mask != 0 && self.solves[*t].is_some())
         } else {
             None
         };
+        // The step runs to the first crossing of an element that does lock.
+        let theta = target
+            .map_or(1.0, |t| {
+                (0..SLOTS)
+                    .filter(|k| t & !mask & (1 << k) != 0)
+                    .map(|k| crossing[k])
+                    .fold(1.0, f64::min)
+            })
+            .clamp(0.0, 1.0);
         let w1 = match target {
             None => {
                 self.advance_twist_and_book(

@@ -286,7 +286,8 @@ pub struct PlantParams {
     pub sensors: SensorParams,
 }
 
-/// C1 and C3 are the same pack: 10 faces, r_eff 75 mm, 103 cm² piston, 1.3 bar spring.
+/// C1 and C3 share the pack design: 10 faces, r_eff 75 mm, 103 cm² piston, 1.3 bar spring
+/// (C3's stroke is its own, identified from the paper's fill).
 const LARGE_CLUTCH: ElementParams = ElementParams {
     faces: 10,
     radius_m: 0.075,
@@ -430,7 +431,7 @@ impl PlantParams {
                 seal_friction_bar: 0.05,
             },
             // Sized so that each element holds its worst gear at stall torque with margin at
-            // 16 bar line pressure; strokes of 1.5 mm; feed areas give a 150–250 ms stroke at
+            // 16 bar line pressure; strokes of 1.5 mm (C3's 1.4); feed areas give a 150–250 ms stroke at
             // 2–2.5 bar (see hydraulics tests).
             elements: [
                 // C1: carries 1.63 T_t in D1/D2.

@@ -544,7 +544,7 @@ fn the_nominal_plant_is_one_unit_off_the_calibrations_drawing() {
         assert!((u.valve_gain - THIS_UNIT.valve_gain[k]).abs() < 1e-12);
         assert!((u.valve_offset_bar - THIS_UNIT.valve_offset_bar[k]).abs() < 1e-12);
         assert!((u.mu_factor - 1.0).abs() <= 0.08, "{e:?}: μ ±8 %");
-        assert!(u.spring_bar != d.spring_bar && (u.spring_bar - d.spring_bar).abs() <= 0.07);
+        assert!(u.spring_bar != d.spring_bar && (u.spring_bar - d.spring_bar).abs() <= 0.065);
         assert!((u.fill_volume_m3() / d.fill_volume_m3() - 1.0).abs() <= 0.10);
         assert!((u.valve_gain - 1.0).abs() <= 0.03 && u.valve_offset_bar.abs() <= 0.05);
     }

@@ -114,7 +114,8 @@ pub fn knob(u: Upshift, name: &str) -> Result<Knob, String> {
         "DP5" => (0.005, 0.01, 0.0005, PhaseOf::Torque),
         "DP6" => (0.0, 0.02, 0.0025, PhaseOf::Torque),
         "DP8" => (-0.002, 0.002, 0.0005, PhaseOf::Speed),
-        "TPTm" => (100.0, 600.0, 50.0, PhaseOf::Torque),
+        // Below the default TPMaxTm of 600 ms, which would end the torque phase first.
+        "TPTm" => (100.0, 500.0, 50.0, PhaseOf::Torque),
         "TrgTm" => (150.0, 250.0, 10.0, PhaseOf::Speed),
         _ => (150.0, 250.0, 25.0, PhaseOf::Speed),
     };
@@ -189,7 +190,7 @@ pub fn search_box(u: Upshift, entries: &[BoxEntry]) -> Result<Vec<Knob>, String>
     for e in entries {
         let k = match knob(u, &e.name) {
             Ok(k) => k,
-            Err(_) if find(&e.name).is_some() => continue,
+            Err(_) if is_other_shifts_knob(u, &e.name) => continue,
             Err(m) => return Err(format!("box: {m}")),
         };
         if !(k.param.accepts(e.lo) && k.param.accepts(e.hi)) {
@@ -214,6 +215,17 @@ pub fn search_box(u: Upshift, entries: &[BoxEntry]) -> Result<Vec<Knob>, String>
         }
     }
     Ok(knobs)
+}
+
+/// Whether `name` is the full name of a searchable parameter of another upshift than `u`.
+fn is_other_shifts_knob(u: Upshift, name: &str) -> bool {
+    find(name).is_some_and(|p| {
+        p.group.field == "upshift"
+            && p.instance_name() != u.name()
+            && ALL_SHORT_NAMES
+                .iter()
+                .any(|s| suffix(s) == Some(p.item.suffix))
+    })
 }
 
 /// A calibration with some parameters set, validated like the firmware; the error names them.
@@ -264,9 +276,9 @@ pub const SCALES: Indicators = Indicators {
 pub const PENALTY: f64 = 10.0;
 
 /// The optimiser's view of one shift: the weighted phase score on fixed scales (the paper's
-/// weights), and how badly the Table 5 limits are missed (0 when every goal holds; each missed
-/// goal 1 plus its relative excess capped at 1; a phase limit firing 3, worse than any one goal:
-/// it means the designed sequence did not happen).
+/// weights), and how badly the goals are missed — Table 5's and the fill's (0 when every goal
+/// holds; each missed goal 1 plus its relative excess capped at 1; a phase limit firing 3,
+/// worse than any one goal: it means the designed sequence did not happen).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Objective {
     pub score: f64,
@@ -289,7 +301,8 @@ impl Objective {
             + w.speed[3] * i.friction_work_kj / s.friction_work_kj;
         let score = (fill + torque + speed) / 3.0;
         // A missed goal costs 1 plus its relative excess, capped at 1: one goal that cannot be
-        // met (Δω_out on low gears) must not drown the others, least of all over plant samples.
+        // met (Δω_Turb-SP of D1D2 at 50 %) must not drown the others, least of all over plant
+        // samples.
         let over = |x: f64, lim: f64| {
             if x > lim {
                 1.0 + (x / lim - 1.0).min(1.0)
@@ -301,7 +314,7 @@ impl Objective {
             + over(i.output_pp_rpm.abs(), GOAL_OUTPUT_PP_RPM)
             + over(i.turbine_sp_rpm.abs(), GOAL_TURBINE_SP_RPM)
             + over(i.t_sp_ms, GOAL_T_SP_MS)
-            + if i.fill_late_ms > 0.0 {
+            + if !i.goals().fill_complete {
                 1.0 + (i.fill_late_ms / s.fill_late_ms).min(1.0)
             } else {
                 0.0
@@ -355,9 +368,9 @@ mod tests {
         let dp8 = k.iter().find(|k| k.short == "DP8").unwrap();
         assert_eq!((dp8.lo, dp8.hi), (-0.008, 0.002));
         assert!(k.iter().any(|k| k.short == "TrgTm"), "added");
-        // D2D3's TPTm is not D1D2's: skipped; D1D2 searches its own TPTm at Table 6's box.
+        // D2D3's TPTm is not D1D2's: skipped; D1D2 searches its own TPTm at its default interval.
         let tp = k.iter().find(|k| k.short == "TPTm").unwrap();
-        assert_eq!((tp.lo, tp.hi), (100.0, 600.0));
+        assert_eq!((tp.lo, tp.hi), (100.0, 500.0));
         let e = search_box(
             Upshift::D2D3,
             &parse_box("b.toml", "DP8 = [-0.5, 0.0]").unwrap(),

@@ -33,8 +33,8 @@ pub struct Sweep {
     pub goals: &'static [&'static str],
     pub points: Vec<Point>,
     pub refined: Option<[f32; 2]>,
-    /// Value with the lowest score among the points that meet every Table 5 goal, else among
-    /// those that meet the phase's goals, else among all.
+    /// Value with the lowest score among the points that meet every goal (Table 5's, the
+    /// fill's, no phase limit), else among those that meet the phase's goals, else among all.
     pub best: Option<f32>,
 }
 
@@ -161,8 +161,9 @@ pub fn sweep(
     }
 }
 
-/// The best point of a sweep: the lowest score among those meeting every Table 5 goal; if none
-/// does, among those meeting the phase's goals; if none does either, among all. A score ranks
+/// The best point of a sweep: the lowest score among those meeting every goal (Table 5's, the
+/// fill's, no phase limit); if none does, among those meeting the phase's goals; if none does
+/// either, among all. A score ranks
 /// points within a batch, it does not judge them: a low score must never pick a point that
 /// misses a goal another point meets.
 fn best_point(points: &[Point]) -> Option<f32> {
@@ -182,6 +183,51 @@ fn best_point(points: &[Point]) -> Option<f32> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::evaluate::Indicators;
+
+    fn point(value: f32, score: f64, og_rpm: f64, late_ms: f64) -> Point {
+        let i = Indicators {
+            t_delay_ms: 700.0,
+            t_sp_ms: 200.0,
+            turbine_og_rpm: og_rpm,
+            turbine_og_trend_rpm: og_rpm,
+            fill_dip_m_s2: 0.1,
+            fill_late_ms: late_ms,
+            output_pp_rpm: 3.0,
+            output_pp_shift_rpm: 30.0,
+            turbine_sp_rpm: -40.0,
+            jerk_m_s3: 20.0,
+            friction_work_kj: 4.0,
+            output_rigid_pp_rpm: 10.0,
+            output_windup_pp_rpm: 40.0,
+            torque_phase_ms: 200.0,
+            shift_time_ms: 1200.0,
+            timed_out: false,
+        };
+        Point {
+            value,
+            phase_goals: i.goals().turbine_og_rpm && i.goals().fill_complete,
+            indicators: Some(i),
+            error: None,
+            score: Some(score),
+        }
+    }
+
+    /// The FP sweep's old failure: the lowest score sat on a point that missed its goals. The
+    /// best point is the lowest score among the points that meet every goal.
+    #[test]
+    fn a_low_score_never_picks_a_point_that_misses_a_goal_another_meets() {
+        let pts = [
+            point(1.8, 0.05, -20.0, 120.0), // fill short: lowest score, misses
+            point(2.4, 0.30, -21.0, 0.0),   // meets every goal
+            point(2.6, 0.20, -40.0, 0.0),   // ties up: misses
+            point(2.3, 0.25, -22.0, 0.0),   // meets every goal, lower score than 2.4
+        ];
+        assert_eq!(best_point(&pts), Some(2.3));
+        // Where none meets every goal, the phase's goals decide; where none meets those, the score.
+        let none = [point(1.8, 0.05, -20.0, 120.0), point(2.6, 0.2, -40.0, 0.0)];
+        assert_eq!(best_point(&none), Some(1.8));
+    }
 
     #[test]
     fn grids_include_both_ends_at_the_papers_steps() {
