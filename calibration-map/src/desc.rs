@@ -17,6 +17,7 @@ pub enum Unit {
     BarPerRpm,
     BarPerRpmS,
     Rpm,
+    RpmPerS,
     Pct,
     Factor,
     KgM2,
@@ -25,7 +26,7 @@ pub enum Unit {
 
 impl Unit {
     /// Every unit, for generating COMPU_METHODs.
-    pub const ALL: [Unit; 11] = [
+    pub const ALL: [Unit; 12] = [
         Unit::Bar,
         Unit::Ms,
         Unit::BarPerMs,
@@ -33,6 +34,7 @@ impl Unit {
         Unit::BarPerRpm,
         Unit::BarPerRpmS,
         Unit::Rpm,
+        Unit::RpmPerS,
         Unit::Pct,
         Unit::Factor,
         Unit::KgM2,
@@ -49,6 +51,7 @@ impl Unit {
             Unit::BarPerRpm => "barprpm",
             Unit::BarPerRpmS => "barprpms",
             Unit::Rpm => "rpm",
+            Unit::RpmPerS => "rpmps",
             Unit::Pct => "pct",
             Unit::Factor => "fac",
             Unit::KgM2 => "kgm2",
@@ -66,6 +69,7 @@ impl Unit {
             Unit::BarPerRpm => "bar/rpm",
             Unit::BarPerRpmS => "bar/(rpm*s)",
             Unit::Rpm => "rpm",
+            Unit::RpmPerS => "rpm/s",
             Unit::Pct => "%",
             Unit::Factor => "-",
             Unit::KgM2 => "kg*m^2",

@@ -368,6 +368,23 @@ calibration_table! {
         ratio_error_rpm: f32 => Rpm "RatioErrTol", Kind::Value, range [50.0, 3000.0], default [300.0];
         /// Time a fault must persist before the fallback (ms).
         debounce_ms: f32 => Ms "PlausDebTm", Kind::Value, range [10.0, 2000.0], default [200.0];
+        /// Fastest the output speed can change (rpm/s): the car's inertia bounds it (3000 rpm/s
+        /// is ≈ 27 m/s² at the wheel); a reading that runs away from a reference slewing at this
+        /// rate is a sensor fault, not the car.
+        output_slew_rpm_s: f32 => RpmPerS "OutSlewMax", Kind::Value, range [500.0, 50000.0], default [3000.0];
+        /// Output-speed reading this far from its slew-limited reference is implausible (rpm).
+        output_dev_rpm: f32 => Rpm "OutDevTol", Kind::Value, range [50.0, 2000.0], default [250.0];
+        /// Turbine above the old gear's speed by this much in a power-on upshift: the on-coming
+        /// has no capacity and the shift is taken back (rpm).
+        flare_rpm: f32 => Rpm "FlareTol", Kind::Value, range [50.0, 3000.0], default [200.0];
+        /// Output deceleration with the brake off that only a tie-up gives (rpm/s; 800 rpm/s is
+        /// ≈ 7 m/s² at the wheel, beyond engine braking in any gear).
+        tie_up_decel_rpm_s: f32 => RpmPerS "TieUpDecel", Kind::Value, range [100.0, 20000.0], default [800.0];
+        /// Age of the engine controller's frame past which it counts as lost (ms; five 10 ms
+        /// periods).
+        can_timeout_ms: f32 => Ms "CanTmo", Kind::Value, range [10.0, 1000.0], default [50.0];
+        /// Highest turbine speed a limp-home gear is chosen for (rpm).
+        limp_max_rpm: f32 => Rpm "LimpMaxSpd", Kind::Value, range [1500.0, 7000.0], default [4000.0];
     }
 }
 

@@ -150,8 +150,36 @@ fn show(values: &[f32]) -> String {
     }
 }
 
-/// Reads and checks every assignment (names, types, shapes, finiteness, ranges).
+/// Largest values file read (bytes): a file that sets every parameter is about 12 kB.
+pub const MAX_TEXT_BYTES: usize = 1 << 20;
+/// Longest name looked up (characters); the longest declared name is far shorter.
+pub const MAX_NAME_CHARS: usize = 128;
+/// Errors reported before reading stops.
+pub const MAX_ERRORS: usize = 20;
+
+/// A name as it may appear in a message: at most 64 characters of it.
+fn shown_name(name: &str) -> String {
+    let mut chars = name.chars();
+    let head: String = chars.by_ref().take(64).collect();
+    if chars.next().is_some() {
+        std::format!("{head}… ({} characters)", name.chars().count())
+    } else {
+        head
+    }
+}
+
+/// Reads and checks every assignment (names, types, shapes, finiteness, ranges). Stops after
+/// [`MAX_ERRORS`] errors; refuses a text over [`MAX_TEXT_BYTES`].
 pub fn read_assignments(text: &str) -> Result<Vec<Assignment>, Vec<ValueError>> {
+    if text.len() > MAX_TEXT_BYTES {
+        return Err(std::vec![ValueError {
+            line: None,
+            message: std::format!(
+                "{} bytes: a values file may hold at most {MAX_TEXT_BYTES} bytes (limit MAX_TEXT_BYTES)",
+                text.len()
+            ),
+        }]);
+    }
     let doc: toml_edit::ImDocument<String> = match text.to_string().parse() {
         Ok(d) => d,
         Err(e) => {
@@ -166,6 +194,15 @@ pub fn read_assignments(text: &str) -> Result<Vec<Assignment>, Vec<ValueError>> 
     let mut out = Vec::new();
     let mut errors = Vec::new();
     for (name, item) in doc.as_table().iter() {
+        if errors.len() >= MAX_ERRORS {
+            errors.push(ValueError {
+                line: None,
+                message: std::format!(
+                    "stopped after {MAX_ERRORS} errors (limit MAX_ERRORS); fix these and read again"
+                ),
+            });
+            break;
+        }
         let line = doc
             .as_table()
             .get_key_value(name)
@@ -175,6 +212,13 @@ pub fn read_assignments(text: &str) -> Result<Vec<Assignment>, Vec<ValueError>> 
             line: Some(line),
             message,
         };
+        if name.chars().count() > MAX_NAME_CHARS {
+            errors.push(err(std::format!(
+                "unknown parameter {}: names are at most {MAX_NAME_CHARS} characters (limit MAX_NAME_CHARS)",
+                shown_name(name)
+            )));
+            continue;
+        }
         let Some(param) = find(name) else {
             let hint = nearest(name)
                 .map(|n| std::format!(" (did you mean {n}?)"))

@@ -2,8 +2,9 @@
 
 use calibration_map::{Calibration, Element, Gear};
 
+use crate::diagnosis::{Debounce, FaultMemory, FreezeFrame};
 use crate::filter::LowPass;
-use crate::io::{CalSource, Fallback, Fault, Inputs, Outputs, Phase, Selector, ShiftKind};
+use crate::io::{CalSource, Fallback, Fault, Inputs, Outputs, Phase, Selector, ShiftKind, Timeout};
 use crate::math::{abs, clamp, finite_or, interp};
 use crate::schedule;
 use crate::shift::{pump_torque_nm, Shift, Tick};
@@ -19,8 +20,33 @@ const RATIO_CHECK_MIN_OUTPUT_RPM: f32 = 150.0;
 const RATIO_CHECK_SETTLE_MS: u32 = 300;
 /// Bound on the turbine-torque estimate (N·m): far beyond any engine this controller drives.
 const TURBINE_TORQUE_LIMIT_NM: f32 = 3000.0;
-/// The gear of the static limp-home.
-pub const LIMP_HOME_GEAR: Gear = Gear::D3;
+/// Limp-home gears in order of preference: D3 drives off and reaches motorway speed; then
+/// the gears around it.
+pub const LIMP_HOME_PREFERENCE: [Gear; 5] = [Gear::D3, Gear::D4, Gear::D5, Gear::D2, Gear::D6];
+/// Oil temperature sensor's range (°C): beyond it the sensor is open or shorted.
+const OIL_TEMP_RANGE_DEGC: (f32, f32) = (-40.0, 150.0);
+/// Oil temperature used while the sensor is faulty (°C): a warm transmission.
+pub const OIL_TEMP_SUBSTITUTE_DEGC: f32 = 80.0;
+/// Largest engine torque estimate that can be true (N·m).
+const ENGINE_TORQUE_PLAUSIBLE_NM: f32 = 1000.0;
+/// A turbine below this share of the slowest engaged ratio's speed is a lost signal.
+const TURBINE_LOW_SHARE: f32 = 0.5;
+/// Turbine speed the "too low" check needs before it can tell (rpm).
+const TURBINE_CHECK_MIN_RPM: f32 = 400.0;
+/// Engine torque above which the engine drives the converter (N·m), and the margin by which
+/// the turbine may then exceed the engine before the engine speed is implausible (rpm).
+const ENGINE_DRIVES_NM: f32 = 30.0;
+const ENGINE_BELOW_TURBINE_RPM: f32 = 300.0;
+/// Output speed below which the tie-up check is off (rpm): a car stopping in gear.
+const TIE_UP_MIN_OUTPUT_RPM: f32 = 200.0;
+/// Engine torque above which the car should not slow down (N·m), and the share of TieUpDecel
+/// that then counts as a tie-up if it lasts twice PlausDebTm (≈ 0.8 m/s² at the default: a
+/// dragging element; a grade steep enough to slow the car at that torque also trips it).
+const TIE_UP_DRIVE_NM: f32 = 50.0;
+const TIE_UP_DRIVEN_SHARE: f32 = 0.1;
+/// Time constant of the output-speed derivative the tie-up check reads (ms): long enough to
+/// average the tone wheel's pitch errors, short against a tie-up.
+const OUTPUT_RATE_TC_MS: f32 = 20.0;
 
 /// The TCU shift controller.
 ///
@@ -42,15 +68,54 @@ struct State {
     shift: Option<Shift>,
     time_in_gear_ms: u32,
     fallback: Fallback,
-    ratio_fault_ms: u32,
-    /// Last plausible speeds, used while a signal is implausible.
+    /// Controller time since start (ms).
+    time_ms: u32,
+    /// Last plausible values, used while a signal is implausible.
     last_turbine_rpm: f32,
     last_output_rpm: f32,
     last_engine_rpm: f32,
+    last_torque_nm: f32,
     last_phase: Phase,
+    last_pressure_bar: [f32; 5],
     /// The speed filter on turbine and output speed (SpdFiltTc).
     turbine_filter: LowPass,
     output_filter: LowPass,
+    /// The element the shift into the present gear applied: the first suspect if it slips;
+    /// and the one it released: the first suspect if the gear set ties up.
+    applied_last: Option<Element>,
+    released_last: Option<Element>,
+    /// The gear of a latched limp-home.
+    limp_gear: Gear,
+    /// Oil temperature in use (the sensor's, or the substitute) (°C).
+    oil_temp_degc: f32,
+    /// The shift's speed phase ran into T5 on the last tick.
+    t5_hit: bool,
+    diag: Diag,
+}
+
+/// The debounced checks and the fault memory.
+#[derive(Clone, Debug)]
+struct Diag {
+    turbine: Debounce,
+    output: Debounce,
+    engine: Debounce,
+    frame: Debounce,
+    torque: Debounce,
+    throttle: Debounce,
+    oil: Debounce,
+    ratio: Debounce,
+    flare: Debounce,
+    tie_up: Debounce,
+    /// The slow tie-up: a dragging element under drive.
+    drag: Debounce,
+    /// A shift whose turbine never left the old gear: the off-going holds.
+    held: Debounce,
+    /// Slew-limited reference the output reading is checked against (rpm).
+    output_ref_rpm: Option<f32>,
+    /// Filtered derivative of the output speed (rpm/s) and the speed it was taken from.
+    output_rate: LowPass,
+    output_prev_rpm: Option<f32>,
+    memory: FaultMemory,
 }
 
 /// Inputs after plausibility checks, always finite.
@@ -61,7 +126,9 @@ struct Clean {
     output_rpm: f32,
     throttle_pct: f32,
     engine_torque_nm: f32,
-    fault: Option<Fault>,
+    oil_temp_degc: f32,
+    /// The worst reaction the signal checks ask for.
+    fallback: Fallback,
 }
 
 impl Controller {
@@ -78,13 +145,38 @@ impl Controller {
                 shift: None,
                 time_in_gear_ms: 0,
                 fallback: Fallback::None,
-                ratio_fault_ms: 0,
+                time_ms: 0,
                 last_turbine_rpm: 0.0,
                 last_output_rpm: 0.0,
                 last_engine_rpm: 0.0,
+                last_torque_nm: 0.0,
                 last_phase: Phase::Idle,
+                last_pressure_bar: [0.0; 5],
                 turbine_filter: filter,
                 output_filter: filter,
+                applied_last: None,
+                released_last: None,
+                limp_gear: Gear::N,
+                oil_temp_degc: OIL_TEMP_SUBSTITUTE_DEGC,
+                t5_hit: false,
+                diag: Diag {
+                    turbine: Debounce::default(),
+                    output: Debounce::default(),
+                    engine: Debounce::default(),
+                    frame: Debounce::default(),
+                    torque: Debounce::default(),
+                    throttle: Debounce::default(),
+                    oil: Debounce::default(),
+                    ratio: Debounce::default(),
+                    flare: Debounce::default(),
+                    tie_up: Debounce::default(),
+                    drag: Debounce::default(),
+                    held: Debounce::default(),
+                    output_ref_rpm: None,
+                    output_rate: LowPass::new(OUTPUT_RATE_TC_MS, period_ms),
+                    output_prev_rpm: None,
+                    memory: FaultMemory::default(),
+                },
             },
         }
     }
@@ -115,6 +207,16 @@ impl Controller {
         self.st.shift.as_ref()
     }
 
+    /// The fault memory: every fault that qualified, with its freeze frame.
+    pub fn fault_memory(&self) -> &FaultMemory {
+        &self.st.diag.memory
+    }
+
+    /// The oil temperature in use: the sensor's, or the substitute while it is faulty (°C).
+    pub fn oil_temp_degc(&self) -> f32 {
+        self.st.oil_temp_degc
+    }
+
     /// Starts the controller in a gear as if it had been engaged for a long time (for a run that
     /// begins rolling, e.g. a model-in-the-loop scenario settled in D2).
     pub fn assume_engaged(&mut self, gear: Gear) {
@@ -130,55 +232,394 @@ impl Controller {
 }
 
 impl State {
-    fn clean(&mut self, cal: &Calibration, i: &Inputs) -> Clean {
-        let vmax = cal.plausibility().speed_max_rpm;
-        // Speed sensors do not see direction: a speed is its magnitude. Implausible (not
-        // finite, or beyond SpdMaxPlaus) holds its last plausible value and raises the fault.
-        let plausible = |x: f32| x.is_finite() && abs(x) <= vmax;
-        let mut fault = None;
-        let mut speed = |x: f32, last: &mut f32| {
-            if plausible(x) {
-                *last = abs(x);
-            } else {
-                fault = Some(Fault::SpeedSignal);
-            }
-            *last
+    /// The gears whose ratios bound the turbine now: the present gear, and the target of a
+    /// shift under way (forward gears only).
+    fn ratio_span(&self, cal: &Calibration) -> Option<(f32, f32)> {
+        let r = |g: Gear| {
+            (g.number() >= 1)
+                .then(|| cal.gear(g).map(|c| abs(c.ratio)))
+                .flatten()
         };
-        let engine_rpm = speed(i.engine_speed_rpm, &mut self.last_engine_rpm);
-        let turbine_rpm = self
-            .turbine_filter
-            .step(speed(i.turbine_speed_rpm, &mut self.last_turbine_rpm));
-        let output_rpm = self
-            .output_filter
-            .step(speed(i.output_speed_rpm, &mut self.last_output_rpm));
-        if fault.is_none() && !(i.throttle_pct.is_finite() && i.engine_torque_nm.is_finite()) {
-            fault = Some(Fault::LoadSignal);
+        let a = r(self.gear)?;
+        let b = self.shift.and_then(|s| r(s.info.to)).unwrap_or(a);
+        Some((a.min(b), a.max(b)))
+    }
+
+    /// The ratio of the present gear when it is held steadily (no shift).
+    fn steady_ratio(&self, cal: &Calibration) -> Option<f32> {
+        if self.shift.is_some() || self.gear.number() < 1 {
+            return None;
         }
+        cal.gear(self.gear).map(|g| abs(g.ratio))
+    }
+
+    /// Checks every signal, substitutes what is faulty, and says what the checks ask for.
+    fn clean(&mut self, cal: &Calibration, i: &Inputs) -> Clean {
+        let pl = cal.plausibility();
+        let dt = self.period_ms;
+        let deb = ms(pl.debounce_ms);
+        let vmax = pl.speed_max_rpm;
+        // Speed sensors do not see direction: a speed is its magnitude.
+        let in_range = |x: f32| x.is_finite() && abs(x) <= vmax;
+        let mut worst = Fallback::None;
+        let mut raise =
+            |d: &mut Debounce, bad: bool, range_bad: bool, qualify_ms: u32, f: Fallback| {
+                let q = d.update(bad || range_bad, dt, if range_bad { 0 } else { qualify_ms });
+                if q && f.severity() > worst.severity() {
+                    worst = f;
+                }
+                q
+            };
+
+        // Engine speed and torque, over CAN: first whether the frame is fresh at all.
+        let frame_lost = f32::from(i.engine_frame_age_ms) > pl.can_timeout_ms;
+        let frame_q = raise(
+            &mut self.diag.frame,
+            frame_lost,
+            false,
+            0,
+            Fallback::HoldGear(Fault::EngineFrameLost),
+        );
+        let ratio_now = self.steady_ratio(cal);
+        // Under drive the pump turns faster than the turbine: an engine reading well below a
+        // turbine that agrees with the gear is the engine signal's fault.
+        let turbine_agrees = ratio_now.is_some_and(|r| {
+            in_range(i.turbine_speed_rpm)
+                && in_range(i.output_speed_rpm)
+                && abs(abs(i.turbine_speed_rpm) - abs(i.output_speed_rpm) * r) < pl.ratio_error_rpm
+        });
+        let engine_low = !frame_lost
+            && turbine_agrees
+            && i.engine_torque_nm.is_finite()
+            && i.engine_torque_nm > ENGINE_DRIVES_NM
+            && in_range(i.engine_speed_rpm)
+            && abs(i.turbine_speed_rpm) > abs(i.engine_speed_rpm) + ENGINE_BELOW_TURBINE_RPM;
+        let engine_q = raise(
+            &mut self.diag.engine,
+            engine_low,
+            !in_range(i.engine_speed_rpm),
+            deb,
+            Fallback::HoldGear(Fault::EngineSpeed),
+        );
+        let torque_bad = !(i.engine_torque_nm.is_finite()
+            && abs(i.engine_torque_nm) <= ENGINE_TORQUE_PLAUSIBLE_NM);
+        let torque_q = raise(
+            &mut self.diag.torque,
+            false,
+            torque_bad,
+            0,
+            Fallback::HoldGear(Fault::EngineTorque),
+        );
+        let throttle_q = raise(
+            &mut self.diag.throttle,
+            false,
+            !i.throttle_pct.is_finite(),
+            0,
+            Fallback::HoldGear(Fault::ThrottleSignal),
+        );
+        let oil_bad = !(i.oil_temp_degc.is_finite()
+            && (OIL_TEMP_RANGE_DEGC.0..=OIL_TEMP_RANGE_DEGC.1).contains(&i.oil_temp_degc));
+        let oil_q = raise(
+            &mut self.diag.oil,
+            oil_bad,
+            false,
+            deb,
+            Fallback::Substitute(Fault::OilTemp),
+        );
+
+        // Output speed: the car's inertia bounds how fast it can change, so a reading that runs
+        // away from a reference slewing at OutSlewMax is the sensor's.
+        let out_raw = if in_range(i.output_speed_rpm) {
+            Some(abs(i.output_speed_rpm))
+        } else {
+            None
+        };
+        let slew = pl.output_slew_rpm_s * dt as f32 * 1e-3;
+        let reference = match (self.diag.output_ref_rpm, out_raw) {
+            (Some(r), Some(x)) if !self.diag.output.qualified() => r + clamp(x - r, -slew, slew),
+            (Some(r), _) => r,
+            (None, Some(x)) => x,
+            (None, None) => self.last_output_rpm,
+        };
+        let out_dev = out_raw.is_some_and(|x| abs(x - reference) > pl.output_dev_rpm);
+        let out_q = raise(
+            &mut self.diag.output,
+            out_dev,
+            out_raw.is_none(),
+            deb,
+            Fallback::HoldGear(Fault::OutputSpeed),
+        );
+
+        // Turbine speed: never far below the slowest ratio engaged (a healthy gear set holds it
+        // at or above it; a slipping element only raises it).
+        let out_for_check = if out_q { None } else { out_raw };
+        let turbine_low = match (self.ratio_span(cal), out_for_check) {
+            (Some((r_lo, _)), Some(o)) if o * r_lo > TURBINE_CHECK_MIN_RPM => {
+                in_range(i.turbine_speed_rpm)
+                    && abs(i.turbine_speed_rpm) < TURBINE_LOW_SHARE * o * r_lo
+            }
+            _ => false,
+        };
+        let turbine_q = raise(
+            &mut self.diag.turbine,
+            turbine_low,
+            !in_range(i.turbine_speed_rpm),
+            deb,
+            Fallback::HoldGear(Fault::TurbineSpeed),
+        );
+
+        // Substitutes: from the other shaft through the held gear, else the last good value.
+        let turbine_sub = if turbine_q {
+            None
+        } else {
+            in_range(i.turbine_speed_rpm).then(|| abs(i.turbine_speed_rpm))
+        };
+        let output_sub = if out_q { None } else { out_raw };
+        let turbine_in = match (turbine_sub, output_sub, ratio_now) {
+            (Some(t), _, _) => t,
+            (None, Some(o), Some(r)) => o * r,
+            _ => self.last_turbine_rpm,
+        };
+        let output_in = match (output_sub, turbine_sub, ratio_now) {
+            (Some(o), _, _) => o,
+            (None, Some(t), Some(r)) if r > 0.0 => t / r,
+            _ => self.last_output_rpm,
+        };
+        self.last_turbine_rpm = turbine_in;
+        self.last_output_rpm = output_in;
+        // While the output is faulty its reference follows the substitute, so that it heals
+        // only when the reading comes back to what the car does.
+        self.diag.output_ref_rpm = Some(if out_q { output_in } else { reference });
+        let engine_rpm = if frame_q || engine_q {
+            // The converter keeps the engine near the turbine.
+            turbine_in
+        } else {
+            abs(i.engine_speed_rpm)
+        };
+        self.last_engine_rpm = engine_rpm;
+        let engine_torque_nm = if frame_q || torque_q {
+            self.last_torque_nm
+        } else {
+            clamp(
+                i.engine_torque_nm,
+                -ENGINE_TORQUE_PLAUSIBLE_NM,
+                ENGINE_TORQUE_PLAUSIBLE_NM,
+            )
+        };
+        self.last_torque_nm = engine_torque_nm;
+        let turbine_rpm = self.turbine_filter.step(turbine_in);
+        let output_rpm = self.output_filter.step(output_in);
+        let _ = (throttle_q, oil_q);
         Clean {
             engine_rpm,
             turbine_rpm,
             output_rpm,
             throttle_pct: clamp(finite_or(i.throttle_pct, 0.0), 0.0, 100.0),
-            engine_torque_nm: clamp(finite_or(i.engine_torque_nm, 0.0), -1000.0, 1000.0),
-            fault,
+            engine_torque_nm,
+            oil_temp_degc: if oil_bad || self.diag.oil.qualified() {
+                OIL_TEMP_SUBSTITUTE_DEGC
+            } else {
+                i.oil_temp_degc
+            },
+            fallback: worst,
         }
     }
 
-    fn ratio_check(&mut self, cal: &Calibration, c: &Clean) -> Option<Fault> {
+    /// The shift and gear checks: slip in a held gear, a flare in a power-on upshift, a
+    /// tie-up. Returns the reaction they ask for.
+    fn gear_checks(&mut self, cal: &Calibration, c: &Clean, i: &Inputs) -> Fallback {
+        let pl = cal.plausibility();
+        let dt = self.period_ms;
+        let deb = ms(pl.debounce_ms);
+        // A signal that is failing its check (even before it qualifies) makes every verdict on
+        // the gear set worthless.
+        let d = &self.diag;
+        let pending = [d.turbine, d.output, d.engine, d.frame, d.torque, d.throttle]
+            .iter()
+            .any(|x| x.bad_now() || x.qualified());
+        let signals_ok = !pending && matches!(c.fallback, Fallback::None | Fallback::Substitute(_));
+        // Output deceleration, filtered.
+        let rate = match self.diag.output_prev_rpm {
+            Some(p) => (c.output_rpm - p) * 1000.0 / dt as f32,
+            None => 0.0,
+        };
+        self.diag.output_prev_rpm = Some(c.output_rpm);
+        let rate = self.diag.output_rate.step(rate);
+
         let steady = self.shift.is_none() && self.time_in_gear_ms >= RATIO_CHECK_SETTLE_MS;
-        match cal.gear(self.gear).map(|g| g.ratio) {
-            Some(r) if steady && c.output_rpm > RATIO_CHECK_MIN_OUTPUT_RPM => {
-                let err = abs(c.turbine_rpm - c.output_rpm * abs(r));
-                if err > cal.plausibility().ratio_error_rpm {
-                    self.ratio_fault_ms = self.ratio_fault_ms.saturating_add(self.period_ms);
-                } else {
-                    self.ratio_fault_ms = 0;
-                }
+        let slip = match cal.gear(self.gear).map(|g| g.ratio) {
+            Some(r)
+                if signals_ok
+                    && steady
+                    && self.gear.number() >= 1
+                    && c.output_rpm > RATIO_CHECK_MIN_OUTPUT_RPM =>
+            {
+                abs(c.turbine_rpm - c.output_rpm * abs(r)) > pl.ratio_error_rpm
             }
-            _ => self.ratio_fault_ms = 0,
+            _ => false,
+        };
+        let slip_q = self.diag.ratio.update(slip, dt, deb);
+
+        // A flare: in a power-on upshift the turbine above the old gear's speed, in a power-on
+        // downshift above the new gear's — the on-coming does not take the torque.
+        let speed_of = |g: Gear| cal.gear(g).map_or(0.0, |x| abs(x.ratio)) * c.output_rpm;
+        let flare = match self.shift {
+            Some(s) if signals_ok && matches!(s.phase, Phase::Torque | Phase::Speed) => match s
+                .info
+                .kind
+            {
+                ShiftKind::PowerOnUpshift => c.turbine_rpm > speed_of(s.info.from) + pl.flare_rpm,
+                ShiftKind::PowerOnDownshift => c.turbine_rpm > speed_of(s.info.to) + pl.flare_rpm,
+                _ => false,
+            },
+            _ => false,
+        };
+        // A speed phase that ran into T5 far from synchronism: if the turbine never left the
+        // old gear's speed, the off-going holds (a tie-up); otherwise the on-coming has no
+        // capacity.
+        let (unsynced, stayed) = match self.shift {
+            Some(s) if signals_ok && self.t5_hit => (
+                abs(c.turbine_rpm - speed_of(s.info.to)) > pl.flare_rpm,
+                abs(c.turbine_rpm - speed_of(s.info.from)) <= pl.flare_rpm,
+            ),
+            _ => (false, false),
+        };
+        self.t5_hit = false;
+        // The turbine stays near the old gear's speed also when nothing holds it (a power-off
+        // upshift whose on-coming is empty): only a car that slows tells a holding off-going.
+        let slowing = !i.brake && rate < -pl.tie_up_decel_rpm_s * TIE_UP_DRIVEN_SHARE;
+        let held = unsynced && stayed && slowing;
+        let no_capacity = unsynced && !held;
+        let flare_q = self.diag.flare.update(
+            flare || no_capacity,
+            dt,
+            if no_capacity { 0 } else { deb / 4 },
+        );
+
+        // A tie-up: a deceleration that only engaged gears fighting can give, or the car
+        // slowing while the engine drives it hard enough to accelerate on any road.
+        let rolling = signals_ok
+            && !i.brake
+            && self.gear.number() >= 1
+            && c.output_rpm > TIE_UP_MIN_OUTPUT_RPM;
+        let violent = rate < -pl.tie_up_decel_rpm_s;
+        let driven = c.engine_torque_nm > TIE_UP_DRIVE_NM
+            && rate < -pl.tie_up_decel_rpm_s * TIE_UP_DRIVEN_SHARE;
+        let violent_q = self.diag.tie_up.update(rolling && violent, dt, deb / 2);
+        let driven_q = self
+            .diag
+            .drag
+            .update(rolling && driven, dt, deb.saturating_mul(2));
+        let held_q = self.diag.held.update(held, dt, 0);
+        let tie_q = violent_q || driven_q || held_q;
+
+        if tie_q {
+            Fallback::SafeNeutral(Fault::TieUp)
+        } else if flare_q {
+            Fallback::LimpHome(Fault::ShiftFlare)
+        } else if slip_q {
+            Fallback::LimpHome(Fault::RatioMismatch)
+        } else {
+            Fallback::None
         }
-        (self.ratio_fault_ms as f32 >= cal.plausibility().debounce_ms)
-            .then_some(Fault::RatioMismatch)
+    }
+
+    /// The limp-home gear for `fault`: avoiding an element that has no capacity, or keeping
+    /// one that will not release; the turbine below LimpMaxSpd at the present output speed if
+    /// any allowed gear gives that. `None`: no gear is safe (neutral).
+    fn limp_gear(&self, cal: &Calibration, fault: Fault, output_rpm: f32) -> Option<Gear> {
+        let mut avoid: [Option<Element>; 2] = [None, None];
+        let mut keep = None;
+        match (fault, self.shift.map(|s| s.info)) {
+            (Fault::ShiftFlare, Some(s)) => avoid[0] = s.on_coming,
+            (Fault::TieUp, Some(s)) => keep = s.off_going,
+            (Fault::TieUp, None) => match self.released_last {
+                Some(e) => keep = Some(e),
+                None => return None,
+            },
+            _ => match self.applied_last.filter(|e| self.gear.engages(*e)) {
+                Some(e) => avoid[0] = Some(e),
+                None => {
+                    for (slot, e) in avoid.iter_mut().zip(self.gear.elements()) {
+                        *slot = Some(*e);
+                    }
+                }
+            },
+        }
+        let allowed = |g: Gear| {
+            !avoid.iter().flatten().any(|e| g.engages(*e)) && keep.is_none_or(|e| g.engages(e))
+        };
+        let turbine = |g: Gear| cal.gear(g).map_or(f32::MAX, |c| output_rpm * abs(c.ratio));
+        let limit = cal.plausibility().limp_max_rpm;
+        // A shift that failed goes back to its old gear: it holds whether the on-coming has no
+        // capacity or the off-going will not release.
+        if let (Fault::ShiftFlare | Fault::TieUp, Some(s)) = (fault, self.shift) {
+            if s.info.from.number() >= 1 && allowed(s.info.from) {
+                return Some(s.info.from);
+            }
+        }
+        let mut slowest: Option<Gear> = None;
+        for g in LIMP_HOME_PREFERENCE {
+            if !allowed(g) {
+                continue;
+            }
+            if turbine(g) <= limit {
+                return Some(g);
+            }
+            if slowest.is_none_or(|s| turbine(g) < turbine(s)) {
+                slowest = Some(g);
+            }
+        }
+        slowest
+    }
+
+    /// Enters a newly qualified reaction in the fault memory (with its freeze frame) and the
+    /// log; heals what is no longer qualified.
+    fn record(&mut self, reaction: Fallback, i: &Inputs) {
+        let Some(fault) = reaction.fault() else {
+            return;
+        };
+        let freeze = FreezeFrame {
+            time_ms: self.time_ms,
+            gear: self.gear,
+            target_gear: self.shift.map_or(self.gear, |s| s.info.to),
+            phase: self.shift.map_or(Phase::Idle, |s| s.phase),
+            engine_rpm: i.engine_speed_rpm,
+            turbine_rpm: i.turbine_speed_rpm,
+            output_rpm: i.output_speed_rpm,
+            throttle_pct: i.throttle_pct,
+            engine_torque_nm: i.engine_torque_nm,
+            oil_temp_degc: i.oil_temp_degc,
+            pressure_bar: self.last_pressure_bar,
+        };
+        if self.diag.memory.qualify(fault, reaction, freeze) {
+            crate::log::fault(fault, reaction);
+        }
+    }
+
+    /// Heals the records of checks that are good again.
+    fn heal(&mut self) {
+        let d = &self.diag;
+        let states = [
+            (Fault::TurbineSpeed, d.turbine.qualified()),
+            (Fault::OutputSpeed, d.output.qualified()),
+            (Fault::EngineSpeed, d.engine.qualified()),
+            (Fault::EngineFrameLost, d.frame.qualified()),
+            (Fault::EngineTorque, d.torque.qualified()),
+            (Fault::ThrottleSignal, d.throttle.qualified()),
+            (Fault::OilTemp, d.oil.qualified()),
+            (Fault::RatioMismatch, d.ratio.qualified()),
+            (Fault::ShiftFlare, d.flare.qualified()),
+            (
+                Fault::TieUp,
+                d.tie_up.qualified() || d.drag.qualified() || d.held.qualified(),
+            ),
+        ];
+        for (f, q) in states {
+            if !q {
+                self.diag.memory.heal(f);
+            }
+        }
     }
 
     fn set_fallback(&mut self, f: Fallback) {
@@ -229,7 +670,9 @@ impl State {
     }
 
     fn step(&mut self, cal: &Calibration, inputs: &Inputs) -> Outputs {
+        self.time_ms = self.time_ms.saturating_add(self.period_ms);
         let c = self.clean(cal, inputs);
+        self.oil_temp_degc = c.oil_temp_degc;
         let (input_torque_nm, turbine_torque_nm) = torque_estimates(cal, &c);
         let tick = Tick {
             cal,
@@ -242,28 +685,59 @@ impl State {
             engine_torque_nm: c.engine_torque_nm,
         };
 
-        // A speed or load signal fault holds the gear while it lasts; a ratio mismatch latches
-        // the static limp-home.
-        if !matches!(self.fallback, Fallback::LimpHome(_)) {
-            if let Some(f) = self.ratio_check(cal, &c) {
-                self.set_fallback(Fallback::LimpHome(f));
-            } else if let Some(f) = c.fault {
-                self.set_fallback(Fallback::HoldGear(f));
+        // A signal fault holds the gear (or runs on a substitute) while it lasts; a slip, a
+        // flare or a tie-up latches limp-home or neutral until restart.
+        let checks = self.gear_checks(cal, &c, inputs);
+        if !matches!(
+            self.fallback,
+            Fallback::LimpHome(_) | Fallback::SafeNeutral(_)
+        ) {
+            let wanted = if checks.severity() >= c.fallback.severity() {
+                checks
             } else {
-                self.set_fallback(Fallback::None);
-            }
+                c.fallback
+            };
+            let reaction = match wanted {
+                Fallback::LimpHome(f) | Fallback::SafeNeutral(f) => {
+                    match self.limp_gear(cal, f, c.output_rpm) {
+                        Some(g) => {
+                            self.limp_gear = g;
+                            Fallback::LimpHome(f)
+                        }
+                        None => Fallback::SafeNeutral(f),
+                    }
+                }
+                other => other,
+            };
+            self.record(reaction, inputs);
+            self.set_fallback(reaction);
         }
+        self.heal();
 
         let mut timeout = None;
         let mut torque_reduction_nm = 0.0;
         let pressure_bar = if let Fallback::LimpHome(_) = self.fallback {
             self.shift = None;
-            self.gear = if inputs.selector == Selector::D {
-                LIMP_HOME_GEAR
+            let target = if inputs.selector == Selector::D {
+                self.limp_gear
             } else {
                 Gear::N
             };
+            // The limp-home gear engages once its turbine speed is below LimpMaxSpd: until
+            // then neutral, rather than a downshift that overspeeds the engine.
+            let fits = cal
+                .gear(target)
+                .is_none_or(|g| c.output_rpm * abs(g.ratio) <= cal.plausibility().limp_max_rpm);
+            if target == Gear::N || self.gear == target || fits {
+                self.gear = target;
+            } else {
+                self.gear = Gear::N;
+            }
             gear_pressures(cal, self.gear)
+        } else if let Fallback::SafeNeutral(_) = self.fallback {
+            self.shift = None;
+            self.gear = Gear::N;
+            [0.0; 5]
         } else {
             let wanted = self.wanted(cal, inputs, &c);
             let hold = matches!(self.fallback, Fallback::HoldGear(_));
@@ -299,6 +773,7 @@ impl State {
                 Some(s) => {
                     s.step(&tick);
                     timeout = s.timeout;
+                    self.t5_hit = s.timeout == Some(Timeout::SpeedPhase);
                     if let Some(t) = s.timeout {
                         crate::log::timeout(&s.info, t);
                     }
@@ -308,6 +783,8 @@ impl State {
                     torque_reduction_nm = s.torque_reduction_nm();
                     if s.done {
                         let to = s.info.to;
+                        self.applied_last = s.info.on_coming;
+                        self.released_last = s.info.off_going;
                         self.shift = None;
                         self.gear = to;
                         self.time_in_gear_ms = 0;
@@ -323,8 +800,10 @@ impl State {
         let shift = self.shift.map(|s| s.info);
         let phase = self.shift.map_or(Phase::Idle, |s| s.phase);
         self.last_phase = phase;
+        let pressure_bar = sanitise(cal, pressure_bar);
+        self.last_pressure_bar = pressure_bar;
         Outputs {
-            pressure_bar: sanitise(cal, pressure_bar),
+            pressure_bar,
             torque_reduction_nm: clamp(torque_reduction_nm, 0.0, 1000.0),
             gear: self.gear,
             target_gear: shift.map_or(self.gear, |s| s.to),
@@ -387,4 +866,15 @@ fn sanitise(cal: &Calibration, mut p: [f32; 5]) -> [f32; 5] {
         *v = clamp(*v, 0.0, cal.element(e).max_pressure_bar);
     }
     p
+}
+
+/// Calibration times (validated finite, within [0, 10 000] ms) as whole ms.
+fn ms(x: f32) -> u32 {
+    if x.is_nan() || x <= 0.0 {
+        0
+    } else if x >= 4.0e9 {
+        u32::MAX
+    } else {
+        x as u32
+    }
 }

@@ -25,6 +25,9 @@ pub struct Inputs {
     /// Engine torque estimate from the engine controller (N·m at the crankshaft).
     pub engine_torque_nm: f32,
     pub oil_temp_degc: f32,
+    /// Time since the engine controller's last frame arrived (ms; the CAN driver's counter,
+    /// saturating at 255): engine speed and torque are that old.
+    pub engine_frame_age_ms: u8,
     /// Manual-mode / tester request for a forward gear in D (`None`: follow the schedule).
     /// The controller walks toward it one single-step shift at a time.
     pub gear_request: Option<Gear>,
@@ -41,6 +44,7 @@ impl Default for Inputs {
             selector: Selector::N,
             engine_torque_nm: 0.0,
             oil_temp_degc: 40.0,
+            engine_frame_age_ms: 0,
             gear_request: None,
         }
     }
@@ -111,16 +115,83 @@ pub enum Timeout {
     Garage,
 }
 
-/// Why the controller left normal operation.
+/// What the controller's diagnosis found: one code per cause a TCU can tell apart. The
+/// OBD-style code in [`Fault::code`] is the usual one for the cause.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Fault {
-    /// A speed signal is NaN, negative or above SpdMaxPlaus.
-    SpeedSignal,
-    /// Throttle, torque or temperature signal not finite.
-    LoadSignal,
-    /// Turbine and output speed disagree with the engaged gear's ratio for PlausDebTm.
+    /// Turbine speed out of range, or far below what any engaged ratio allows.
+    TurbineSpeed,
+    /// Output speed out of range, or changing faster than the car can.
+    OutputSpeed,
+    /// Engine speed out of range, or below the turbine while the engine drives.
+    EngineSpeed,
+    /// No frame from the engine controller for CanTmo.
+    EngineFrameLost,
+    /// Engine torque estimate not finite or beyond any engine this controller drives.
+    EngineTorque,
+    /// Accelerator pedal signal not finite.
+    ThrottleSignal,
+    /// Oil temperature outside the sensor's range (open or short circuit).
+    OilTemp,
+    /// Turbine and output speed disagree with the engaged gear's ratio for PlausDebTm: an
+    /// element of the gear slips.
     RatioMismatch,
+    /// The on-coming element has no capacity: the turbine flared by FlareTol (above the old
+    /// gear in a power-on upshift, above the new in a power-on downshift), or the speed phase
+    /// ran into T5 that far from synchronism with the car not slowing.
+    ShiftFlare,
+    /// Two gears engaged: the output decelerates with the brake off as only a tie-up makes it,
+    /// or slows under drive, or a shift's turbine never left the old gear while the car slowed.
+    TieUp,
+}
+
+impl Fault {
+    /// Every fault, in code order.
+    pub const ALL: [Fault; 10] = [
+        Fault::TurbineSpeed,
+        Fault::OutputSpeed,
+        Fault::EngineSpeed,
+        Fault::EngineFrameLost,
+        Fault::EngineTorque,
+        Fault::ThrottleSignal,
+        Fault::OilTemp,
+        Fault::RatioMismatch,
+        Fault::ShiftFlare,
+        Fault::TieUp,
+    ];
+
+    /// The diagnostic trouble code usually given to this cause.
+    pub const fn code(self) -> &'static str {
+        match self {
+            Fault::TurbineSpeed => "P0715",
+            Fault::OutputSpeed => "P0720",
+            Fault::EngineSpeed => "P0725",
+            Fault::EngineFrameLost => "U0100",
+            Fault::EngineTorque => "U0401",
+            Fault::ThrottleSignal => "P2135",
+            Fault::OilTemp => "P0710",
+            Fault::RatioMismatch => "P0730",
+            Fault::ShiftFlare => "P0780",
+            Fault::TieUp => "P0700",
+        }
+    }
+
+    /// Short name for logs and reports.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Fault::TurbineSpeed => "turbine speed signal",
+            Fault::OutputSpeed => "output speed signal",
+            Fault::EngineSpeed => "engine speed signal",
+            Fault::EngineFrameLost => "engine frame lost",
+            Fault::EngineTorque => "engine torque signal",
+            Fault::ThrottleSignal => "pedal signal",
+            Fault::OilTemp => "oil temperature signal",
+            Fault::RatioMismatch => "gear ratio (element slips)",
+            Fault::ShiftFlare => "shift not completed (on-coming without capacity)",
+            Fault::TieUp => "tie-up (element will not release)",
+        }
+    }
 }
 
 /// The defined reaction to a fault, visible in the outputs.
@@ -129,10 +200,51 @@ pub enum Fault {
 pub enum Fallback {
     /// Normal operation.
     None,
-    /// Stay in the present gear, no shifts, until the signals are plausible again.
+    /// Normal operation on a substitute value of the faulty signal.
+    Substitute(Fault),
+    /// Stay in the present gear, no shifts, on substitute signals, until the signals are
+    /// plausible again.
     HoldGear(Fault),
-    /// Static limp-home: D3's elements at full pressure, all others exhausted, until restart.
+    /// Static limp-home: one gear chosen to avoid the suspect element (and to keep the turbine
+    /// below LimpMaxSpd), until restart.
     LimpHome(Fault),
+    /// Every element exhausted (neutral) until restart: no gear is safe to hold.
+    SafeNeutral(Fault),
+}
+
+impl Fallback {
+    /// The fault behind the reaction.
+    pub const fn fault(self) -> Option<Fault> {
+        match self {
+            Fallback::None => None,
+            Fallback::Substitute(f)
+            | Fallback::HoldGear(f)
+            | Fallback::LimpHome(f)
+            | Fallback::SafeNeutral(f) => Some(f),
+        }
+    }
+
+    /// How far the reaction goes: the worse one wins when two faults are active.
+    pub const fn severity(self) -> u8 {
+        match self {
+            Fallback::None => 0,
+            Fallback::Substitute(_) => 1,
+            Fallback::HoldGear(_) => 2,
+            Fallback::LimpHome(_) => 3,
+            Fallback::SafeNeutral(_) => 4,
+        }
+    }
+
+    /// The reaction's name for logs and reports.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Fallback::None => "none",
+            Fallback::Substitute(_) => "substitute signal",
+            Fallback::HoldGear(_) => "hold gear",
+            Fallback::LimpHome(_) => "limp-home gear",
+            Fallback::SafeNeutral(_) => "safe exhaust (neutral)",
+        }
+    }
 }
 
 /// Where the running calibration came from.

@@ -10,6 +10,7 @@
 //!   upshifts: fill, torque phase, speed phase, shift end, rapid ramp).
 //! - [`controller`]: the [`Controller`] struct that owns all state and is stepped every task
 //!   period (1 ms or 10 ms; the period is a parameter, never baked into a ramp).
+//! - [`diagnosis`]: debounced checks and the fault memory (codes, reactions, freeze frames).
 //! - [`filter`]: the first-order low-pass on the measured speeds (micromath's exp for its gain).
 //! - [`math`]: helpers that give the same f32 result on the host and on the target.
 //!
@@ -28,6 +29,7 @@
 
 pub mod calibration;
 pub mod controller;
+pub mod diagnosis;
 pub mod filter;
 pub mod io;
 mod log;

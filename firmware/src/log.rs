@@ -1,7 +1,7 @@
 //! Event logging: `defmt` when the feature is on, nothing otherwise (host tests run without it).
 //! Events are phase transitions, timeouts, fallbacks and refused images.
 
-use crate::io::{Fallback, Phase, ShiftInfo, Timeout};
+use crate::io::{Fallback, Fault, Phase, ShiftInfo, Timeout};
 
 #[cfg(feature = "defmt")]
 pub fn phase(info: &ShiftInfo, phase: Phase) {
@@ -44,3 +44,15 @@ pub fn image_refused(e: &calibration_map::ImageError) {
 }
 #[cfg(not(feature = "defmt"))]
 pub fn image_refused(_e: &calibration_map::ImageError) {}
+
+#[cfg(feature = "defmt")]
+pub fn fault(f: Fault, reaction: Fallback) {
+    defmt::error!(
+        "fault {=str} ({=str}): {=str}",
+        f.code(),
+        f.name(),
+        reaction.name()
+    );
+}
+#[cfg(not(feature = "defmt"))]
+pub fn fault(_f: Fault, _reaction: Fallback) {}

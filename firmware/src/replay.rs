@@ -3,7 +3,8 @@
 //!
 //! A record is [`RECORD_LEN`] bytes, little-endian: engine, turbine and output speed (rpm),
 //! throttle (%), engine torque (N·m), oil temperature (°C) as f32, then selector, brake and
-//! gear request (0 = none, else the gear number) as one byte each, one pad byte.
+//! gear request (0 = none, else the gear number) and the engine frame's age (ms) as one byte
+//! each.
 
 use calibration_map::{crc32, Element, Gear};
 
@@ -44,6 +45,7 @@ pub fn decode(r: &[u8; RECORD_LEN]) -> Inputs {
         oil_temp_degc: f32_at(r, 20),
         selector,
         brake: byte_at(r, 25) != 0,
+        engine_frame_age_ms: byte_at(r, 27),
         gear_request,
     }
 }
@@ -76,6 +78,9 @@ pub fn encode(i: &Inputs) -> [u8; RECORD_LEN] {
     }
     if let Some(b) = r.get_mut(26) {
         *b = i.gear_request.map_or(0, |g| g.number().unsigned_abs());
+    }
+    if let Some(b) = r.get_mut(27) {
+        *b = i.engine_frame_age_ms;
     }
     r
 }
@@ -115,6 +120,8 @@ pub fn fold(state: u32, o: &Outputs) -> u32 {
         Fallback::None => 0,
         Fallback::HoldGear(_) => 1,
         Fallback::LimpHome(_) => 2,
+        Fallback::Substitute(_) => 3,
+        Fallback::SafeNeutral(_) => 4,
     };
     let tags = [
         o.gear.number() as u8,
@@ -150,6 +157,7 @@ mod tests {
             selector: Selector::R,
             engine_torque_nm: 99.25,
             oil_temp_degc: 61.0,
+            engine_frame_age_ms: 37,
             gear_request: Some(Gear::D4),
         };
         let back = decode(&encode(&i));

@@ -146,11 +146,18 @@ fn a_speed_phase_that_never_synchronises_ends_at_t5() {
         "T5 = 250 ms of speed phase, then the rapid ramp"
     );
     assert!(log.iter().any(|o| o.timeout == Some(Timeout::SpeedPhase)));
-    assert_eq!(
-        log.last().unwrap().gear,
-        Gear::D3,
-        "closed onto the target gear"
-    );
+    // The turbine never left the old gear's speed and the car does not slow: the on-coming
+    // has no capacity. Closing onto D3 would leave the car in neutral; the shift goes back to
+    // D2, which holds whatever failed, and stays there.
+    let last = log.last().unwrap();
+    assert_eq!(last.fallback, Fallback::LimpHome(Fault::ShiftFlare));
+    assert_eq!(last.gear, Gear::D2, "back in the old gear");
+    let back = log
+        .iter()
+        .position(|o| o.fallback != Fallback::None)
+        .unwrap();
+    // `er_start` counts ticks from 1: the index of the tick after T5.
+    assert_eq!(back, er_start as usize, "on the tick after T5");
 }
 
 #[test]
@@ -245,7 +252,7 @@ fn a_lost_speed_signal_holds_the_gear_and_says_so() {
     i.output_speed_rpm = f32::NAN;
     for _ in 0..2000 {
         let o = c.step(&i);
-        assert_eq!(o.fallback, Fallback::HoldGear(Fault::SpeedSignal));
+        assert_eq!(o.fallback, Fallback::HoldGear(Fault::OutputSpeed));
         assert_eq!(o.gear, Gear::D2);
         assert!(
             o.shift.is_none(),
@@ -253,15 +260,28 @@ fn a_lost_speed_signal_holds_the_gear_and_says_so() {
         );
     }
     i.output_speed_rpm = 900.0;
+    let healed = (1..=1000)
+        .find(|_| c.step(&i).fallback == Fallback::None)
+        .expect("recovers when the signal returns");
+    // The fault heals after HEAL_MS of plausible signal, at 1 ms per tick.
+    assert_eq!(healed, crate::diagnosis::HEAL_MS as usize);
+    let r = c.fault_memory().records()[0];
     assert_eq!(
-        c.step(&i).fallback,
-        Fallback::None,
-        "recovers when the signal returns"
+        (r.fault, r.active, r.occurrences),
+        (Fault::OutputSpeed, false, 1)
+    );
+    assert!(
+        r.freeze.output_rpm.is_nan(),
+        "the freeze frame holds the raw reading"
     );
 }
 
 #[test]
-fn a_slipping_gear_latches_limp_home_in_d3() {
+fn a_slipping_gear_latches_limp_home_in_a_gear_without_its_elements() {
+    // D5 (C2 + C3) slips and no shift applied either: both are suspect. D3 (C1 + C3), D4
+    // (C1 + C2) and D6 (C2 + B1) share one of them; D2 (C1 + B1) avoids both. At 1500 rpm
+    // output D2's turbine would be 4494 rpm, above LimpMaxSpd (4000): neutral until the car
+    // has slowed to 4000 / 2.996 = 1335 rpm output, then D2.
     let mut c = controller(1);
     c.assume_engaged(Gear::D5);
     let mut i = rolling(1500.0, 1500.0 * 0.842157 + 600.0, 30.0);
@@ -271,10 +291,8 @@ fn a_slipping_gear_latches_limp_home_in_d3() {
         let o = c.step(&i);
         if o.fallback == Fallback::LimpHome(Fault::RatioMismatch) && when.is_none() {
             when = Some(t);
-            assert_eq!(o.gear, Gear::D3);
-            assert_eq!(o.pressure(Element::C1), 16.0);
-            assert_eq!(o.pressure(Element::C3), 16.0);
-            assert_eq!(o.pressure(Element::C2), 0.0);
+            assert_eq!(o.gear, Gear::N);
+            assert_eq!(o.pressure_bar, [0.0; 5]);
         }
     }
     let when = when.expect("limp home");
@@ -282,6 +300,18 @@ fn a_slipping_gear_latches_limp_home_in_d3() {
         (199..=201).contains(&when),
         "after the 200 ms debounce, at {when}"
     );
+    i = rolling(1300.0, 1300.0 * D2_RATIO, 10.0);
+    let mut o = c.step(&i);
+    for _ in 0..50 {
+        o = c.step(&i);
+    }
+    assert_eq!(o.gear, Gear::D2);
+    assert_eq!(o.pressure(Element::C1), 16.0);
+    assert_eq!(o.pressure(Element::B1), 16.0);
+    assert_eq!(o.pressure(Element::C2) + o.pressure(Element::C3), 0.0);
+    assert_eq!(o.fallback, Fallback::LimpHome(Fault::RatioMismatch));
+    let r = c.fault_memory().records()[0];
+    assert_eq!((r.fault, r.freeze.gear), (Fault::RatioMismatch, Gear::D5));
 }
 
 #[test]
@@ -316,8 +346,10 @@ fn any_inputs() -> impl Strategy<Value = Inputs> {
         prop_oneof![1 => Just(Selector::P), 1 => Just(Selector::R), 1 => Just(Selector::N), 6 => Just(Selector::D)],
         prop_oneof![6 => Just(None), 1 => (1i8..=6).prop_map(Gear::forward)],
         any::<bool>(),
+        prop_oneof![8 => 0u8..20, 1 => any::<u8>()],
+        prop_oneof![8 => 20.0f32..110.0, 1 => Just(f32::NAN), 1 => Just(-50.0f32), 1 => Just(300.0f32)],
     )
-        .prop_map(|(e, t, o, thr, trq, sel, req, brake)| Inputs {
+        .prop_map(|(e, t, o, thr, trq, sel, req, brake, age, oil)| Inputs {
             engine_speed_rpm: e,
             turbine_speed_rpm: t,
             output_speed_rpm: o,
@@ -325,7 +357,8 @@ fn any_inputs() -> impl Strategy<Value = Inputs> {
             brake,
             selector: sel,
             engine_torque_nm: trq,
-            oil_temp_degc: 60.0,
+            oil_temp_degc: oil,
+            engine_frame_age_ms: age,
             gear_request: req,
         })
 }
@@ -335,8 +368,17 @@ fn any_sequence() -> impl Strategy<Value = Vec<(Inputs, u16)>> {
     proptest::collection::vec((any_inputs(), 1u16..400), 1..40)
 }
 
+/// Cases of the sequence properties: 96 in every test run; the long run sets
+/// `PROPTEST_CASES=100000` (README, "Long runs").
+fn cases(default: u32) -> u32 {
+    std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: cases(96), ..ProptestConfig::default() })]
 
     #[test]
     fn outputs_are_always_safe(

@@ -11,15 +11,16 @@ use serde_json::json;
 use crate::ahp::Judgments;
 use crate::evaluate::{evaluate, shifts, Indicators};
 use crate::mil::{self, Run};
+use crate::outfile::Outputs;
 use crate::plant::params::PlantParams;
 use crate::plant::{Plant, PlantInputs};
 use crate::scenario::Scenario;
-use crate::{outfile, plot, report};
+use crate::{plot, report};
 
 pub type Result<T> = std::result::Result<T, String>;
 
 fn read(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))
+    crate::limits::read_input(path)
 }
 
 /// A values file on top of the defaults, through the firmware's own validation.
@@ -47,19 +48,36 @@ pub fn parse_upshift(s: &str) -> Result<Upshift> {
     })
 }
 
-fn write_outputs(run: &Run, title: &str, plot: Option<&Path>, csv: Option<&Path>) -> Result<()> {
-    // Render everything first, then write: nothing is written if anything fails.
-    let svg = plot.map(|_| plot::fig15(&run.samples, title)).transpose()?;
-    let table = csv.map(|_| report::csv(&run.samples));
-    if let (Some(path), Some(svg)) = (plot, svg) {
-        outfile::write_atomic(path, svg.as_bytes())
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+/// The outputs of a traced run, checked against its inputs before any work.
+fn trace_outputs(
+    inputs: &[Option<&Path>],
+    plot: Option<&Path>,
+    csv: Option<&Path>,
+) -> Result<Outputs> {
+    let mut out = Outputs::new();
+    for i in inputs {
+        out.input(*i);
     }
-    if let (Some(path), Some(table)) = (csv, table) {
-        outfile::write_atomic(path, table.as_bytes())
-            .map_err(|e| format!("{}: {e}", path.display()))?;
+    out.output(plot).output(csv);
+    out.check()?;
+    Ok(out)
+}
+
+/// Renders the plot and the CSV, then writes both or neither.
+fn write_trace(
+    mut out: Outputs,
+    run: &Run,
+    title: &str,
+    plot: Option<&Path>,
+    csv: Option<&Path>,
+) -> Result<()> {
+    if let Some(path) = plot {
+        out.stage(path, plot::fig15(&run.samples, title)?);
     }
-    Ok(())
+    if let Some(path) = csv {
+        out.stage(path, report::csv(&run.samples));
+    }
+    out.commit()
 }
 
 /// Runs one forced upshift on the nominal plant and evaluates it.
@@ -114,10 +132,11 @@ pub fn shift(
     if !(1..=50).contains(&period_ms) {
         return Err(format!("--period-ms {period_ms}: must be within 1..=50"));
     }
+    let out = trace_outputs(&[values_file], plot, csv)?;
     let cal = load_values(values_file)?;
     let (run, ind) = run_shift(u, throttle, cal, period_ms)?;
     let title = format!("{} power-on upshift at {throttle} % throttle", u.name());
-    write_outputs(&run, &title, plot, csv)?;
+    write_trace(out, &run, &title, plot, csv)?;
     if as_json {
         let mut v = report::json(&ind);
         v["shift"] = json!(u.name());
@@ -223,10 +242,11 @@ pub fn run(
     plot: Option<&Path>,
     csv: Option<&Path>,
 ) -> Result<String> {
+    let out = trace_outputs(&[Some(path), values_file], plot, csv)?;
     let scenario = Scenario::from_toml(&path.display().to_string(), &read(path)?)?;
     let cal = load_values(values_file)?;
     let run = mil::run(&scenario, cal, CalSource::Flash, &PlantParams::default());
-    write_outputs(&run, &scenario.name, plot, csv)?;
+    write_trace(out, &run, &scenario.name, plot, csv)?;
     let spans = shifts(&run.samples);
     let mut items = Vec::new();
     let mut text = format!(
@@ -268,8 +288,9 @@ pub fn run(
         last.vehicle_speed_m_s * 3.6,
         last.engine_rpm
     ));
+    text.push_str(&report::fault_memory(&run.faults));
     if as_json {
-        let v = json!({"scenario": scenario.name, "shifts": items, "end_gear": last.gear.name(), "end_speed_kph": last.vehicle_speed_m_s * 3.6});
+        let v = json!({"scenario": scenario.name, "shifts": items, "end_gear": last.gear.name(), "end_speed_kph": last.vehicle_speed_m_s * 3.6, "faults": report::fault_memory_json(&run.faults)});
         Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n")
     } else {
         Ok(text)
@@ -397,4 +418,96 @@ pub fn gears(as_json: bool) -> Result<String> {
         ));
     }
     Ok(s)
+}
+
+/// `host-sim faults`: the fault matrix and its safety figures.
+pub fn faults(as_json: bool, threads: usize) -> Result<String> {
+    use crate::fault_matrix::{self as fm, Cell};
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("thread pool: {e}"))?;
+    let cells: Vec<Cell> = pool.install(|| fm::matrix(|_, _, _| true));
+    if as_json {
+        return Ok(serde_json::to_string_pretty(&cells).map_err(|e| e.to_string())? + "\n");
+    }
+    Ok(fault_table(&cells))
+}
+
+/// The fault matrix as text: one line per cell, then the safety summary.
+pub fn fault_table(cells: &[crate::fault_matrix::Cell]) -> String {
+    use crate::fault_matrix as fm;
+    let mut s = format!(
+        "Fault matrix: {} runs. Limits: tie-up (3 elements engaged) <= {} ms, engine <= {} rpm, neutral above {} km/h <= {} ms, no gear engaged with its turbine above {} rpm\n",
+        cells.len(),
+        fm::TIE_UP_LIMIT_MS,
+        fm::RED_LINE_RPM,
+        fm::NEUTRAL_MIN_KPH,
+        fm::NEUTRAL_LIMIT_MS,
+        fm::RED_LINE_RPM
+    );
+    s.push_str(&format!(
+        "{:<14} {:>4} {:<32} {:<34} {:>7} {:>6} {:>6} {:>6} {:>4} {:>6}  safe\n",
+        "manoeuvre",
+        "thr",
+        "fault",
+        "detected (reaction)",
+        "det ms",
+        "tie ms",
+        "eng",
+        "neu ms",
+        "end",
+        "km/h"
+    ));
+    for c in cells {
+        let det = if c.detected.is_empty() {
+            "-".to_string()
+        } else {
+            c.detected
+                .iter()
+                .map(|(code, r)| format!("{code} ({r})"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let flags = [
+            (c.safe.no_tie_up, "TIE-UP"),
+            (c.safe.no_over_rev, "OVER-REV"),
+            (c.safe.no_unintended_neutral, "NEUTRAL"),
+            (c.safe.no_dangerous_gear, "DANGER-GEAR"),
+        ]
+        .iter()
+        .filter(|(ok, _)| !ok)
+        .map(|(_, n)| *n)
+        .collect::<Vec<_>>();
+        s.push_str(&format!(
+            "{:<14} {:>4} {:<32} {:<34} {:>7} {:>6.0} {:>6.0} {:>6.0} {:>4} {:>6.1}  {}\n",
+            c.manoeuvre.name(),
+            c.throttle_pct,
+            c.fault,
+            det,
+            c.detect_ms.map_or("-".into(), |d| format!("{d:.0}")),
+            c.tie_up_ms,
+            c.max_engine_rpm,
+            c.neutral_ms,
+            c.end_gear,
+            c.end_kph,
+            if flags.is_empty() {
+                "yes".to_string()
+            } else {
+                flags.join(" ")
+            }
+        ));
+    }
+    let unsafe_cells = cells.iter().filter(|c| !c.safe.all()).count();
+    let count = |f: fn(&fm::Safety) -> bool| cells.iter().filter(|c| !f(&c.safe)).count();
+    s.push_str(&format!(
+        "summary: {} of {} cells safe; tie-up {}, over-rev {}, unintended neutral {}, dangerous gear {}\n",
+        cells.len() - unsafe_cells,
+        cells.len(),
+        count(|x| x.no_tie_up),
+        count(|x| x.no_over_rev),
+        count(|x| x.no_unintended_neutral),
+        count(|x| x.no_dangerous_gear),
+    ));
+    s
 }

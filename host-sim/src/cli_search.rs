@@ -8,12 +8,14 @@ use serde_json::{json, Value};
 use crate::batch::ShiftCase;
 use crate::cli::{check_throttle, load_values, parse_upshift, Result};
 use crate::evaluate::Indicators;
+use crate::limits::{at_most, read_input, MAX_BUDGET, MAX_SAMPLES, MAX_SWEEP_POINTS};
+use crate::outfile::Outputs;
 use crate::search::campaign::Campaign;
 use crate::search::optimize::{optimize_in, Aggregate, Optimum};
 use crate::search::robust::{summarise, variations};
 use crate::search::sweep::sweep;
 use crate::search::{knob, values_file};
-use crate::{outfile, plot, report};
+use crate::{plot, report};
 
 /// Options shared by the search commands.
 #[derive(Clone, Debug, Default)]
@@ -38,8 +40,28 @@ fn finite(name: &str, v: f64) -> Result<()> {
     }
 }
 
-fn write(path: &Path, text: &str) -> Result<()> {
-    outfile::write_atomic(path, text.as_bytes()).map_err(|e| format!("{}: {e}", path.display()))
+/// The outputs of a search command: the runs file (its default directory created at commit)
+/// and any other outputs, checked against the inputs before any work.
+fn search_outputs(
+    common: &Common,
+    runs: &Path,
+    inputs: &[Option<&Path>],
+    others: &[Option<&Path>],
+) -> Result<Outputs> {
+    let mut out = Outputs::new();
+    for i in inputs {
+        out.input(*i);
+    }
+    if common.runs.is_some() {
+        out.output(Some(runs));
+    } else {
+        out.output_in_new_dir(runs);
+    }
+    for o in others {
+        out.output(*o);
+    }
+    out.check()?;
+    Ok(out)
 }
 
 fn indicator_fields(i: &Indicators) -> Value {
@@ -89,11 +111,16 @@ pub fn sweep_cmd(
             ));
         }
     }
-    if (to - from) / step > 10_000.0 {
+    if (to - from) / step > MAX_SWEEP_POINTS as f64 {
         return Err(format!(
-            "--step {step}: more than 10000 points between {from} and {to}"
+            "--step {step}: more than {MAX_SWEEP_POINTS} points between {from} and {to} (the limit of one sweep)"
         ));
     }
+    let runs = runs_path(
+        common,
+        format!("sweep-{}-{throttle}-{}.jsonl", u.name(), k.short),
+    );
+    let mut out = search_outputs(common, &runs, &[values], &[plot_path])?;
     let base = load_values(values)?;
     let c = Campaign::new(
         "sweep",
@@ -103,10 +130,6 @@ pub fn sweep_cmd(
         common.progress,
     )?;
     let s = sweep(&c, 0, &base, &k, from as f32, to as f32, step as f32);
-    let runs = runs_path(
-        common,
-        format!("sweep-{}-{throttle}-{}.jsonl", u.name(), k.short),
-    );
     // Render first, write after: an error leaves nothing behind.
     let svg = match plot_path {
         Some(_) => {
@@ -143,10 +166,11 @@ pub fn sweep_cmd(
         }
         None => None,
     };
-    c.save(&runs)?;
+    out.stage(&runs, c.jsonl());
     if let (Some(p), Some(svg)) = (plot_path, svg) {
-        write(p, &svg)?;
+        out.stage(p, svg);
     }
+    out.commit()?;
     if common.json {
         let points: Vec<Value> = s
             .points
@@ -323,23 +347,35 @@ pub fn optimize_cmd(
     common: &Common,
 ) -> Result<String> {
     check_throttle(throttle)?;
-    let entries = match box_file {
-        Some(p) => crate::search::parse_box(
-            &p.display().to_string(),
-            &std::fs::read_to_string(p).map_err(|e| format!("{}: {e}", p.display()))?,
-        )?,
-        None => Vec::new(),
-    };
     if budget == 0 {
         return Err("--budget 0: at least one run is needed".into());
     }
+    at_most("--budget", budget, MAX_BUDGET, "points per upshift")?;
     if robust && samples == 0 {
         return Err("--samples 0: a robust optimum needs at least one plant sample".into());
     }
+    at_most("--samples", samples, MAX_SAMPLES, "plant samples")?;
     let shifts: Vec<Upshift> = match (shift, all) {
         (_, true) => Upshift::ALL.to_vec(),
         (Some(s), false) => vec![parse_upshift(s)?],
         (None, false) => return Err("give --shift D2D3 (or another upshift) or --all".into()),
+    };
+    let runs = runs_path(
+        common,
+        format!(
+            "optimize-{}{}.jsonl",
+            if all {
+                "all".into()
+            } else {
+                shifts_name(shift)
+            },
+            if robust { "-robust" } else { "" }
+        ),
+    );
+    let mut outputs = search_outputs(common, &runs, &[values, box_file], &[out])?;
+    let entries = match box_file {
+        Some(p) => crate::search::parse_box(&p.display().to_string(), &read_input(p)?)?,
+        None => Vec::new(),
     };
     let base = load_values(values)?;
     let mut cal = base;
@@ -387,33 +423,19 @@ pub fn optimize_cmd(
         reports.push(optimum_json(u, &o, &c));
         campaigns.push(c);
     }
-    let runs = runs_path(
-        common,
-        format!(
-            "optimize-{}{}.jsonl",
-            if all {
-                "all".into()
-            } else {
-                shifts_name(shift)
-            },
-            if robust { "-robust" } else { "" }
-        ),
-    );
     let header = format!(
         "Written by `host-sim optimize` ({}{}, budget {budget}, seed {seed}); values that differ from the defaults.",
         if all { "all upshifts at 15/30/50 %".to_string() } else { format!("{} at {throttle} %", shifts_name(shift)) },
         if robust { format!(", worst case over {samples} plant samples") } else { String::new() }
     );
     let values_text = values_file(&cal, &header);
-    // Save the run log, then the values file; each atomically.
+    // The run log and the values file land together or not at all.
     let all_records: String = campaigns.iter().map(Campaign::jsonl).collect();
-    if let Some(dir) = runs.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-    }
-    write(&runs, &all_records)?;
+    outputs.stage(&runs, all_records);
     if let Some(p) = out {
-        write(p, &values_text)?;
+        outputs.stage(p, values_text.clone());
     }
+    outputs.commit()?;
     if common.json {
         let v = json!({"optima": reports, "values_file": out.map(|p| p.display().to_string()), "runs_file": runs.display().to_string()});
         return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
@@ -451,6 +473,9 @@ pub fn robust_cmd(
     if samples == 0 {
         return Err("--samples 0: at least one plant sample is needed".into());
     }
+    at_most("--samples", samples, MAX_SAMPLES, "plant samples")?;
+    let runs = runs_path(common, format!("robust-{}-{throttle}.jsonl", u.name()));
+    let mut out = search_outputs(common, &runs, &[values], &[])?;
     let cal = load_values(values)?;
     let vars = variations(samples, seed);
     let cases: Vec<ShiftCase> = vars
@@ -469,8 +494,8 @@ pub fn robust_cmd(
     let inds: Vec<std::result::Result<Indicators, String>> =
         results.iter().map(|r| r.indicators.clone()).collect();
     let s = summarise(&inds);
-    let runs = runs_path(common, format!("robust-{}-{throttle}.jsonl", u.name()));
-    c.save(&runs)?;
+    out.stage(&runs, c.jsonl());
+    out.commit()?;
     if common.json {
         let per: Vec<Value> = vars
             .iter()

@@ -1,7 +1,7 @@
 //! Host side of the shift-calibration toolchain.
 //!
 //! - [`plant`]: the physical six-speed automatic powertrain.
-//! - [`sensors`]: the TCU's view of the plant.
+//! - [`sensors`]: the TCU's view of the plant; [`faults`]: what breaks in it.
 //! - [`scenario`]: runs as data (TOML or built in).
 //! - [`mil`]: the firmware controller and the plant in one loop.
 //! - [`evaluate`]: objective shift-quality indicators (paper Table 5) and batch scores.
@@ -13,6 +13,9 @@ pub mod bench;
 pub mod cli;
 pub mod cli_search;
 pub mod evaluate;
+pub mod fault_matrix;
+pub mod faults;
+pub mod limits;
 pub mod mil;
 pub mod outfile;
 pub mod plant;

@@ -149,6 +149,15 @@ enum Command {
         #[command(flatten)]
         common: CommonArgs,
     },
+    /// The fault matrix: every injected fault in D2D3, D4D5, a kickdown and a coast-down at
+    /// 15 and 50 % throttle, with the safety figures from the plant.
+    Faults {
+        #[arg(long)]
+        json: bool,
+        /// Worker threads (0: every core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+    },
     /// Speed figures (key: value lines).
     Bench {
         /// Shorter measurements (for CI smoke runs).
@@ -285,6 +294,7 @@ fn main() -> ExitCode {
             seed,
             &common.common(),
         ),
+        Command::Faults { json, threads } => cli::faults(json, threads),
         Command::Bench { quick } => host_sim::bench::report(quick),
     };
     match result {

@@ -8,6 +8,7 @@
 use calibration_map::{Calibration, Element, Gear};
 use firmware::{CalSource, Controller, Fallback, Phase, ShiftInfo, Timeout};
 
+use crate::faults::Injector;
 use crate::plant::friction::Mode;
 use crate::plant::params::PlantParams;
 use crate::plant::{Plant, PlantInputs};
@@ -53,12 +54,17 @@ pub struct Sample {
     pub torque_reduction_nm: f64,
 }
 
+/// A fault the controller recorded, as a run reports it.
+pub type FaultRecord = firmware::diagnosis::FaultRecord;
+
 /// A whole run.
 #[derive(Clone, Debug)]
 pub struct Run {
     pub samples: Vec<Sample>,
     pub cal_source: CalSource,
     pub period_ms: u32,
+    /// The controller's fault memory at the end of the run.
+    pub faults: Vec<FaultRecord>,
 }
 
 /// The closed loop at one instant: plant, controller, sensors. Cloneable, so that a settled
@@ -74,6 +80,8 @@ pub struct Loop {
     steps_per_tick: u64,
     /// The controller's inputs, on the plant steps where the controller ticked.
     pub tick_inputs: Option<firmware::Inputs>,
+    /// The scenario's faults.
+    injector: Injector,
 }
 
 impl Loop {
@@ -122,6 +130,8 @@ impl Loop {
             step: 0,
             steps_per_tick,
             tick_inputs: None,
+            // A scenario with faults that do not check has been refused before it runs.
+            injector: Injector::new(scenario.checked_faults().unwrap_or_default()),
         }
     }
 
@@ -146,6 +156,10 @@ impl Loop {
         let t = self.plant.time_s();
         // Events take effect on the step that begins at their time, to within half a step.
         let d = scenario.driver_at(t + 0.5 * self.plant.params().step_s);
+        let faulty = !self.injector.is_empty();
+        if faulty {
+            self.injector.plant(&mut self.plant, t);
+        }
         if self.step.is_multiple_of(self.steps_per_tick) || self.outputs.is_none() {
             let driver = Driver {
                 throttle_pct: d.throttle_pct,
@@ -153,7 +167,10 @@ impl Loop {
                 selector: d.selector,
                 gear_request: d.gear_request,
             };
-            let inputs = self.sensors.read(&self.plant, &driver);
+            let mut inputs = self.sensors.read(&self.plant, &driver);
+            if faulty {
+                self.injector.corrupt(&mut inputs, t);
+            }
             self.outputs = Some(self.controller.step(&inputs));
             self.tick_inputs = Some(inputs);
         } else {
@@ -171,6 +188,10 @@ impl Loop {
             pressure_bar: cmd,
             torque_reduction_nm: self.sensors.requested_reduction_nm(),
         });
+        if faulty {
+            let lost = self.injector.frames_lost(self.plant.time_s());
+            self.sensors.set_engine_frames_lost(lost);
+        }
         self.sensors
             .observe(&self.plant, f64::from(o.torque_reduction_nm));
         let p = &self.plant;
@@ -239,5 +260,6 @@ pub fn run(scenario: &Scenario, cal: Calibration, source: CalSource, base: &Plan
         samples,
         cal_source: source,
         period_ms: scenario.period_ms,
+        faults: l.controller.fault_memory().records().to_vec(),
     }
 }

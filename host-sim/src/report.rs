@@ -201,3 +201,65 @@ pub fn csv(samples: &[Sample]) -> String {
     }
     s
 }
+
+/// The controller's fault memory as text: one line per record with its freeze frame.
+pub fn fault_memory(records: &[crate::mil::FaultRecord]) -> String {
+    if records.is_empty() {
+        return "fault memory: empty\n".into();
+    }
+    let mut s = String::from("fault memory:\n");
+    for r in records {
+        let f = &r.freeze;
+        s.push_str(&format!(
+            "  {} {} -> {}; {} (x{}), first at {:.3} s: {} -> {} {}, engine {:.0} / turbine {:.0} / output {:.0} rpm, throttle {:.0} %, torque {:.0} N·m, oil {:.0} °C\n",
+            r.fault.code(),
+            r.fault.name(),
+            r.reaction.name(),
+            if r.active { "active" } else { "healed" },
+            r.occurrences,
+            f64::from(f.time_ms) * 1e-3,
+            f.gear.name(),
+            f.target_gear.name(),
+            f.phase.name(),
+            f.engine_rpm,
+            f.turbine_rpm,
+            f.output_rpm,
+            f.throttle_pct,
+            f.engine_torque_nm,
+            f.oil_temp_degc
+        ));
+    }
+    s
+}
+
+/// The fault memory as JSON (non-finite readings of the freeze frame as null).
+pub fn fault_memory_json(records: &[crate::mil::FaultRecord]) -> serde_json::Value {
+    let num = |x: f32| {
+        if x.is_finite() {
+            serde_json::json!(x)
+        } else {
+            serde_json::Value::Null
+        }
+    };
+    records
+        .iter()
+        .map(|r| {
+            let f = &r.freeze;
+            serde_json::json!({
+                "code": r.fault.code(),
+                "fault": r.fault.name(),
+                "reaction": r.reaction.name(),
+                "active": r.active,
+                "occurrences": r.occurrences,
+                "first_s": f64::from(f.time_ms) * 1e-3,
+                "last_s": f64::from(r.last_ms) * 1e-3,
+                "freeze_frame": {
+                    "gear": f.gear.name(), "target_gear": f.target_gear.name(), "phase": f.phase.name(),
+                    "engine_rpm": num(f.engine_rpm), "turbine_rpm": num(f.turbine_rpm), "output_rpm": num(f.output_rpm),
+                    "throttle_pct": num(f.throttle_pct), "engine_torque_nm": num(f.engine_torque_nm),
+                    "oil_temp_degc": num(f.oil_temp_degc), "pressure_bar": f.pressure_bar.iter().map(|p| num(*p)).collect::<Vec<_>>(),
+                },
+            })
+        })
+        .collect()
+}

@@ -26,7 +26,15 @@ use calibration_map::{Gear, Upshift};
 use firmware::Selector;
 use serde::{Deserialize, Serialize};
 
+use crate::faults::{Fault, FaultSpec};
+use crate::limits::{MAX_DURATION_S, MAX_EVENTS};
 use crate::plant::params::PlantParams;
+
+/// Highest turbine speed a rolling start may ask for (rpm): above it the engine would start
+/// beyond its limiter.
+const START_TURBINE_MAX_RPM: f64 = 6500.0;
+/// Longest scenario name (characters): it titles plots and reports.
+const NAME_MAX_CHARS: usize = 200;
 
 /// How the run starts.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -84,6 +92,9 @@ pub struct Scenario {
     pub events: Vec<Event>,
     #[serde(default)]
     pub plant: PlantVariation,
+    /// Faults injected between plant and controller ([`crate::faults`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub faults: Vec<FaultSpec>,
 }
 
 fn default_period() -> u32 {
@@ -116,92 +127,190 @@ fn parse_request(s: &str) -> Result<Option<Gear>, String> {
     }
     match Gear::parse(s) {
         Some(g) if g.number() >= 1 => Ok(Some(g)),
-        _ => Err(format!("gear_request \"{s}\": expected D1..D6 or \"auto\"")),
+        _ => Err(format!("\"{s}\": expected D1..D6 or \"auto\"")),
     }
 }
 
+/// The line of a field (`events[2].throttle_pct`) in a scenario's text: its key's line, or
+/// the line of the nearest table that holds it.
+pub fn line_of_field(text: &str, field: &str) -> Option<usize> {
+    let doc: toml_edit::ImDocument<String> = text.to_string().parse().ok()?;
+    let line = |offset: usize| {
+        text.get(..offset)
+            .map(|s| s.bytes().filter(|&b| b == b'\n').count() + 1)
+    };
+    let mut table: &dyn toml_edit::TableLike = doc.as_table();
+    let mut at: Option<usize> = None;
+    for seg in field.split('.') {
+        let (key, index) = match seg.split_once('[') {
+            Some((k, rest)) => (k, rest.trim_end_matches(']').parse::<usize>().ok()),
+            None => (seg, None),
+        };
+        let Some((k, item)) = table.get_key_value(key) else {
+            break;
+        };
+        at = k.span().map(|s| s.start).or(at);
+        match (index, item) {
+            (Some(i), toml_edit::Item::ArrayOfTables(a)) => match a.get(i) {
+                Some(t) => {
+                    at = t.span().map(|s| s.start).or(at);
+                    table = t;
+                }
+                None => break,
+            },
+            (None, toml_edit::Item::Table(t)) => table = t,
+            (None, toml_edit::Item::Value(toml_edit::Value::InlineTable(t))) => table = t,
+            _ => break,
+        }
+    }
+    at.and_then(line)
+}
+
 impl Scenario {
-    /// Reads and checks a scenario file's text.
+    /// Reads and checks a scenario file's text; an error names file, line and field.
     pub fn from_toml(file: &str, text: &str) -> Result<Scenario, String> {
         let s: Scenario = toml::from_str(text).map_err(|e| format!("{file}: {e}"))?;
-        s.check().map_err(|e| format!("{file}: {e}"))?;
+        s.check_fields()
+            .map_err(|(field, msg)| match line_of_field(text, &field) {
+                Some(line) => format!("{file}:{line}: {field} {msg}"),
+                None => format!("{file}: {field} {msg}"),
+            })?;
         Ok(s)
     }
 
     /// Every field within its meaning; the message names what is wrong.
     pub fn check(&self) -> Result<(), String> {
-        let finite = |name: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(format!("{name} = {v} is not a finite number"))
+        self.check_fields().map_err(|(f, m)| format!("{f} {m}"))
+    }
+
+    /// The injected faults, checked.
+    pub fn checked_faults(&self) -> Result<Vec<Fault>, String> {
+        self.faults
+            .iter()
+            .enumerate()
+            .map(|(i, f)| {
+                f.check(self.duration_s)
+                    .map_err(|(field, m)| format!("faults[{i}].{field} {m}"))
+            })
+            .collect()
+    }
+
+    /// Every field within its meaning: `Err((field, what is wrong))`, the field as a path
+    /// (`events[2].throttle_pct`).
+    pub fn check_fields(&self) -> Result<(), (String, String)> {
+        type Check = Result<(), (String, String)>;
+        let bad = |field: &str, msg: String| -> Check { Err((field.to_string(), msg)) };
+        let within = |field: &str, v: f64, lo: f64, hi: f64, unit: &str| -> Check {
+            if !v.is_finite() {
+                return bad(field, format!("= {v} is not a finite number"));
             }
+            if !(lo..=hi).contains(&v) {
+                return bad(field, format!("= {v} must be within {lo}..={hi}{unit}"));
+            }
+            Ok(())
         };
-        finite("duration_s", self.duration_s)?;
-        if !(0.0..=3600.0).contains(&self.duration_s) || self.duration_s == 0.0 {
-            return Err(format!(
-                "duration_s = {} must be in (0, 3600] s",
-                self.duration_s
-            ));
+        if self.name.chars().count() > NAME_MAX_CHARS {
+            return bad(
+                "name",
+                format!("is longer than {NAME_MAX_CHARS} characters"),
+            );
+        }
+        within(
+            "duration_s",
+            self.duration_s,
+            0.0,
+            MAX_DURATION_S,
+            " s (MAX_DURATION_S)",
+        )?;
+        if self.duration_s == 0.0 {
+            return bad("duration_s", "= 0: a run needs some time".into());
         }
         if !(1..=50).contains(&self.period_ms) {
-            return Err(format!(
-                "period_ms = {} must be within 1..=50",
-                self.period_ms
-            ));
+            return bad(
+                "period_ms",
+                format!("= {} must be within 1..=50", self.period_ms),
+            );
         }
-        match Gear::parse(&self.start.gear) {
-            Some(g) if g != Gear::R => {}
+        let start = match Gear::parse(&self.start.gear) {
+            Some(g) if g != Gear::R => g,
             _ => {
-                return Err(format!(
-                    "start.gear \"{}\": expected N or D1..D6",
-                    self.start.gear
-                ))
+                return bad(
+                    "start.gear",
+                    format!("\"{}\": expected N or D1..D6", self.start.gear),
+                )
+            }
+        };
+        within("start.speed_kph", self.start.speed_kph, 0.0, 250.0, " km/h")?;
+        within(
+            "start.throttle_pct",
+            self.start.throttle_pct,
+            0.0,
+            100.0,
+            " %",
+        )?;
+        if start == Gear::N && self.start.speed_kph != 0.0 {
+            return bad(
+                "start.speed_kph",
+                "must be 0: start.gear = \"N\" starts standing".into(),
+            );
+        }
+        if let Some(g) = calibration_map::Calibration::DEFAULT.gear(start) {
+            let p = PlantParams::default();
+            let output_rpm = self.start.speed_kph / 3.6 / p.vehicle.wheel_radius_m
+                * p.driveline.final_drive
+                * 60.0
+                / (2.0 * std::f64::consts::PI);
+            let turbine = output_rpm * f64::from(g.ratio).abs();
+            if turbine > START_TURBINE_MAX_RPM {
+                return bad(
+                    "start.speed_kph",
+                    format!(
+                        "= {}: in {} the turbine would turn at {turbine:.0} rpm, above {START_TURBINE_MAX_RPM}",
+                        self.start.speed_kph,
+                        start.name()
+                    ),
+                );
             }
         }
-        finite("start.speed_kph", self.start.speed_kph)?;
-        finite("start.throttle_pct", self.start.throttle_pct)?;
-        if !(0.0..=250.0).contains(&self.start.speed_kph) {
-            return Err(format!(
-                "start.speed_kph = {} must be within 0..=250",
-                self.start.speed_kph
-            ));
-        }
-        if self.start.gear == "N" && self.start.speed_kph != 0.0 {
-            return Err("start.gear = \"N\" starts standing: speed_kph must be 0".into());
-        }
         if self.events.is_empty() {
-            return Err("events: at least one driver event is needed".into());
+            return bad("events", "needs at least one driver event".into());
+        }
+        if self.events.len() + self.faults.len() > MAX_EVENTS {
+            return bad(
+                "events",
+                format!("and faults: at most {MAX_EVENTS} in one scenario (MAX_EVENTS)"),
+            );
         }
         let mut last = f64::NEG_INFINITY;
         for (i, e) in self.events.iter().enumerate() {
-            finite(&format!("events[{i}].t_s"), e.t_s)?;
+            let f = |name: &str| format!("events[{i}].{name}");
+            within(
+                &f("t_s"),
+                e.t_s,
+                0.0,
+                self.duration_s,
+                " s (the scenario's duration)",
+            )?;
             if e.t_s < last {
-                return Err(format!(
-                    "events[{i}].t_s = {} comes before the previous event",
-                    e.t_s
-                ));
+                return bad(
+                    &f("t_s"),
+                    format!("= {} comes before the previous event", e.t_s),
+                );
             }
             last = e.t_s;
             if let Some(t) = e.throttle_pct {
-                if !t.is_finite() || !(0.0..=100.0).contains(&t) {
-                    return Err(format!(
-                        "events[{i}].throttle_pct = {t} must be within 0..=100 %"
-                    ));
-                }
+                within(&f("throttle_pct"), t, 0.0, 100.0, " %")?;
             }
             if let Some(b) = e.brake {
-                if !b.is_finite() || !(0.0..=1.0).contains(&b) {
-                    return Err(format!("events[{i}].brake = {b} must be within 0..=1"));
-                }
+                within(&f("brake"), b, 0.0, 1.0, "")?;
             }
             if let Some(s) = &e.selector {
-                parse_selector(s).ok_or(format!(
-                    "events[{i}].selector \"{s}\": expected P, R, N or D"
-                ))?;
+                if parse_selector(s).is_none() {
+                    return bad(&f("selector"), format!("\"{s}\": expected P, R, N or D"));
+                }
             }
             if let Some(r) = &e.gear_request {
-                parse_request(r).map_err(|m| format!("events[{i}].{m}"))?;
+                parse_request(r).map_err(|m| (f("gear_request"), m))?;
             }
         }
         let v = &self.plant;
@@ -219,10 +328,12 @@ impl Scenario {
             ("plant.grade", v.grade, -0.3, 0.3),
         ] {
             if let Some(x) = x {
-                if !x.is_finite() || !(lo..=hi).contains(&x) {
-                    return Err(format!("{name} = {x} must be within {lo}..={hi}"));
-                }
+                within(name, x, lo, hi, "")?;
             }
+        }
+        for (i, fs) in self.faults.iter().enumerate() {
+            fs.check(self.duration_s)
+                .map_err(|(field, m)| (format!("faults[{i}].{field}"), m))?;
         }
         Ok(())
     }
@@ -331,6 +442,7 @@ impl Scenario {
                 },
             ],
             plant: PlantVariation::default(),
+            faults: Vec::new(),
         }
     }
 
@@ -371,6 +483,7 @@ impl Scenario {
             },
             events: Self::launch_events(throttle_pct),
             plant: PlantVariation::default(),
+            faults: Vec::new(),
         }
     }
 
@@ -408,6 +521,7 @@ impl Scenario {
                 ])
                 .collect(),
             plant: PlantVariation::default(),
+            faults: Vec::new(),
         }
     }
 }
@@ -445,20 +559,50 @@ gear_request = "D3"
     }
 
     #[test]
-    fn bad_scenarios_say_what_is_wrong() {
+    fn bad_scenarios_say_file_line_and_field() {
         let e = parse(&GOOD.replace("throttle_pct = 30", "throttle_pct = 130")).unwrap_err();
-        assert!(
-            e.contains("events[0].throttle_pct = 130 must be within 0..=100 %"),
-            "{e}"
+        assert_eq!(
+            e,
+            "s.toml:9: events[0].throttle_pct = 130 must be within 0..=100 %"
+        );
+        // The case: a start throttle of 500 % is refused, on its line.
+        let e = parse(&GOOD.replace("speed_kph = 20", "speed_kph = 20\nthrottle_pct = 500"))
+            .unwrap_err();
+        assert_eq!(
+            e,
+            "s.toml:7: start.throttle_pct = 500 must be within 0..=100 %"
         );
         let e = parse(&GOOD.replace("gear = \"D2\"", "gear = \"D9\"")).unwrap_err();
-        assert!(e.contains("start.gear \"D9\""), "{e}");
+        assert_eq!(e, "s.toml:5: start.gear \"D9\": expected N or D1..D6");
         let e = parse(&GOOD.replace("duration_s = 2", "duration_s = nan")).unwrap_err();
-        assert!(e.contains("duration_s = NaN is not a finite number"), "{e}");
+        assert_eq!(e, "s.toml:3: duration_s = NaN is not a finite number");
+        let e = parse(&GOOD.replace("duration_s = 2", "duration_s = 1e9")).unwrap_err();
+        assert!(e.contains("MAX_DURATION_S"), "{e}");
         let e = parse(&GOOD.replace("t_s = 1", "t_s = -1")).unwrap_err();
-        assert!(e.contains("events[1].t_s = -1 comes before"), "{e}");
+        assert_eq!(
+            e,
+            "s.toml:12: events[1].t_s = -1 must be within 0..=2 s (the scenario's duration)"
+        );
+        let e = parse(&GOOD.replace("t_s = 1", "t_s = 1.5\n[[events]]\nt_s = 0.5")).unwrap_err();
+        assert_eq!(
+            e,
+            "s.toml:14: events[2].t_s = 0.5 comes before the previous event"
+        );
         let e = parse(&GOOD.replace("gear_request = \"D3\"", "gear_request = \"R\"")).unwrap_err();
-        assert!(e.contains("expected D1..D6 or \"auto\""), "{e}");
+        assert_eq!(
+            e,
+            "s.toml:13: events[1].gear_request \"R\": expected D1..D6 or \"auto\""
+        );
+        let e = parse(&GOOD.replace("speed_kph = 20", "speed_kph = 240")).unwrap_err();
+        assert!(
+            e.starts_with("s.toml:6: start.speed_kph = 240: in D2 the turbine"),
+            "{e}"
+        );
+        let e = parse(&format!(
+            "{GOOD}[[faults]]\ntarget = \"C3\"\nkind = \"slow\"\nt_s = 0.5\nvalue = 500\n"
+        ))
+        .unwrap_err();
+        assert_eq!(e, "s.toml:18: faults[0].value = 500 must be within 1..=100");
         let e = parse(&format!("{GOOD}\nbogus = 1\n")).unwrap_err();
         assert!(e.contains("bogus"), "{e}");
     }

@@ -169,6 +169,10 @@ struct Frame<T: Copy> {
     received: T,
     in_flight: VecDeque<(f64, T)>,
     next_sample_s: f64,
+    /// When the last frame arrived (s).
+    arrived_s: f64,
+    /// Frames sent while this is set are lost on the bus.
+    lost: bool,
 }
 
 impl<T: Copy> Frame<T> {
@@ -182,6 +186,8 @@ impl<T: Copy> Frame<T> {
             received: value,
             in_flight: VecDeque::new(),
             next_sample_s,
+            arrived_s: t_s,
+            lost: false,
         }
     }
 
@@ -192,12 +198,16 @@ impl<T: Copy> Frame<T> {
                 break;
             }
             self.received = v;
+            self.arrived_s = arrival;
             self.in_flight.pop_front();
         }
         if t_s + 1e-12 >= self.next_sample_s {
             let latency = p.can_latency_s.max(0.0);
-            if latency <= 0.0 {
+            if self.lost {
+                // Sent, never received.
+            } else if latency <= 0.0 {
                 self.received = value;
+                self.arrived_s = t_s;
             } else {
                 self.in_flight
                     .push_back((self.next_sample_s + latency, value));
@@ -271,6 +281,12 @@ impl Sensors {
         self.t_s = t1;
     }
 
+    /// The engine controller's frames are lost on the bus while `lost` (a broken wire, a
+    /// controller that stopped sending); what is in flight still arrives.
+    pub fn set_engine_frames_lost(&mut self, lost: bool) {
+        self.engine.lost = lost;
+    }
+
     /// The torque reduction the engine controller acts on (N·m).
     pub fn requested_reduction_nm(&self) -> f64 {
         self.request.received
@@ -288,6 +304,10 @@ impl Sensors {
             selector: d.selector,
             engine_torque_nm: engine_nm as f32,
             oil_temp_degc: plant.params().hydraulics.oil_temp_degc as f32,
+            // The CAN driver's age counter, in whole ms, saturating.
+            engine_frame_age_ms: ((self.t_s - self.engine.arrived_s) * 1e3 + 1e-9)
+                .floor()
+                .clamp(0.0, 255.0) as u8,
             gear_request: d.gear_request,
         }
     }

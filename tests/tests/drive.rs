@@ -19,6 +19,7 @@ fn scenario(start: &str, kph: f64, throttle: f64, events: Vec<Event>, duration_s
         },
         events,
         plant: PlantVariation::default(),
+        faults: Vec::new(),
     }
 }
 

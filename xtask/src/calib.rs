@@ -7,7 +7,7 @@ use calibration_map::image::Region;
 use calibration_map::values::{self, Render};
 use calibration_map::{encode_region, validate_region, Calibration, LAYOUT_ID};
 
-use host_sim::outfile;
+use host_sim::outfile::Outputs;
 
 use crate::{a2l, hexfile};
 
@@ -15,12 +15,16 @@ use crate::{a2l, hexfile};
 pub type Result<T> = std::result::Result<T, String>;
 
 fn read_text(path: &Path) -> Result<String> {
-    fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))
+    host_sim::limits::read_input(path)
 }
 
-fn write(path: &Path, text: &str) -> Result<()> {
-    outfile::write_atomic(path, text.as_bytes())
-        .map_err(|e| format!("{}: cannot write: {e}", path.display()))
+/// Writes one output, refusing to replace `input` (or a missing directory) before any work.
+fn write(path: &Path, text: &str, input: Option<&Path>) -> Result<()> {
+    let mut out = Outputs::new();
+    out.input(input).output(Some(path));
+    out.check()?;
+    out.stage(path, text);
+    out.commit()
 }
 
 /// Values file → validated calibration.
@@ -44,11 +48,14 @@ pub fn load_hex(path: &Path) -> Result<(Region, Calibration)> {
 
 /// `calib hex`: the whole region for a values file.
 pub fn hex(values_file: &Path, out: &Path) -> Result<String> {
+    let mut check = Outputs::new();
+    check.input(Some(values_file)).output(Some(out));
+    check.check()?;
     let cal = load_values(values_file)?;
     let region = encode_region(&cal);
     // The firmware must accept exactly what we write.
     validate_region(&region).map_err(|e| format!("internal: generated image refused: {e}"))?;
-    write(out, &hexfile::encode(&region))?;
+    write(out, &hexfile::encode(&region), Some(values_file))?;
     Ok(format!(
         "wrote {} ({} bytes at 0x{:08X}, layout 0x{LAYOUT_ID:08X}, {} values changed from defaults)",
         out.display(),
@@ -60,7 +67,7 @@ pub fn hex(values_file: &Path, out: &Path) -> Result<String> {
 
 /// `calib a2l`.
 pub fn a2l(out: &Path) -> Result<String> {
-    write(out, &a2l::generate())?;
+    write(out, &a2l::generate(), None)?;
     Ok(format!(
         "wrote {} ({} parameters)",
         out.display(),
@@ -154,6 +161,6 @@ pub fn docs(root: &Path, check: bool) -> Result<String> {
     if let Some(dir) = path.parent() {
         fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
-    write(&path, &text)?;
+    write(&path, &text, None)?;
     Ok(format!("wrote {}", path.display()))
 }

@@ -58,6 +58,11 @@ pub struct HydraulicConsts {
     pub chamber_lag_s: f64,
     pub valve_gain: f64,
     pub valve_offset_bar: f64,
+    /// A valve whose spool is stuck delivers this pressure whatever it is commanded (bar;
+    /// 0: stuck exhausted). `None`: healthy.
+    pub stuck_bar: Option<f64>,
+    /// Line pressure the valve can draw on (bar): a weak pump or a leaking regulator caps it.
+    pub supply_bar: f64,
     /// Step (s) and the lags' decay over it, e^(−h/τ).
     pub step_s: f64,
     valve_decay: f64,
@@ -114,11 +119,21 @@ impl HydraulicConsts {
             chamber_lag_s: h.chamber_lag_s,
             valve_gain: e.valve_gain,
             valve_offset_bar: e.valve_offset_bar,
+            stuck_bar: None,
+            supply_bar: f64::INFINITY,
             step_s,
             valve_decay: decay(step_s, valve_lag_s),
             chamber_decay: decay(step_s, h.chamber_lag_s),
             cascade: cascade(step_s, valve_lag_s, h.chamber_lag_s),
         }
+    }
+
+    /// The same valve with its lag scaled by `scale` (a sticky spool, a clogged screen).
+    pub fn with_valve_lag_scale(mut self, base_lag_s: f64, scale: f64) -> HydraulicConsts {
+        self.valve_lag_s = base_lag_s * scale.max(0.0);
+        self.valve_decay = decay(self.step_s, self.valve_lag_s);
+        self.cascade = cascade(self.step_s, self.valve_lag_s, self.chamber_lag_s);
+        self
     }
 
     /// Return-spring pressure at a fill volume.
@@ -138,11 +153,12 @@ impl HydraulicConsts {
         } else {
             0.0
         };
-        if cmd > 0.0 {
-            (self.valve_gain * cmd + self.valve_offset_bar).max(0.0)
-        } else {
-            0.0
-        }
+        let delivered = match self.stuck_bar {
+            Some(p) => p.max(0.0),
+            None if cmd > 0.0 => (self.valve_gain * cmd + self.valve_offset_bar).max(0.0),
+            None => 0.0,
+        };
+        delivered.min(self.supply_bar.max(0.0))
     }
 }
 

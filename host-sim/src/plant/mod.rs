@@ -370,6 +370,24 @@ impl Plant {
         plant
     }
 
+    /// A valve fault on element `e` (or its repair): a spool stuck at a pressure (0: stuck
+    /// exhausted), and a lag `lag_scale` times the healthy one.
+    pub fn set_valve_fault(&mut self, e: Element, stuck_bar: Option<f64>, lag_scale: f64) {
+        let k = e.index();
+        let healthy = HydraulicConsts::new(&self.p.elements[k], &self.p.hydraulics, self.p.step_s);
+        let mut c = healthy.with_valve_lag_scale(healthy.valve_lag_s, lag_scale);
+        c.stuck_bar = stuck_bar;
+        c.supply_bar = self.hc[k].supply_bar;
+        self.hc[k] = c;
+    }
+
+    /// The line pressure every valve can draw on (bar; infinite: the pump keeps up).
+    pub fn set_supply_bar(&mut self, bar: f64) {
+        for c in &mut self.hc {
+            c.supply_bar = bar;
+        }
+    }
+
     pub fn params(&self) -> &PlantParams {
         &self.p
     }

@@ -1,7 +1,6 @@
 //! A campaign: batches of runs of one or more shift cases, spread over a fixed number of
 //! threads, with a progress bar, every run recorded and saved as JSON Lines at the end.
 
-use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use calibration_map::{Calibration, Param};
@@ -142,16 +141,6 @@ impl Campaign {
             text.push('\n');
         }
         text
-    }
-
-    /// Writes every recorded run as JSON Lines (atomically).
-    pub fn save(&self, path: &Path) -> Result<PathBuf, String> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        }
-        crate::outfile::write_atomic(path, self.jsonl().as_bytes())
-            .map_err(|e| format!("{}: {e}", path.display()))?;
-        Ok(path.to_path_buf())
     }
 }
 
