@@ -3,7 +3,9 @@
 
 Reads the images with two Intel HEX readers (intelhex, bincopy), checks the header with zlib's
 CRC-32, decodes every parameter at the address the A2L gives (read by pya2ldb) and compares it
-with `cargo xtask calib read`, and runs `a2ltool --check --strict` on the A2L.
+with `cargo xtask calib read`, compares every value the user wrote in the values file (read by
+tomllib) with the float at its A2L address in the image intelhex read, so that no project reader
+stands between what was asked and what was flashed, and runs `a2ltool --check --strict` on the A2L.
 """
 import struct
 import subprocess
@@ -64,7 +66,8 @@ def main():
         (t / "tuned.toml").write_text(
             "scmwf_bar_D2D3FillOC1FP = 2.3\nscmwf_ms_D2D3FillOC1FT = 200\nscmwf_bar_D2D3FillOC1KP = 1.3\n"
             "scmwf_ms_D2D3FillOC1KT = 300\nscmwf_bardt_D2D3TPOG1P1Ramp = 0.0075\n"
-            "scmwf_bardt_D2D3SPOC1Ramp = -0.00125\nscmwf_ms_D2D3SPOC1HoldTm = 250\n")
+            "scmwf_bardt_D2D3SPOC1Ramp = -0.00125\nscmwf_ms_D2D3SPOC1HoldTm = 250\n"
+            "scmwf_bar_D4D5FillOC1FP = 2.05\nscmwf_rpm_D2D3UpLine = [500, 533, 667, 933, 1333, 1933]\n")
         xtask("calib", "a2l", "--out", str(t / "cal.a2l"), cwd=ROOT)
         a2ltool = Path(sys.executable).parent / "a2ltool"
         r = subprocess.run([str(a2ltool), str(t / "cal.a2l"), "--check", "--strict"], capture_output=True, text=True)
@@ -90,6 +93,22 @@ def main():
                     mismatches.append(a.name)
             check(not mismatches, f"{name}.hex: every A2L address holds the value `calib read` prints {mismatches[:3]}")
             check(len(values) == len(chars) + len(axes), f"{name}.hex: {len(values)} values read back")
+            # What the user wrote, against the image: the values file itself, the A2L's address,
+            # the bytes intelhex read; each number rounded to f32 as the image stores it.
+            wrote = tomllib.loads((t / f"{name}.toml").read_text())
+            where = {c.name: (c.address, 1 if c.type == "VALUE" else c.axis_descr[0].maxAxisPoints) for c in chars}
+            where.update({a.name: (a.address, a.maxAxisPoints) for a in axes})
+            wrong = []
+            for key, want in wrote.items():
+                want = want if isinstance(want, list) else [want]
+                if key not in where:
+                    wrong.append(f"{key}: not in the A2L")
+                    continue
+                addr, n = where[key]
+                got = f32(region, addr, n)
+                if len(want) != n or not all(same(g, float(w)) for g, w in zip(got, want)):
+                    wrong.append(f"{key}: wrote {want}, image holds {got}")
+            check(not wrong, f"{name}.hex: each of the {len(wrote)} values written is the float at its A2L address {wrong[:3]}")
     if failures:
         print(f"{len(failures)} check(s) failed")
         sys.exit(1)

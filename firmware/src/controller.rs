@@ -335,8 +335,14 @@ impl State {
             None
         };
         let slew = pl.output_slew_rpm_s * dt as f32 * 1e-3;
+        // The reference follows a reading within OutDevTol at OutSlewMax and holds while the
+        // reading is away from it, so a loss at low speed stays a deviation for its debounce.
         let reference = match (self.diag.output_ref_rpm, out_raw) {
-            (Some(r), Some(x)) if !self.diag.output.qualified() => r + clamp(x - r, -slew, slew),
+            (Some(r), Some(x))
+                if abs(x - r) <= pl.output_dev_rpm && !self.diag.output.qualified() =>
+            {
+                r + clamp(x - r, -slew, slew)
+            }
             (Some(r), _) => r,
             (None, Some(x)) => x,
             (None, None) => self.last_output_rpm,
@@ -469,7 +475,12 @@ impl State {
                 .kind
             {
                 ShiftKind::PowerOnUpshift => c.turbine_rpm > speed_of(s.info.from) + pl.flare_rpm,
-                ShiftKind::PowerOnDownshift => c.turbine_rpm > speed_of(s.info.to) + pl.flare_rpm,
+                // A power-on downshift runs the turbine up to the new gear's speed itself;
+                // only in the hand-over, past twice the tolerance, is it a runaway.
+                ShiftKind::PowerOnDownshift => {
+                    s.phase == Phase::Torque
+                        && c.turbine_rpm > speed_of(s.info.to) + 2.0 * pl.flare_rpm
+                }
                 _ => false,
             },
             _ => false,

@@ -3,7 +3,7 @@
 //!
 //! A [`ShiftCase`] is a forced power-on upshift at a throttle on a (possibly varied) plant.
 //! [`Prepared`] settles the car in the old gear once and keeps that state with the last
-//! [`PRE_S`] of its log (the evaluation's pre-shift references); every run clones it, swaps in
+//! `LEAD_S` of its log (the evaluation's pre-shift references and the jerk filter's lead); every run clones it, swaps in
 //! its calibration and runs only the shift. The settled state does not depend on the
 //! Table 2 parameters (the old gear is held at line pressure), so this is exact for runs that
 //! change only the upshift group; any other change settles afresh.
@@ -16,13 +16,21 @@ use firmware::CalSource;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::evaluate::{evaluate, shifts, Indicators, PRE_S};
+use crate::evaluate::{evaluate, shifts, Indicators, JERK_MARGIN_S, PRE_S};
 use crate::mil::{Loop, Sample};
 use crate::plant::params::PlantParams;
 use crate::scenario::{PlantVariation, Scenario};
 
-/// After the shift has ended, keep recording this long (s): Δω_Turb-SP and jerk look past it.
-const TAIL_S: f64 = 0.35;
+/// After the shift has ended, keep recording this long (s): Δω_Turb-SP and jerk look past it
+/// (the evaluation's tail), and the jerk filter past that (its margin) — with as much log as a
+/// whole run has there, the batch run's figures are the whole run's, bit for bit.
+const TAIL_S: f64 = crate::evaluate::TAIL_S + JERK_MARGIN_S;
+/// The log kept before the shift command (s): the pre-shift references' and the jerk filter's.
+const LEAD_S: f64 = if PRE_S > JERK_MARGIN_S {
+    PRE_S
+} else {
+    JERK_MARGIN_S
+};
 
 /// One shift condition.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -58,7 +66,7 @@ pub struct Prepared {
     scenario: Scenario,
     base: Calibration,
     settled: Loop,
-    /// The log of the last [`PRE_S`] before the command (the old gear held, the calibration's
+    /// The log of the last [`LEAD_S`] before the command (the old gear held, the calibration's
     /// upshift group not yet in use).
     pre: Vec<Sample>,
     plant: PlantParams,
@@ -88,13 +96,13 @@ impl Prepared {
 
     fn settle(scenario: &Scenario, cal: Calibration, plant: &PlantParams) -> (Loop, Vec<Sample>) {
         let mut l = Loop::new(scenario, cal, CalSource::Flash, plant);
-        l.advance(scenario, Scenario::SETTLE_S - PRE_S);
+        l.advance(scenario, Scenario::SETTLE_S - LEAD_S);
         let mut pre = Vec::new();
         l.run_until(scenario, Scenario::SETTLE_S, &mut pre);
         (l, pre)
     }
 
-    /// Runs the shift with `cal` and returns its log from [`PRE_S`] before the shift command on.
+    /// Runs the shift with `cal` and returns its log from [`LEAD_S`] before the shift command on.
     pub fn trace(&self, cal: &Calibration) -> Vec<Sample> {
         let (mut l, mut out) = if same_outside_upshifts(cal, &self.base) {
             (

@@ -63,6 +63,9 @@ pub const TAIL_S: f64 = 0.3;
 /// Time before the shift command that gives the pre-shift references (s): the turbine's trend
 /// and the vehicle's acceleration.
 pub const PRE_S: f64 = 0.2;
+/// Log the jerk filter reads before the shift and after its tail (s), so that its forward and
+/// backward passes have settled where jerk is taken.
+pub const JERK_MARGIN_S: f64 = 0.3;
 /// Of that, the last part over which the pre-shift acceleration is averaged (s).
 const PRE_ACCEL_S: f64 = 0.1;
 /// The off-going's torque is gone below this share of what it carried when the torque phase
@@ -385,10 +388,13 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         return None;
     }
     let w = samples.get(span.start..=span.end)?;
+    // The step, to the nanosecond: a difference of two times carries their rounding, which
+    // would make the figures depend on where the log starts (a batch run's log starts at its
+    // settled state, a fresh run's at zero).
     let dt = samples
         .get(1)
         .zip(samples.first())
-        .map_or(1e-3, |(b, a)| b.t_s - a.t_s);
+        .map_or(1e-3, |(b, a)| ((b.t_s - a.t_s) * 1e9).round() / 1e9);
     if !(dt > 0.0 && dt.is_finite()) {
         return None;
     }
@@ -501,7 +507,7 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
             .map(|s| s.turbine_rpm - car(s) * r_new),
     );
     // Jerk of the filtered acceleration, with margins so the filter has settled.
-    let margin = (0.3 / dt) as usize;
+    let margin = (JERK_MARGIN_S / dt) as usize;
     let a0 = span.start.saturating_sub(margin);
     let tail_end = span
         .end

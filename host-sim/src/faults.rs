@@ -209,12 +209,14 @@ impl FaultSpec {
                             within("burst_s", need("burst_s", self.burst_s)?, 0.001, every_s)?;
                         Kind::Dropout { burst_s, every_s }
                     }
-                    _ => return Err((
-                        "kind".into(),
-                        format!(
+                    _ => {
+                        return Err((
+                            "kind".into(),
+                            format!(
                             "\"{k}\": a signal's fault is loss, stuck, noise, offset or dropout"
                         ),
-                    )),
+                        ))
+                    }
                 }
             }
             (Target::Valve(_), k) => {
@@ -377,11 +379,7 @@ impl Injector {
                 // Lost frames are the bus's doing (frames_lost); the value stays the last one.
                 Kind::Loss | Kind::Dropout { .. } if can => {}
                 Kind::Loss => *reading = open,
-                Kind::Dropout { .. } => {
-                    if f.biting(t_s) {
-                        *reading = open;
-                    }
-                }
+                Kind::Dropout { .. } if f.biting(t_s) => *reading = open,
                 Kind::Stuck(v) => {
                     let at = *self.stuck_at[k].get_or_insert(v.unwrap_or(f64::from(*reading)));
                     *reading = at as f32;

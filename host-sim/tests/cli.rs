@@ -227,7 +227,11 @@ fn sweep_json_gives_points_goals_scores_and_the_refined_interval() {
             "{p}"
         );
     }
-    assert!(v["refined"].is_array() || v["refined"].is_null());
+    // On the defaults KP meets its phase's goals over a band of Table 6's [0.5, 1.6] bar:
+    // the refined interval is that band, inside the swept one.
+    let r = v["refined"].as_array().expect("a refined interval");
+    let (lo, hi) = (r[0].as_f64().unwrap(), r[1].as_f64().unwrap());
+    assert!(0.5 <= lo && lo <= hi && hi <= 1.6, "refined [{lo}, {hi}]");
     assert!(d.join("kp.svg").exists());
     let runs = fs::read_to_string(d.join("runs").join("sweep-D2D3-30-KP.jsonl")).unwrap();
     assert_eq!(runs.lines().count(), pts.len());
@@ -355,4 +359,242 @@ fn every_shipped_scenario_runs_and_reports_its_shifts() {
         }
     }
     assert!(n >= 3);
+}
+
+/// An output the command cannot write — the last one it would write, after all the work —
+/// leaves every earlier output as it was (the cases: a plot replaced before a CSV into
+/// a missing directory failed; a runs file replaced before a plot or values file failed).
+#[test]
+fn a_failing_last_output_leaves_every_other_output_untouched() {
+    let d = scratch("last-output");
+    fs::write(d.join("keep.svg"), "old plot").unwrap();
+    fs::write(d.join("keep.jsonl"), "old runs\n").unwrap();
+    fs::create_dir(d.join("a-directory")).unwrap();
+    let cases: [&[&str]; 5] = [
+        &[
+            "shift",
+            "D2D3",
+            "--plot",
+            "keep.svg",
+            "--csv",
+            "missing-dir/t.csv",
+        ],
+        // Passes every check before the work: it is a directory only at the end.
+        &[
+            "shift",
+            "D2D3",
+            "--plot",
+            "keep.svg",
+            "--csv",
+            "a-directory",
+        ],
+        &[
+            "sweep",
+            "--shift",
+            "D2D3",
+            "--param",
+            "FP",
+            "--from",
+            "2.2",
+            "--to",
+            "2.4",
+            "--step",
+            "0.1",
+            "--quiet",
+            "--runs",
+            "keep.jsonl",
+            "--plot",
+            "missing-dir/x.svg",
+        ],
+        &[
+            "optimize",
+            "--shift",
+            "D2D3",
+            "--budget",
+            "3",
+            "--quiet",
+            "--runs",
+            "keep.jsonl",
+            "--out",
+            "missing-dir/b.toml",
+        ],
+        &[
+            "run",
+            "../../../scenarios/d2d3-30pct.toml",
+            "--plot",
+            "keep.svg",
+            "--csv",
+            "missing-dir/t.csv",
+        ],
+    ];
+    for args in cases {
+        let o = host_sim(args, &d);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        let e = err(&o);
+        assert!(
+            e.contains("nothing was written") || e.contains("No such file"),
+            "{args:?}: {e}"
+        );
+        assert_eq!(
+            fs::read_to_string(d.join("keep.svg")).unwrap(),
+            "old plot",
+            "{args:?}"
+        );
+        assert_eq!(
+            fs::read_to_string(d.join("keep.jsonl")).unwrap(),
+            "old runs\n",
+            "{args:?}"
+        );
+        assert!(
+            !d.join("runs").exists(),
+            "{args:?}: a default runs directory appeared"
+        );
+    }
+    let left: Vec<String> = fs::read_dir(&d)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(left.len(), 3, "temporary files left behind: {left:?}");
+}
+
+#[test]
+fn an_output_that_is_an_input_is_refused() {
+    let d = scratch("out-is-in");
+    fs::write(d.join("v.toml"), "scmwf_bar_D2D3FillOC1FP = 2.3\n").unwrap();
+    let o = host_sim(
+        &["shift", "D2D3", "--values", "v.toml", "--csv", "./v.toml"],
+        &d,
+    );
+    assert!(!o.status.success());
+    assert!(
+        err(&o).contains("refusing to write over the input"),
+        "{}",
+        err(&o)
+    );
+    assert_eq!(
+        fs::read_to_string(d.join("v.toml")).unwrap(),
+        "scmwf_bar_D2D3FillOC1FP = 2.3\n"
+    );
+    let o = host_sim(
+        &[
+            "optimize", "--shift", "D2D3", "--budget", "2", "--quiet", "--values", "v.toml",
+            "--out", "v.toml",
+        ],
+        &d,
+    );
+    assert!(
+        err(&o).contains("refusing to write over the input"),
+        "{}",
+        err(&o)
+    );
+    let o = host_sim(&["shift", "D2D3", "--plot", "x.svg", "--csv", "x.svg"], &d);
+    assert!(err(&o).contains("same file"), "{}", err(&o));
+}
+
+/// Sizes a typo can blow up are refused with the limit named, never a panic or an abort.
+#[test]
+fn huge_counts_and_files_are_refused_with_the_limit_named() {
+    let d = scratch("limits");
+    for (args, limit) in [
+        (
+            vec![
+                "optimize",
+                "--shift",
+                "D2D3",
+                "--budget",
+                "18446744073709551615",
+            ],
+            "at most 100000",
+        ),
+        (
+            vec!["optimize", "--shift", "D2D3", "--budget", "100000000"],
+            "at most 100000",
+        ),
+        (
+            vec![
+                "robust",
+                "--shift",
+                "D2D3",
+                "--samples",
+                "18446744073709551615",
+            ],
+            "at most 10000",
+        ),
+        (
+            vec![
+                "optimize",
+                "--shift",
+                "D2D3",
+                "--robust",
+                "--samples",
+                "20000",
+            ],
+            "at most 10000",
+        ),
+        (
+            vec![
+                "sweep", "--shift", "D2D3", "--param", "FP", "--from", "1", "--to", "3", "--step",
+                "1e-9",
+            ],
+            "more than 10000 points",
+        ),
+    ] {
+        let o = host_sim(&args, &d);
+        assert!(!o.status.success(), "{args:?}");
+        let e = err(&o);
+        assert!(
+            e.contains(limit) && !e.contains("panicked"),
+            "{args:?}: {e}"
+        );
+    }
+    // One half-megabyte key (a whole megabyte is beyond the file limit below): refused fast,
+    // and the message does not echo it.
+    let key = "k".repeat(500_000);
+    fs::write(d.join("key.toml"), format!("{key} = 1\n")).unwrap();
+    let t = std::time::Instant::now();
+    let o = host_sim(&["shift", "D2D3", "--values", "key.toml"], &d);
+    let e = err(&o);
+    assert!(
+        !o.status.success() && e.contains("MAX_NAME_CHARS") && e.len() < 1000,
+        "{}",
+        &e[..e.len().min(300)]
+    );
+    assert!(t.elapsed().as_secs() < 20, "took {:?}", t.elapsed());
+    // A file beyond the input limit is not even read.
+    let many: String = (0..200_000).map(|i| format!("unknown_{i} = 1\n")).collect();
+    fs::write(d.join("big.toml"), many).unwrap();
+    let o = host_sim(&["shift", "D2D3", "--values", "big.toml"], &d);
+    assert!(err(&o).contains("MAX_INPUT_BYTES"), "{}", err(&o));
+    // Many unknown names under the limit: reading stops after MAX_ERRORS.
+    let some: String = (0..5000).map(|i| format!("unknown_{i} = 1\n")).collect();
+    fs::write(d.join("some.toml"), some).unwrap();
+    let o = host_sim(&["shift", "D2D3", "--values", "some.toml"], &d);
+    let e = err(&o);
+    assert!(e.contains("stopped after 20 errors"), "{e}");
+    // Twenty errors and the line that says reading stopped.
+    assert_eq!(e.lines().count(), 21, "{e}");
+}
+
+#[test]
+fn the_fault_matrix_prints_every_cell_and_its_safety_summary() {
+    let d = scratch("faults");
+    let o = host_sim(&["faults", "--json"], &d);
+    assert!(o.status.success(), "{}", err(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cells = v.as_array().unwrap();
+    // 4 manoeuvres × 2 throttles × (1 reference + 25 signal faults + 5 hydraulic faults).
+    assert_eq!(cells.len(), 4 * 2 * 31);
+    for c in cells {
+        for k in [
+            "manoeuvre",
+            "fault",
+            "detected",
+            "tie_up_ms",
+            "max_engine_rpm",
+            "neutral_ms",
+            "safe",
+        ] {
+            assert!(c.get(k).is_some(), "{k} missing in {c}");
+        }
+    }
 }

@@ -45,8 +45,17 @@ fn the_papers_final_calibration_runs_and_is_judged_against_table_5() {
         "Δω_Turb-OG {}",
         i.turbine_og_rpm
     );
+    // t_delay is the timed fill (FT 200 + KT 300 ms), the hand-over (TPTm), then Ramp 2
+    // until the off-going lets go: it cannot end before fill and hand-over, and it is pinned
+    // at 878 ms within the step-size convergence tolerance (2 %).
     assert!(
-        (700.0..1000.0).contains(&i.t_delay_ms),
+        i.t_delay_ms >= 500.0 + i.torque_phase_ms,
+        "t_delay {} before fill and hand-over ended ({} ms)",
+        i.t_delay_ms,
+        500.0 + i.torque_phase_ms
+    );
+    assert!(
+        (i.t_delay_ms - 878.0).abs() <= 0.02 * 878.0,
         "t_delay {}",
         i.t_delay_ms
     );

@@ -258,7 +258,43 @@ fn robustness_is_summarised_over_plant_samples() {
             w.output_pp_rpm >= i.output_pp_rpm && w.turbine_sp_rpm.abs() >= i.turbine_sp_rpm.abs()
         );
     }
-    assert!(s.per_goal.iter().all(|(_, f)| (0.0..=1.0).contains(f)));
+    // Each share is the count of samples meeting that goal, counted here from the indicators
+    // against Table 5's limits written out (30, 10, 250 rpm; 250 ms), over the six samples.
+    let ok: Vec<_> = r.iter().map(|x| x.as_ref().unwrap()).collect();
+    let count = |f: &dyn Fn(&host_sim::evaluate::Indicators) -> bool| {
+        ok.iter().filter(|i| f(i)).count() as f64 / 6.0
+    };
+    let want = [
+        ("turbine_og_rpm", count(&|i| i.turbine_og_rpm.abs() < 30.0)),
+        ("output_pp_rpm", count(&|i| i.output_pp_rpm.abs() < 10.0)),
+        ("turbine_sp_rpm", count(&|i| i.turbine_sp_rpm.abs() < 250.0)),
+        ("t_sp_ms", count(&|i| i.t_sp_ms <= 250.0)),
+        ("fill_complete", count(&|i| i.fill_late_ms <= 10.0)),
+        ("no_timeout", count(&|i| !i.timed_out)),
+    ];
+    assert_eq!(s.per_goal.to_vec(), want.to_vec());
+    assert_eq!(s.all_goals, count(&|i| i.all_goals()));
+}
+
+/// The batch engine's claim, "exact": a run from the cloned settled state gives the very
+/// indicators a whole fresh run of the same scenario gives, bit for bit.
+#[test]
+fn a_batch_run_from_the_settled_state_equals_a_fresh_run() {
+    use host_sim::batch::Prepared;
+    let base = Calibration::DEFAULT;
+    let case = ShiftCase::new(Upshift::D2D3, 30.0);
+    let prepared = Prepared::new(case, base);
+    let mut cal = base;
+    let [_, d2d3, ..] = &mut cal.upshift;
+    d2d3.fill_fast_pressure_bar = 2.3;
+    let batch = prepared.run(&cal).unwrap();
+    let (_, fresh) = host_sim::cli::run_shift(Upshift::D2D3, 30.0, cal, 1).unwrap();
+    assert_eq!(format!("{batch:?}"), format!("{fresh:?}"));
+    // And a second run from the same clone is not disturbed by the first.
+    assert_eq!(
+        format!("{:?}", prepared.run(&cal).unwrap()),
+        format!("{fresh:?}")
+    );
 }
 
 /// DP8 acts (paper Fig. 13): a negative speed-phase ramp eases the on-coming toward

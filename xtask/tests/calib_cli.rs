@@ -178,3 +178,33 @@ fn the_generated_parameter_reference_is_current() {
     let o = xtask(&["calib", "docs", "--check"], &root);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// The case: `calib hex --values F --out F` replaced the values file with HEX.
+#[test]
+fn a_hex_over_its_own_values_file_is_refused_and_the_values_survive() {
+    let d = scratch("out-is-in");
+    let text = "scmwf_bar_D2D3FillOC1FP = 2.3\n";
+    fs::write(d.join("v.toml"), text).unwrap();
+    for out in ["v.toml", "./v.toml", "../out-is-in/v.toml"] {
+        let o = xtask(&["calib", "hex", "--values", "v.toml", "--out", out], &d);
+        assert_eq!(o.status.code(), Some(1), "{out}");
+        assert!(
+            stderr(&o).contains("refusing to write over the input"),
+            "{out}: {}",
+            stderr(&o)
+        );
+        assert_eq!(fs::read_to_string(d.join("v.toml")).unwrap(), text);
+    }
+    let o = xtask(
+        &[
+            "calib",
+            "hex",
+            "--values",
+            "v.toml",
+            "--out",
+            "no-such-dir/x.hex",
+        ],
+        &d,
+    );
+    assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
+}
