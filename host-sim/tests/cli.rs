@@ -598,3 +598,50 @@ fn the_fault_matrix_prints_every_cell_and_its_safety_summary() {
         }
     }
 }
+
+/// Hostile arguments and files: each refused with a message, none with a panic.
+#[test]
+fn hostile_input_never_panics() {
+    let d = scratch("hostile");
+    fs::write(d.join("bin.toml"), [0xFFu8, 0xFE, 0x00, 0x01, b'=', b'\n']).unwrap();
+    fs::write(
+        d.join("deep.toml"),
+        format!("x = {}1{}\n", "[".repeat(5000), "]".repeat(5000)),
+    )
+    .unwrap();
+    fs::write(
+        d.join("long.toml"),
+        "name = \"t\"\nduration_s = 1e308\n[start]\ngear = \"D2\"\n[[events]]\nt_s = 0\n",
+    )
+    .unwrap();
+    fs::write(
+        d.join("fault.toml"),
+        "name = \"t\"\nduration_s = 2\n[start]\ngear = \"D2\"\nspeed_kph = 20\n[[events]]\nt_s = 0\n[[faults]]\ntarget = \"C3\"\nkind = \"stuck_at\"\nt_s = 0.5\nvalue = -1\n",
+    )
+    .unwrap();
+    let cases: [&[&str]; 12] = [
+        &["shift", "D2D3", "--throttle", "nan"],
+        &["shift", "D2D3", "--period-ms", "0"],
+        &["shift", "D9D9"],
+        &["shift", "D2D3", "--values", "bin.toml"],
+        &["shift", "D2D3", "--values", "deep.toml"],
+        &["shift", "D2D3", "--values", "/"],
+        &["run", "long.toml"],
+        &["run", "fault.toml"],
+        &["run", "bin.toml"],
+        &["sweep", "--shift", "D2D3", "--param", "FP", "--step", "-1"],
+        &[
+            "sweep", "--shift", "D2D3", "--param", "FP", "--from", "1e308", "--to", "inf",
+        ],
+        &["ahp", "--matrix", "deep.toml"],
+    ];
+    for args in cases {
+        let o = host_sim(args, &d);
+        let e = err(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {e}");
+        assert!(
+            e.starts_with("error: ") && !e.contains("panicked"),
+            "{args:?}: {e}"
+        );
+    }
+}

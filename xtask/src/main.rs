@@ -24,6 +24,19 @@ enum Command {
     /// The controller as a Cortex-M4F program.
     #[command(subcommand)]
     Firmware(Firmware),
+    /// The long runs (not in every CI run): every proptest with 100 000 cases, each fuzz target
+    /// for 10 M executions (nightly and cargo-fuzz); prints the figures.
+    LongRuns {
+        /// Cases per proptest.
+        #[arg(long, default_value_t = 100_000)]
+        cases: u64,
+        /// Executions per fuzz target.
+        #[arg(long, default_value_t = 10_000_000)]
+        fuzz_runs: u64,
+        /// Only "properties" or one fuzz target.
+        #[arg(long)]
+        only: Option<String>,
+    },
     /// Speed figures of plant, loop and search (release build), as key: value lines.
     Bench {
         /// Shorter measurements.
@@ -116,6 +129,11 @@ fn main() -> ExitCode {
             Calib::Docs { check } => calib::docs(&workspace_root(), check),
         },
         Command::Bench { quick } => bench(quick),
+        Command::LongRuns {
+            cases,
+            fuzz_runs,
+            only,
+        } => xtask::long_runs::run(&workspace_root(), cases, fuzz_runs, only.as_deref()),
         Command::Firmware(f) => match f {
             Firmware::Build => xtask::firmware::build().map(|(_, _, msg)| msg),
             Firmware::Qemu => xtask::firmware::qemu_run(),
