@@ -423,6 +423,7 @@ pub fn gears(as_json: bool) -> Result<String> {
 /// `host-sim faults`: the fault matrix and its safety figures.
 pub fn faults(as_json: bool, threads: usize) -> Result<String> {
     use crate::fault_matrix::{self as fm, Cell};
+    crate::limits::at_most("--threads", threads, crate::limits::MAX_THREADS, "threads")?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

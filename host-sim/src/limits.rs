@@ -14,6 +14,8 @@ pub const MAX_SAMPLES: usize = 10_000;
 pub const MAX_SWEEP_POINTS: usize = 10_000;
 /// Longest scenario (s): at a 1 ms step its log is ≈ 0.2 GB.
 pub const MAX_DURATION_S: f64 = 600.0;
+/// Most worker threads a command starts.
+pub const MAX_THREADS: usize = 256;
 /// Most driver events and faults in one scenario.
 pub const MAX_EVENTS: usize = 10_000;
 

@@ -538,6 +538,11 @@ fn huge_counts_and_files_are_refused_with_the_limit_named() {
             ],
             "more than 10000 points",
         ),
+        (
+            vec!["robust", "--shift", "D2D3", "--threads", "1000000"],
+            "at most 256",
+        ),
+        (vec!["faults", "--threads", "1000000"], "at most 256"),
     ] {
         let o = host_sim(&args, &d);
         assert!(!o.status.success(), "{args:?}");

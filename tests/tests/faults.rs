@@ -135,3 +135,86 @@ fn disturbances_within_the_checks_tolerance_raise_no_alarm() {
         }
     }
 }
+
+mod props {
+    use calibration_map::{Calibration, Element, Upshift};
+    use firmware::CalSource;
+    use host_sim::faults::FaultSpec;
+    use host_sim::mil;
+    use host_sim::plant::params::PlantParams;
+    use host_sim::scenario::Scenario;
+    use proptest::prelude::*;
+
+    fn any_fault() -> impl Strategy<Value = FaultSpec> {
+        let target = prop_oneof![
+            Just("turbine_speed"),
+            Just("output_speed"),
+            Just("engine_speed"),
+            Just("engine_torque"),
+            Just("oil_temp"),
+            Just("C1"),
+            Just("C2"),
+            Just("C3"),
+            Just("B1"),
+            Just("B2"),
+            Just("supply"),
+        ];
+        (target, 0u8..5, 0.0f64..2.5, 0.05f64..2.0, -500.0f64..500.0).prop_map(
+            |(target, k, t_s, len, v)| {
+                // Oil temperature's disturbances are bounded to ±100 °C.
+                let v = if target == "oil_temp" { v / 5.0 } else { v };
+                let (kind, value, burst) = match (target, k) {
+                    ("supply", _) => ("low", Some(v.abs() % 16.0), false),
+                    ("C1" | "C2" | "C3" | "B1" | "B2", 0) => ("stuck_exhausted", None, false),
+                    ("C1" | "C2" | "C3" | "B1" | "B2", 1) => {
+                        ("slow", Some(1.0 + v.abs() % 20.0), false)
+                    }
+                    ("C1" | "C2" | "C3" | "B1" | "B2", _) => {
+                        ("stuck_at", Some(v.abs() % 16.0), false)
+                    }
+                    (_, 0) => ("loss", None, false),
+                    (_, 1) => ("stuck", None, false),
+                    (_, 2) => ("noise", Some(v.abs()), false),
+                    (_, 3) => ("offset", Some(v), false),
+                    (_, _) => ("dropout", None, true),
+                };
+                FaultSpec {
+                    target: target.into(),
+                    kind: kind.into(),
+                    t_s,
+                    until_s: Some(t_s + len),
+                    value,
+                    burst_s: burst.then_some(0.02),
+                    every_s: burst.then_some(0.2),
+                }
+            },
+        )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+
+        /// Whatever breaks, and however many things at once, the loop runs to its end and the
+        /// controller commands only finite pressures within [0, MaxP], on at most three
+        /// elements.
+        #[test]
+        fn any_faults_leave_the_commands_bounded(
+            faults in proptest::collection::vec(any_fault(), 1..4),
+            throttle in 10.0f64..60.0,
+        ) {
+            let cal = Calibration::DEFAULT;
+            let mut s = Scenario::forced_upshift(Upshift::D2D3, throttle, &cal);
+            s.faults = faults;
+            prop_assert!(s.check().is_ok(), "{:?}", s.check());
+            let run = mil::run(&s, cal, CalSource::Flash, &PlantParams::default());
+            prop_assert!(run.samples.len() as f64 >= s.duration_s / 1e-3 - 1.0);
+            for x in &run.samples {
+                for e in Element::ALL {
+                    let p = x.cmd_bar[e.index()];
+                    prop_assert!(p.is_finite() && p >= 0.0 && p <= f64::from(cal.element(e).max_pressure_bar));
+                }
+                prop_assert!(x.cmd_bar.iter().filter(|p| **p > 0.0).count() <= 3);
+            }
+        }
+    }
+}

@@ -40,8 +40,10 @@ fn the_papers_final_calibration_runs_and_is_judged_against_table_5() {
     // The paper's HIL: Δω_Turb-OG 20 rpm (ours the sag, negative), Δω_out 9 rpm, t_delay
     // 700 ms; our Ramp 1 of 7.5e-3 bar/ms, set explicitly, holds the off-going some 180 ms
     // past the on-coming's take-over, so the delay is longer.
+    // Measured −21.4 rpm: the sag of a torque phase handed over in TPTm (the paper's HIL
+    // reads 20 rpm); pinned to the indicator's resolution (1 rpm).
     assert!(
-        (-30.0..-10.0).contains(&i.turbine_og_rpm),
+        (i.turbine_og_rpm + 21.4).abs() <= 1.0,
         "Δω_Turb-OG {}",
         i.turbine_og_rpm
     );

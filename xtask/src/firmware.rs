@@ -7,7 +7,10 @@
 //! survives. The `defmt` build is built too, to prove it links.
 //!
 //! QEMU: the host records a whole drive (NP→D, D1..D6, coasting down to a stop) in the loop
-//! with the plant, at a 10 ms task period; the target replays those inputs and folds every
+//! with the plant, at a 10 ms task period, with faults that heal injected along the way (the
+//! oil sensor open, output-speed dropouts and a loss, the engine frame lost, a noisy turbine
+//! reading), so
+//! that the diagnosis runs on the target too; the target replays those inputs and folds every
 //! output into a CRC-32, and the host does the same with the same controller. The program runs
 //! twice under `mps2-an386`: with `-icount shift=0` for the checksums, and with
 //! `-icount shift=7` for instruction counts, read off SysTick and calibrated against 1000 nops.
@@ -17,6 +20,7 @@ use std::process::Command;
 
 use calibration_map::{encode_region, Calibration};
 use firmware::{replay, Controller};
+use host_sim::faults::FaultSpec;
 use host_sim::mil::Loop;
 use host_sim::plant::params::PlantParams;
 use host_sim::scenario::Scenario;
@@ -38,9 +42,30 @@ fn out_dir() -> PathBuf {
     root().join("target").join("firmware")
 }
 
+/// The faults of the recorded drive: each heals, so the drive goes on (s).
+fn drive_faults() -> Vec<FaultSpec> {
+    let f = |target: &str, kind: &str, t_s: f64, until_s: f64, value: Option<f64>| FaultSpec {
+        target: target.into(),
+        kind: kind.into(),
+        t_s,
+        until_s: Some(until_s),
+        value,
+        burst_s: (kind == "dropout").then_some(0.03),
+        every_s: (kind == "dropout").then_some(0.25),
+    };
+    vec![
+        f("oil_temp", "loss", 8.0, 10.0, None),
+        f("output_speed", "dropout", 16.0, 17.0, None),
+        f("output_speed", "loss", 20.0, 20.6, None),
+        f("engine_speed", "loss", 24.0, 24.5, None),
+        f("turbine_speed", "noise", 30.0, 32.0, Some(150.0)),
+    ]
+}
+
 /// Records the controller inputs of a whole drive, one record per controller tick.
 pub fn record_drive() -> Vec<u8> {
-    let scenario = Scenario::d1_to_d6_and_back(PERIOD_MS);
+    let mut scenario = Scenario::d1_to_d6_and_back(PERIOD_MS);
+    scenario.faults = drive_faults();
     let mut l = Loop::new(
         &scenario,
         Calibration::DEFAULT,
@@ -60,6 +85,12 @@ pub fn record_drive() -> Vec<u8> {
 
 /// The host's checksum over a recorded sequence: the same controller, the same region.
 pub fn host_checksum(records: &[u8]) -> (u32, u64) {
+    let (sum, ticks, _) = host_replay(records);
+    (sum, ticks)
+}
+
+/// The host's replay: checksum, ticks, and the fault codes its diagnosis recorded.
+pub fn host_replay(records: &[u8]) -> (u32, u64, Vec<&'static str>) {
     let mut c = Controller::from_region(&firmware::calibration::DEFAULT_REGION, PERIOD_MS);
     let mut state = replay::CHECKSUM_INIT;
     let mut ticks = 0;
@@ -69,7 +100,13 @@ pub fn host_checksum(records: &[u8]) -> (u32, u64) {
             ticks += 1;
         }
     }
-    (replay::finish(state), ticks)
+    let codes = c
+        .fault_memory()
+        .records()
+        .iter()
+        .map(|r| r.fault.code())
+        .collect();
+    (replay::finish(state), ticks, codes)
 }
 
 fn run(cmd: &mut Command, what: &str) -> Result<String, String> {
@@ -237,7 +274,7 @@ fn num(text: &str, key: &str) -> Result<u64, String> {
 /// `firmware qemu`: build, replay on the target, compare with the host. Err if they differ.
 pub fn qemu_run() -> Result<String, String> {
     let (elf, records, build_msg) = build()?;
-    let (host, host_ticks) = host_checksum(&records);
+    let (host, host_ticks, codes) = host_replay(&records);
     let functional = qemu(&elf, 0)?;
     let counting = qemu(&elf, 7)?;
     let target = field(&functional, "target_checksum")
@@ -267,6 +304,10 @@ pub fn qemu_run() -> Result<String, String> {
         "target_checksum: {target}\nhost_checksum: {host_hex}\n"
     ));
     out.push_str(&format!("ticks: {ticks}\n"));
+    out.push_str(&format!(
+        "faults_in_drive: {} (the host's fault memory after the drive; the checksum folds every reaction)\n",
+        codes.join(" ")
+    ));
     out.push_str(&format!(
         "max_instructions_per_tick: {:.0}\n",
         to_instr(max as f64)

@@ -38,6 +38,7 @@ impl Campaign {
         threads: usize,
         progress: bool,
     ) -> Result<Campaign, String> {
+        crate::limits::at_most("--threads", threads, crate::limits::MAX_THREADS, "threads")?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads)
             .build()
