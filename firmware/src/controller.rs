@@ -374,13 +374,17 @@ impl State {
             Fallback::HoldGear(Fault::TurbineSpeed),
         );
 
-        // Substitutes: from the other shaft through the held gear, else the last good value.
-        let turbine_sub = if turbine_q {
+        // Substitutes: from the other shaft through the held gear, else the last good value —
+        // also while a check is failing but not yet qualified, so that a dropout shorter than
+        // the debounce never reaches the schedule or the shift.
+        let turbine_sus = turbine_q || self.diag.turbine.bad_now();
+        let output_sus = out_q || self.diag.output.bad_now();
+        let turbine_sub = if turbine_sus {
             None
         } else {
             in_range(i.turbine_speed_rpm).then(|| abs(i.turbine_speed_rpm))
         };
-        let output_sub = if out_q { None } else { out_raw };
+        let output_sub = if output_sus { None } else { out_raw };
         let turbine_in = match (turbine_sub, output_sub, ratio_now) {
             (Some(t), _, _) => t,
             (None, Some(o), Some(r)) => o * r,
@@ -626,8 +630,14 @@ impl State {
                 d.tie_up.qualified() || d.drag.qualified() || d.held.qualified(),
             ),
         ];
+        // A latched reaction keeps its fault active: the check may be good again (the shift
+        // was taken back), the reaction is still in force.
+        let latched = match self.fallback {
+            Fallback::LimpHome(f) | Fallback::SafeNeutral(f) => Some(f),
+            _ => None,
+        };
         for (f, q) in states {
-            if !q {
+            if !q && latched != Some(f) {
                 self.diag.memory.heal(f);
             }
         }

@@ -276,8 +276,17 @@ pub fn run(
             }
             None => {
                 let dur = (run.samples[s.end].t_s - t0) * 1e3;
-                text.push_str(&format!("{label}: engagement, {dur:.0} ms\n"));
-                items.push(json!({"kind": "Garage", "from": s.info.from.name(), "to": s.info.to.name(), "t_start_s": t0, "duration_ms": dur}));
+                let kind = format!("{:?}", s.info.kind);
+                if s.info.kind == firmware::ShiftKind::Garage {
+                    text.push_str(&format!("{label}: engagement, {dur:.0} ms\n"));
+                } else {
+                    // No speed phase: the shift was taken back (a fault) or abandoned.
+                    let back = run.samples[s.end].gear.name();
+                    text.push_str(&format!(
+                        "{label}: not completed after {dur:.0} ms (no speed phase), in {back}\n"
+                    ));
+                }
+                items.push(json!({"kind": kind, "completed": false, "from": s.info.from.name(), "to": s.info.to.name(), "t_start_s": t0, "duration_ms": dur}));
             }
         }
     }
