@@ -382,7 +382,7 @@ calibration_table! {
         tie_up_decel_rpm_s: f32 => RpmPerS "TieUpDecel", Kind::Value, range [100.0, 20000.0], default [800.0];
         /// Age of the engine controller's frame past which it counts as lost (ms; five 10 ms
         /// periods).
-        can_timeout_ms: f32 => Ms "CanTmo", Kind::Value, range [10.0, 1000.0], default [50.0];
+        can_timeout_ms: f32 => Ms "CanTmo", Kind::Value, range [10.0, 250.0], default [50.0];
         /// Highest turbine speed a limp-home gear is chosen for (rpm).
         limp_max_rpm: f32 => Rpm "LimpMaxSpd", Kind::Value, range [1500.0, 7000.0], default [4000.0];
     }

@@ -39,11 +39,9 @@ const ENGINE_DRIVES_NM: f32 = 30.0;
 const ENGINE_BELOW_TURBINE_RPM: f32 = 300.0;
 /// Output speed below which the tie-up check is off (rpm): a car stopping in gear.
 const TIE_UP_MIN_OUTPUT_RPM: f32 = 200.0;
-/// Engine torque above which the car should not slow down (N·m), and the share of TieUpDecel
-/// that then counts as a tie-up if it lasts twice PlausDebTm (≈ 0.8 m/s² at the default: a
-/// dragging element; a grade steep enough to slow the car at that torque also trips it).
-const TIE_UP_DRIVE_NM: f32 = 50.0;
-const TIE_UP_DRIVEN_SHARE: f32 = 0.1;
+/// Share of TieUpDecel by which a car slowing with the brake off tells a holding off-going
+/// from an empty on-coming when a shift reaches T5 near the old gear (≈ 0.8 m/s²).
+const TIE_UP_SLOWING_SHARE: f32 = 0.1;
 /// Time constant of the output-speed derivative the tie-up check reads (ms): long enough to
 /// average the tone wheel's pitch errors, short against a tie-up.
 const OUTPUT_RATE_TC_MS: f32 = 20.0;
@@ -106,8 +104,6 @@ struct Diag {
     ratio: Debounce,
     flare: Debounce,
     tie_up: Debounce,
-    /// The slow tie-up: a dragging element under drive.
-    drag: Debounce,
     /// A shift whose turbine never left the old gear: the off-going holds.
     held: Debounce,
     /// Slew-limited reference the output reading is checked against (rpm).
@@ -170,7 +166,6 @@ impl Controller {
                     ratio: Debounce::default(),
                     flare: Debounce::default(),
                     tie_up: Debounce::default(),
-                    drag: Debounce::default(),
                     held: Debounce::default(),
                     output_ref_rpm: None,
                     output_rate: LowPass::new(OUTPUT_RATE_TC_MS, period_ms),
@@ -223,6 +218,8 @@ impl Controller {
         self.st.gear = gear;
         self.st.shift = None;
         self.st.time_in_gear_ms = u32::MAX / 2;
+        self.st.applied_last = None;
+        self.st.released_last = None;
     }
 
     /// One task tick.
@@ -348,9 +345,27 @@ impl State {
             (None, None) => self.last_output_rpm,
         };
         let out_dev = out_raw.is_some_and(|x| abs(x - reference) > pl.output_dev_rpm);
+        // The mirror of the turbine check: a turbine well above idle that agrees with nothing
+        // but a car rolling in the held gear, and an output reading of almost nothing.
+        let out_low = match (self.steady_ratio(cal), out_raw) {
+            (Some(r), Some(x)) if self.time_in_gear_ms >= RATIO_CHECK_SETTLE_MS => {
+                let t = abs(i.turbine_speed_rpm);
+                // The engine vouches for the turbine: with the car (nearly) stopped the wheels
+                // cannot drive the turbine past the pump.
+                let engine_backs = !frame_lost
+                    && in_range(i.engine_speed_rpm)
+                    && t <= abs(i.engine_speed_rpm) + ENGINE_BELOW_TURBINE_RPM;
+                in_range(i.turbine_speed_rpm)
+                    && engine_backs
+                    && t > 2.0 * TURBINE_CHECK_MIN_RPM
+                    && x * r < TURBINE_LOW_SHARE * t
+                    && x < STANDSTILL_OUTPUT_RPM
+            }
+            _ => false,
+        };
         let out_q = raise(
             &mut self.diag.output,
-            out_dev,
+            out_dev || out_low,
             out_raw.is_none(),
             deb,
             Fallback::HoldGear(Fault::OutputSpeed),
@@ -366,9 +381,16 @@ impl State {
             }
             _ => false,
         };
+        // And never above the pump with the car (nearly) stopped: only the wheels could drive
+        // it there.
+        let turbine_high = out_for_check.is_some_and(|o| o < STANDSTILL_OUTPUT_RPM)
+            && !frame_lost
+            && in_range(i.engine_speed_rpm)
+            && in_range(i.turbine_speed_rpm)
+            && abs(i.turbine_speed_rpm) > abs(i.engine_speed_rpm) + ENGINE_BELOW_TURBINE_RPM;
         let turbine_q = raise(
             &mut self.diag.turbine,
-            turbine_low,
+            turbine_low || turbine_high,
             !in_range(i.turbine_speed_rpm),
             deb,
             Fallback::HoldGear(Fault::TurbineSpeed),
@@ -502,7 +524,7 @@ impl State {
         self.t5_hit = false;
         // The turbine stays near the old gear's speed also when nothing holds it (a power-off
         // upshift whose on-coming is empty): only a car that slows tells a holding off-going.
-        let slowing = !i.brake && rate < -pl.tie_up_decel_rpm_s * TIE_UP_DRIVEN_SHARE;
+        let slowing = !i.brake && rate < -pl.tie_up_decel_rpm_s * TIE_UP_SLOWING_SHARE;
         let held = unsynced && stayed && slowing;
         let no_capacity = unsynced && !held;
         let flare_q = self.diag.flare.update(
@@ -518,15 +540,11 @@ impl State {
             && self.gear.number() >= 1
             && c.output_rpm > TIE_UP_MIN_OUTPUT_RPM;
         let violent = rate < -pl.tie_up_decel_rpm_s;
-        let driven = c.engine_torque_nm > TIE_UP_DRIVE_NM
-            && rate < -pl.tie_up_decel_rpm_s * TIE_UP_DRIVEN_SHARE;
+        // (A car that merely slows under drive is no tie-up: a grade does that too. A dragging
+        // off-going shows at the shift's T5 instead, where the turbine never left the old gear.)
         let violent_q = self.diag.tie_up.update(rolling && violent, dt, deb / 2);
-        let driven_q = self
-            .diag
-            .drag
-            .update(rolling && driven, dt, deb.saturating_mul(2));
         let held_q = self.diag.held.update(held, dt, 0);
-        let tie_q = violent_q || driven_q || held_q;
+        let tie_q = violent_q || held_q;
 
         if tie_q {
             Fallback::SafeNeutral(Fault::TieUp)
@@ -573,27 +591,42 @@ impl State {
                 return Some(s.info.from);
             }
         }
-        let mut slowest: Option<Gear> = None;
-        for g in LIMP_HOME_PREFERENCE {
-            if !allowed(g) {
-                continue;
-            }
-            if turbine(g) <= limit {
-                return Some(g);
-            }
-            if slowest.is_none_or(|s| turbine(g) < turbine(s)) {
-                slowest = Some(g);
-            }
-        }
-        slowest
+        // The first allowed gear (in order of preference) whose turbine is below LimpMaxSpd.
+        let within = |ok: &dyn Fn(Gear) -> bool| {
+            LIMP_HOME_PREFERENCE
+                .iter()
+                .copied()
+                .find(|&g| ok(g) && turbine(g) <= limit)
+        };
+        // When both of a slipping gear's elements are suspect, a gear that avoids either is a
+        // better bet than neutral at speed (D4's C1 and C2: no gear avoids both; D5's: only D2,
+        // too fast at speed). It is not checked again: a speed reading that is wrong looks like
+        // a slip in every gear, and the matrix shows that escalating to neutral then puts the
+        // car in neutral at speed for a sensor fault.
+        let avoids_one = |g: Gear| {
+            g != self.gear
+                && avoid.iter().flatten().any(|e| !g.engages(*e))
+                && keep.is_none_or(|e| g.engages(e))
+        };
+        // Else the allowed gear that comes within LimpMaxSpd soonest (neutral until then).
+        let slowest = LIMP_HOME_PREFERENCE
+            .iter()
+            .copied()
+            .filter(|&g| allowed(g))
+            .min_by(|a, b| turbine(*a).total_cmp(&turbine(*b)));
+        within(&allowed).or_else(|| within(&avoids_one)).or(slowest)
     }
 
     /// Enters a newly qualified reaction in the fault memory (with its freeze frame) and the
     /// log; heals what is no longer qualified.
     fn record(&mut self, reaction: Fallback, i: &Inputs) {
-        let Some(fault) = reaction.fault() else {
-            return;
-        };
+        if let Some(fault) = reaction.fault() {
+            self.record_fault(fault, reaction, i);
+        }
+    }
+
+    /// Enters one qualified fault with the reaction in force.
+    fn record_fault(&mut self, fault: Fault, reaction: Fallback, i: &Inputs) {
         let freeze = FreezeFrame {
             time_ms: self.time_ms,
             gear: self.gear,
@@ -612,10 +645,10 @@ impl State {
         }
     }
 
-    /// Heals the records of checks that are good again.
-    fn heal(&mut self) {
+    /// Every check's fault and whether it is qualified now.
+    fn qualified(&self) -> [(Fault, bool); 10] {
         let d = &self.diag;
-        let states = [
+        [
             (Fault::TurbineSpeed, d.turbine.qualified()),
             (Fault::OutputSpeed, d.output.qualified()),
             (Fault::EngineSpeed, d.engine.qualified()),
@@ -625,11 +658,20 @@ impl State {
             (Fault::OilTemp, d.oil.qualified()),
             (Fault::RatioMismatch, d.ratio.qualified()),
             (Fault::ShiftFlare, d.flare.qualified()),
-            (
-                Fault::TieUp,
-                d.tie_up.qualified() || d.drag.qualified() || d.held.qualified(),
-            ),
-        ];
+            (Fault::TieUp, d.tie_up.qualified() || d.held.qualified()),
+        ]
+    }
+
+    /// Records every qualified fault that is not yet in the memory as active (with the
+    /// reaction in force: the worst one decides the reaction, the others are kept too) and
+    /// heals the records of checks that are good again.
+    fn heal(&mut self, i: &Inputs) {
+        let states = self.qualified();
+        for (f, q) in states {
+            if q && !self.diag.memory.active(f) {
+                self.record_fault(f, self.fallback, i);
+            }
+        }
         // A latched reaction keeps its fault active: the check may be good again (the shift
         // was taken back), the reaction is still in force.
         let latched = match self.fallback {
@@ -733,7 +775,7 @@ impl State {
             self.record(reaction, inputs);
             self.set_fallback(reaction);
         }
-        self.heal();
+        self.heal(inputs);
 
         let mut timeout = None;
         let mut torque_reduction_nm = 0.0;
@@ -750,6 +792,10 @@ impl State {
                 .gear(target)
                 .is_none_or(|g| c.output_rpm * abs(g.ratio) <= cal.plausibility().limp_max_rpm);
             if target == Gear::N || self.gear == target || fits {
+                if self.gear != target {
+                    // A gear that has just been applied settles before its ratio is checked.
+                    self.time_in_gear_ms = 0;
+                }
                 self.gear = target;
             } else {
                 self.gear = Gear::N;
@@ -772,10 +818,12 @@ impl State {
                 if hold {
                     // Signals lost mid-shift: up to the torque phase the old gear still holds,
                     // so go back; later, finish onto the new gear.
-                    self.gear = if s.phase <= Phase::Torque {
-                        s.info.from
+                    let back = s.phase <= Phase::Torque;
+                    self.gear = if back { s.info.from } else { s.info.to };
+                    (self.applied_last, self.released_last) = if back {
+                        (None, None)
                     } else {
-                        s.info.to
+                        (s.info.on_coming, s.info.off_going)
                     };
                     self.shift = None;
                     self.time_in_gear_ms = 0;

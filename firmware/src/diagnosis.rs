@@ -195,12 +195,19 @@ mod tests {
     }
 
     #[test]
-    fn a_full_memory_counts_what_it_could_not_keep() {
+    fn every_fault_has_room_in_the_memory() {
+        // One record per fault: the memory never overflows, and what it holds is every code.
+        assert!(FAULT_MEMORY_LEN >= Fault::ALL.len());
         let mut m = FaultMemory::default();
-        for f in Fault::ALL {
-            m.qualify(f, Fallback::None, frame(0));
+        for (k, f) in Fault::ALL.into_iter().enumerate() {
+            m.qualify(f, Fallback::None, frame(k as u32));
+            m.heal(f);
+            m.qualify(f, Fallback::None, frame(1000));
         }
         assert_eq!(m.records().len(), Fault::ALL.len());
         assert_eq!(m.overflowed(), 0);
+        for (k, r) in m.records().iter().enumerate() {
+            assert_eq!((r.occurrences, r.freeze.time_ms), (2, k as u32));
+        }
     }
 }

@@ -142,7 +142,7 @@ pub enum Fault {
     /// ran into T5 that far from synchronism with the car not slowing.
     ShiftFlare,
     /// Two gears engaged: the output decelerates with the brake off as only a tie-up makes it,
-    /// or slows under drive, or a shift's turbine never left the old gear while the car slowed.
+    /// or a shift's turbine never left the old gear while the car slowed.
     TieUp,
 }
 

@@ -277,22 +277,24 @@ fn a_lost_speed_signal_holds_the_gear_and_says_so() {
 }
 
 #[test]
-fn a_slipping_gear_latches_limp_home_in_a_gear_without_its_elements() {
-    // D5 (C2 + C3) slips and no shift applied either: both are suspect. D3 (C1 + C3), D4
-    // (C1 + C2) and D6 (C2 + B1) share one of them; D2 (C1 + B1) avoids both. At 1500 rpm
-    // output D2's turbine would be 4494 rpm, above LimpMaxSpd (4000): neutral until the car
-    // has slowed to 4000 / 2.996 = 1335 rpm output, then D2.
+fn a_slipping_gear_latches_limp_home_in_a_gear_that_avoids_a_suspect() {
+    // D5 (C2 + C3) slips and no shift applied either: both are suspect. Only D2 (C1 + B1)
+    // avoids both, and at 1500 rpm output its turbine (4494 rpm) is above LimpMaxSpd (4000);
+    // rather than roll in neutral, the first gear that avoids one of them and fits is taken:
+    // D3 (C1 + C3, 2451 rpm).
     let mut c = controller(1);
     c.assume_engaged(Gear::D5);
     let mut i = rolling(1500.0, 1500.0 * 0.842157 + 600.0, 30.0);
     i.gear_request = Some(Gear::D5);
     let mut when = None;
-    for t in 0..1000 {
+    for t in 0..260 {
         let o = c.step(&i);
         if o.fallback == Fallback::LimpHome(Fault::RatioMismatch) && when.is_none() {
             when = Some(t);
-            assert_eq!(o.gear, Gear::N);
-            assert_eq!(o.pressure_bar, [0.0; 5]);
+            assert_eq!(o.gear, Gear::D3);
+            assert_eq!(o.pressure(Element::C1), 16.0);
+            assert_eq!(o.pressure(Element::C3), 16.0);
+            assert_eq!(o.pressure(Element::C2), 0.0);
         }
     }
     let when = when.expect("limp home");
@@ -300,18 +302,20 @@ fn a_slipping_gear_latches_limp_home_in_a_gear_without_its_elements() {
         (199..=201).contains(&when),
         "after the 200 ms debounce, at {when}"
     );
-    i = rolling(1300.0, 1300.0 * D2_RATIO, 10.0);
-    let mut o = c.step(&i);
-    for _ in 0..50 {
-        o = c.step(&i);
-    }
-    assert_eq!(o.gear, Gear::D2);
-    assert_eq!(o.pressure(Element::C1), 16.0);
-    assert_eq!(o.pressure(Element::B1), 16.0);
-    assert_eq!(o.pressure(Element::C2) + o.pressure(Element::C3), 0.0);
-    assert_eq!(o.fallback, Fallback::LimpHome(Fault::RatioMismatch));
     let r = c.fault_memory().records()[0];
-    assert_eq!((r.fault, r.freeze.gear), (Fault::RatioMismatch, Gear::D5));
+    assert_eq!(
+        (r.fault, r.freeze.gear, r.active),
+        (Fault::RatioMismatch, Gear::D5, true)
+    );
+    // D3 holds: the turbine follows D3's ratio, and it stays.
+    let d3 = rolling(1500.0, 1500.0 * D3_RATIO, 30.0);
+    for _ in 0..2000 {
+        let o = c.step(&d3);
+        assert_eq!(
+            (o.gear, o.fallback),
+            (Gear::D3, Fallback::LimpHome(Fault::RatioMismatch))
+        );
+    }
 }
 
 #[test]

@@ -1,5 +1,6 @@
 //! Scenario files as `host-sim run` meets them. Parsing and checking never panic: a bad file
-//! is an error message, never a crash.
+//! is an error message (with its line, found from the field), never a crash; a file that
+//! checks has faults that check.
 #![no_main]
 
 use host_sim::scenario::Scenario;
@@ -10,5 +11,7 @@ fuzz_target!(|text: &str| {
         let _ = s.check();
         let _ = s.start_gear();
         let _ = s.driver_at(0.0);
+        // A checked scenario's faults check too (the loop relies on it).
+        assert!(s.checked_faults().is_ok());
     }
 });

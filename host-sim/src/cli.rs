@@ -437,7 +437,7 @@ pub fn faults(as_json: bool, threads: usize) -> Result<String> {
         .num_threads(threads)
         .build()
         .map_err(|e| format!("thread pool: {e}"))?;
-    let cells: Vec<Cell> = pool.install(|| fm::matrix(|_, _, _| true));
+    let cells: Vec<Cell> = pool.install(|| fm::matrix(|_, _, _| true))?;
     if as_json {
         return Ok(serde_json::to_string_pretty(&cells).map_err(|e| e.to_string())? + "\n");
     }

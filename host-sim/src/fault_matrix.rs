@@ -316,20 +316,26 @@ pub fn judge(m: Manoeuvre, throttle_pct: f64, fault: &Option<FaultSpec>, run: &R
 }
 
 /// Runs one cell.
-pub fn cell(m: Manoeuvre, throttle_pct: f64, fault: &Option<FaultSpec>) -> Cell {
+pub fn cell(m: Manoeuvre, throttle_pct: f64, fault: &Option<FaultSpec>) -> Result<Cell, String> {
     let mut s = m.scenario(throttle_pct);
     s.faults = fault.iter().cloned().collect();
+    // The matrix's own entries are checked like a user's: one that did not check would run
+    // without its fault and pass for a fault the controller rides through.
+    s.check()
+        .map_err(|e| format!("fault matrix, {}: {e}", s.name))?;
     let run = mil::run(
         &s,
         Calibration::DEFAULT,
         CalSource::Flash,
         &PlantParams::default(),
     );
-    judge(m, throttle_pct, fault, &run)
+    Ok(judge(m, throttle_pct, fault, &run))
 }
 
 /// The whole matrix (or the cells `keep` selects), in parallel, in a fixed order.
-pub fn matrix(keep: impl Fn(Manoeuvre, f64, &Option<FaultSpec>) -> bool + Sync) -> Vec<Cell> {
+pub fn matrix(
+    keep: impl Fn(Manoeuvre, f64, &Option<FaultSpec>) -> bool + Sync,
+) -> Result<Vec<Cell>, String> {
     let cases: Vec<(Manoeuvre, f64, Option<FaultSpec>)> = Manoeuvre::ALL
         .iter()
         .flat_map(|&m| {

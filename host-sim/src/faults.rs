@@ -318,28 +318,45 @@ impl Injector {
         sum - 6.0
     }
 
-    /// Valve and supply faults that begin or end at `t_s`.
+    /// Valve and supply faults that begin or end at `t_s`: each valve and the supply are set
+    /// from every fault active on them now (two on one valve combine; the supply is the lowest
+    /// cap), so one fault ending does not undo another.
     pub fn plant(&mut self, plant: &mut Plant, t_s: f64) {
-        for k in 0..self.faults.len() {
-            let f = self.faults[k];
-            let on = f.active(t_s);
-            if on == self.applied[k] {
-                continue;
-            }
-            self.applied[k] = on;
-            match (f.target, f.kind) {
-                (Target::Valve(e), Kind::ValveStuck(p)) => {
-                    plant.set_valve_fault(e, on.then_some(p), 1.0)
-                }
-                (Target::Valve(e), Kind::ValveSlow(x)) => {
-                    plant.set_valve_fault(e, None, if on { x } else { 1.0 })
-                }
-                (Target::Supply, Kind::SupplyLow(p)) => {
-                    plant.set_supply_bar(if on { p } else { f64::INFINITY })
-                }
-                _ => {}
-            }
+        let now: Vec<bool> = self
+            .faults
+            .iter()
+            .map(|f| !matches!(f.target, Target::Signal(_)) && f.active(t_s))
+            .collect();
+        if now == self.applied {
+            return;
         }
+        self.applied = now;
+        let active = || {
+            self.faults
+                .iter()
+                .zip(&self.applied)
+                .filter(|(_, on)| **on)
+                .map(|(f, _)| f)
+        };
+        for e in Element::ALL {
+            let mut stuck = None;
+            let mut lag = 1.0;
+            for f in active() {
+                match (f.target, f.kind) {
+                    (Target::Valve(x), Kind::ValveStuck(p)) if x == e => stuck = Some(p),
+                    (Target::Valve(x), Kind::ValveSlow(k)) if x == e => lag *= k,
+                    _ => {}
+                }
+            }
+            plant.set_valve_fault(e, stuck, lag);
+        }
+        let supply = active()
+            .filter_map(|f| match f.kind {
+                Kind::SupplyLow(p) => Some(p),
+                _ => None,
+            })
+            .fold(f64::INFINITY, f64::min);
+        plant.set_supply_bar(supply);
     }
 
     /// Whether the engine controller's frames are lost on the bus at `t_s`.

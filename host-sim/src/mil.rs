@@ -130,8 +130,15 @@ impl Loop {
             step: 0,
             steps_per_tick,
             tick_inputs: None,
-            // A scenario with faults that do not check has been refused before it runs.
-            injector: Injector::new(scenario.checked_faults().unwrap_or_default()),
+            // The callers check a scenario before they run it (`Scenario::check`, which checks
+            // its faults); of one that was not checked, only the faults that check are run.
+            injector: Injector::new(
+                scenario
+                    .faults
+                    .iter()
+                    .filter_map(|f| f.check(scenario.duration_s).ok())
+                    .collect(),
+            ),
         }
     }
 

@@ -104,8 +104,21 @@ impl Outputs {
     }
 
     /// Refuses, before any work: an output that is an input, an output named twice, an output
-    /// in a directory that does not exist.
+    /// in a directory that does not exist, an output that exists and is no file.
     pub fn check(&self) -> Result<(), String> {
+        for s in &self.staged {
+            if matches!(fs::metadata(&s.path).map(|m| m.is_file()), Ok(false)) {
+                return Err(format!(
+                    "{}: cannot write: it exists and is not a file (nothing was written)",
+                    s.path.display()
+                ));
+            }
+        }
+        self.check_paths()
+    }
+
+    /// The checks on the paths themselves (run again at commit).
+    fn check_paths(&self) -> Result<(), String> {
         let mut seen: Vec<(PathBuf, &Path)> = Vec::new();
         for s in &self.staged {
             let dir = dir_of(&s.path);
@@ -114,12 +127,6 @@ impl Outputs {
                     "{}: cannot write: directory {} does not exist (nothing was written)",
                     s.path.display(),
                     dir.display()
-                ));
-            }
-            if s.path.is_dir() {
-                return Err(format!(
-                    "{}: cannot write: it is a directory (nothing was written)",
-                    s.path.display()
                 ));
             }
             let Some(id) = identity(&s.path) else {
@@ -161,7 +168,13 @@ impl Outputs {
 
     /// Writes every staged output, or none: on error every target is as it was.
     pub fn commit(self) -> Result<(), String> {
-        self.check()?;
+        self.check_paths()?;
+        if let Some(s) = self.staged.iter().find(|s| s.bytes.is_none()) {
+            return Err(format!(
+                "internal: output {} was declared but never rendered (nothing was written)",
+                s.path.display()
+            ));
+        }
         let staged: Vec<(&Path, &[u8], bool)> = self
             .staged
             .iter()
@@ -195,6 +208,8 @@ impl Outputs {
                     };
                 }
                 if let Err(e) = fs::create_dir_all(&dir) {
+                    // Whatever it made before failing goes too.
+                    made_dirs.extend(missing.into_iter().rev().filter(|d| d.is_dir()));
                     cleanup(&temps, &made_dirs);
                     return Err(format!("{}: {e} (nothing was written)", dir.display()));
                 }
@@ -211,39 +226,51 @@ impl Outputs {
             }
             temps.push(tmp);
         }
-        // 2. Over their targets; the old files are kept aside until every rename has worked.
+        // 2. Over their targets, each by one rename (readers see the old file or the new,
+        //    never none); the old files are kept as hard links until every rename has worked.
         let mut done: Vec<(&Path, Option<PathBuf>)> = Vec::new();
+        let mut fail: Option<(PathBuf, std::io::Error)> = None;
         for ((path, _, _), tmp) in staged.iter().zip(&temps) {
-            let backup = path.exists().then(|| temp_beside(path, "old"));
-            let moved_aside = match &backup {
-                Some(b) => fs::rename(path, b),
-                None => Ok(()),
+            let backup = match fs::symlink_metadata(path) {
+                Ok(_) => {
+                    let b = temp_beside(path, "old");
+                    let _ = fs::remove_file(&b);
+                    match fs::hard_link(path, &b).or_else(|_| fs::copy(path, &b).map(|_| ())) {
+                        Ok(()) => Some(b),
+                        Err(e) => {
+                            fail = Some((path.to_path_buf(), e));
+                            break;
+                        }
+                    }
+                }
+                Err(_) => None,
             };
-            let result = moved_aside.and_then(|()| fs::rename(tmp, path));
-            if let Err(e) = result {
-                // Put back what was there: this target, then every one replaced before it.
-                if let Some(b) = &backup {
-                    if b.exists() {
-                        let _ = fs::rename(b, path);
-                    }
+            if let Err(e) = fs::rename(tmp, path) {
+                if let Some(b) = backup {
+                    let _ = fs::remove_file(b);
                 }
-                for (p, b) in done.iter().rev() {
-                    match b {
-                        Some(b) => {
-                            let _ = fs::rename(b, p);
-                        }
-                        None => {
-                            let _ = fs::remove_file(p);
-                        }
-                    }
-                }
-                cleanup(&temps, &made_dirs);
-                return Err(format!(
-                    "{}: cannot write: {e} (nothing was written)",
-                    path.display()
-                ));
+                fail = Some((path.to_path_buf(), e));
+                break;
             }
             done.push((path, backup));
+        }
+        if let Some((path, e)) = fail {
+            // Put back what was there, newest first.
+            for (p, b) in done.iter().rev() {
+                match b {
+                    Some(b) => {
+                        let _ = fs::rename(b, p);
+                    }
+                    None => {
+                        let _ = fs::remove_file(p);
+                    }
+                }
+            }
+            cleanup(&temps, &made_dirs);
+            return Err(format!(
+                "{}: cannot write: {e} (nothing was written)",
+                path.display()
+            ));
         }
         for (_, b) in done {
             if let Some(b) = b {
@@ -278,6 +305,7 @@ mod tests {
         // The last target turns into a directory after the check: its rename must fail.
         fs::create_dir(&b).unwrap();
         fs::write(b.join("inside"), "x").unwrap();
+        // Only the rename finds it: the first output was already in place and must go back.
         let e = o.commit().unwrap_err();
         assert!(
             e.contains("b.csv") && e.contains("nothing was written"),

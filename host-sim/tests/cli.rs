@@ -370,7 +370,11 @@ fn a_failing_last_output_leaves_every_other_output_untouched() {
     fs::write(d.join("keep.svg"), "old plot").unwrap();
     fs::write(d.join("keep.jsonl"), "old runs\n").unwrap();
     fs::create_dir(d.join("a-directory")).unwrap();
-    let cases: [&[&str]; 5] = [
+    // A name every check before the work accepts and the file system refuses only when the
+    // output is written, after the work: the last output fails at commit.
+    let too_long = format!("{}.csv", "x".repeat(250));
+    let too_long_toml = format!("{}.toml", "x".repeat(250));
+    let cases: [&[&str]; 8] = [
         &[
             "shift",
             "D2D3",
@@ -379,7 +383,31 @@ fn a_failing_last_output_leaves_every_other_output_untouched() {
             "--csv",
             "missing-dir/t.csv",
         ],
-        // Passes every check before the work: it is a directory only at the end.
+        &["shift", "D2D3", "--plot", "keep.svg", "--csv", &too_long],
+        &[
+            "optimize",
+            "--shift",
+            "D2D3",
+            "--budget",
+            "3",
+            "--quiet",
+            "--runs",
+            "keep.jsonl",
+            "--out",
+            &too_long_toml,
+        ],
+        // No --runs: the default runs directory must not appear either.
+        &[
+            "optimize",
+            "--shift",
+            "D2D3",
+            "--budget",
+            "3",
+            "--quiet",
+            "--out",
+            &too_long_toml,
+        ],
+        // An output that is a directory: refused before the work.
         &[
             "shift",
             "D2D3",
@@ -431,10 +459,7 @@ fn a_failing_last_output_leaves_every_other_output_untouched() {
         let o = host_sim(args, &d);
         assert!(!o.status.success(), "{args:?} succeeded");
         let e = err(&o);
-        assert!(
-            e.contains("nothing was written") || e.contains("No such file"),
-            "{args:?}: {e}"
-        );
+        assert!(e.contains("nothing was written"), "{args:?}: {e}");
         assert_eq!(
             fs::read_to_string(d.join("keep.svg")).unwrap(),
             "old plot",

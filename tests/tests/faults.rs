@@ -5,7 +5,7 @@
 use host_sim::fault_matrix::{self as fm, Cell, Manoeuvre};
 
 fn all() -> Vec<Cell> {
-    fm::matrix(|_, _, _| true)
+    fm::matrix(|_, _, _| true).unwrap()
 }
 
 fn find<'a>(cells: &'a [Cell], m: Manoeuvre, throttle: f64, fault: &str) -> &'a Cell {
@@ -21,7 +21,7 @@ fn codes(c: &Cell) -> Vec<&str> {
 
 #[test]
 fn without_a_fault_nothing_is_detected_and_every_manoeuvre_is_safe() {
-    let cells = fm::matrix(|_, _, f| f.is_none());
+    let cells = fm::matrix(|_, _, f| f.is_none()).unwrap();
     assert_eq!(cells.len(), 8);
     for c in &cells {
         assert!(c.detected.is_empty(), "false alarm: {c:?}");
@@ -85,10 +85,16 @@ fn an_off_going_that_will_not_release_is_found_and_the_old_gear_taken_back() {
     let cells = all();
     for t in fm::THROTTLES {
         // D2D3 with B1 stuck at 8 bar: the gear set ties up; the controller keeps B1 (D2).
+        // At T5 the turbine has not left D2's speed: a tie-up while the car slows (P0700), or
+        // a shift that did not complete (P0780) where the car holds its speed; either way the
+        // shift goes back to D2, within the tie-up limit.
         let c = find(&cells, Manoeuvre::D2D3, t, "B1 stuck_at 8");
-        assert!(!c.detected.is_empty(), "{c:?}");
+        assert!(
+            codes(c).iter().all(|x| ["P0700", "P0780"].contains(x)) && !c.detected.is_empty(),
+            "{c:?}"
+        );
         assert_eq!(c.end_gear, "D2", "{c:?}");
-        assert!(c.safe.no_over_rev && c.safe.no_unintended_neutral, "{c:?}");
+        assert!(c.safe.all(), "{c:?}");
     }
 }
 
@@ -216,5 +222,36 @@ mod props {
                 prop_assert!(x.cmd_bar.iter().filter(|p| **p > 0.0).count() <= 3);
             }
         }
+    }
+}
+
+/// No false alarm where the car only does what a healthy car does: slowing on a grade under
+/// drive, starting cold, a shift at either end of the throttle range.
+#[test]
+fn a_healthy_car_on_a_grade_or_cold_raises_no_fault() {
+    use calibration_map::{Calibration, Upshift};
+    use firmware::CalSource;
+    use host_sim::mil;
+    use host_sim::plant::params::PlantParams;
+    use host_sim::scenario::Scenario;
+    let cal = Calibration::DEFAULT;
+    for (u, throttle, grade, oil) in [
+        (Upshift::D2D3, 15.0, 0.1, None),
+        (Upshift::D2D3, 15.0, 0.2, None),
+        (Upshift::D4D5, 20.0, 0.1, None),
+        (Upshift::D1D2, 80.0, 0.0, None),
+        (Upshift::D2D3, 30.0, -0.1, None),
+        (Upshift::D3D4, 30.0, 0.0, Some(20.0)),
+    ] {
+        let mut s = Scenario::forced_upshift(u, throttle, &cal);
+        s.plant.grade = Some(grade);
+        s.plant.oil_temp_degc = oil;
+        s.check().unwrap();
+        let run = mil::run(&s, cal, CalSource::Flash, &PlantParams::default());
+        assert!(
+            run.faults.is_empty(),
+            "{u:?} at {throttle} % on grade {grade}: {:?}",
+            run.faults
+        );
     }
 }
