@@ -773,6 +773,11 @@ impl State {
                 other => other,
             };
             self.record(reaction, inputs);
+            if matches!(reaction, Fallback::LimpHome(_)) {
+                // A shift taken back re-clamps the old gear's element: it settles before the
+                // gear's ratio is checked.
+                self.time_in_gear_ms = 0;
+            }
             self.set_fallback(reaction);
         }
         self.heal(inputs);
