@@ -308,17 +308,24 @@ pub fn read_assignments(text: &str) -> Result<Vec<Assignment>, Vec<ValueError>> 
 /// The declared name closest to `name` (edit distance, ignoring case), if any is close.
 pub fn nearest(name: &str) -> Option<String> {
     let lower = name.to_ascii_lowercase();
+    let limit = name.len().max(6) / 3;
+    let len = lower.chars().count();
     params()
-        .map(|p| {
+        .filter_map(|p| {
             let n = p.to_string();
-            (edit_distance(&lower, &n.to_ascii_lowercase()), n)
+            // Names whose lengths differ by more than the limit cannot be within it.
+            if n.chars().count().abs_diff(len) > limit {
+                return None;
+            }
+            edit_distance_within(&lower, &n.to_ascii_lowercase(), limit).map(|d| (d, n))
         })
         .min_by_key(|(d, _)| *d)
-        .filter(|(d, _)| *d <= name.len().max(6) / 3)
         .map(|(_, n)| n)
 }
 
-fn edit_distance(a: &str, b: &str) -> usize {
+/// The edit distance of `a` and `b` if it is at most `limit` (stops as soon as every cell of
+/// a row is beyond it).
+fn edit_distance_within(a: &str, b: &str, limit: usize) -> Option<usize> {
     let b: Vec<char> = b.chars().collect();
     let mut prev: Vec<usize> = (0..=b.len()).collect();
     for (i, ca) in a.chars().enumerate() {
@@ -327,9 +334,12 @@ fn edit_distance(a: &str, b: &str) -> usize {
             let sub = prev[j] + usize::from(ca != *cb);
             cur.push(sub.min(prev[j + 1] + 1).min(cur[j] + 1));
         }
+        if cur.iter().min().is_some_and(|&m| m > limit) {
+            return None;
+        }
         prev = cur;
     }
-    prev[b.len()]
+    prev.get(b.len()).copied().filter(|&d| d <= limit)
 }
 
 /// Which parameters to write.
@@ -414,6 +424,43 @@ mod tests {
         match parse("t.toml", text) {
             Ok(_) => Vec::new(),
             Err(e) => e.to_string().lines().map(|l| l.to_string()).collect(),
+        }
+    }
+
+    /// The pruned suggestion finds what the full search over every name finds: the nearest
+    /// name within a third of the name's length, for typos of every parameter.
+    #[test]
+    fn the_pruned_suggestion_is_the_full_searchs() {
+        fn full(a: &str, b: &str) -> usize {
+            let b: Vec<char> = b.chars().collect();
+            let mut prev: Vec<usize> = (0..=b.len()).collect();
+            for (i, ca) in a.chars().enumerate() {
+                let mut cur = std::vec![i + 1];
+                for (j, cb) in b.iter().enumerate() {
+                    cur.push(
+                        (prev[j] + usize::from(ca != *cb))
+                            .min(prev[j + 1] + 1)
+                            .min(cur[j] + 1),
+                    );
+                }
+                prev = cur;
+            }
+            prev[b.len()]
+        }
+        for p in params() {
+            let name = p.to_string();
+            let mut typos = std::vec![name[1..].to_string(), std::format!("{name}x")];
+            typos.push(name.replacen('_', "-", 1));
+            for t in typos {
+                let lower = t.to_ascii_lowercase();
+                let best = params()
+                    .map(|q| full(&lower, &q.to_string().to_ascii_lowercase()))
+                    .min()
+                    .unwrap();
+                let got = nearest(&t).map(|n| full(&lower, &n.to_ascii_lowercase()));
+                let want = (best <= t.len().max(6) / 3).then_some(best);
+                assert_eq!(got, want, "{t}");
+            }
         }
     }
 
