@@ -300,6 +300,7 @@ fn the_controller_sees_the_plant_through_tone_wheels_and_can() {
     let mut l = mil::Loop::new(&scenario, cal, CalSource::Flash, &plant);
     let mut worst_lag_ms = 0.0f64;
     let mut torque_ratio = Vec::new();
+    let mut expected_ratio = Vec::new();
     let mut history: Vec<(f64, f64)> = Vec::new();
     while l.time_s() < scenario.duration_s {
         let before = (
@@ -311,6 +312,8 @@ fn the_controller_sees_the_plant_through_tone_wheels_and_can() {
         let s = l.step(&scenario);
         let Some(i) = l.tick_inputs else { continue };
         torque_ratio.push(f64::from(i.engine_torque_nm) / before.2.max(1.0));
+        // What the engine controller's error alone makes of the true torque now.
+        expected_ratio.push(1.04 + 3.0 / before.2.max(1.0));
         if s.phase == firmware::Phase::Speed {
             // How long ago was the plant's turbine at the speed the TCU reads now?
             let seen = f64::from(i.turbine_speed_rpm);
@@ -319,13 +322,18 @@ fn the_controller_sees_the_plant_through_tone_wheels_and_can() {
             }
         }
     }
+    // Half the 4 ms span the speed is averaged over (2 ms), up to one tooth period at the
+    // speed phase's turbine (36 teeth at ≥ 1500 rpm: ≤ 1.1 ms) and the 1 ms step: 2–4.1 ms.
     assert!(
-        (1.0..8.0).contains(&worst_lag_ms),
+        (2.0..=4.1).contains(&worst_lag_ms),
         "the tone wheel trails by {worst_lag_ms} ms"
     );
     let mean = torque_ratio.iter().sum::<f64>() / torque_ratio.len() as f64;
+    let want = expected_ratio.iter().sum::<f64>() / expected_ratio.len() as f64;
+    // The engine controller's +4 % and +3 N·m, averaged over the run; the rest is the frame's
+    // age (up to 12 ms) and its 0.5 N·m resolution while the torque moves in the shift.
     assert!(
-        (1.02..1.10).contains(&mean),
-        "the engine controller reads high: {mean}"
+        (mean - want).abs() < 0.002,
+        "the engine controller reads {mean}, its error alone gives {want}"
     );
 }
