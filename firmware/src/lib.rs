@@ -12,6 +12,8 @@
 //!   period (1 ms or 10 ms; the period is a parameter, never baked into a ramp).
 //! - [`diagnosis`]: debounced checks and the fault memory (codes, reactions, freeze frames).
 //! - [`filter`]: the first-order low-pass on the measured speeds (micromath's exp for its gain).
+//! - [`link`]: the processor-in-the-loop frames (sequence number, CRC-32) and the outputs'
+//!   codec, the same on host and target.
 //! - [`math`]: helpers that give the same f32 result on the host and on the target.
 //!
 //! # Contract
@@ -32,6 +34,7 @@ pub mod controller;
 pub mod diagnosis;
 pub mod filter;
 pub mod io;
+pub mod link;
 mod log;
 pub mod math;
 pub mod replay;

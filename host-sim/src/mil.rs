@@ -160,6 +160,28 @@ impl Loop {
 
     /// One plant step (and a controller tick when one is due); returns the sample.
     pub fn step(&mut self, scenario: &Scenario) -> Sample {
+        match self.step_inner::<std::convert::Infallible>(scenario, None) {
+            Ok(s) => s,
+            Err(e) => match e {},
+        }
+    }
+
+    /// One plant step with the controller elsewhere (`tick` runs one controller tick: on the
+    /// target, over the processor-in-the-loop link); an error of `tick` ends the step.
+    pub fn step_with<E>(
+        &mut self,
+        scenario: &Scenario,
+        tick: &mut dyn FnMut(&firmware::Inputs) -> Result<firmware::Outputs, E>,
+    ) -> Result<Sample, E> {
+        self.step_inner(scenario, Some(tick))
+    }
+
+    #[allow(clippy::type_complexity)]
+    fn step_inner<E>(
+        &mut self,
+        scenario: &Scenario,
+        mut tick: Option<&mut dyn FnMut(&firmware::Inputs) -> Result<firmware::Outputs, E>>,
+    ) -> Result<Sample, E> {
         let t = self.plant.time_s();
         // Events take effect on the step that begins at their time, to within half a step.
         let d = scenario.driver_at(t + 0.5 * self.plant.params().step_s);
@@ -178,7 +200,10 @@ impl Loop {
             if faulty {
                 self.injector.corrupt(&mut inputs, t);
             }
-            self.outputs = Some(self.controller.step(&inputs));
+            self.outputs = Some(match tick.as_mut() {
+                Some(remote) => remote(&inputs)?,
+                None => self.controller.step(&inputs),
+            });
             self.tick_inputs = Some(inputs);
         } else {
             self.tick_inputs = None;
@@ -203,7 +228,7 @@ impl Loop {
             .observe(&self.plant, f64::from(o.torque_reduction_nm));
         let p = &self.plant;
         let el = Element::ALL.map(|e| p.element(e));
-        Sample {
+        Ok(Sample {
             t_s: p.time_s(),
             throttle_pct: d.throttle_pct,
             engine_rpm: p.engine_rpm(),
@@ -229,7 +254,7 @@ impl Loop {
             timeout: o.timeout,
             fallback: o.fallback,
             torque_reduction_nm: f64::from(o.torque_reduction_nm),
-        }
+        })
     }
 
     /// Runs until `until_s`, appending samples.

@@ -38,7 +38,8 @@ fn root() -> PathBuf {
         .unwrap_or_default()
 }
 
-fn out_dir() -> PathBuf {
+/// Where the target builds and their artefacts go.
+pub fn out_dir() -> PathBuf {
     root().join("target").join("firmware")
 }
 

@@ -11,3 +11,4 @@ pub mod docs;
 pub mod firmware;
 pub mod hexfile;
 pub mod long_runs;
+pub mod pil;

@@ -24,6 +24,33 @@ enum Command {
     /// The controller as a Cortex-M4F program.
     #[command(subcommand)]
     Firmware(Firmware),
+    /// Processor in the loop: the controller on the Cortex-M4F (QEMU), on the flashed image,
+    /// closed against the plant; compared with MIL.
+    Pil {
+        /// Values file the image is built from (as `calib hex`).
+        #[arg(long)]
+        values: Option<PathBuf>,
+        /// Flash this .hex as it is instead.
+        #[arg(long)]
+        hex: Option<PathBuf>,
+        /// A forced upshift (D1D2 … D5D6) …
+        #[arg(long)]
+        shift: Option<String>,
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+        throttle: f64,
+        /// … or a scenario file.
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        #[arg(long)]
+        json: bool,
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        #[arg(long)]
+        csv: Option<PathBuf>,
+        /// Every indicator of PIL and MIL side by side.
+        #[arg(long)]
+        compare_mil: bool,
+    },
     /// The long runs (not in every CI run): every proptest with 100 000 cases, each fuzz target
     /// for 10 M executions (nightly and cargo-fuzz); prints the figures.
     LongRuns {
@@ -37,7 +64,8 @@ enum Command {
         #[arg(long)]
         only: Option<String>,
     },
-    /// Speed figures of plant, loop and search (release build), as key: value lines.
+    /// Speed figures of plant, loop and search (release build) and of one PIL shift, as
+    /// key: value lines.
     Bench {
         /// Shorter measurements.
         #[arg(long)]
@@ -114,7 +142,16 @@ fn bench(quick: bool) -> Result<String, String> {
     if !out.status.success() {
         return Err(String::from_utf8_lossy(&out.stderr).into_owned());
     }
-    Ok(String::from_utf8_lossy(&out.stdout).into_owned())
+    let mut text = String::from_utf8_lossy(&out.stdout).into_owned();
+    // One shift with the controller on the target (beside MIL's shift_ms above).
+    match xtask::pil::bench_shift() {
+        Ok(s) => text.push_str(&format!("pil_shift_s: {s:.2}\n")),
+        Err(e) => text.push_str(&format!(
+            "pil_shift_s: not measured ({})\n",
+            e.lines().next().unwrap_or("")
+        )),
+    }
+    Ok(text)
 }
 
 fn main() -> ExitCode {
@@ -129,6 +166,27 @@ fn main() -> ExitCode {
             Calib::Docs { check } => calib::docs(&workspace_root(), check),
         },
         Command::Bench { quick } => bench(quick),
+        Command::Pil {
+            values,
+            hex,
+            shift,
+            throttle,
+            scenario,
+            json,
+            plot,
+            csv,
+            compare_mil,
+        } => xtask::pil::pil(&xtask::pil::Options {
+            values,
+            hex,
+            shift,
+            throttle,
+            scenario,
+            json,
+            plot,
+            csv,
+            compare_mil,
+        }),
         Command::LongRuns {
             cases,
             fuzz_runs,
