@@ -28,10 +28,13 @@ use crate::hexfile;
 const HELLO_TIMEOUT: Duration = Duration::from_secs(20);
 /// Longest wait for one tick's answer (s).
 const TICK_TIMEOUT: Duration = Duration::from_secs(5);
-/// Core clock assumed for the tick-time figure (MHz) and its cycles per instruction: an
-/// Infineon/ST class Cortex-M4F TCU at 160 MHz from zero-wait flash, 1.25 CPI.
-pub const ASSUMED_CLOCK_MHZ: f64 = 160.0;
-pub const ASSUMED_CPI: f64 = 1.25;
+/// The part assumed for the tick-time figure: an NXP S32K144 (Cortex-M4F, the common
+/// automotive-grade M4F) in normal RUN mode at 80 MHz, its flash behind wait states and a
+/// prefetch buffer: 1.5 cycles per instruction on average, a conservative figure for branchy
+/// float code.
+pub const ASSUMED_PART: &str = "NXP S32K144 (Cortex-M4F) at 80 MHz, 1.5 cycles per instruction";
+pub const ASSUMED_CLOCK_MHZ: f64 = 80.0;
+pub const ASSUMED_CPI: f64 = 1.5;
 
 /// What to run.
 #[derive(Clone, Debug, Default)]
@@ -451,6 +454,7 @@ pub fn pil(o: &Options) -> Result<String, String> {
             "first_difference_s": diff.and_then(|k| p.run.samples.get(k)).map(|s| s.t_s),
             "instructions_per_tick_max": max_i,
             "instructions_per_tick_mean": mean_i,
+            "assumed_part": ASSUMED_PART,
             "assumed_clock_mhz": ASSUMED_CLOCK_MHZ,
             "assumed_cpi": ASSUMED_CPI,
             "worst_tick_us": tick_us,
@@ -503,7 +507,7 @@ pub fn pil(o: &Options) -> Result<String, String> {
         ),
     });
     t.push_str(&format!(
-        "  target: {max_i:.0} instructions per tick at most, {mean_i:.0} on average; at {ASSUMED_CLOCK_MHZ} MHz and {ASSUMED_CPI} cycles per instruction, {tick_us:.1} µs worst case, {load_pct:.2} % of the {} ms task\n",
+        "  target: {max_i:.0} instructions per tick at most, {mean_i:.0} on average; on an {ASSUMED_PART}: {tick_us:.1} µs worst case, {load_pct:.2} % of the {} ms task\n",
         scenario.period_ms
     ));
     for path in [&o.plot, &o.csv].into_iter().flatten() {
