@@ -302,7 +302,9 @@ pub fn run_sabotaged(
 pub fn elf() -> Result<PathBuf, String> {
     let (replay_elf, _, _) = crate::firmware::build()?;
     let full = replay_elf.with_file_name("pil");
-    let app = crate::firmware::out_dir().join("pil").join("pil-app.elf");
+    let dir = crate::firmware::out_dir().join("pil");
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let app = dir.join("pil-app.elf");
     let out = Command::new("arm-none-eabi-objcopy")
         .arg("--remove-section=.calibration")
         .arg(&full)
@@ -524,6 +526,7 @@ pub fn pil(o: &Options) -> Result<String, String> {
 pub fn bench_shift() -> Result<f64, String> {
     let elf = elf()?;
     let dir = crate::firmware::out_dir().join("pil");
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let values = dir.join("defaults.toml");
     std::fs::write(&values, "").map_err(|e| format!("{}: {e}", values.display()))?;
     let hex = dir.join("bench.hex");
