@@ -313,14 +313,43 @@ pub fn nearest(name: &str) -> Option<String> {
     params()
         .filter_map(|p| {
             let n = p.to_string();
-            // Names whose lengths differ by more than the limit cannot be within it.
-            if n.chars().count().abs_diff(len) > limit {
+            // Names whose lengths differ by more than the limit cannot be within it, nor those
+            // whose letters differ by more (the bag distance bounds the edit distance below).
+            if n.chars().count().abs_diff(len) > limit || bag_distance(&lower, &n) > limit {
                 return None;
             }
             edit_distance_within(&lower, &n.to_ascii_lowercase(), limit).map(|d| (d, n))
         })
         .min_by_key(|(d, _)| *d)
         .map(|(_, n)| n)
+}
+
+/// max(letters of `a` not in `b`, letters of `b` not in `a`), counted with multiplicity and
+/// ignoring ASCII case: never more than the edit distance.
+fn bag_distance(a: &str, b: &str) -> usize {
+    let mut count = [0i32; 128];
+    // Letters beyond ASCII: those of `a` are surplus of `a`, those of `b` surplus of `b`.
+    let (mut plus, mut minus) = (0usize, 0usize);
+    for c in a.chars() {
+        match count.get_mut(c.to_ascii_lowercase() as usize) {
+            Some(n) => *n += 1,
+            None => plus += 1,
+        }
+    }
+    for c in b.chars() {
+        match count.get_mut(c.to_ascii_lowercase() as usize) {
+            Some(n) => *n -= 1,
+            None => minus += 1,
+        }
+    }
+    for n in count {
+        if n > 0 {
+            plus += n as usize;
+        } else {
+            minus += n.unsigned_abs() as usize;
+        }
+    }
+    plus.max(minus)
 }
 
 /// The edit distance of `a` and `b` if it is at most `limit` (stops as soon as every cell of
