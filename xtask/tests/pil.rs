@@ -141,3 +141,24 @@ fn a_link_that_stops_answering_ends_the_run_naming_the_tick() {
     assert!(e.contains("tick 50") && e.contains("no answer"), "{e}");
     assert!(t.elapsed().as_secs() < 30, "bounded: {:?}", t.elapsed());
 }
+
+/// The diagnosis on the target meets a fault injected in the host's plant exactly as MIL's
+/// does: C3's valve stuck exhausted, the shift taken back on the same tick.
+#[test]
+fn a_fault_in_the_plant_meets_the_same_diagnosis_on_the_target() {
+    if elf().is_none() {
+        return;
+    }
+    let d = scratch("fault");
+    std::fs::write(d.join("empty.toml"), "").unwrap();
+    let hex = image(&d.join("empty.toml"), &d);
+    let path = root().join("scenarios/d2d3-c3-stuck-exhausted.toml");
+    let scenario = Scenario::from_toml("c3", &std::fs::read_to_string(path).unwrap()).unwrap();
+    let p = same_as_mil(&hex, &scenario);
+    let last = p.run.samples.last().unwrap();
+    assert_eq!(last.gear, calibration_map::Gear::D2);
+    assert_eq!(
+        last.fallback,
+        firmware::Fallback::LimpHome(firmware::Fault::ShiftFlare)
+    );
+}
