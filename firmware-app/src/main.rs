@@ -19,6 +19,7 @@ use cortex_m_rt::entry;
 use cortex_m_semihosting::{debug, hio};
 use firmware::replay::{self, RECORD_LEN};
 use firmware::{CalSource, Controller};
+use firmware_app::{elapsed, nops_0, nops_1000};
 // The production build links only if no panic path survives. With the `defmt` feature the
 // RTT logger brings its own (re-entrancy) panics, so that build halts on panic instead.
 #[cfg(feature = "defmt")]
@@ -104,30 +105,6 @@ impl Out {
         let _ = out.write_all(self.buf.get(..n).unwrap_or(&[]));
         self.len = 0;
     }
-}
-
-/// SysTick counts elapsed between two reads of the down-counter (24 bits).
-fn elapsed(start: u32, end: u32) -> u32 {
-    start.wrapping_sub(end) & 0x00FF_FFFF
-}
-
-#[inline(never)]
-fn nops_1000() {
-    // SAFETY: nops touch nothing.
-    unsafe {
-        core::arch::asm!(
-            ".rept 1000",
-            "nop",
-            ".endr",
-            options(nomem, nostack, preserves_flags)
-        )
-    }
-}
-
-#[inline(never)]
-fn nops_0() {
-    // SAFETY: as above, with no instruction at all.
-    unsafe { core::arch::asm!("", options(nomem, nostack, preserves_flags)) }
 }
 
 #[entry]

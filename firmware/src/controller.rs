@@ -7,7 +7,7 @@ use crate::filter::LowPass;
 use crate::io::{CalSource, Fallback, Fault, Inputs, Outputs, Phase, Selector, ShiftKind, Timeout};
 use crate::math::{abs, clamp, finite_or, interp};
 use crate::schedule;
-use crate::shift::{pump_torque_nm, Shift, Tick};
+use crate::shift::{ms, pump_torque_nm, Shift, Tick};
 
 /// Task periods the controller accepts (ms); others are clamped into this range.
 pub const PERIOD_MS_MIN: u32 = 1;
@@ -940,15 +940,4 @@ fn sanitise(cal: &Calibration, mut p: [f32; 5]) -> [f32; 5] {
         *v = clamp(*v, 0.0, cal.element(e).max_pressure_bar);
     }
     p
-}
-
-/// Calibration times (validated finite, within [0, 10 000] ms) as whole ms.
-fn ms(x: f32) -> u32 {
-    if x.is_nan() || x <= 0.0 {
-        0
-    } else if x >= 4.0e9 {
-        u32::MAX
-    } else {
-        x as u32
-    }
 }

@@ -19,6 +19,7 @@
 use calibration_map::{crc32, Element, Gear};
 
 use crate::io::{Fallback, Fault, Outputs, Phase, ShiftInfo, ShiftKind, Timeout};
+use crate::replay;
 
 /// First byte of every frame.
 pub const MAGIC: u8 = 0xA5;
@@ -282,56 +283,27 @@ pub fn encode_outputs(o: &Outputs) -> [u8; OUTPUTS_LEN] {
     for (dst, w) in r.chunks_exact_mut(4).zip(words) {
         dst.copy_from_slice(&w.to_bits().to_le_bytes());
     }
-    let phase = match o.phase {
-        Phase::Idle => 0,
-        Phase::Fill => 1,
-        Phase::Torque => 2,
-        Phase::Speed => 3,
-        Phase::ShiftEnd => 4,
-        Phase::RapidRamp => 5,
-    };
-    let (kind, from, to, og, oc) = match o.shift {
-        None => (0, 0, 0, 0, 0),
+    let (from, to, og, oc) = match o.shift {
+        None => (0, 0, 0, 0),
         Some(s) => (
-            match s.kind {
-                ShiftKind::PowerOnUpshift => 1,
-                ShiftKind::PowerOffUpshift => 2,
-                ShiftKind::PowerOnDownshift => 3,
-                ShiftKind::CoastDownshift => 4,
-                ShiftKind::Garage => 5,
-            },
             gear_code(s.from),
             gear_code(s.to),
             element_code(s.off_going),
             element_code(s.on_coming),
         ),
     };
-    let timeout = match o.timeout {
-        None => 0,
-        Some(Timeout::TorquePhase) => 1,
-        Some(Timeout::SpeedPhase) => 2,
-        Some(Timeout::Shift) => 3,
-        Some(Timeout::Garage) => 4,
-    };
-    let (fallback, fault) = match o.fallback {
-        Fallback::None => (0, 0),
-        Fallback::Substitute(f) => (1, fault_code(f)),
-        Fallback::HoldGear(f) => (2, fault_code(f)),
-        Fallback::LimpHome(f) => (3, fault_code(f)),
-        Fallback::SafeNeutral(f) => (4, fault_code(f)),
-    };
     let tags = [
         gear_code(o.gear),
         gear_code(o.target_gear),
-        phase,
-        kind,
+        replay::phase_code(o.phase),
+        replay::kind_code(o.shift.map(|s| s.kind)),
         from,
         to,
         og,
         oc,
-        timeout,
-        fallback,
-        fault,
+        replay::timeout_code(o.timeout),
+        replay::fallback_code(o.fallback),
+        o.fallback.fault().map_or(0, fault_code),
     ];
     for (d, t) in r.iter_mut().skip(24).zip(tags) {
         *d = t;
@@ -366,17 +338,17 @@ pub fn decode_outputs(r: &[u8]) -> Outputs {
         on_coming: element_of(b(31)),
     });
     let timeout = match b(32) {
-        1 => Some(Timeout::TorquePhase),
-        2 => Some(Timeout::SpeedPhase),
-        3 => Some(Timeout::Shift),
-        4 => Some(Timeout::Garage),
+        2 => Some(Timeout::TorquePhase),
+        3 => Some(Timeout::SpeedPhase),
+        4 => Some(Timeout::Shift),
+        5 => Some(Timeout::Garage),
         _ => None,
     };
     let f = fault_of(b(34));
     let fallback = match b(33) {
-        1 => Fallback::Substitute(f),
-        2 => Fallback::HoldGear(f),
-        3 => Fallback::LimpHome(f),
+        1 => Fallback::HoldGear(f),
+        2 => Fallback::LimpHome(f),
+        3 => Fallback::Substitute(f),
         4 => Fallback::SafeNeutral(f),
         _ => Fallback::None,
     };

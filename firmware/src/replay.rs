@@ -85,6 +85,52 @@ pub fn encode(i: &Inputs) -> [u8; RECORD_LEN] {
     r
 }
 
+/// The phase as one byte (the checksum's and the PIL link's).
+pub const fn phase_code(p: Phase) -> u8 {
+    match p {
+        Phase::Idle => 0,
+        Phase::Fill => 1,
+        Phase::Torque => 2,
+        Phase::Speed => 3,
+        Phase::ShiftEnd => 4,
+        Phase::RapidRamp => 5,
+    }
+}
+
+/// The shift kind as one byte (0: no shift).
+pub const fn kind_code(k: Option<ShiftKind>) -> u8 {
+    match k {
+        None => 0,
+        Some(ShiftKind::PowerOnUpshift) => 1,
+        Some(ShiftKind::PowerOffUpshift) => 2,
+        Some(ShiftKind::PowerOnDownshift) => 3,
+        Some(ShiftKind::CoastDownshift) => 4,
+        Some(ShiftKind::Garage) => 5,
+    }
+}
+
+/// The timeout as one byte (0: none).
+pub const fn timeout_code(t: Option<Timeout>) -> u8 {
+    match t {
+        None => 0,
+        Some(Timeout::TorquePhase) => 2,
+        Some(Timeout::SpeedPhase) => 3,
+        Some(Timeout::Shift) => 4,
+        Some(Timeout::Garage) => 5,
+    }
+}
+
+/// The fallback's kind as one byte (its fault apart).
+pub const fn fallback_code(f: Fallback) -> u8 {
+    match f {
+        Fallback::None => 0,
+        Fallback::HoldGear(_) => 1,
+        Fallback::LimpHome(_) => 2,
+        Fallback::Substitute(_) => 3,
+        Fallback::SafeNeutral(_) => 4,
+    }
+}
+
 /// Folds one tick's outputs into a running CRC-32 state: every pressure's bit pattern, the
 /// torque reduction, gears, phase, shift kind, timeout and fallback.
 pub fn fold(state: u32, o: &Outputs) -> u32 {
@@ -93,43 +139,13 @@ pub fn fold(state: u32, o: &Outputs) -> u32 {
         s = crc32::update(s, &o.pressure(e).to_bits().to_le_bytes());
     }
     s = crc32::update(s, &o.torque_reduction_nm.to_bits().to_le_bytes());
-    let phase = match o.phase {
-        Phase::Idle => 0,
-        Phase::Fill => 1,
-        Phase::Torque => 2,
-        Phase::Speed => 3,
-        Phase::ShiftEnd => 4,
-        Phase::RapidRamp => 5,
-    };
-    let kind = match o.shift.map(|s| s.kind) {
-        None => 0,
-        Some(ShiftKind::PowerOnUpshift) => 1,
-        Some(ShiftKind::PowerOffUpshift) => 2,
-        Some(ShiftKind::PowerOnDownshift) => 3,
-        Some(ShiftKind::CoastDownshift) => 4,
-        Some(ShiftKind::Garage) => 5,
-    };
-    let timeout = match o.timeout {
-        None => 0,
-        Some(Timeout::TorquePhase) => 2,
-        Some(Timeout::SpeedPhase) => 3,
-        Some(Timeout::Shift) => 4,
-        Some(Timeout::Garage) => 5,
-    };
-    let fallback = match o.fallback {
-        Fallback::None => 0,
-        Fallback::HoldGear(_) => 1,
-        Fallback::LimpHome(_) => 2,
-        Fallback::Substitute(_) => 3,
-        Fallback::SafeNeutral(_) => 4,
-    };
     let tags = [
         o.gear.number() as u8,
         o.target_gear.number() as u8,
-        phase,
-        kind,
-        timeout,
-        fallback,
+        phase_code(o.phase),
+        kind_code(o.shift.map(|s| s.kind)),
+        timeout_code(o.timeout),
+        fallback_code(o.fallback),
     ];
     crc32::update(s, &tags)
 }

@@ -132,8 +132,8 @@ pub struct Shift {
     pub done: bool,
 }
 
-fn ms(x: f32) -> u32 {
-    // Calibration times are validated finite and within [0, 10000].
+/// Calibration times (validated finite, within [0, 10 000] ms) as whole ms.
+pub(crate) fn ms(x: f32) -> u32 {
     if x.is_nan() || x <= 0.0 {
         0
     } else if x >= 4.0e9 {

@@ -84,12 +84,6 @@ pub fn record_drive() -> Vec<u8> {
     bytes
 }
 
-/// The host's checksum over a recorded sequence: the same controller, the same region.
-pub fn host_checksum(records: &[u8]) -> (u32, u64) {
-    let (sum, ticks, _) = host_replay(records);
-    (sum, ticks)
-}
-
 /// The host's replay: checksum, ticks, and the fault codes its diagnosis recorded.
 pub fn host_replay(records: &[u8]) -> (u32, u64, Vec<&'static str>) {
     let mut c = Controller::from_region(&firmware::calibration::DEFAULT_REGION, PERIOD_MS);

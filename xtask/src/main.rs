@@ -26,31 +26,7 @@ enum Command {
     Firmware(Firmware),
     /// Processor in the loop: the controller on the Cortex-M4F (QEMU), on the flashed image,
     /// closed against the plant; compared with MIL.
-    Pil {
-        /// Values file the image is built from (as `calib hex`).
-        #[arg(long)]
-        values: Option<PathBuf>,
-        /// Flash this .hex as it is instead.
-        #[arg(long)]
-        hex: Option<PathBuf>,
-        /// A forced upshift (D1D2 … D5D6) …
-        #[arg(long)]
-        shift: Option<String>,
-        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
-        throttle: f64,
-        /// … or a scenario file.
-        #[arg(long)]
-        scenario: Option<PathBuf>,
-        #[arg(long)]
-        json: bool,
-        #[arg(long)]
-        plot: Option<PathBuf>,
-        #[arg(long)]
-        csv: Option<PathBuf>,
-        /// Every indicator of PIL and MIL side by side.
-        #[arg(long)]
-        compare_mil: bool,
-    },
+    Pil(xtask::pil::Options),
     /// The long runs (not in every CI run): every proptest with 100 000 cases, each fuzz target
     /// for 10 M executions (nightly and cargo-fuzz); prints the figures.
     LongRuns {
@@ -166,27 +142,7 @@ fn main() -> ExitCode {
             Calib::Docs { check } => calib::docs(&workspace_root(), check),
         },
         Command::Bench { quick } => bench(quick),
-        Command::Pil {
-            values,
-            hex,
-            shift,
-            throttle,
-            scenario,
-            json,
-            plot,
-            csv,
-            compare_mil,
-        } => xtask::pil::pil(&xtask::pil::Options {
-            values,
-            hex,
-            shift,
-            throttle,
-            scenario,
-            json,
-            plot,
-            csv,
-            compare_mil,
-        }),
+        Command::Pil(o) => xtask::pil::pil(&o),
         Command::LongRuns {
             cases,
             fuzz_runs,

@@ -36,18 +36,31 @@ pub const ASSUMED_PART: &str = "NXP S32K144 (Cortex-M4F) at 80 MHz, 1.5 cycles p
 pub const ASSUMED_CLOCK_MHZ: f64 = 80.0;
 pub const ASSUMED_CPI: f64 = 1.5;
 
-/// What to run.
-#[derive(Clone, Debug, Default)]
+/// What to run (the command's arguments).
+#[derive(Clone, Debug, Default, clap::Args)]
 pub struct Options {
+    /// Values file the image is built from (as `calib hex`).
+    #[arg(long)]
     pub values: Option<PathBuf>,
-    /// Flash this .hex as it is (instead of building one from the values file).
+    /// Flash this .hex as it is instead.
+    #[arg(long)]
     pub hex: Option<PathBuf>,
+    /// A forced upshift (D1D2 … D5D6) …
+    #[arg(long)]
     pub shift: Option<String>,
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
     pub throttle: f64,
+    /// … or a scenario file.
+    #[arg(long)]
     pub scenario: Option<PathBuf>,
+    #[arg(long)]
     pub json: bool,
+    #[arg(long)]
     pub plot: Option<PathBuf>,
+    #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// Every indicator of PIL and MIL side by side.
+    #[arg(long)]
     pub compare_mil: bool,
 }
 

@@ -22,6 +22,7 @@ use defmt_rtt as _;
 use firmware::link::{self, Frame, Receiver};
 use firmware::replay::{self, RECORD_LEN};
 use firmware::Controller;
+use firmware_app::{elapsed, nops_0, nops_1000};
 #[cfg(not(feature = "defmt"))]
 use panic_never as _;
 
@@ -93,30 +94,6 @@ fn receive(rx: &mut Receiver) -> Option<Frame> {
 fn fail() -> ! {
     debug::exit(debug::EXIT_FAILURE);
     loop {}
-}
-
-#[inline(never)]
-fn nops_1000() {
-    // SAFETY: nops touch nothing.
-    unsafe {
-        core::arch::asm!(
-            ".rept 1000",
-            "nop",
-            ".endr",
-            options(nomem, nostack, preserves_flags)
-        )
-    }
-}
-
-#[inline(never)]
-fn nops_0() {
-    // SAFETY: as above, with no instruction at all.
-    unsafe { core::arch::asm!("", options(nomem, nostack, preserves_flags)) }
-}
-
-/// SysTick counts elapsed between two reads of the down-counter (24 bits).
-fn elapsed(start: u32, end: u32) -> u32 {
-    start.wrapping_sub(end) & 0x00FF_FFFF
 }
 
 #[entry]
