@@ -22,11 +22,12 @@ pub enum Unit {
     Factor,
     KgM2,
     KFactor,
+    DegC,
 }
 
 impl Unit {
     /// Every unit, for generating COMPU_METHODs.
-    pub const ALL: [Unit; 12] = [
+    pub const ALL: [Unit; 13] = [
         Unit::Bar,
         Unit::Ms,
         Unit::BarPerMs,
@@ -39,6 +40,7 @@ impl Unit {
         Unit::Factor,
         Unit::KgM2,
         Unit::KFactor,
+        Unit::DegC,
     ];
 
     /// The `<unit>` part of a parameter name (`scmwf_<unit>_…`).
@@ -56,6 +58,7 @@ impl Unit {
             Unit::Factor => "fac",
             Unit::KgM2 => "kgm2",
             Unit::KFactor => "kfac",
+            Unit::DegC => "degc",
         }
     }
 
@@ -74,6 +77,7 @@ impl Unit {
             Unit::Factor => "-",
             Unit::KgM2 => "kg*m^2",
             Unit::KFactor => "rpm/sqrt(Nm)",
+            Unit::DegC => "degC",
         }
     }
 }

@@ -11,7 +11,9 @@
 //! ```
 //! The region is flashed on its own; the rest of flash never changes when calibration does.
 //! Memory map (shared by a TM4C123-class Cortex-M4F and QEMU's `mps2-an386`): flash from
-//! 0x0000_0000, the last 4 KiB of the first 256 KiB hold calibration, RAM at 0x2000_0000.
+//! 0x0000_0000, the last 4 KiB of the first 256 KiB hold calibration, RAM at 0x2000_0000. The
+//! controller's learned offsets live apart, in one data-flash sector at [`ADAPT_BASE_ADDRESS`]
+//! (their layout: `firmware::adaptation`).
 
 use crate::crc32;
 use crate::desc::{params, GroupDesc, Kind};
@@ -21,6 +23,13 @@ use crate::table::{Calibration, GROUPS, PAYLOAD_LEN};
 pub const CAL_BASE_ADDRESS: u32 = 0x0003_F000;
 /// Size of the calibration region in bytes (one 4 KiB erase block's worth).
 pub const CAL_REGION_SIZE: usize = 0x1000;
+/// Address of the adaptation region: one sector of data flash (an S32K1's FlexNVM starts
+/// here), apart from program flash and the calibration — the only flash the controller
+/// itself writes (its learned offsets, at the end of a drive cycle), so that a calibration
+/// flash never erases what the unit learned and a learning write never touches calibration.
+pub const ADAPT_BASE_ADDRESS: u32 = 0x1000_0000;
+/// Size of the adaptation region in bytes (one 2 KiB data-flash sector).
+pub const ADAPT_REGION_SIZE: usize = 0x800;
 /// Start of application flash.
 pub const FLASH_BASE_ADDRESS: u32 = 0x0000_0000;
 /// Application flash below the calibration region.

@@ -319,6 +319,18 @@ impl Upshift {
             Upshift::D5D6 => e,
         }
     }
+
+    /// The mutable entry of a per-upshift array.
+    pub fn pick_mut<T>(self, all: &mut [T; 5]) -> &mut T {
+        let [a, b, c, d, e] = all;
+        match self {
+            Upshift::D1D2 => a,
+            Upshift::D2D3 => b,
+            Upshift::D3D4 => c,
+            Upshift::D4D5 => d,
+            Upshift::D5D6 => e,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -33,8 +33,8 @@ pub use desc::{find, params, Kind, Param, Unit};
 pub use image::{encode_region, CAL_BASE_ADDRESS, CAL_REGION_SIZE, LAYOUT_ID};
 pub use keys::{Element, Gear, Upshift};
 pub use table::{
-    Calibration, ConverterCal, ElementCal, GearCal, OtherShiftCal, PlausibilityCal, ScheduleCal,
-    ShiftCtlCal, UpshiftCal, GROUPS, PAYLOAD_LEN,
+    AdaptCal, Calibration, ConverterCal, ElementCal, GearCal, OtherShiftCal, PlausibilityCal,
+    ScheduleCal, ShiftCtlCal, UpshiftCal, GROUPS, PAYLOAD_LEN,
 };
 pub use validate::{validate_region, ImageError};
 
@@ -69,6 +69,11 @@ impl Calibration {
     /// Garage shifts and the shifts without a Table 2 set.
     pub const fn other(&self) -> &OtherShiftCal {
         let [s] = &self.other;
+        s
+    }
+    /// Adaptation settings.
+    pub const fn adapt(&self) -> &AdaptCal {
+        let [s] = &self.adapt;
         s
     }
     /// Sensor plausibility.

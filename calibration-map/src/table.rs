@@ -386,6 +386,64 @@ calibration_table! {
         /// Highest turbine speed a limp-home gear is chosen for (rpm).
         limp_max_rpm: f32 => Rpm "LimpMaxSpd", Kind::Value, range [1500.0, 7000.0], default [4000.0];
     }
+
+    /// Adaptation: what the controller may learn of its own unit after each power-on upshift
+    /// (fill time per upshift and oil-temperature band, kiss point and torque gain per
+    /// element), how far per shift and in total, and when a shift is fit to learn from.
+    adapt: AdaptCal[1] for [""] {
+        /// Adaptation on (1) or off (0): off, the learned offsets are neither used nor changed.
+        enabled: f32 => Factor "AdptOn", Kind::Value, range [0.0, 1.0], default [1.0];
+        /// Oil-temperature window in which a shift may teach (°C): outside it the oil's
+        /// viscosity is too far from where the offsets are used.
+        oil_window_degc: [f32; 2] => DegC "AdptOilWin", Kind::Axis,
+            range [-40.0, 150.0], default [[10.0, 120.0]];
+        /// Oil-temperature bands of the learned fill time (°C): below the first edge, between,
+        /// above the second — fill speed follows viscosity, so each band learns its own.
+        oil_band_degc: [f32; 2] => DegC "AdptOilBand", Kind::Axis,
+            range [-40.0, 150.0], default [[45.0, 75.0]];
+        /// Largest throttle change during a shift that still teaches (%): a tip-in or tip-out
+        /// changes the torque the fill and hand-over were sized for.
+        throttle_band_pct: f32 => Pct "AdptThrBand", Kind::Value, range [0.0, 50.0], default [5.0];
+        /// Fill-time step per shift at most (ms).
+        fill_step_ms: f32 => Ms "AdptFtStep", Kind::Value, range [0.0, 100.0], default [30.0];
+        /// Learned fill-time offset at most, either sign (ms).
+        fill_limit_ms: f32 => Ms "AdptFtLim", Kind::Value, range [0.0, 500.0], default [150.0];
+        /// Kiss-point step per shift at most (bar).
+        kiss_step_bar: f32 => Bar "AdptKpStep", Kind::Value, range [0.0, 0.2], default [0.04];
+        /// Learned kiss-point offset at most, either sign (bar).
+        kiss_limit_bar: f32 => Bar "AdptKpLim", Kind::Value, range [0.0, 1.0], default [0.3];
+        /// Torque-gain step per shift at most (% of the calibrated gain).
+        gain_step_pct: f32 => Pct "AdptGainStep", Kind::Value, range [0.0, 20.0], default [4.0];
+        /// Learned torque-gain correction at most, either sign (%).
+        gain_limit_pct: f32 => Pct "AdptGainLim", Kind::Value, range [0.0, 50.0], default [25.0];
+        /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
+        /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
+        /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
+        fast_dip_rpm_s: [f32; 2] => RpmPerS "AdptFastDip", Kind::Axis,
+            range [0.0, 5000.0], default [[95.0, 110.0]];
+        /// Fill-time probe per shift (ms): while nothing is wrong and the fast fill stops clear
+        /// of the plates, the fill time grows by this toward the touch (0: no probing).
+        fill_probe_ms: f32 => Ms "AdptFtProbe", Kind::Value, range [0.0, 50.0], default [3.75];
+        /// Fall of the output-shaft slope over the kiss stage's last 80 ms below its pre-shift
+        /// level (rpm/s): below the first value the piston is not at the plates (the fill is
+        /// short), above the second the kiss pressure presses them (above the return spring).
+        kiss_dip_rpm_s: [f32; 2] => RpmPerS "AdptKissDip", Kind::Axis,
+            range [-1000.0, 2000.0], default [[-1000.0, 15.0]];
+        /// Largest fall of the output-shaft slope in the torque phase below its slope at the
+        /// kiss stage's end (rpm/s): a filled piston takes the torque along the ramp, one still
+        /// stroking when the torque phase began bites with the pressure already past its kiss
+        /// point — a step the driveline answers deeper.
+        tp_dip_tol_rpm_s: f32 => RpmPerS "AdptTpDipTol", Kind::Value, range [1.0, 5000.0], default [130.0];
+        /// Turbine above the old gear's speed during the fill and torque phase that says the
+        /// off-going let go before the on-coming could take the torque (rpm).
+        flare_tol_rpm: f32 => Rpm "AdptFlareTol", Kind::Value, range [1.0, 500.0], default [15.0];
+        /// The speed phase's mean closed-loop trim as a share of its feed-forward pressure on
+        /// the unit the calibration was made on (%): the loop's own steady share (the DP8 ramp
+        /// and the inertia estimate leave it), against which a unit's trim tells its gain.
+        sp_trim_ref_pct: f32 => Pct "AdptSpTrimRef", Kind::Value, range [-50.0, 50.0], default [10.0];
+        /// A trim further than this from the reference teaches the torque gain (%).
+        sp_tol_pct: f32 => Pct "AdptSpTrimTol", Kind::Value, range [0.0, 100.0], default [4.0];
+    }
 }
 
 /// Size of the payload in bytes.

@@ -2,6 +2,7 @@
 
 use calibration_map::{Calibration, Element, Gear};
 
+use crate::adaptation::{self, AdaptReset, AdaptSource, Learned, Monitor, Observation, Seen, Step};
 use crate::diagnosis::{Debounce, FaultMemory, FreezeFrame};
 use crate::filter::LowPass;
 use crate::io::{CalSource, Fallback, Fault, Inputs, Outputs, Phase, Selector, ShiftKind, Timeout};
@@ -52,9 +53,30 @@ const OUTPUT_RATE_TC_MS: f32 = 20.0;
 /// region ([`Controller::from_region`]), then call [`Controller::step`] every task period.
 #[derive(Clone, Debug)]
 pub struct Controller {
+    /// The flashed calibration: never written.
     cal: Calibration,
+    /// The calibration the shifts run on: `cal` with the learned offsets for the present oil
+    /// band, taken over only while no shift is under way.
+    eff: Calibration,
     source: CalSource,
     st: State,
+    ad: Adaptation,
+}
+
+/// The learned offsets, where they came from, and the monitor that teaches them.
+#[derive(Clone, Debug)]
+struct Adaptation {
+    learned: Learned,
+    source: AdaptSource,
+    monitor: Monitor,
+    /// Oil band `eff` was built for.
+    band: usize,
+    /// `eff` is behind `learned`.
+    stale: bool,
+    /// `learned` differs from the region: written at the end of the drive cycle.
+    dirty: bool,
+    writes: u32,
+    last: Option<(Observation, Step)>,
 }
 
 /// Everything that changes from tick to tick (kept apart from the calibration so both can be
@@ -88,6 +110,11 @@ struct State {
     oil_temp_degc: f32,
     /// The shift's speed phase ran into T5 on the last tick.
     t5_hit: bool,
+    /// This tick's checked inputs, the filtered output-speed derivative (rpm/s) and whether
+    /// every signal check passed: what the adaptation's monitor reads.
+    last_clean: Clean,
+    output_rate_rpm_s: f32,
+    signals_ok: bool,
     diag: Diag,
 }
 
@@ -132,9 +159,22 @@ impl Controller {
     pub fn new(cal: Calibration, source: CalSource, period_ms: u32) -> Controller {
         let period_ms = period_ms.clamp(PERIOD_MS_MIN, PERIOD_MS_MAX);
         let filter = LowPass::new(cal.plausibility().speed_filter_ms, period_ms);
+        let learned = Learned::ZERO;
+        let band = adaptation::band(cal.adapt(), OIL_TEMP_SUBSTITUTE_DEGC);
         Controller {
             cal,
+            eff: learned.apply(&cal, band),
             source,
+            ad: Adaptation {
+                learned,
+                source: AdaptSource::Zero(AdaptReset::Erased),
+                monitor: Monitor::default(),
+                band,
+                stale: false,
+                dirty: false,
+                writes: 0,
+                last: None,
+            },
             st: State {
                 period_ms,
                 gear: Gear::N,
@@ -155,6 +195,17 @@ impl Controller {
                 limp_gear: Gear::N,
                 oil_temp_degc: OIL_TEMP_SUBSTITUTE_DEGC,
                 t5_hit: false,
+                last_clean: Clean {
+                    engine_rpm: 0.0,
+                    turbine_rpm: 0.0,
+                    output_rpm: 0.0,
+                    throttle_pct: 0.0,
+                    engine_torque_nm: 0.0,
+                    oil_temp_degc: OIL_TEMP_SUBSTITUTE_DEGC,
+                    fallback: Fallback::None,
+                },
+                output_rate_rpm_s: 0.0,
+                signals_ok: true,
                 diag: Diag {
                     turbine: Debounce::default(),
                     output: Debounce::default(),
@@ -222,9 +273,128 @@ impl Controller {
         self.st.released_last = None;
     }
 
+    /// The calibration the shifts run on: the flashed one with the learned offsets.
+    pub fn effective_calibration(&self) -> &Calibration {
+        &self.eff
+    }
+
+    /// Takes the adaptation region read at start-up (before the first tick): a sound region
+    /// of this layout within the calibration's limits, else zero offsets and the reason.
+    pub fn load_adaptation(&mut self, region: &[u8]) -> AdaptSource {
+        let (l, src) = adaptation::decode_region(region, self.cal.adapt());
+        self.ad.learned = l;
+        self.ad.source = src;
+        self.ad.writes = match src {
+            AdaptSource::Flash { writes } => writes,
+            AdaptSource::Zero(_) => 0,
+        };
+        self.ad.dirty = false;
+        self.refresh_effective(true, self.st.last_clean.oil_temp_degc);
+        if let AdaptSource::Zero(r) = src {
+            crate::log::adaptation_reset(r);
+        }
+        src
+    }
+
+    /// Clears every learned offset (a tester's reset, or after a repair): written at the next
+    /// end of the drive cycle.
+    pub fn reset_adaptation(&mut self) {
+        self.ad.learned = Learned::ZERO;
+        self.ad.source = AdaptSource::Zero(AdaptReset::Requested);
+        self.ad.dirty = true;
+        self.ad.stale = true;
+        if self.st.shift.is_none() {
+            self.refresh_effective(true, self.st.last_clean.oil_temp_degc);
+        }
+    }
+
+    /// The learned offsets in use.
+    pub fn learned(&self) -> &Learned {
+        &self.ad.learned
+    }
+
+    /// Where the learned offsets came from at start-up.
+    pub fn adaptation_source(&self) -> AdaptSource {
+        self.ad.source
+    }
+
+    /// The last power-on upshift's observation and what it taught.
+    pub fn last_adaptation(&self) -> Option<&(Observation, Step)> {
+        self.ad.last.as_ref()
+    }
+
+    /// The end of the drive cycle (ignition off): if anything was learned since the region
+    /// was last written, the region's new bytes (its write counter one up) go into `out` and
+    /// `true` is returned; the caller erases the block and programs them.
+    pub fn write_adaptation(
+        &mut self,
+        out: &mut [u8; calibration_map::image::ADAPT_REGION_SIZE],
+    ) -> bool {
+        if !self.ad.dirty {
+            return false;
+        }
+        self.ad.writes = self.ad.writes.saturating_add(1);
+        *out = adaptation::encode_region(&self.ad.learned, self.ad.writes);
+        self.ad.dirty = false;
+        true
+    }
+
+    /// Rebuilds the shifts' calibration if the offsets or the oil band changed. The band is
+    /// read from this tick's oil reading if it is within the sensor's range (a controller
+    /// started just before a shift has no checked reading yet), else the last checked one.
+    fn refresh_effective(&mut self, force: bool, oil_reading_degc: f32) {
+        let (lo, hi) = OIL_TEMP_RANGE_DEGC;
+        let oil = if oil_reading_degc >= lo && oil_reading_degc <= hi {
+            oil_reading_degc
+        } else {
+            self.st.last_clean.oil_temp_degc
+        };
+        let b = adaptation::band(self.cal.adapt(), oil);
+        if force || self.ad.stale || b != self.ad.band {
+            self.eff = self.cal;
+            self.ad.learned.apply_to(&mut self.eff, b);
+            self.ad.band = b;
+            self.ad.stale = false;
+        }
+    }
+
     /// One task tick.
     pub fn step(&mut self, inputs: &Inputs) -> Outputs {
-        self.st.step(&self.cal, inputs)
+        // A safe point: the offsets and the oil band change only between shifts.
+        if self.st.shift.is_none() {
+            self.refresh_effective(false, inputs.oil_temp_degc);
+        }
+        let out = self.st.step(&self.eff, inputs);
+        let c = self.st.last_clean;
+        let seen = Seen {
+            shift: out.shift,
+            phase: out.phase,
+            turbine_rpm: c.turbine_rpm,
+            output_rpm: c.output_rpm,
+            output_rate_rpm_s: self.st.output_rate_rpm_s,
+            throttle_pct: c.throttle_pct,
+            oil_temp_degc: c.oil_temp_degc,
+            fault: !self.st.signals_ok
+                || !matches!(
+                    out.fallback,
+                    Fallback::None | Fallback::LimpHome(Fault::ShiftFlare)
+                ),
+            flare_out: self.st.signals_ok && out.fallback == Fallback::LimpHome(Fault::ShiftFlare),
+            timeout: out.timeout.is_some(),
+            sp_trim_bar: self.st.shift.map_or(0.0, |s| s.speed_trim_bar().0),
+            sp_ff_bar: self.st.shift.map_or(0.0, |s| s.speed_trim_bar().1),
+            dt_ms: self.st.period_ms,
+        };
+        if let Some(obs) = self.ad.monitor.tick(&self.eff, &seen) {
+            let step = adaptation::learn(&mut self.ad.learned, &obs, self.cal.adapt());
+            if step.fill_time_ms != 0.0 || step.kiss_bar != 0.0 || step.gain_pct != 0.0 {
+                self.ad.dirty = true;
+                self.ad.stale = true;
+            }
+            crate::log::adaptation(&step);
+            self.ad.last = Some((obs, step));
+        }
+        out
     }
 }
 
@@ -477,6 +647,8 @@ impl State {
         };
         self.diag.output_prev_rpm = Some(c.output_rpm);
         let rate = self.diag.output_rate.step(rate);
+        self.output_rate_rpm_s = rate;
+        self.signals_ok = signals_ok;
 
         let steady = self.shift.is_none() && self.time_in_gear_ms >= RATIO_CHECK_SETTLE_MS;
         let slip = match cal.gear(self.gear).map(|g| g.ratio) {
@@ -735,6 +907,7 @@ impl State {
     fn step(&mut self, cal: &Calibration, inputs: &Inputs) -> Outputs {
         self.time_ms = self.time_ms.saturating_add(self.period_ms);
         let c = self.clean(cal, inputs);
+        self.last_clean = c;
         self.oil_temp_degc = c.oil_temp_degc;
         let (input_torque_nm, turbine_torque_nm) = torque_estimates(cal, &c);
         let tick = Tick {

@@ -1,6 +1,8 @@
 //! The TCU shift controller: `no_std`, no heap, no panicking paths.
 //!
 //! # Layers
+//! - [`adaptation`]: the shift monitor, the learned offsets (fill time, kiss point, torque gain)
+//!   and their flash region.
 //! - [`calibration`]: start-up selection of the flashed calibration region (validated exactly as
 //!   the tools validate it) or the built-in defaults, with the reason.
 //! - [`io`]: the tick's [`Inputs`] and [`Outputs`] and the domain enums (phases, shift kinds,
@@ -29,6 +31,7 @@
     clippy::arithmetic_side_effects
 )]
 
+pub mod adaptation;
 pub mod calibration;
 pub mod controller;
 pub mod diagnosis;

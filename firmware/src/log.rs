@@ -1,5 +1,5 @@
 //! Event logging: `defmt` when the feature is on, nothing otherwise (host tests run without it).
-//! Events are phase transitions, timeouts, fallbacks and refused images.
+//! Events are phase transitions, timeouts, fallbacks, refused images and what adaptation learned.
 
 use crate::io::{Fallback, Fault, Phase, ShiftInfo, Timeout};
 
@@ -56,3 +56,35 @@ pub fn fault(f: Fault, reaction: Fallback) {
 }
 #[cfg(not(feature = "defmt"))]
 pub fn fault(_f: Fault, _reaction: Fallback) {}
+
+#[cfg(feature = "defmt")]
+pub fn adaptation(s: &crate::adaptation::Step) {
+    match (s.upshift, s.skipped) {
+        (Some(u), None) => defmt::info!(
+            "adapt {=str} band {=usize}: fill {=f32} ms, kiss {=f32} bar, gain {=f32} %",
+            u.name(),
+            s.band,
+            s.fill_time_ms,
+            s.kiss_bar,
+            s.gain_pct
+        ),
+        (Some(u), Some(why)) => defmt::info!(
+            "adapt {=str}: nothing learned ({=str})",
+            u.name(),
+            why.name()
+        ),
+        (None, _) => {}
+    }
+}
+#[cfg(not(feature = "defmt"))]
+pub fn adaptation(_s: &crate::adaptation::Step) {}
+
+#[cfg(feature = "defmt")]
+pub fn adaptation_reset(r: crate::adaptation::AdaptReset) {
+    defmt::warn!(
+        "adaptation region not taken ({=str}): offsets zero",
+        r.name()
+    );
+}
+#[cfg(not(feature = "defmt"))]
+pub fn adaptation_reset(_r: crate::adaptation::AdaptReset) {}

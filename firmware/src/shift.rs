@@ -126,6 +126,10 @@ pub struct Shift {
     /// The reduction when the speed phase ended: it is withdrawn from there over
     /// `TORQUE_REDUCTION_RAMP_OUT_MS`.
     reduction_at_sync_nm: f32,
+    /// The speed phase's closed-loop trim on this tick and the feed-forward's pressure above
+    /// the kiss point it trims (bar): what the controller's torque model gets wrong.
+    sp_trim_bar: f32,
+    sp_ff_bar: f32,
     /// A limit that fired on this tick.
     pub timeout: Option<Timeout>,
     /// Set when the shift has finished: the target gear is engaged.
@@ -216,6 +220,8 @@ impl Shift {
             reduction_nm: 0.0,
             reduction_base_nm: 0.0,
             reduction_at_sync_nm: 0.0,
+            sp_trim_bar: 0.0,
+            sp_ff_bar: 0.0,
             timeout: None,
             done: false,
         }
@@ -470,7 +476,10 @@ impl Shift {
                     };
                     let input_nm = (pull * turbine_nm + inertia_nm).max(0.0);
                     let ramp = speed_phase_ramp(t, self.table, self.info.kind) * elapsed;
-                    let p = t.t2p(oc, t.factor(self.info.to, oc) * input_nm) + ramp + correction;
+                    let ff = t.t2p(oc, t.factor(self.info.to, oc) * input_nm);
+                    self.sp_trim_bar = correction;
+                    self.sp_ff_bar = ff - t.kiss(oc);
+                    let p = ff + ramp + correction;
                     self.oc_bar = clamp(p, 0.0, t.max(oc));
                 }
                 if self.synchronised(t) {
@@ -735,6 +744,12 @@ impl Shift {
             *e.pick_mut(&mut out) = clamp(p, 0.0, t.max(e));
         }
         out
+    }
+
+    /// The speed phase's closed-loop trim on the last tick and the feed-forward pressure above
+    /// the kiss point (bar).
+    pub fn speed_trim_bar(&self) -> (f32, f32) {
+        (self.sp_trim_bar, self.sp_ff_bar)
     }
 
     /// Time since the shift started (ms).

@@ -104,13 +104,24 @@ impl Prepared {
 
     /// Runs the shift with `cal` and returns its log from [`LEAD_S`] before the shift command on.
     pub fn trace(&self, cal: &Calibration) -> Vec<Sample> {
+        self.trace_adapted(cal, None).0
+    }
+
+    /// As [`Prepared::trace`], the controller starting on an adaptation region; returns the
+    /// loop at the end too (the controller's learned state after the shift).
+    pub fn trace_adapted(&self, cal: &Calibration, region: Option<&[u8]>) -> (Vec<Sample>, Loop) {
         let (mut l, mut out) = if same_outside_upshifts(cal, &self.base) {
             (
-                self.settled.with_calibration(*cal, &self.scenario),
+                self.settled
+                    .with_calibration_and_adaptation(*cal, &self.scenario, region),
                 self.pre.clone(),
             )
         } else {
-            Self::settle(&self.scenario, *cal, &self.plant)
+            let (l, pre) = Self::settle(&self.scenario, *cal, &self.plant);
+            (
+                l.with_calibration_and_adaptation(*cal, &self.scenario, region),
+                pre,
+            )
         };
         let end = self.scenario.duration_s;
         let h = self.plant.step_s;
@@ -128,18 +139,22 @@ impl Prepared {
                 break;
             }
         }
-        out
+        (out, l)
     }
 
     /// Runs the shift with `cal` and evaluates it.
     pub fn run(&self, cal: &Calibration) -> Result<Indicators, String> {
-        let log = self.trace(cal);
+        self.evaluate(&self.trace(cal), cal)
+    }
+
+    /// Evaluates this case's shift in a log.
+    pub fn evaluate(&self, log: &[Sample], cal: &Calibration) -> Result<Indicators, String> {
         let u = self.case.upshift;
-        let span = shifts(&log)
+        let span = shifts(log)
             .into_iter()
             .find(|s| s.info.from == u.from_gear() && s.info.to == u.to_gear())
             .ok_or_else(|| format!("{}: no shift in the run", u.name()))?;
-        evaluate(&log, &span, cal)
+        evaluate(log, &span, cal)
             .ok_or_else(|| format!("{}: the shift has no speed phase", u.name()))
     }
 

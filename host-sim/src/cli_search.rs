@@ -1,4 +1,4 @@
-//! `host-sim sweep | optimize | robust`: the search commands, as testable functions.
+//! `host-sim sweep | optimize | robust | adapt`: the search commands, as testable functions.
 
 use std::path::{Path, PathBuf};
 
@@ -10,6 +10,7 @@ use crate::cli::{check_throttle, load_values, parse_upshift, Result};
 use crate::evaluate::Indicators;
 use crate::limits::{at_most, read_input, MAX_BUDGET, MAX_SAMPLES, MAX_SWEEP_POINTS};
 use crate::outfile::Outputs;
+use crate::search::adapt::{population, summarise as summarise_adapt, Wear};
 use crate::search::campaign::Campaign;
 use crate::search::optimize::{optimize_in, Aggregate, Optimum};
 use crate::search::robust::{summarise, variations};
@@ -459,13 +460,16 @@ fn shifts_name(shift: Option<&str>) -> String {
         .map_or("?".into(), |u| u.name().to_string())
 }
 
-/// `host-sim robust`.
+/// `host-sim robust`; with `adapted` > 0 each sample is judged on its shift after that many
+/// learning shifts (one per drive cycle, the adaptation region carried over).
+#[allow(clippy::too_many_arguments)]
 pub fn robust_cmd(
     shift: &str,
     throttle: f64,
     values: Option<&Path>,
     samples: usize,
     seed: u64,
+    adapted: usize,
     common: &Common,
 ) -> Result<String> {
     let u = parse_upshift(shift)?;
@@ -474,27 +478,57 @@ pub fn robust_cmd(
         return Err("--samples 0: at least one plant sample is needed".into());
     }
     at_most("--samples", samples, MAX_SAMPLES, "plant samples")?;
+    at_most("--adapted", adapted, MAX_ADAPT_SHIFTS, "learning shifts")?;
     let runs = runs_path(common, format!("robust-{}-{throttle}.jsonl", u.name()));
     let mut out = search_outputs(common, &runs, &[values], &[])?;
     let cal = load_values(values)?;
     let vars = variations(samples, seed);
-    let cases: Vec<ShiftCase> = vars
-        .iter()
-        .map(|v| ShiftCase {
-            plant: v.clone(),
-            ..ShiftCase::new(u, throttle)
-        })
-        .collect();
-    let c = Campaign::new("robust", cases, cal, common.threads, common.progress)?;
-    let results: Vec<_> = c
-        .run_all_cases(&cal, &[vec![]])
-        .into_iter()
-        .next()
-        .unwrap_or_default();
-    let inds: Vec<std::result::Result<Indicators, String>> =
-        results.iter().map(|r| r.indicators.clone()).collect();
+    let (inds, jsonl): (Vec<std::result::Result<Indicators, String>>, String) = if adapted > 0 {
+        let pool = thread_pool(common.threads)?;
+        let seqs = population(u, throttle, &cal, &vars, adapted + 1, Wear::NONE, &pool);
+        let inds: Vec<_> = seqs
+            .iter()
+            .map(|s| {
+                s.cycles
+                    .last()
+                    .map_or(Err("no shift".to_string()), |c| c.indicators.clone())
+            })
+            .collect();
+        let mut text = String::new();
+        for (k, (v, r)) in vars.iter().zip(&inds).enumerate() {
+            let mut x = r
+                .as_ref()
+                .map_or_else(|e| json!({"error": e}), indicator_fields);
+            x["run"] = json!(k);
+            x["shift"] = json!(u.name());
+            x["throttle_pct"] = json!(throttle);
+            x["plant"] = json!(v);
+            x["adapted_shifts"] = json!(adapted);
+            text.push_str(&x.to_string());
+            text.push('\n');
+        }
+        (inds, text)
+    } else {
+        let cases: Vec<ShiftCase> = vars
+            .iter()
+            .map(|v| ShiftCase {
+                plant: v.clone(),
+                ..ShiftCase::new(u, throttle)
+            })
+            .collect();
+        let c = Campaign::new("robust", cases, cal, common.threads, common.progress)?;
+        let results: Vec<_> = c
+            .run_all_cases(&cal, &[vec![]])
+            .into_iter()
+            .next()
+            .unwrap_or_default();
+        (
+            results.iter().map(|r| r.indicators.clone()).collect(),
+            c.jsonl(),
+        )
+    };
     let s = summarise(&inds);
-    out.stage(&runs, c.jsonl());
+    out.stage(&runs, jsonl);
     out.commit()?;
     if common.json {
         let per: Vec<Value> = vars
@@ -512,8 +546,13 @@ pub fn robust_cmd(
         return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
     }
     let mut t = format!(
-        "{} at {throttle} % throttle over {samples} plant samples (mu ±20 %, spring ±0.2 bar, fill volume ±15 %, torque estimate ±10 %, oil 20–100 °C)\n",
-        u.name()
+        "{} at {throttle} % throttle over {samples} plant samples (mu ±20 %, spring ±0.2 bar, fill volume ±15 %, torque estimate ±10 %, oil 20–100 °C){}\n",
+        u.name(),
+        if adapted > 0 {
+            format!(", each after {adapted} learning shifts")
+        } else {
+            String::new()
+        }
     );
     t.push_str(&format!(
         "  every goal (Table 5's, the fill's, no phase limit) met in {:.0} % of samples; failed runs: {}\n",
@@ -528,4 +567,181 @@ pub fn robust_cmd(
     }
     t.push_str(&format!("runs saved to {}\n", runs.display()));
     Ok(t)
+}
+
+/// Most learning shifts per sample (`--shifts`, `--adapted`).
+pub const MAX_ADAPT_SHIFTS: usize = 1000;
+
+fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
+    at_most("--threads", threads, crate::limits::MAX_THREADS, "threads")?;
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("thread pool: {e}"))
+}
+
+/// `host-sim adapt`: per plant sample, `shifts` drive cycles with one upshift each, the learned
+/// offsets carried over, the plant wearing by `wear_pct` % over the sequence.
+#[allow(clippy::too_many_arguments)]
+pub fn adapt_cmd(
+    shift: &str,
+    throttle: f64,
+    values: Option<&Path>,
+    samples: usize,
+    shifts: usize,
+    seed: u64,
+    wear_pct: f64,
+    plot_path: Option<&Path>,
+    common: &Common,
+) -> Result<String> {
+    let u = parse_upshift(shift)?;
+    check_throttle(throttle)?;
+    if samples == 0 {
+        return Err("--samples 0: at least one plant sample is needed".into());
+    }
+    at_most("--samples", samples, MAX_SAMPLES, "plant samples")?;
+    if shifts == 0 {
+        return Err("--shifts 0: at least one shift is needed".into());
+    }
+    at_most("--shifts", shifts, MAX_ADAPT_SHIFTS, "shifts per sample")?;
+    finite("--wear", wear_pct)?;
+    if !(0.0..=50.0).contains(&wear_pct) {
+        return Err(format!("--wear {wear_pct}: must be within 0..=50 %"));
+    }
+    at_most(
+        "--samples × --shifts",
+        samples.saturating_mul(shifts),
+        crate::limits::MAX_BUDGET,
+        "shift runs",
+    )?;
+    let mut out = Outputs::new();
+    out.input(values).output(plot_path);
+    out.check()?;
+    let cal = load_values(values)?;
+    let vars = variations(samples, seed);
+    let wear = Wear::of(wear_pct / 100.0);
+    let pool = thread_pool(common.threads)?;
+    let seqs = population(u, throttle, &cal, &vars, shifts, wear, &pool);
+    let s = summarise_adapt(u, &seqs, &cal);
+    if let Some(p) = plot_path {
+        let xs: Vec<f64> = (1..=shifts).map(|k| k as f64).collect();
+        let median = |f: &dyn Fn(&Indicators) -> f64| -> Vec<f64> {
+            (0..shifts)
+                .map(|k| {
+                    let mut v: Vec<f64> = seqs
+                        .iter()
+                        .filter_map(|q| q.cycles[k].indicators.as_ref().ok().map(f))
+                        .collect();
+                    v.sort_by(f64::total_cmp);
+                    v.get(v.len() / 2).copied().unwrap_or(f64::NAN)
+                })
+                .collect()
+        };
+        let svg = plot::tendency(
+            &format!(
+                "{} at {throttle} %: adaptation over {shifts} shifts, {samples} plant samples",
+                u.name()
+            ),
+            "shift",
+            &xs,
+            &[
+                (
+                    "every goal met (% of samples)",
+                    s.all_goals.iter().map(|x| x * 100.0).collect(),
+                    None,
+                ),
+                (
+                    "median |dw_Turb-OG| (rpm)",
+                    median(&|i| i.turbine_og_rpm.abs()),
+                    Some(crate::evaluate::GOAL_TURBINE_OG_RPM),
+                ),
+                (
+                    "median fill late (ms)",
+                    median(&|i| i.fill_late_ms),
+                    Some(crate::evaluate::FILL_LATE_TOL_MS),
+                ),
+                (
+                    "median |dw_out| (rpm)",
+                    median(&|i| i.output_pp_rpm.abs()),
+                    Some(crate::evaluate::GOAL_OUTPUT_PP_RPM),
+                ),
+            ],
+        )?;
+        out.stage(p, svg);
+    }
+    out.commit()?;
+    if common.json {
+        let per: Vec<Value> = seqs
+            .iter()
+            .map(|q| {
+                json!({
+                    "plant": q.plant,
+                    "shifts": q.cycles.iter().map(|c| {
+                        let mut x = c.indicators.as_ref().map_or_else(|e| json!({"error": e}), indicator_fields);
+                        x["learned"] = learned_json(u, c);
+                        x
+                    }).collect::<Vec<_>>(),
+                })
+            })
+            .collect();
+        let v = json!({"shift": u.name(), "throttle_pct": throttle, "wear_pct": wear_pct, "summary": s, "samples": per});
+        return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
+    }
+    let mut t = format!(
+        "{} at {throttle} % throttle: {samples} plant samples (mu ±20 %, spring ±0.2 bar, fill volume ±15 %, torque estimate ±10 %, oil 20–100 °C) × {shifts} shifts, wear {wear_pct} % (mu down, fill volume up) over the sequence\n",
+        u.name()
+    );
+    t.push_str("  every goal (Table 5's, the fill's, no phase limit) met, by shift:\n   ");
+    for (k, f) in s.all_goals.iter().enumerate() {
+        t.push_str(&format!(" {}:{:.0}%", k + 1, f * 100.0));
+    }
+    t.push('\n');
+    t.push_str("  goal            shift 1   last shift\n");
+    for ((g, a), (_, b)) in s.per_goal_first.iter().zip(&s.per_goal_last) {
+        t.push_str(&format!(
+            "  {g:<15} {:>6.1} %  {:>6.1} %\n",
+            a * 100.0,
+            b * 100.0
+        ));
+    }
+    t.push_str(&format!(
+        "  worse at the last shift on a goal met at shift 1: {} of {samples} samples{}\n",
+        s.regressions.len(),
+        if s.regressions.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " ({})",
+                s.regressions
+                    .iter()
+                    .map(|(k, g)| format!("#{k}: {}", g.join(", ")))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )
+        }
+    ));
+    t.push_str(&format!(
+        "  offsets settled over the last five shifts: {} of {samples} samples\n",
+        s.settled
+    ));
+    t.push_str(&format!(
+        "  learned at the last shift: fill time {:+.0}..{:+.0} ms, kiss point {:+.3}..{:+.3} bar, torque gain {:+.1}..{:+.1} %\n",
+        s.fill_time_ms.0, s.fill_time_ms.1, s.kiss_bar.0, s.kiss_bar.1, s.gain_pct.0, s.gain_pct.1
+    ));
+    if let Some(p) = plot_path {
+        t.push_str(&format!("wrote {}\n", p.display()));
+    }
+    Ok(t)
+}
+
+fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
+    let e = u.on_coming();
+    let l = &c.learned;
+    json!({
+        "fill_time_ms": u.pick(&l.fill_time_ms),
+        "kiss_bar": e.pick(&l.kiss_bar),
+        "gain_pct": e.pick(&l.gain_pct),
+        "band": c.step.map(|s| s.band),
+        "skipped": c.step.and_then(|s| s.skipped).map(|s| s.name()),
+    })
 }

@@ -146,6 +146,34 @@ enum Command {
         samples: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
+        /// Judge each sample on its shift after this many learning shifts (0: unadapted).
+        #[arg(long, default_value_t = 0)]
+        adapted: usize,
+        #[command(flatten)]
+        common: CommonArgs,
+    },
+    /// Adaptation over a population: per plant sample, one upshift per drive cycle with the
+    /// learned offsets carried over; the share meeting every goal by shift.
+    Adapt {
+        #[arg(long)]
+        shift: String,
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+        throttle: f64,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        #[arg(long, default_value_t = 64)]
+        samples: usize,
+        /// Drive cycles (one upshift each) per sample.
+        #[arg(long, default_value_t = 20)]
+        shifts: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Wear over the sequence (%): friction down and fill volume up by this much.
+        #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+        wear: f64,
+        /// Convergence plot (SVG): goals met and indicators against shift number.
+        #[arg(long)]
+        plot: Option<PathBuf>,
         #[command(flatten)]
         common: CommonArgs,
     },
@@ -285,6 +313,7 @@ fn main() -> ExitCode {
             values,
             samples,
             seed,
+            adapted,
             common,
         } => host_sim::cli_search::robust_cmd(
             &shift,
@@ -292,6 +321,28 @@ fn main() -> ExitCode {
             values.as_deref(),
             samples,
             seed,
+            adapted,
+            &common.common(),
+        ),
+        Command::Adapt {
+            shift,
+            throttle,
+            values,
+            samples,
+            shifts,
+            seed,
+            wear,
+            plot,
+            common,
+        } => host_sim::cli_search::adapt_cmd(
+            &shift,
+            throttle,
+            values.as_deref(),
+            samples,
+            shifts,
+            seed,
+            wear,
+            plot.as_deref(),
             &common.common(),
         ),
         Command::Faults { json, threads } => cli::faults(json, threads),

@@ -145,9 +145,23 @@ impl Loop {
     /// Replaces the controller's calibration, keeping the engaged gear (for batch runs from a
     /// settled state). Only valid while no shift is under way.
     pub fn with_calibration(&self, cal: Calibration, scenario: &Scenario) -> Loop {
+        self.with_calibration_and_adaptation(cal, scenario, None)
+    }
+
+    /// As [`Loop::with_calibration`], the controller starting on an adaptation region (what it
+    /// learned in earlier drive cycles).
+    pub fn with_calibration_and_adaptation(
+        &self,
+        cal: Calibration,
+        scenario: &Scenario,
+        region: Option<&[u8]>,
+    ) -> Loop {
         let mut l = self.clone();
         let gear = self.outputs.map_or(scenario.start_gear(), |o| o.gear);
         l.controller = Controller::new(cal, CalSource::Flash, scenario.period_ms);
+        if let Some(r) = region {
+            l.controller.load_adaptation(r);
+        }
         l.controller.assume_engaged(gear);
         l.outputs = None;
         l

@@ -1,9 +1,11 @@
 //! Calibration search: one-at-a-time sweeps (the paper's method), space-filling designs, a
-//! derivative-free optimiser, sensitivities and robustness against plant variation.
+//! derivative-free optimiser, sensitivities, robustness against plant variation and the
+//! controller's adaptation over a population ([`adapt`]).
 //!
 //! Everything runs on the [`crate::batch`] engine through [`campaign::Campaign`], which spreads
 //! runs over threads, shows progress and saves every run as a JSON line.
 
+pub mod adapt;
 pub mod campaign;
 pub mod design;
 pub mod optimize;

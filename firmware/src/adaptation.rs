@@ -1,0 +1,1122 @@
+//! Adaptation: the controller learns its own unit from its own shifts.
+//!
+//! A unit's return springs, fill volumes and friction differ from the drawing the calibration
+//! was made on, and its oil changes with temperature and age. After every power-on upshift
+//! the [`Monitor`] has measured, from the speeds the controller already reads:
+//! - the **fill dip**: the output acceleration falling below its level at the shift's start
+//!   while the on-coming fills — it grips too early. A dip during the fast fill says the fast
+//!   fill overfills (fill time); a dip in the kiss stage says the kiss pressure presses the
+//!   plates (kiss point);
+//! - the **flare**: the turbine above the old gear's speed in the fill and torque phase — the
+//!   off-going let go before the on-coming could take the torque: the fill was short;
+//! - the **speed-phase time** against its target: the on-coming's torque per bar.
+//!
+//! [`learn`] turns one [`Observation`] into bounded steps of the [`Learned`] offsets: fill
+//! time per upshift and oil-temperature band, kiss point and torque gain per element (a
+//! spring and a friction coefficient belong to the element, a fill's speed to the upshift's
+//! oil path and viscosity). Only a shift fit to teach does ([`Observation::fit`]): power on,
+//! throttle steady, oil in the window, no fault, no phase limit; a shift that ran into a limit
+//! teaches only a conservative step back from the fill's extremes.
+//!
+//! The offsets reach the shift through [`Learned::apply`], a copy of the flashed calibration
+//! with the offsets added, which the controller takes over only between shifts. The flashed
+//! calibration itself is never written; the offsets live in their own flash region
+//! ([`encode_region`], [`decode_region`]).
+
+use calibration_map::desc::ItemDesc;
+use calibration_map::image::{ADAPT_REGION_SIZE, ERASED};
+use calibration_map::{crc32, AdaptCal, Calibration, Element, ElementCal, Upshift, UpshiftCal};
+
+use crate::io::{Phase, ShiftInfo, ShiftKind};
+use crate::math::{abs, clamp};
+
+/// Oil-temperature bands of the learned fill time.
+pub const BANDS: usize = 3;
+/// The first part of the fill over which the output acceleration's pre-shift level is taken
+/// (ms): the piston is still stroking, nothing in the driveline has changed yet.
+const LEVEL_WINDOW_MS: u32 = 60;
+/// The fast fill's dip is taken until this long after the fast fill (ms): an overfilled piston
+/// reaches the plates at the fast-fill pressure, and the filtered rate shows it a little later.
+const FAST_DIP_TAIL_MS: u32 = 40;
+/// The kiss stage's last part, over which a dip that persists is averaged (ms): a kiss
+/// pressure above the spring presses the plates until the torque phase, a fast fill's
+/// overshoot has died away by then.
+const HOLD_WINDOW_MS: u32 = 80;
+
+/// Output-speed slopes over back-to-back windows of [`SLOPE_WINDOW_MS`] (or the first tick
+/// past it at task periods that do not divide it).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Window {
+    from_rpm: f32,
+    from_ms: u32,
+}
+
+/// Window of the fill's and torque phase's slopes (ms): short against a dip, long against the
+/// tone wheel's pitch errors.
+const SLOPE_WINDOW_MS: u32 = 20;
+
+impl Window {
+    fn tick(&mut self, t_ms: u32, rpm: f32) -> Option<f32> {
+        let span = t_ms.saturating_sub(self.from_ms);
+        if span < SLOPE_WINDOW_MS {
+            return None;
+        }
+        let x = slope(self.from_rpm, rpm, span);
+        self.from_rpm = rpm;
+        self.from_ms = t_ms;
+        Some(x)
+    }
+}
+
+/// Slope between two speed readings `span_ms` apart (rpm/s; 0 over no time).
+fn slope(from_rpm: f32, to_rpm: f32, span_ms: u32) -> f32 {
+    if span_ms == 0 {
+        0.0
+    } else {
+        (to_rpm - from_rpm) * 1000.0 / span_ms as f32
+    }
+}
+/// Learning steps: the share of the per-shift step size taken per tolerance of error.
+const GAIN_PER_TOL: f32 = 0.5;
+/// A shift that ran into a phase limit steps the fill back by this share of the step size.
+const TIMEOUT_STEP_SHARE: f32 = 0.5;
+/// A speed phase longer than this share of T5 says the on-coming carries less per bar than
+/// believed.
+const SP_SLOW_SHARE: f32 = 0.9;
+/// A kiss stage that ends with the piston clear of the plates counts as this error (in
+/// tolerances): a sign, not a size.
+const CLEAR_ERROR: f32 = 0.5;
+
+/// What the monitor measured over one power-on upshift.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Observation {
+    pub upshift: Option<Upshift>,
+    /// The oil-temperature band the shift ran in.
+    pub band: usize,
+    pub oil_temp_degc: f32,
+    /// Throttle range over the shift (largest minus smallest, %).
+    pub throttle_span_pct: f32,
+    /// A signal or gear fault was pending or active during the shift (other than the flare
+    /// below).
+    pub fault: bool,
+    /// The shift was taken back because the turbine flared (FlareTol): the fill was far too
+    /// short — the one fault a shift still teaches from, by a conservative step.
+    pub flared_out: bool,
+    /// A phase limit fired.
+    pub timeout: bool,
+    /// The shift did not run to its end (dropped, taken back, the selector moved).
+    pub aborted: bool,
+    /// Output acceleration at the fill's start (rpm/s).
+    pub level_rpm_s: f32,
+    /// Largest fall below it during the fast fill (and just after), and its fall over the kiss
+    /// stage's last [`HOLD_WINDOW_MS`] (rpm/s).
+    pub fast_dip_rpm_s: f32,
+    pub kiss_dip_rpm_s: f32,
+    /// Largest turbine speed above the old gear's during the fill and torque phase (rpm).
+    pub flare_rpm: f32,
+    /// Largest fall of the output's slope in the torque phase below its slope at the kiss
+    /// stage's end (rpm/s): the driveline's answer to the on-coming taking torque — a ramp
+    /// from a filled piston, a step from one that reaches the plates with the pressure already
+    /// past its kiss point.
+    pub tp_dip_rpm_s: f32,
+    /// The torque phase's planned time TPTm (ms).
+    pub tp_plan_ms: f32,
+    /// Torque-phase and speed-phase duration (ms); 0 if the phase was not reached.
+    pub tp_ms: u32,
+    pub sp_ms: u32,
+    /// Speed-phase target SPOC1TrgTm and limit T5 (ms).
+    pub sp_target_ms: f32,
+    pub sp_hold_ms: f32,
+    /// Mean closed-loop trim over the speed phase and mean feed-forward pressure above the
+    /// kiss point (bar): the trim's share of it is the torque model's error.
+    pub sp_trim_bar: f32,
+    pub sp_ff_bar: f32,
+}
+
+impl Observation {
+    /// Whether the shift may teach: power on, throttle steady, oil in the window, no fault,
+    /// the shift ran to its end.
+    pub fn fit(&self, a: &AdaptCal) -> bool {
+        let [lo, hi] = a.oil_window_degc;
+        self.upshift.is_some()
+            && !self.fault
+            && !self.aborted
+            && self.throttle_span_pct.is_finite()
+            && self.throttle_span_pct <= a.throttle_band_pct
+            && self.oil_temp_degc >= lo
+            && self.oil_temp_degc <= hi
+    }
+}
+
+/// The learned offsets, as they are kept in the adaptation region.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Learned {
+    /// Fill-time offset on FT per upshift and oil band (ms).
+    pub fill_time_ms: [[f32; BANDS]; 5],
+    /// Kiss-point offset per element (bar): on the fill's KP and on the element's KissP.
+    pub kiss_bar: [f32; 5],
+    /// Torque-gain correction per element (% of TrqGain).
+    pub gain_pct: [f32; 5],
+    /// Per upshift and quantity (fill time, kiss point, gain): the last step's direction
+    /// (the sign) and the share of the step size in use (the magnitude, 0 before any step).
+    /// A step against the last one halves the share, one along it lets it grow back: the
+    /// offsets settle instead of cycling about the boundary the measurements see.
+    pub memory: [[f32; 3]; 5],
+    /// Shifts learned from, per upshift.
+    pub shifts: [u32; 5],
+}
+
+impl Learned {
+    pub const ZERO: Learned = Learned {
+        fill_time_ms: [[0.0; BANDS]; 5],
+        kiss_bar: [0.0; 5],
+        gain_pct: [0.0; 5],
+        memory: [[0.0; 3]; 5],
+        shifts: [0; 5],
+    };
+
+    /// Every offset finite and within the calibration's limits.
+    pub fn within(&self, a: &AdaptCal) -> bool {
+        let ok = |x: f32, lim: f32| x.is_finite() && abs(x) <= lim;
+        self.fill_time_ms
+            .iter()
+            .flatten()
+            .all(|x| ok(*x, a.fill_limit_ms))
+            && self.kiss_bar.iter().all(|x| ok(*x, a.kiss_limit_bar))
+            && self.gain_pct.iter().all(|x| ok(*x, a.gain_limit_pct))
+            && self.memory.iter().flatten().all(|x| ok(*x, 1.0))
+    }
+
+    /// The calibration a shift in oil band `band` runs on: `base` with the offsets added,
+    /// each result kept inside its parameter's declared range.
+    pub fn apply(&self, base: &Calibration, band: usize) -> Calibration {
+        let mut c = *base;
+        self.apply_to(&mut c, band);
+        c
+    }
+
+    /// [`Learned::apply`] in place: `c` holds the flashed calibration and gets the offsets.
+    pub fn apply_to(&self, c: &mut Calibration, band: usize) {
+        if c.adapt().enabled < 0.5 {
+            return;
+        }
+        let (ft_range, kp_range, kiss_range, gain_range) =
+            (FT_RANGE, KP_RANGE, KISS_RANGE, GAIN_RANGE);
+        for u in Upshift::ALL {
+            let e = u.on_coming();
+            let set = u.pick_mut(&mut c.upshift);
+            let ft = u.pick(&self.fill_time_ms).get(band).copied().unwrap_or(0.0);
+            set.fill_fast_time_ms = within(set.fill_fast_time_ms + ft, ft_range);
+            set.fill_kiss_pressure_bar = within(
+                set.fill_kiss_pressure_bar + *e.pick(&self.kiss_bar),
+                kp_range,
+            );
+        }
+        for e in Element::ALL {
+            let el = e.pick_mut(&mut c.element);
+            // Below MaxP too, as every image must have it.
+            let (lo, hi) = kiss_range;
+            el.kiss_pressure_bar = within(
+                el.kiss_pressure_bar + *e.pick(&self.kiss_bar),
+                (lo, hi.min(el.max_pressure_bar - KISS_BELOW_MAX_BAR)),
+            );
+            el.torque_gain_nm_per_bar = within(
+                el.torque_gain_nm_per_bar * (1.0 + *e.pick(&self.gain_pct) / 100.0),
+                gain_range,
+            );
+        }
+    }
+}
+
+/// How far below MaxP a learned kiss point stays (bar).
+const KISS_BELOW_MAX_BAR: f32 = 0.1;
+
+/// The declared ranges of the parameters the offsets move: the table's own (one source of
+/// truth), found when compiling.
+const FT_RANGE: (f32, f32) = range_of(UpshiftCal::ITEMS, "fill_fast_time_ms");
+const KP_RANGE: (f32, f32) = range_of(UpshiftCal::ITEMS, "fill_kiss_pressure_bar");
+const KISS_RANGE: (f32, f32) = range_of(ElementCal::ITEMS, "kiss_pressure_bar");
+const GAIN_RANGE: (f32, f32) = range_of(ElementCal::ITEMS, "torque_gain_nm_per_bar");
+
+/// The declared range of a field of a group (the widest range if the table has no such
+/// field; the tests check that each does).
+// Loop indices stay below the lengths; evaluated when compiling only.
+#[allow(clippy::indexing_slicing, clippy::arithmetic_side_effects)]
+const fn range_of(items: &[ItemDesc], field: &str) -> (f32, f32) {
+    let mut k = 0;
+    while k < items.len() {
+        let f = items[k].field.as_bytes();
+        let want = field.as_bytes();
+        if f.len() == want.len() {
+            let mut i = 0;
+            let mut same = true;
+            while i < f.len() {
+                if f[i] != want[i] {
+                    same = false;
+                }
+                i += 1;
+            }
+            if same {
+                return (items[k].min, items[k].max);
+            }
+        }
+        k += 1;
+    }
+    (f32::MIN, f32::MAX)
+}
+
+fn within(x: f32, (lo, hi): (f32, f32)) -> f32 {
+    clamp(x, lo, hi)
+}
+
+/// The oil-temperature band of `t_degc`.
+pub fn band(a: &AdaptCal, t_degc: f32) -> usize {
+    let [b1, b2] = a.oil_band_degc;
+    if t_degc < b1 {
+        0
+    } else if t_degc < b2 {
+        1
+    } else {
+        2
+    }
+}
+
+/// What one shift taught.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Step {
+    pub upshift: Option<Upshift>,
+    pub band: usize,
+    pub fill_time_ms: f32,
+    pub kiss_bar: f32,
+    pub gain_pct: f32,
+    /// Why nothing was learned, if so.
+    pub skipped: Option<Skip>,
+}
+
+/// Why a shift taught nothing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum Skip {
+    Disabled,
+    NotPowerOnUpshift,
+    Fault,
+    Aborted,
+    ThrottleMoved,
+    OilTemperature,
+}
+
+impl Skip {
+    pub const fn name(self) -> &'static str {
+        match self {
+            Skip::Disabled => "adaptation off",
+            Skip::NotPowerOnUpshift => "not a power-on upshift",
+            Skip::Fault => "a fault during the shift",
+            Skip::Aborted => "the shift did not finish",
+            Skip::ThrottleMoved => "throttle not steady",
+            Skip::OilTemperature => "oil outside the window",
+        }
+    }
+}
+
+/// One bounded step toward `-error` (error in tolerances; a step of `max` at most).
+fn step_of(error_tols: f32, max: f32) -> f32 {
+    if !error_tols.is_finite() {
+        return 0.0;
+    }
+    clamp(-error_tols * GAIN_PER_TOL * max, -max, max)
+}
+
+/// Learns from one shift: returns the step taken (zero and the reason if none).
+pub fn learn(l: &mut Learned, o: &Observation, a: &AdaptCal) -> Step {
+    let mut s = Step {
+        upshift: o.upshift,
+        band: o.band,
+        ..Step::default()
+    };
+    let skip = if a.enabled < 0.5 {
+        Some(Skip::Disabled)
+    } else if o.upshift.is_none() {
+        Some(Skip::NotPowerOnUpshift)
+    } else if o.fault {
+        Some(Skip::Fault)
+    } else if o.throttle_span_pct.is_nan() || o.throttle_span_pct > a.throttle_band_pct {
+        Some(Skip::ThrottleMoved)
+    } else if !o.fit(a) && !o.aborted {
+        Some(Skip::OilTemperature)
+    } else if o.aborted && !o.flared_out {
+        Some(Skip::Aborted)
+    } else {
+        None
+    };
+    let Some(u) = o.upshift else {
+        s.skipped = skip;
+        return s;
+    };
+    if skip.is_some() {
+        s.skipped = skip;
+        return s;
+    }
+    if o.flared_out {
+        // Taken back on a flare: the fill was far too short. A conservative step up of the
+        // kiss point and fill time, as after a phase limit.
+        let dkp = TIMEOUT_STEP_SHARE * a.kiss_step_bar * GAIN_PER_TOL;
+        let dft = TIMEOUT_STEP_SHARE * a.fill_step_ms * GAIN_PER_TOL;
+        return apply_step(l, o, a, u, dft, dkp, 0.0, s);
+    }
+    // What a well-filled shift looks like to the controller: the fast fill stops short of the
+    // plates (no dip), the kiss pressure finishes the stroke without pressing them (no drag at
+    // the kiss stage's end), and the output feels the on-coming soon after the torque phase
+    // begins. Each error below is in tolerances, > 0 when it shows.
+    // The fast fill reached the plates (touch), or pressed them at FP: too long.
+    let [touch, overfill] = a.fast_dip_rpm_s;
+    let overfilled = excess(o.fast_dip_rpm_s, overfill.max(1.0));
+    // The kiss pressure presses the plates: above the return spring by more than the seals.
+    let [touch_min, press_max] = a.kiss_dip_rpm_s;
+    let pressing = excess(o.kiss_dip_rpm_s, press_max.max(1.0));
+    // Not at the plates at the kiss stage's end: no drag at all.
+    let clear = o.kiss_dip_rpm_s < touch_min;
+    // The piston still stroking when the torque phase began: it bites with the pressure past
+    // its kiss point, and the driveline answers the step deeper than a ramp — read only on a
+    // fill that showed no early sign (an on-coming already gripping deepens the torque phase's
+    // dip too). Or the off-going letting go before the on-coming could take the torque.
+    let early = overfilled > 0.0 || pressing > 0.0;
+    let bite = if early {
+        0.0
+    } else {
+        excess(o.tp_dip_rpm_s, a.tp_dip_tol_rpm_s.max(1.0))
+    };
+    let late = bite
+        .max(excess(o.flare_rpm, a.flare_tol_rpm.max(1.0)))
+        .max(if clear { CLEAR_ERROR } else { 0.0 });
+    // Kiss point: it decides whether the kiss stage finishes the stroke (too low, the spring
+    // pushes the piston back) and whether it then presses the plates (too high).
+    let mut dkp = if pressing > 0.0 {
+        // The drag is small beside the dips of a fill's timing: at least half a step.
+        step_of(pressing.max(1.0), a.kiss_step_bar)
+    } else if late > 0.0 {
+        step_of(-late.max(0.5), a.kiss_step_bar)
+    } else {
+        0.0
+    };
+    // Fill time: shorter while the fast fill reaches the plates; longer, a quarter as fast, while
+    // the fill is short and the fast fill stayed clear of them (a larger volume than believed).
+    let mut dft = if overfilled > 0.0 {
+        step_of(overfilled.max(0.5), a.fill_step_ms)
+    } else if late > 0.0 && pressing <= 0.0 {
+        0.25 * step_of(-late.max(0.5), a.fill_step_ms)
+    } else if o.fast_dip_rpm_s < touch && pressing <= 0.0 {
+        // Nothing wrong, and the fast fill stopped clear of the plates: probe toward the
+        // touch, so that the fast fill takes up as much of the clearance as it can (what is
+        // left the kiss stage must fill, at its low pressure, slowly).
+        a.fill_probe_ms
+    } else {
+        0.0
+    };
+    // Torque gain: only from a speed phase that went far off its plan — slower than T5 allows
+    // (the element carries less per bar than believed) or much faster than planned.
+    let mut dg = 0.0;
+    if o.sp_ms > 0 && o.sp_target_ms > 0.0 {
+        let t5 = o.sp_hold_ms.max(o.sp_target_ms);
+        let trim_pct = if o.sp_ff_bar > 0.05 {
+            o.sp_trim_bar / o.sp_ff_bar * 100.0
+        } else {
+            a.sp_trim_ref_pct
+        };
+        let tol = a.sp_tol_pct.max(0.5);
+        if o.timeout || o.sp_ms as f32 > SP_SLOW_SHARE * t5 {
+            dg = -a.gain_step_pct * GAIN_PER_TOL;
+        } else if trim_pct > a.sp_trim_ref_pct + tol {
+            dg = step_of(
+                excess(trim_pct - a.sp_trim_ref_pct, tol).max(0.5),
+                a.gain_step_pct,
+            );
+        } else if trim_pct < a.sp_trim_ref_pct - tol {
+            dg = step_of(
+                -excess(a.sp_trim_ref_pct - trim_pct, tol).max(0.5),
+                a.gain_step_pct,
+            );
+        }
+    }
+    if o.timeout {
+        // A shift that hit a limit says little about how far the fill is off: only its sign,
+        // by a fraction of a step.
+        dft = sign_or_zero(dft) * TIMEOUT_STEP_SHARE * a.fill_step_ms * GAIN_PER_TOL;
+        dkp = sign_or_zero(dkp) * TIMEOUT_STEP_SHARE * a.kiss_step_bar * GAIN_PER_TOL;
+    }
+    apply_step(l, o, a, u, dft, dkp, dg, s)
+}
+
+/// Adds one step to the offsets, each kept within its limit; returns what was applied.
+#[allow(clippy::too_many_arguments)]
+fn apply_step(
+    l: &mut Learned,
+    o: &Observation,
+    a: &AdaptCal,
+    u: Upshift,
+    dft: f32,
+    dkp: f32,
+    dg: f32,
+    mut s: Step,
+) -> Step {
+    let e = u.on_coming();
+    let [m_ft, m_kp, m_g] = u.pick_mut(&mut l.memory);
+    let mut dft = settle(m_ft, dft);
+    let mut dkp = settle(m_kp, dkp);
+    let mut dg = settle(m_g, dg);
+    let slot = u.pick_mut(&mut l.fill_time_ms);
+    if let Some(ft) = slot.get_mut(o.band) {
+        let new = clamp(*ft + dft, -a.fill_limit_ms, a.fill_limit_ms);
+        dft = new - *ft;
+        *ft = new;
+    }
+    let kp = e.pick_mut(&mut l.kiss_bar);
+    let new = clamp(*kp + dkp, -a.kiss_limit_bar, a.kiss_limit_bar);
+    dkp = new - *kp;
+    *kp = new;
+    let g = e.pick_mut(&mut l.gain_pct);
+    let new = clamp(*g + dg, -a.gain_limit_pct, a.gain_limit_pct);
+    dg = new - *g;
+    *g = new;
+    let n = u.pick_mut(&mut l.shifts);
+    *n = n.saturating_add(1);
+    s.fill_time_ms = dft;
+    s.kiss_bar = dkp;
+    s.gain_pct = dg;
+    s
+}
+
+/// Smallest share of the step size a quantity settles to.
+const MIN_STEP_SHARE: f32 = 0.25;
+/// Growth of the share per step along the last one.
+const STEP_SHARE_GROWTH: f32 = 1.25;
+
+/// Scales a step by its quantity's share, halved when the step reverses the last one and
+/// grown back when it follows it; `m` keeps the direction and share.
+fn settle(m: &mut f32, step: f32) -> f32 {
+    if !step.is_finite() || step == 0.0 {
+        return 0.0;
+    }
+    let last = *m;
+    let share = if last == 0.0 || !last.is_finite() {
+        1.0
+    } else if (last > 0.0) != (step > 0.0) {
+        (abs(last) * 0.5).max(MIN_STEP_SHARE)
+    } else {
+        (abs(last) * STEP_SHARE_GROWTH).min(1.0)
+    };
+    *m = if step > 0.0 { share } else { -share };
+    step * share
+}
+
+/// How far `x` is beyond `tol`, in tolerances (0 within; NaN counts as nothing measured).
+fn excess(x: f32, tol: f32) -> f32 {
+    if x.is_finite() && x > tol {
+        (x - tol) / tol
+    } else {
+        0.0
+    }
+}
+
+fn sign_or_zero(x: f32) -> f32 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
+/// What the monitor reads each tick.
+#[derive(Clone, Copy, Debug)]
+pub struct Seen {
+    pub shift: Option<ShiftInfo>,
+    pub phase: Phase,
+    pub turbine_rpm: f32,
+    pub output_rpm: f32,
+    /// Filtered output-speed derivative (rpm/s).
+    pub output_rate_rpm_s: f32,
+    pub throttle_pct: f32,
+    pub oil_temp_degc: f32,
+    /// A signal or gear check pending or qualified, or a fallback active (other than a
+    /// shift taken back on a flare).
+    pub fault: bool,
+    /// The shift flare check took the shift back (and no signal was at fault).
+    pub flare_out: bool,
+    pub timeout: bool,
+    /// The speed phase's trim and the feed-forward above the kiss point (bar).
+    pub sp_trim_bar: f32,
+    pub sp_ff_bar: f32,
+    pub dt_ms: u32,
+}
+
+/// Watches power-on upshifts and hands over one [`Observation`] when each ends.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Monitor {
+    active: Option<Active>,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Active {
+    info: ShiftInfo,
+    o: Observation,
+    t_ms: u32,
+    fast_ms: u32,
+    period_ms: u32,
+    /// Output speed at the fill's start (rpm).
+    level_from_rpm: f32,
+    /// End of the kiss stage (ms), and the output speed and time where its last
+    /// [`HOLD_WINDOW_MS`] began.
+    fill_ms: u32,
+    hold_from_rpm: f32,
+    hold_from_ms: u32,
+    sp_n: u32,
+    /// The output's slope over the kiss stage's end (rpm/s): the torque phase's reference.
+    kiss_rate_rpm_s: f32,
+    window: Window,
+    throttle_min: f32,
+    throttle_max: f32,
+    phase: Phase,
+    phase_start_ms: u32,
+    reached_end: bool,
+}
+
+impl Monitor {
+    /// One tick; returns the observation of a shift that has just ended.
+    pub fn tick(&mut self, cal: &Calibration, s: &Seen) -> Option<Observation> {
+        match (self.active.as_mut(), s.shift) {
+            (Some(a), Some(info)) if a.info == info => {
+                a.update(cal, s);
+                None
+            }
+            (Some(a), _) => {
+                // The tick that ended it may carry why (a fault's reaction drops the shift).
+                a.o.fault |= s.fault;
+                a.o.flared_out |= s.flare_out;
+                let done = self.active.take().map(|a| a.finish());
+                if let Some(info) = s.shift {
+                    self.start(cal, info, s);
+                }
+                done
+            }
+            (None, Some(info)) => {
+                self.start(cal, info, s);
+                None
+            }
+            (None, None) => None,
+        }
+    }
+
+    fn start(&mut self, cal: &Calibration, info: ShiftInfo, s: &Seen) {
+        let upshift = match info.kind {
+            ShiftKind::PowerOnUpshift
+                if info.to.number() == info.from.number().saturating_add(1) =>
+            {
+                Upshift::from(info.from)
+            }
+            _ => None,
+        };
+        let fast_ms = upshift.map_or(0, |u| crate::shift::ms(cal.upshift(u).fill_fast_time_ms));
+        let fill_ms = upshift.map_or(0, |u| {
+            fast_ms.saturating_add(crate::shift::ms(cal.upshift(u).fill_kiss_time_ms))
+        });
+        let a = cal.adapt();
+        let mut act = Active {
+            info,
+            o: Observation {
+                upshift,
+                band: band(a, s.oil_temp_degc),
+                oil_temp_degc: s.oil_temp_degc,
+                sp_target_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_target_time_ms),
+                sp_hold_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_hold_time_ms),
+                tp_plan_ms: upshift.map_or(0.0, |u| cal.upshift(u).tp_time_ms),
+                ..Observation::default()
+            },
+            t_ms: 0,
+            fast_ms,
+            period_ms: s.dt_ms.max(1),
+            level_from_rpm: s.output_rpm,
+            fill_ms,
+            hold_from_rpm: s.output_rpm,
+            hold_from_ms: 0,
+            sp_n: 0,
+            kiss_rate_rpm_s: 0.0,
+            window: Window {
+                from_rpm: s.output_rpm,
+                from_ms: 0,
+            },
+            throttle_min: s.throttle_pct,
+            throttle_max: s.throttle_pct,
+            phase: s.phase,
+            phase_start_ms: 0,
+            reached_end: false,
+        };
+        act.update(cal, s);
+        self.active = Some(act);
+    }
+}
+
+impl Active {
+    fn update(&mut self, cal: &Calibration, s: &Seen) {
+        self.t_ms = self.t_ms.saturating_add(s.dt_ms);
+        let o = &mut self.o;
+        if s.throttle_pct.is_finite() {
+            self.throttle_min = self.throttle_min.min(s.throttle_pct);
+            self.throttle_max = self.throttle_max.max(s.throttle_pct);
+        } else {
+            o.fault = true;
+        }
+        o.fault |= s.fault;
+        o.flared_out |= s.flare_out;
+        o.timeout |= s.timeout;
+        if s.phase != self.phase {
+            let lasted = self.t_ms.saturating_sub(self.phase_start_ms);
+            match self.phase {
+                Phase::Torque => o.tp_ms = lasted,
+                Phase::Speed => o.sp_ms = lasted,
+                _ => {}
+            }
+            self.reached_end |= matches!(s.phase, Phase::ShiftEnd | Phase::RapidRamp);
+            self.phase = s.phase;
+            self.phase_start_ms = self.t_ms;
+        }
+        let old_rpm = cal.gear(self.info.from).map_or(0.0, |g| abs(g.ratio)) * s.output_rpm;
+        if matches!(s.phase, Phase::Fill | Phase::Torque) {
+            o.flare_rpm = o.flare_rpm.max(s.turbine_rpm - old_rpm);
+        }
+        // The output's slopes come from speed differences over windows: they need no filter
+        // to settle and average the tone wheel's pitch errors.
+        let slope20 = self.window.tick(self.t_ms, s.output_rpm);
+        if s.phase == Phase::Fill {
+            if self.t_ms <= LEVEL_WINDOW_MS {
+                o.level_rpm_s = slope(
+                    self.level_from_rpm,
+                    s.output_rpm,
+                    self.t_ms.saturating_sub(self.period_ms),
+                );
+            } else if let Some(x) = slope20 {
+                if self.t_ms <= self.fast_ms.saturating_add(FAST_DIP_TAIL_MS) {
+                    o.fast_dip_rpm_s = o.fast_dip_rpm_s.max(o.level_rpm_s - x);
+                }
+            }
+            let hold_from = self.fill_ms.saturating_sub(HOLD_WINDOW_MS);
+            if self.t_ms <= hold_from.max(LEVEL_WINDOW_MS) {
+                self.hold_from_rpm = s.output_rpm;
+                self.hold_from_ms = self.t_ms;
+            } else {
+                let span = self.t_ms.saturating_sub(self.hold_from_ms);
+                self.kiss_rate_rpm_s = slope(self.hold_from_rpm, s.output_rpm, span);
+                o.kiss_dip_rpm_s = o.level_rpm_s - self.kiss_rate_rpm_s;
+            }
+        }
+        // The torque phase: how long until the output feels the on-coming take torque — a
+        // filled piston at once, one still stroking only when it reaches the plates.
+        if s.phase == Phase::Speed && s.sp_trim_bar.is_finite() && s.sp_ff_bar.is_finite() {
+            // Running means.
+            self.sp_n = self.sp_n.saturating_add(1);
+            let k = 1.0 / self.sp_n as f32;
+            o.sp_trim_bar += (s.sp_trim_bar - o.sp_trim_bar) * k;
+            o.sp_ff_bar += (s.sp_ff_bar - o.sp_ff_bar) * k;
+        }
+        if s.phase == Phase::Torque {
+            if let Some(x) = slope20 {
+                o.tp_dip_rpm_s = o.tp_dip_rpm_s.max(self.kiss_rate_rpm_s - x);
+            }
+        }
+    }
+
+    fn finish(self) -> Observation {
+        let mut o = self.o;
+        o.throttle_span_pct = self.throttle_max - self.throttle_min;
+        o.aborted = !self.reached_end;
+        let nan_free = |x: f32| if x.is_finite() { x } else { 0.0 };
+        o.fast_dip_rpm_s = nan_free(o.fast_dip_rpm_s);
+        o.kiss_dip_rpm_s = nan_free(o.kiss_dip_rpm_s);
+        o.flare_rpm = nan_free(o.flare_rpm);
+        o.tp_dip_rpm_s = nan_free(o.tp_dip_rpm_s);
+        o
+    }
+}
+
+/// The adaptation region's header: magic, layout id, payload length, write counter, CRC-32
+/// over header and payload.
+pub const MAGIC: u32 = u32::from_le_bytes(*b"SADP");
+pub const HEADER_LEN: usize = 20;
+/// Payload: fill times (5 × 3), kiss points (5), gains (5), step memory (5 × 3) as f32,
+/// shift counts (5) as u32.
+pub const PAYLOAD_LEN: usize = 4 * (5 * BANDS + 5 + 5 + 5 * 3 + 5);
+pub const IMAGE_LEN: usize = HEADER_LEN + PAYLOAD_LEN;
+/// Layout id: CRC-32 of the payload's description, so that a region written by another
+/// layout is recognised as foreign.
+pub const LAYOUT_ID: u32 = crc32::update(
+    crc32::INIT,
+    b"fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct[5] f32; memory[5][3] f32; shifts[5] u32",
+);
+const _: () = assert!(IMAGE_LEN <= ADAPT_REGION_SIZE);
+
+/// Why the region was not taken: offsets start from zero.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum AdaptReset {
+    /// Erased flash: nothing learned yet.
+    Erased,
+    /// Not an adaptation region.
+    BadMagic,
+    /// Written by another layout.
+    Foreign,
+    /// Region or payload length wrong.
+    Length,
+    /// Header and payload do not match their CRC.
+    Crc,
+    /// An offset beyond the calibration's limits, or not finite.
+    OutOfRange,
+    /// Reset on request.
+    Requested,
+}
+
+impl AdaptReset {
+    pub const fn name(self) -> &'static str {
+        match self {
+            AdaptReset::Erased => "erased (nothing learned yet)",
+            AdaptReset::BadMagic => "not an adaptation region",
+            AdaptReset::Foreign => "written by another layout",
+            AdaptReset::Length => "wrong length",
+            AdaptReset::Crc => "CRC mismatch",
+            AdaptReset::OutOfRange => "an offset beyond its limit",
+            AdaptReset::Requested => "reset on request",
+        }
+    }
+}
+
+/// Where the learned offsets came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "defmt", derive(defmt::Format))]
+pub enum AdaptSource {
+    /// The region, written `writes` times.
+    Flash { writes: u32 },
+    /// Zero, and why.
+    Zero(AdaptReset),
+}
+
+fn put(out: &mut [u8], at: usize, v: u32) {
+    if let Some(b) = out.get_mut(at..at.saturating_add(4)) {
+        b.copy_from_slice(&v.to_le_bytes());
+    }
+}
+
+fn get(b: &[u8], at: usize) -> u32 {
+    match b.get(at..at.saturating_add(4)) {
+        Some([a, b, c, d]) => u32::from_le_bytes([*a, *b, *c, *d]),
+        _ => 0,
+    }
+}
+
+fn words(l: &Learned) -> [u32; PAYLOAD_LEN / 4] {
+    let mut w = [0u32; PAYLOAD_LEN / 4];
+    let floats = l
+        .fill_time_ms
+        .iter()
+        .flatten()
+        .chain(l.kiss_bar.iter())
+        .chain(l.gain_pct.iter())
+        .chain(l.memory.iter().flatten())
+        .map(|x| x.to_bits())
+        .chain(l.shifts.iter().copied());
+    for (slot, v) in w.iter_mut().zip(floats) {
+        *slot = v;
+    }
+    w
+}
+
+fn from_words(w: &[u32; PAYLOAD_LEN / 4]) -> Learned {
+    let mut l = Learned::ZERO;
+    let mut it = w.iter().copied();
+    for x in l.fill_time_ms.iter_mut().flatten() {
+        *x = f32::from_bits(it.next().unwrap_or(0));
+    }
+    for x in l
+        .kiss_bar
+        .iter_mut()
+        .chain(l.gain_pct.iter_mut())
+        .chain(l.memory.iter_mut().flatten())
+    {
+        *x = f32::from_bits(it.next().unwrap_or(0));
+    }
+    for x in l.shifts.iter_mut() {
+        *x = it.next().unwrap_or(0);
+    }
+    l
+}
+
+/// The region's bytes for `l` after `writes` writes (erased flash after the image).
+pub fn encode_region(l: &Learned, writes: u32) -> [u8; ADAPT_REGION_SIZE] {
+    let mut out = [ERASED; ADAPT_REGION_SIZE];
+    put(&mut out, 0, MAGIC);
+    put(&mut out, 4, LAYOUT_ID);
+    put(&mut out, 8, PAYLOAD_LEN as u32);
+    put(&mut out, 12, writes);
+    for (k, w) in words(l).iter().enumerate() {
+        put(&mut out, HEADER_LEN.saturating_add(k.saturating_mul(4)), *w);
+    }
+    let crc = crc_of(&out);
+    put(&mut out, 16, crc);
+    out
+}
+
+fn crc_of(region: &[u8]) -> u32 {
+    let head = region.get(..16).unwrap_or(&[]);
+    let payload = region.get(HEADER_LEN..IMAGE_LEN).unwrap_or(&[]);
+    crc32::finish(crc32::update(crc32::update(crc32::INIT, head), payload))
+}
+
+/// Reads the region: the offsets and where they came from. Anything but a sound region of this
+/// layout whose offsets are within `limits` gives zero offsets and the reason.
+pub fn decode_region(region: &[u8], limits: &AdaptCal) -> (Learned, AdaptSource) {
+    let zero = |r| (Learned::ZERO, AdaptSource::Zero(r));
+    if region.len() != ADAPT_REGION_SIZE {
+        return zero(AdaptReset::Length);
+    }
+    if region.iter().all(|b| *b == ERASED) {
+        return zero(AdaptReset::Erased);
+    }
+    if get(region, 0) != MAGIC {
+        return zero(AdaptReset::BadMagic);
+    }
+    if get(region, 4) != LAYOUT_ID {
+        return zero(AdaptReset::Foreign);
+    }
+    if get(region, 8) != PAYLOAD_LEN as u32 {
+        return zero(AdaptReset::Length);
+    }
+    if get(region, 16) != crc_of(region) {
+        return zero(AdaptReset::Crc);
+    }
+    let mut w = [0u32; PAYLOAD_LEN / 4];
+    for (k, slot) in w.iter_mut().enumerate() {
+        *slot = get(region, HEADER_LEN.saturating_add(k.saturating_mul(4)));
+    }
+    let l = from_words(&w);
+    if !l.within(limits) {
+        return zero(AdaptReset::OutOfRange);
+    }
+    (
+        l,
+        AdaptSource::Flash {
+            writes: get(region, 12),
+        },
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cal() -> Calibration {
+        Calibration::default()
+    }
+
+    fn zero() -> Learned {
+        Learned::ZERO
+    }
+
+    /// A shift fit to teach, with nothing wrong.
+    fn clean() -> Observation {
+        Observation {
+            upshift: Some(Upshift::D2D3),
+            band: 1,
+            oil_temp_degc: 60.0,
+            level_rpm_s: 150.0,
+            fast_dip_rpm_s: 100.0,
+            kiss_dip_rpm_s: 5.0,
+            flare_rpm: 4.0,
+            tp_dip_rpm_s: 100.0,
+            tp_plan_ms: 200.0,
+            tp_ms: 250,
+            sp_ms: 180,
+            sp_target_ms: 200.0,
+            sp_hold_ms: 250.0,
+            sp_trim_bar: 0.1,
+            sp_ff_bar: 1.0,
+            ..Observation::default()
+        }
+    }
+
+    #[test]
+    fn a_shift_with_nothing_wrong_teaches_nothing() {
+        let mut l = Learned::ZERO;
+        let s = learn(&mut l, &clean(), cal().adapt());
+        assert_eq!(s.skipped, None);
+        assert_eq!((s.fill_time_ms, s.kiss_bar, s.gain_pct), (0.0, 0.0, 0.0));
+        assert_eq!(l.shifts[1], 1);
+    }
+
+    #[test]
+    fn each_sign_moves_its_own_offset_the_way_the_physics_says() {
+        let a = *cal().adapt();
+        let mut o = clean();
+        // The fast fill pressed the plates: shorter.
+        o.fast_dip_rpm_s = 400.0;
+        let s = learn(&mut zero(), &o, &a);
+        assert!(s.fill_time_ms < 0.0 && s.kiss_bar == 0.0, "{s:?}");
+        // The kiss pressure drags: lower.
+        let mut o = clean();
+        o.kiss_dip_rpm_s = 40.0;
+        let s = learn(&mut zero(), &o, &a);
+        assert!(s.kiss_bar < 0.0, "{s:?}");
+        // A late bite in the torque phase: the kiss point up, the fill time with it.
+        let mut o = clean();
+        o.tp_dip_rpm_s = 400.0;
+        let s = learn(&mut zero(), &o, &a);
+        assert!(s.kiss_bar > 0.0 && s.fill_time_ms > 0.0, "{s:?}");
+        // A flare: the same.
+        let mut o = clean();
+        o.flare_rpm = 80.0;
+        let s = learn(&mut zero(), &o, &a);
+        assert!(s.kiss_bar > 0.0, "{s:?}");
+        // A fast fill that stops clear of the plates: probed longer.
+        let mut o = clean();
+        o.fast_dip_rpm_s = 40.0;
+        let s = learn(&mut zero(), &o, &a);
+        assert_eq!(s.fill_time_ms, a.fill_probe_ms);
+        // A speed phase that ran into T5: the gain down.
+        let mut o = clean();
+        o.timeout = true;
+        o.sp_ms = 251;
+        let s = learn(&mut zero(), &o, &a);
+        assert!(s.gain_pct < 0.0, "{s:?}");
+    }
+
+    #[test]
+    fn a_faulty_or_unsteady_shift_teaches_nothing() {
+        let a = *cal().adapt();
+        type Spoil = fn(&mut Observation);
+        let cases: [(Spoil, Skip); 5] = [
+            (|o| o.fault = true, Skip::Fault),
+            (|o| o.throttle_span_pct = 30.0, Skip::ThrottleMoved),
+            (|o| o.throttle_span_pct = f32::NAN, Skip::ThrottleMoved),
+            (|o| o.oil_temp_degc = -20.0, Skip::OilTemperature),
+            (|o| o.aborted = true, Skip::Aborted),
+        ];
+        for (spoil, why) in cases {
+            let mut o = clean();
+            o.tp_dip_rpm_s = 900.0;
+            spoil(&mut o);
+            let mut l = Learned::ZERO;
+            let s = learn(&mut l, &o, &a);
+            assert_eq!(s.skipped, Some(why));
+            assert_eq!(l, Learned::ZERO);
+        }
+        let mut off = a;
+        off.enabled = 0.0;
+        let mut o = clean();
+        o.tp_dip_rpm_s = 900.0;
+        assert_eq!(learn(&mut zero(), &o, &off).skipped, Some(Skip::Disabled));
+    }
+
+    #[test]
+    fn a_shift_taken_back_on_a_flare_steps_the_fill_up_conservatively() {
+        let a = *cal().adapt();
+        let mut o = clean();
+        o.aborted = true;
+        o.flared_out = true;
+        let s = learn(&mut zero(), &o, &a);
+        assert!(s.kiss_bar > 0.0 && s.kiss_bar < a.kiss_step_bar, "{s:?}");
+        assert!(
+            s.fill_time_ms > 0.0 && s.fill_time_ms < a.fill_step_ms,
+            "{s:?}"
+        );
+    }
+
+    #[test]
+    fn a_step_against_the_last_one_is_halved_down_to_a_quarter() {
+        let mut m = 0.0;
+        assert_eq!(settle(&mut m, 1.0), 1.0);
+        assert_eq!(settle(&mut m, -1.0), -0.5);
+        assert_eq!(settle(&mut m, 1.0), 0.25);
+        assert_eq!(settle(&mut m, -1.0), -0.25);
+        assert_eq!(settle(&mut m, -1.0), -0.3125);
+        assert_eq!(settle(&mut m, f32::NAN), 0.0);
+    }
+
+    #[test]
+    fn offsets_stay_within_their_limits_however_often_the_same_error_shows() {
+        let a = *cal().adapt();
+        let mut l = Learned::ZERO;
+        let mut o = clean();
+        o.tp_dip_rpm_s = 5000.0;
+        o.flare_rpm = 1e30;
+        for _ in 0..500 {
+            learn(&mut l, &o, &a);
+        }
+        assert!(l.within(&a));
+        assert_eq!(l.kiss_bar[Element::C3.index()], a.kiss_limit_bar);
+    }
+
+    #[test]
+    fn the_region_round_trips_and_anything_else_gives_zero_and_the_reason() {
+        let a = *cal().adapt();
+        let mut l = Learned::ZERO;
+        l.fill_time_ms[1] = [-20.0, 12.5, 3.0];
+        l.kiss_bar[2] = 0.05;
+        l.gain_pct[2] = -4.0;
+        l.memory[1] = [0.5, -1.0, 0.25];
+        l.shifts[1] = 17;
+        let r = encode_region(&l, 3);
+        assert_eq!(decode_region(&r, &a), (l, AdaptSource::Flash { writes: 3 }));
+        let zero = |x| (Learned::ZERO, AdaptSource::Zero(x));
+        assert_eq!(
+            decode_region(&[ERASED; ADAPT_REGION_SIZE], &a),
+            zero(AdaptReset::Erased)
+        );
+        assert_eq!(decode_region(&r[..100], &a), zero(AdaptReset::Length));
+        let mut bad = r;
+        bad[HEADER_LEN + 5] ^= 0x10;
+        assert_eq!(decode_region(&bad, &a), zero(AdaptReset::Crc));
+        let mut bad = r;
+        bad[12] ^= 1; // the write counter is under the CRC too
+        assert_eq!(decode_region(&bad, &a), zero(AdaptReset::Crc));
+        let mut bad = r;
+        bad[4] ^= 1;
+        assert_eq!(decode_region(&bad, &a), zero(AdaptReset::Foreign));
+        let mut bad = r;
+        bad[0] = b'X';
+        assert_eq!(decode_region(&bad, &a), zero(AdaptReset::BadMagic));
+        // Sound bytes, but an offset the limits of this calibration forbid.
+        let mut far = l;
+        far.kiss_bar[2] = 0.9;
+        assert_eq!(
+            decode_region(&encode_region(&far, 1), &a),
+            zero(AdaptReset::OutOfRange)
+        );
+        let mut nan = l;
+        nan.gain_pct[0] = f32::NAN;
+        assert_eq!(
+            decode_region(&encode_region(&nan, 1), &a),
+            zero(AdaptReset::OutOfRange)
+        );
+    }
+
+    #[test]
+    fn the_ranges_are_the_tables() {
+        assert_eq!(FT_RANGE, (0.0, 1500.0));
+        assert_eq!(KP_RANGE, (0.5, 3.0));
+        assert_eq!(KISS_RANGE, (0.2, 3.0));
+        assert_eq!(GAIN_RANGE, (5.0, 1000.0));
+    }
+
+    #[test]
+    fn applied_offsets_stay_inside_every_parameter_range() {
+        let base = cal();
+        let mut l = Learned::ZERO;
+        l.fill_time_ms = [[-500.0; BANDS]; 5];
+        l.kiss_bar = [1.0; 5];
+        l.gain_pct = [50.0; 5];
+        let c = l.apply(&base, 0);
+        let region = calibration_map::encode_region(&c);
+        assert!(calibration_map::validate_region(&region).is_ok());
+        assert_eq!(Learned::ZERO.apply(&base, 2), base);
+        let mut off = base;
+        off.adapt[0].enabled = 0.0;
+        assert_eq!(l.apply(&off, 0), off);
+    }
+}

@@ -1,0 +1,311 @@
+//! Adaptation over a population: per plant sample, a sequence of drive cycles with one power-on
+//! upshift each, the controller starting every cycle on the adaptation region the last one
+//! wrote (as a TCU does after ignition off), the plant wearing on the way (friction falling,
+//! fill volume growing). What it measures: the share of samples meeting every goal at each
+//! shift, the samples that got worse on a goal they met unadapted, and whether the offsets
+//! settle.
+
+use calibration_map::image::{ADAPT_REGION_SIZE, ERASED};
+use calibration_map::{Calibration, Upshift};
+use firmware::adaptation::{Learned, Observation, Step};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::batch::{Prepared, ShiftCase};
+use crate::evaluate::Indicators;
+use crate::scenario::PlantVariation;
+
+/// Wear over a sequence: the friction coefficient falls and the fill volume grows by this
+/// share from the first shift to the last (plates and their lining wear thinner, so the piston
+/// travels further and grips less).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Wear {
+    pub mu_loss: f64,
+    pub fill_growth: f64,
+}
+
+impl Wear {
+    pub const NONE: Wear = Wear {
+        mu_loss: 0.0,
+        fill_growth: 0.0,
+    };
+    /// The same share for both.
+    pub fn of(share: f64) -> Wear {
+        Wear {
+            mu_loss: share,
+            fill_growth: share,
+        }
+    }
+
+    /// The plant at shift `k` of `n` (0-based).
+    pub fn at(&self, p: &PlantVariation, k: usize, n: usize) -> PlantVariation {
+        let x = if n > 1 {
+            k as f64 / (n - 1) as f64
+        } else {
+            0.0
+        };
+        let mut v = p.clone();
+        v.mu_scale = Some(p.mu_scale.unwrap_or(1.0) * (1.0 - self.mu_loss * x));
+        v.fill_volume_scale =
+            Some(p.fill_volume_scale.unwrap_or(1.0) * (1.0 + self.fill_growth * x));
+        v
+    }
+}
+
+/// One drive cycle of a sequence.
+#[derive(Clone, Debug, Serialize)]
+pub struct Cycle {
+    pub indicators: Result<Indicators, String>,
+    /// What the controller measured and learned in this cycle's shift.
+    #[serde(skip)]
+    pub observation: Option<Observation>,
+    #[serde(skip)]
+    pub step: Option<Step>,
+    /// The offsets at the end of the cycle.
+    #[serde(skip)]
+    pub learned: Learned,
+}
+
+impl Cycle {
+    pub fn all_goals(&self) -> bool {
+        self.indicators.as_ref().is_ok_and(|i| i.all_goals())
+    }
+}
+
+/// A sample's sequence.
+#[derive(Clone, Debug)]
+pub struct Sequence {
+    pub plant: PlantVariation,
+    pub cycles: Vec<Cycle>,
+}
+
+/// Runs `shifts` drive cycles of a forced upshift on one plant sample.
+pub fn sequence(
+    u: Upshift,
+    throttle: f64,
+    cal: &Calibration,
+    plant: &PlantVariation,
+    shifts: usize,
+    wear: Wear,
+) -> Sequence {
+    let mut region = [ERASED; ADAPT_REGION_SIZE];
+    let mut cycles = Vec::with_capacity(shifts);
+    for k in 0..shifts {
+        let case = ShiftCase {
+            plant: wear.at(plant, k, shifts),
+            ..ShiftCase::new(u, throttle)
+        };
+        let p = Prepared::new(case, *cal);
+        let (log, mut l) = p.trace_adapted(cal, Some(&region));
+        let indicators = p.evaluate(&log, cal);
+        let last = l.controller.last_adaptation().copied();
+        // Ignition off: the controller writes the region if it learned anything.
+        l.controller.write_adaptation(&mut region);
+        cycles.push(Cycle {
+            indicators,
+            observation: last.map(|x| x.0),
+            step: last.map(|x| x.1),
+            learned: *l.controller.learned(),
+        });
+    }
+    Sequence {
+        plant: plant.clone(),
+        cycles,
+    }
+}
+
+/// Every sample's sequence, in parallel, in sample order.
+pub fn population(
+    u: Upshift,
+    throttle: f64,
+    cal: &Calibration,
+    plants: &[PlantVariation],
+    shifts: usize,
+    wear: Wear,
+    pool: &rayon::ThreadPool,
+) -> Vec<Sequence> {
+    pool.install(|| {
+        plants
+            .par_iter()
+            .map(|p| sequence(u, throttle, cal, p, shifts, wear))
+            .collect()
+    })
+}
+
+/// The Table 5 goals (and the fill's, and no phase limit) a shift met, by name.
+pub fn goals_met(i: &Indicators) -> [(&'static str, bool); 6] {
+    let g = i.goals();
+    [
+        ("turbine_og_rpm", g.turbine_og_rpm),
+        ("output_pp_rpm", g.output_pp_rpm),
+        ("turbine_sp_rpm", g.turbine_sp_rpm),
+        ("t_sp_ms", g.t_sp_ms),
+        ("fill_complete", g.fill_complete),
+        ("no_timeout", !i.timed_out),
+    ]
+}
+
+/// Summary over the population.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub samples: usize,
+    pub shifts: usize,
+    /// Share of samples meeting every goal, per shift (index 0 = the first, unadapted shift).
+    pub all_goals: Vec<f64>,
+    /// Share meeting each goal at the first and at the last shift.
+    pub per_goal_first: Vec<(&'static str, f64)>,
+    pub per_goal_last: Vec<(&'static str, f64)>,
+    /// Samples whose last shift fails a goal their first shift met, with the goals.
+    pub regressions: Vec<(usize, Vec<&'static str>)>,
+    /// Samples whose offsets settled over the last five shifts (each offset's range there
+    /// within one step size, or its steps shrinking).
+    pub settled: usize,
+    /// Learned offsets at the last shift: smallest and largest over the samples, of the
+    /// upshift's fill time (its oil band), its on-coming's kiss point and gain.
+    pub fill_time_ms: (f32, f32),
+    pub kiss_bar: (f32, f32),
+    pub gain_pct: (f32, f32),
+}
+
+/// The offsets a sequence's upshift moves: fill time in the shift's band, kiss point and gain
+/// of its on-coming element.
+fn offsets(u: Upshift, c: &Cycle) -> [f32; 3] {
+    let e = u.on_coming();
+    let band = c.step.map_or(0, |s| s.band);
+    [
+        u.pick(&c.learned.fill_time_ms)
+            .get(band)
+            .copied()
+            .unwrap_or(0.0),
+        *e.pick(&c.learned.kiss_bar),
+        *e.pick(&c.learned.gain_pct),
+    ]
+}
+
+/// Whether every offset settled over the last five cycles.
+pub fn settled(u: Upshift, s: &Sequence, cal: &Calibration) -> bool {
+    let n = s.cycles.len();
+    if n < 6 {
+        return true;
+    }
+    let a = cal.adapt();
+    let steps = [a.fill_step_ms, a.kiss_step_bar, a.gain_step_pct];
+    let tail: Vec<[f32; 3]> = s.cycles[n - 6..].iter().map(|c| offsets(u, c)).collect();
+    (0..3).all(|q| {
+        let v: Vec<f32> = tail.iter().map(|o| o[q]).collect();
+        let (lo, hi) = v
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), x| {
+                (a.min(*x), b.max(*x))
+            });
+        let within = hi - lo <= steps[q] + 1e-6;
+        let d: Vec<f32> = v.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        let shrinking = d.windows(2).all(|w| w[1] <= w[0] + 1e-6);
+        within || shrinking
+    })
+}
+
+/// Summarises a population's sequences.
+pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
+    let samples = seqs.len();
+    let shifts = seqs.iter().map(|s| s.cycles.len()).min().unwrap_or(0);
+    let n = samples.max(1) as f64;
+    let all_goals = (0..shifts)
+        .map(|k| seqs.iter().filter(|s| s.cycles[k].all_goals()).count() as f64 / n)
+        .collect();
+    let per_goal = |k: usize| -> Vec<(&'static str, f64)> {
+        let names = [
+            "turbine_og_rpm",
+            "output_pp_rpm",
+            "turbine_sp_rpm",
+            "t_sp_ms",
+            "fill_complete",
+            "no_timeout",
+        ];
+        names
+            .iter()
+            .enumerate()
+            .map(|(g, name)| {
+                let met = seqs
+                    .iter()
+                    .filter(|s| {
+                        s.cycles
+                            .get(k)
+                            .and_then(|c| c.indicators.as_ref().ok())
+                            .is_some_and(|i| goals_met(i)[g].1)
+                    })
+                    .count();
+                (*name, met as f64 / n)
+            })
+            .collect()
+    };
+    let regressions = seqs
+        .iter()
+        .enumerate()
+        .filter_map(|(k, s)| {
+            let first = s.cycles.first()?.indicators.as_ref().ok().map(goals_met);
+            let last = s.cycles.last()?.indicators.as_ref().ok().map(goals_met);
+            let lost: Vec<&'static str> = match (first, last) {
+                (Some(f), Some(l)) => f
+                    .iter()
+                    .zip(l.iter())
+                    .filter(|(a, b)| a.1 && !b.1)
+                    .map(|(a, _)| a.0)
+                    .collect(),
+                // A first shift that could be judged and a last that could not: every goal
+                // it met is lost.
+                (Some(f), None) => f.iter().filter(|a| a.1).map(|a| a.0).collect(),
+                _ => Vec::new(),
+            };
+            (!lost.is_empty()).then_some((k, lost))
+        })
+        .collect();
+    let range = |q: usize| {
+        seqs.iter()
+            .filter_map(|s| s.cycles.last().map(|c| offsets(u, c)[q]))
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), x| {
+                (a.min(x), b.max(x))
+            })
+    };
+    let fix = |r: (f32, f32)| if r.0.is_finite() { r } else { (0.0, 0.0) };
+    Summary {
+        samples,
+        shifts,
+        all_goals,
+        per_goal_first: per_goal(0),
+        per_goal_last: per_goal(shifts.saturating_sub(1)),
+        regressions,
+        settled: seqs.iter().filter(|s| settled(u, s, cal)).count(),
+        fill_time_ms: fix(range(0)),
+        kiss_bar: fix(range(1)),
+        gain_pct: fix(range(2)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wear_moves_friction_down_and_fill_volume_up_linearly_over_the_sequence() {
+        let p = PlantVariation {
+            mu_scale: Some(1.1),
+            fill_volume_scale: Some(0.9),
+            ..PlantVariation::default()
+        };
+        let w = Wear::of(0.05);
+        let first = w.at(&p, 0, 11);
+        let last = w.at(&p, 10, 11);
+        assert_eq!(first.mu_scale, Some(1.1));
+        assert!((last.mu_scale.unwrap() - 1.1 * 0.95).abs() < 1e-12);
+        assert!((last.fill_volume_scale.unwrap() - 0.9 * 1.05).abs() < 1e-12);
+        assert_eq!(
+            Wear::NONE.at(&p, 10, 11),
+            PlantVariation {
+                mu_scale: Some(1.1),
+                fill_volume_scale: Some(0.9),
+                ..PlantVariation::default()
+            }
+        );
+    }
+}
