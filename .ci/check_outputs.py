@@ -6,6 +6,8 @@ CRC-32, decodes every parameter at the address the A2L gives (read by pya2ldb) a
 with `cargo xtask calib read`, compares every value the user wrote in the values file (read by
 tomllib) with the float at its A2L address in the image intelhex read, so that no project reader
 stands between what was asked and what was flashed, and runs `a2ltool --check --strict` on the A2L.
+The adaptation image a MIL drive cycle writes is read the same way: its CRC by zlib, every
+learned value at the address of its READ_ONLY A2L entry against `cargo xtask calib read`.
 """
 import struct
 import subprocess
@@ -21,6 +23,7 @@ import pya2l
 import pya2l.model as model
 
 BASE, SIZE, HEADER = 0x3F000, 0x1000, 16
+ADAPT_BASE, ADAPT_SIZE, ADAPT_HEADER = 0x10000000, 0x800, 20
 ROOT = Path(__file__).resolve().parent.parent
 failures = []
 
@@ -73,7 +76,12 @@ def main():
         r = subprocess.run([str(a2ltool), str(t / "cal.a2l"), "--check", "--strict"], capture_output=True, text=True)
         check(r.returncode == 0, f"a2ltool --check --strict: {(r.stdout + r.stderr).strip().splitlines()[-1:]}")
         db = pya2l.import_a2l(str(t / "cal.a2l"), in_memory=True, progress_bar=False, loglevel="ERROR")
-        chars = db.query(model.Characteristic).all()
+        every = db.query(model.Characteristic).all()
+        chars = [c for c in every if BASE <= c.address < BASE + SIZE]
+        learned = [c for c in every if ADAPT_BASE <= c.address < ADAPT_BASE + ADAPT_SIZE]
+        check(len(chars) + len(learned) == len(every), f"every characteristic lies in the calibration or the adaptation region")
+        check(learned and all(c.read_only for c in learned) and not any(c.read_only for c in chars),
+              f"the {len(learned)} learned values, and only they, are READ_ONLY")
         axes = db.query(model.AxisPts).all()
         check(len(chars) + len(axes) > 100, f"pya2ldb reads {len(chars)} characteristics and {len(axes)} axes")
         for name in ["empty", "tuned"]:
@@ -109,6 +117,28 @@ def main():
                 if len(want) != n or not all(same(g, float(w)) for g, w in zip(got, want)):
                     wrong.append(f"{key}: wrote {want}, image holds {got}")
             check(not wrong, f"{name}.hex: each of the {len(wrote)} values written is the float at its A2L address {wrong[:3]}")
+        # A drive cycle that learns: the adaptation image it leaves behind.
+        subprocess.run(["cargo", "run", "--release", "-q", "-p", "host-sim", "--", "run", "scenarios/d2d3-30pct.toml",
+                        "--adapt-out", str(t / "adapt.hex")], cwd=ROOT, check=True, capture_output=True)
+        ih = IntelHex(str(t / "adapt.hex"))
+        a = bytes(ih.tobinarray(start=ADAPT_BASE, size=ADAPT_SIZE))
+        check(ih.minaddr() == ADAPT_BASE and ih.maxaddr() == ADAPT_BASE + ADAPT_SIZE - 1,
+              f"adapt.hex: intelhex sees 0x{ih.minaddr():X}..0x{ih.maxaddr():X}")
+        magic, layout, length, writes, crc = struct.unpack_from("<4sIIII", a, 0)
+        check(magic == b"SADP" and writes == 1, f"adapt.hex: magic {magic!r}, written {writes} time(s)")
+        computed = zlib.crc32(a[:16] + a[ADAPT_HEADER:ADAPT_HEADER + length])
+        check(computed == crc, f"adapt.hex: zlib CRC-32 0x{computed:08X} = header 0x{crc:08X}")
+        values = tomllib.loads(xtask("calib", "read", str(t / "adapt.hex"), cwd=ROOT))
+        wrong = []
+        for c in learned:
+            fmt = "<f" if c.deposit == "RL_VALUE_F32" else "<I"
+            got = struct.unpack_from(fmt, a, c.address - ADAPT_BASE)[0]
+            want = values.get(c.name)
+            if want is None or (fmt == "<f" and not same(got, float(want))) or (fmt == "<I" and got != want):
+                wrong.append(f"{c.name}: image {got}, calib read {want}")
+        check(not wrong, f"adapt.hex: every learned value at its A2L address is what `calib read` prints {wrong[:3]}")
+        moved = [c.name for c in learned if values.get(c.name) not in (0, 0.0) and "Writes" not in c.name]
+        check(moved, f"adapt.hex: the drive cycle learned {moved[:4]}")
     if failures:
         print(f"{len(failures)} check(s) failed")
         sys.exit(1)

@@ -33,8 +33,8 @@ pub use desc::{find, params, Kind, Param, Unit};
 pub use image::{encode_region, CAL_BASE_ADDRESS, CAL_REGION_SIZE, LAYOUT_ID};
 pub use keys::{Element, Gear, Upshift};
 pub use table::{
-    AdaptCal, Calibration, ConverterCal, ElementCal, GearCal, OtherShiftCal, PlausibilityCal,
-    ScheduleCal, ShiftCtlCal, UpshiftCal, GROUPS, PAYLOAD_LEN,
+    AdaptCal, AdaptShiftCal, Calibration, ConverterCal, ElementCal, GearCal, OtherShiftCal,
+    PlausibilityCal, ScheduleCal, ShiftCtlCal, UpshiftCal, GROUPS, PAYLOAD_LEN,
 };
 pub use validate::{validate_region, ImageError};
 
@@ -75,6 +75,10 @@ impl Calibration {
     pub const fn adapt(&self) -> &AdaptCal {
         let [s] = &self.adapt;
         s
+    }
+    /// An upshift's adaptation thresholds.
+    pub const fn adapt_shift(&self, u: Upshift) -> &AdaptShiftCal {
+        u.pick(&self.adapt_shift)
     }
     /// Sensor plausibility.
     pub const fn plausibility(&self) -> &PlausibilityCal {

@@ -416,33 +416,48 @@ calibration_table! {
         gain_step_pct: f32 => Pct "AdptGainStep", Kind::Value, range [0.0, 20.0], default [4.0];
         /// Learned torque-gain correction at most, either sign (%).
         gain_limit_pct: f32 => Pct "AdptGainLim", Kind::Value, range [0.0, 50.0], default [25.0];
-        /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
-        /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
-        /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
-        fast_dip_rpm_s: [f32; 2] => RpmPerS "AdptFastDip", Kind::Axis,
-            range [0.0, 5000.0], default [[95.0, 110.0]];
         /// Fill-time probe per shift (ms): while nothing is wrong and the fast fill stops clear
         /// of the plates, the fill time grows by this toward the touch (0: no probing).
         fill_probe_ms: f32 => Ms "AdptFtProbe", Kind::Value, range [0.0, 50.0], default [3.75];
-        /// Fall of the output-shaft slope over the kiss stage's last 80 ms below its pre-shift
-        /// level (rpm/s): below the first value the piston is not at the plates (the fill is
-        /// short), above the second the kiss pressure presses them (above the return spring).
-        kiss_dip_rpm_s: [f32; 2] => RpmPerS "AdptKissDip", Kind::Axis,
-            range [-1000.0, 2000.0], default [[-1000.0, 15.0]];
-        /// Largest fall of the output-shaft slope in the torque phase below its slope at the
-        /// kiss stage's end (rpm/s): a filled piston takes the torque along the ramp, one still
-        /// stroking when the torque phase began bites with the pressure already past its kiss
-        /// point — a step the driveline answers deeper.
-        tp_dip_tol_rpm_s: f32 => RpmPerS "AdptTpDipTol", Kind::Value, range [1.0, 5000.0], default [130.0];
-        /// Turbine above the old gear's speed during the fill and torque phase that says the
-        /// off-going let go before the on-coming could take the torque (rpm).
-        flare_tol_rpm: f32 => Rpm "AdptFlareTol", Kind::Value, range [1.0, 500.0], default [15.0];
+        /// Throttle window in which a shift may teach (%): the one its upshift's thresholds
+        /// (AdptShift group) were calibrated in; the learned offsets are used at every throttle.
+        throttle_window_pct: [f32; 2] => Pct "AdptThrWin", Kind::Axis,
+            range [0.0, 100.0], default [[10.0, 40.0]];
         /// The speed phase's mean closed-loop trim as a share of its feed-forward pressure on
         /// the unit the calibration was made on (%): the loop's own steady share (the DP8 ramp
         /// and the inertia estimate leave it), against which a unit's trim tells its gain.
         sp_trim_ref_pct: f32 => Pct "AdptSpTrimRef", Kind::Value, range [-50.0, 50.0], default [10.0];
         /// A trim further than this from the reference teaches the torque gain (%).
         sp_tol_pct: f32 => Pct "AdptSpTrimTol", Kind::Value, range [0.0, 100.0], default [4.0];
+    }
+
+    /// Adaptation per upshift: whether its shifts teach, and what the monitor's readings mean
+    /// for its on-coming element (the output's answer to a torque step differs by gear and
+    /// element, so each upshift's thresholds are calibrated on its own population). Off for an
+    /// upshift whose thresholds have not been calibrated: its offsets stay zero.
+    adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
+        /// This upshift teaches (1) or not (0).
+        enabled: f32 => Factor "AdptShiftOn", Kind::Value, range [0.0, 1.0],
+            default [0.0, 1.0, 0.0, 0.0, 0.0];
+        /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
+        /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
+        /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
+        fast_dip_rpm_s: [f32; 2] => RpmPerS "AdptFastDip", Kind::Axis,
+            range [0.0, 5000.0], default [[95.0, 110.0], [95.0, 110.0], [95.0, 110.0], [95.0, 110.0], [95.0, 110.0]];
+        /// Fall of the output-shaft slope over the kiss stage's last 80 ms below its pre-shift
+        /// level that says the kiss pressure presses the plates, above the return spring (rpm/s).
+        kiss_dip_tol_rpm_s: f32 => RpmPerS "AdptKissDipTol", Kind::Value, range [1.0, 2000.0],
+            default [15.0, 15.0, 15.0, 15.0, 15.0];
+        /// Largest fall of the output-shaft slope in the torque phase below its slope at the
+        /// kiss stage's end (rpm/s): a filled piston takes the torque along the ramp, one still
+        /// stroking when the torque phase began bites with the pressure already past its kiss
+        /// point — a step the driveline answers deeper.
+        tp_dip_tol_rpm_s: f32 => RpmPerS "AdptTpDipTol", Kind::Value, range [1.0, 5000.0],
+            default [130.0, 130.0, 130.0, 130.0, 130.0];
+        /// Turbine above the old gear's speed during the fill and torque phase that says the
+        /// off-going let go before the on-coming could take the torque (rpm).
+        flare_tol_rpm: f32 => Rpm "AdptFlareTol", Kind::Value, range [1.0, 500.0],
+            default [15.0, 15.0, 15.0, 15.0, 15.0];
     }
 }
 

@@ -83,9 +83,6 @@ const TIMEOUT_STEP_SHARE: f32 = 0.5;
 /// A speed phase longer than this share of T5 says the on-coming carries less per bar than
 /// believed.
 const SP_SLOW_SHARE: f32 = 0.9;
-/// A kiss stage that ends with the piston clear of the plates counts as this error (in
-/// tolerances): a sign, not a size.
-const CLEAR_ERROR: f32 = 0.5;
 
 /// What the monitor measured over one power-on upshift.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -94,7 +91,8 @@ pub struct Observation {
     /// The oil-temperature band the shift ran in.
     pub band: usize,
     pub oil_temp_degc: f32,
-    /// Throttle range over the shift (largest minus smallest, %).
+    /// Throttle when the shift began, and its range over the shift (largest minus smallest, %).
+    pub throttle_pct: f32,
     pub throttle_span_pct: f32,
     /// A signal or gear fault was pending or active during the shift (other than the flare
     /// below).
@@ -131,21 +129,6 @@ pub struct Observation {
     /// kiss point (bar): the trim's share of it is the torque model's error.
     pub sp_trim_bar: f32,
     pub sp_ff_bar: f32,
-}
-
-impl Observation {
-    /// Whether the shift may teach: power on, throttle steady, oil in the window, no fault,
-    /// the shift ran to its end.
-    pub fn fit(&self, a: &AdaptCal) -> bool {
-        let [lo, hi] = a.oil_window_degc;
-        self.upshift.is_some()
-            && !self.fault
-            && !self.aborted
-            && self.throttle_span_pct.is_finite()
-            && self.throttle_span_pct <= a.throttle_band_pct
-            && self.oil_temp_degc >= lo
-            && self.oil_temp_degc <= hi
-    }
 }
 
 /// The learned offsets, as they are kept in the adaptation region.
@@ -298,6 +281,8 @@ pub struct Step {
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
 pub enum Skip {
     Disabled,
+    UpshiftOff,
+    ThrottleWindow,
     NotPowerOnUpshift,
     Fault,
     Aborted,
@@ -309,6 +294,8 @@ impl Skip {
     pub const fn name(self) -> &'static str {
         match self {
             Skip::Disabled => "adaptation off",
+            Skip::UpshiftOff => "adaptation off for this upshift",
+            Skip::ThrottleWindow => "throttle outside the window",
             Skip::NotPowerOnUpshift => "not a power-on upshift",
             Skip::Fault => "a fault during the shift",
             Skip::Aborted => "the shift did not finish",
@@ -327,30 +314,39 @@ fn step_of(error_tols: f32, max: f32) -> f32 {
 }
 
 /// Learns from one shift: returns the step taken (zero and the reason if none).
-pub fn learn(l: &mut Learned, o: &Observation, a: &AdaptCal) -> Step {
+/// Only a shift fit to teach does: adaptation and the upshift's own on, no fault, throttle
+/// steady and within the window the thresholds were calibrated in, oil within its window, the
+/// shift run to its end (or taken back on a flare: a conservative step).
+pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
+    let a = cal.adapt();
     let mut s = Step {
         upshift: o.upshift,
         band: o.band,
         ..Step::default()
     };
+    let Some(u) = o.upshift else {
+        s.skipped = Some(Skip::NotPowerOnUpshift);
+        return s;
+    };
+    let us = cal.adapt_shift(u);
+    let [oil_lo, oil_hi] = a.oil_window_degc;
+    let [thr_lo, thr_hi] = a.throttle_window_pct;
     let skip = if a.enabled < 0.5 {
         Some(Skip::Disabled)
-    } else if o.upshift.is_none() {
-        Some(Skip::NotPowerOnUpshift)
+    } else if us.enabled < 0.5 {
+        Some(Skip::UpshiftOff)
     } else if o.fault {
         Some(Skip::Fault)
     } else if o.throttle_span_pct.is_nan() || o.throttle_span_pct > a.throttle_band_pct {
         Some(Skip::ThrottleMoved)
-    } else if !o.fit(a) && !o.aborted {
+    } else if !(o.throttle_pct >= thr_lo && o.throttle_pct <= thr_hi) {
+        Some(Skip::ThrottleWindow)
+    } else if !(o.oil_temp_degc >= oil_lo && o.oil_temp_degc <= oil_hi) {
         Some(Skip::OilTemperature)
     } else if o.aborted && !o.flared_out {
         Some(Skip::Aborted)
     } else {
         None
-    };
-    let Some(u) = o.upshift else {
-        s.skipped = skip;
-        return s;
     };
     if skip.is_some() {
         s.skipped = skip;
@@ -368,13 +364,10 @@ pub fn learn(l: &mut Learned, o: &Observation, a: &AdaptCal) -> Step {
     // the kiss stage's end), and the output feels the on-coming soon after the torque phase
     // begins. Each error below is in tolerances, > 0 when it shows.
     // The fast fill reached the plates (touch), or pressed them at FP: too long.
-    let [touch, overfill] = a.fast_dip_rpm_s;
+    let [touch, overfill] = us.fast_dip_rpm_s;
     let overfilled = excess(o.fast_dip_rpm_s, overfill.max(1.0));
     // The kiss pressure presses the plates: above the return spring by more than the seals.
-    let [touch_min, press_max] = a.kiss_dip_rpm_s;
-    let pressing = excess(o.kiss_dip_rpm_s, press_max.max(1.0));
-    // Not at the plates at the kiss stage's end: no drag at all.
-    let clear = o.kiss_dip_rpm_s < touch_min;
+    let pressing = excess(o.kiss_dip_rpm_s, us.kiss_dip_tol_rpm_s.max(1.0));
     // The piston still stroking when the torque phase began: it bites with the pressure past
     // its kiss point, and the driveline answers the step deeper than a ramp — read only on a
     // fill that showed no early sign (an on-coming already gripping deepens the torque phase's
@@ -383,11 +376,9 @@ pub fn learn(l: &mut Learned, o: &Observation, a: &AdaptCal) -> Step {
     let bite = if early {
         0.0
     } else {
-        excess(o.tp_dip_rpm_s, a.tp_dip_tol_rpm_s.max(1.0))
+        excess(o.tp_dip_rpm_s, us.tp_dip_tol_rpm_s.max(1.0))
     };
-    let late = bite
-        .max(excess(o.flare_rpm, a.flare_tol_rpm.max(1.0)))
-        .max(if clear { CLEAR_ERROR } else { 0.0 });
+    let late = bite.max(excess(o.flare_rpm, us.flare_tol_rpm.max(1.0)));
     // Kiss point: it decides whether the kiss stage finishes the stroke (too low, the spring
     // pushes the piston back) and whether it then presses the plates (too high).
     let mut dkp = if pressing > 0.0 {
@@ -627,6 +618,7 @@ impl Monitor {
                 upshift,
                 band: band(a, s.oil_temp_degc),
                 oil_temp_degc: s.oil_temp_degc,
+                throttle_pct: s.throttle_pct,
                 sp_target_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_target_time_ms),
                 sp_hold_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_hold_time_ms),
                 tp_plan_ms: upshift.map_or(0.0, |u| cal.upshift(u).tp_time_ms),
@@ -753,6 +745,27 @@ pub const LAYOUT_ID: u32 = crc32::update(
     b"fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct[5] f32; memory[5][3] f32; shifts[5] u32",
 );
 const _: () = assert!(IMAGE_LEN <= ADAPT_REGION_SIZE);
+
+/// Byte offsets in the region (for the A2L and tools): the write counter, and each learned
+/// value by upshift, oil band and element index.
+pub const WRITES_OFFSET: usize = 12;
+/// Byte offset of payload word `word`.
+const fn word_offset(word: usize) -> usize {
+    HEADER_LEN.saturating_add(word.saturating_mul(4))
+}
+pub const fn fill_time_offset(upshift: usize, band: usize) -> usize {
+    word_offset(upshift.saturating_mul(BANDS).saturating_add(band))
+}
+pub const fn kiss_offset(element: usize) -> usize {
+    word_offset((5 * BANDS).saturating_add(element))
+}
+pub const fn gain_offset(element: usize) -> usize {
+    word_offset((5 * BANDS + 5).saturating_add(element))
+}
+pub const fn shifts_offset(upshift: usize) -> usize {
+    word_offset((5 * BANDS + 5 + 5 + 5 * 3).saturating_add(upshift))
+}
+const _: () = assert!(shifts_offset(4) + 4 == IMAGE_LEN);
 
 /// Why the region was not taken: offsets start from zero.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -926,6 +939,7 @@ mod tests {
             band: 1,
             oil_temp_degc: 60.0,
             level_rpm_s: 150.0,
+            throttle_pct: 30.0,
             fast_dip_rpm_s: 100.0,
             kiss_dip_rpm_s: 5.0,
             flare_rpm: 4.0,
@@ -944,7 +958,7 @@ mod tests {
     #[test]
     fn a_shift_with_nothing_wrong_teaches_nothing() {
         let mut l = Learned::ZERO;
-        let s = learn(&mut l, &clean(), cal().adapt());
+        let s = learn(&mut l, &clean(), &cal());
         assert_eq!(s.skipped, None);
         assert_eq!((s.fill_time_ms, s.kiss_bar, s.gain_pct), (0.0, 0.0, 0.0));
         assert_eq!(l.shifts[1], 1);
@@ -952,62 +966,66 @@ mod tests {
 
     #[test]
     fn each_sign_moves_its_own_offset_the_way_the_physics_says() {
-        let a = *cal().adapt();
+        let c = cal();
+        let a = *c.adapt();
         let mut o = clean();
         // The fast fill pressed the plates: shorter.
         o.fast_dip_rpm_s = 400.0;
-        let s = learn(&mut zero(), &o, &a);
+        let s = learn(&mut zero(), &o, &c);
         assert!(s.fill_time_ms < 0.0 && s.kiss_bar == 0.0, "{s:?}");
         // The kiss pressure drags: lower.
         let mut o = clean();
         o.kiss_dip_rpm_s = 40.0;
-        let s = learn(&mut zero(), &o, &a);
+        let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar < 0.0, "{s:?}");
         // A late bite in the torque phase: the kiss point up, the fill time with it.
         let mut o = clean();
         o.tp_dip_rpm_s = 400.0;
-        let s = learn(&mut zero(), &o, &a);
+        let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar > 0.0 && s.fill_time_ms > 0.0, "{s:?}");
         // A flare: the same.
         let mut o = clean();
         o.flare_rpm = 80.0;
-        let s = learn(&mut zero(), &o, &a);
+        let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar > 0.0, "{s:?}");
         // A fast fill that stops clear of the plates: probed longer.
         let mut o = clean();
         o.fast_dip_rpm_s = 40.0;
-        let s = learn(&mut zero(), &o, &a);
+        let s = learn(&mut zero(), &o, &c);
         assert_eq!(s.fill_time_ms, a.fill_probe_ms);
         // A speed phase that ran into T5: the gain down.
         let mut o = clean();
         o.timeout = true;
         o.sp_ms = 251;
-        let s = learn(&mut zero(), &o, &a);
+        let s = learn(&mut zero(), &o, &c);
         assert!(s.gain_pct < 0.0, "{s:?}");
     }
 
     #[test]
     fn a_faulty_or_unsteady_shift_teaches_nothing() {
-        let a = *cal().adapt();
+        let c = cal();
         type Spoil = fn(&mut Observation);
-        let cases: [(Spoil, Skip); 5] = [
+        let cases: [(Spoil, Skip); 8] = [
             (|o| o.fault = true, Skip::Fault),
             (|o| o.throttle_span_pct = 30.0, Skip::ThrottleMoved),
             (|o| o.throttle_span_pct = f32::NAN, Skip::ThrottleMoved),
+            (|o| o.throttle_pct = 80.0, Skip::ThrottleWindow),
             (|o| o.oil_temp_degc = -20.0, Skip::OilTemperature),
+            (|o| o.oil_temp_degc = f32::NAN, Skip::OilTemperature),
             (|o| o.aborted = true, Skip::Aborted),
+            (|o| o.upshift = Some(Upshift::D5D6), Skip::UpshiftOff),
         ];
         for (spoil, why) in cases {
             let mut o = clean();
             o.tp_dip_rpm_s = 900.0;
             spoil(&mut o);
             let mut l = Learned::ZERO;
-            let s = learn(&mut l, &o, &a);
+            let s = learn(&mut l, &o, &c);
             assert_eq!(s.skipped, Some(why));
             assert_eq!(l, Learned::ZERO);
         }
-        let mut off = a;
-        off.enabled = 0.0;
+        let mut off = c;
+        off.adapt[0].enabled = 0.0;
         let mut o = clean();
         o.tp_dip_rpm_s = 900.0;
         assert_eq!(learn(&mut zero(), &o, &off).skipped, Some(Skip::Disabled));
@@ -1015,11 +1033,12 @@ mod tests {
 
     #[test]
     fn a_shift_taken_back_on_a_flare_steps_the_fill_up_conservatively() {
-        let a = *cal().adapt();
+        let c = cal();
+        let a = *c.adapt();
         let mut o = clean();
         o.aborted = true;
         o.flared_out = true;
-        let s = learn(&mut zero(), &o, &a);
+        let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar > 0.0 && s.kiss_bar < a.kiss_step_bar, "{s:?}");
         assert!(
             s.fill_time_ms > 0.0 && s.fill_time_ms < a.fill_step_ms,
@@ -1040,13 +1059,14 @@ mod tests {
 
     #[test]
     fn offsets_stay_within_their_limits_however_often_the_same_error_shows() {
-        let a = *cal().adapt();
+        let c = cal();
+        let a = *c.adapt();
         let mut l = Learned::ZERO;
         let mut o = clean();
         o.tp_dip_rpm_s = 5000.0;
         o.flare_rpm = 1e30;
         for _ in 0..500 {
-            learn(&mut l, &o, &a);
+            learn(&mut l, &o, &c);
         }
         assert!(l.within(&a));
         assert_eq!(l.kiss_bar[Element::C3.index()], a.kiss_limit_bar);
@@ -1063,6 +1083,14 @@ mod tests {
         l.shifts[1] = 17;
         let r = encode_region(&l, 3);
         assert_eq!(decode_region(&r, &a), (l, AdaptSource::Flash { writes: 3 }));
+        // The offsets the A2L describes are where the codec puts the values.
+        let f32_at = |o: usize| f32::from_le_bytes([r[o], r[o + 1], r[o + 2], r[o + 3]]);
+        let u32_at = |o: usize| u32::from_le_bytes([r[o], r[o + 1], r[o + 2], r[o + 3]]);
+        assert_eq!(f32_at(fill_time_offset(1, 1)), 12.5);
+        assert_eq!(f32_at(kiss_offset(2)), 0.05);
+        assert_eq!(f32_at(gain_offset(2)), -4.0);
+        assert_eq!(u32_at(shifts_offset(1)), 17);
+        assert_eq!(u32_at(WRITES_OFFSET), 3);
         let zero = |x| (Learned::ZERO, AdaptSource::Zero(x));
         assert_eq!(
             decode_region(&[ERASED; ADAPT_REGION_SIZE], &a),

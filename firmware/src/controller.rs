@@ -77,6 +77,8 @@ struct Adaptation {
     dirty: bool,
     writes: u32,
     last: Option<(Observation, Step)>,
+    /// Power-on upshifts observed (each with a [`Step`], taught or skipped).
+    count: u32,
 }
 
 /// Everything that changes from tick to tick (kept apart from the calibration so both can be
@@ -174,6 +176,7 @@ impl Controller {
                 dirty: false,
                 writes: 0,
                 last: None,
+                count: 0,
             },
             st: State {
                 period_ms,
@@ -318,6 +321,11 @@ impl Controller {
         self.ad.source
     }
 
+    /// Shifts the adaptation's monitor has judged since start-up.
+    pub fn adaptation_count(&self) -> u32 {
+        self.ad.count
+    }
+
     /// The last power-on upshift's observation and what it taught.
     pub fn last_adaptation(&self) -> Option<&(Observation, Step)> {
         self.ad.last.as_ref()
@@ -386,13 +394,14 @@ impl Controller {
             dt_ms: self.st.period_ms,
         };
         if let Some(obs) = self.ad.monitor.tick(&self.eff, &seen) {
-            let step = adaptation::learn(&mut self.ad.learned, &obs, self.cal.adapt());
+            let step = adaptation::learn(&mut self.ad.learned, &obs, &self.cal);
             if step.fill_time_ms != 0.0 || step.kiss_bar != 0.0 || step.gain_pct != 0.0 {
                 self.ad.dirty = true;
                 self.ad.stale = true;
             }
             crate::log::adaptation(&step);
             self.ad.last = Some((obs, step));
+            self.ad.count = self.ad.count.saturating_add(1);
         }
         out
     }

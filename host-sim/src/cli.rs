@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use calibration_map::image::{ADAPT_BASE_ADDRESS, ADAPT_REGION_SIZE};
 use calibration_map::{values, Calibration, Gear, Upshift};
 use firmware::CalSource;
 use serde_json::json;
@@ -61,6 +62,14 @@ fn trace_outputs(
     out.output(plot).output(csv);
     out.check()?;
     Ok(out)
+}
+
+/// An adaptation image (Intel HEX at the adaptation region's address). Its contents are the
+/// controller's to judge: a corrupt or foreign region starts from zero offsets, with the reason.
+pub fn read_adaptation(path: &Path) -> Result<Vec<u8>> {
+    let text = read(path)?;
+    crate::hexfile::decode_at(&text, ADAPT_BASE_ADDRESS, ADAPT_REGION_SIZE)
+        .map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// Renders the plot and the CSV, then writes both or neither.
@@ -235,17 +244,38 @@ pub fn converge(
 }
 
 /// `host-sim run`.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     path: &Path,
     values_file: Option<&Path>,
     as_json: bool,
     plot: Option<&Path>,
     csv: Option<&Path>,
+    adapt_in: Option<&Path>,
+    adapt_out: Option<&Path>,
 ) -> Result<String> {
-    let out = trace_outputs(&[Some(path), values_file], plot, csv)?;
+    let mut out = trace_outputs(&[Some(path), values_file, adapt_in], plot, csv)?;
+    out.output(adapt_out);
+    out.check()?;
     let scenario = Scenario::from_toml(&path.display().to_string(), &read(path)?)?;
     let cal = load_values(values_file)?;
-    let run = mil::run(&scenario, cal, CalSource::Flash, &PlantParams::default());
+    let region = match adapt_in {
+        Some(p) => Some(read_adaptation(p)?),
+        None => None,
+    };
+    let run = mil::run_adapted(
+        &scenario,
+        cal,
+        CalSource::Flash,
+        &PlantParams::default(),
+        region.as_deref(),
+    );
+    if let Some(p) = adapt_out {
+        out.stage(
+            p,
+            crate::hexfile::encode_at(ADAPT_BASE_ADDRESS, &run.adaptation.region),
+        );
+    }
     write_trace(out, &run, &scenario.name, plot, csv)?;
     let spans = shifts(&run.samples);
     let mut items = Vec::new();
@@ -298,8 +328,20 @@ pub fn run(
         last.engine_rpm
     ));
     text.push_str(&report::fault_memory(&run.faults));
+    text.push_str(&report::adaptation(&run.adaptation));
+    if let Some(p) = adapt_out {
+        text.push_str(&format!(
+            "wrote {} (adaptation region at 0x{ADAPT_BASE_ADDRESS:08X}{})\n",
+            p.display(),
+            if run.adaptation.written {
+                ", rewritten at the end of the drive cycle"
+            } else {
+                ", unchanged: nothing learned"
+            }
+        ));
+    }
     if as_json {
-        let v = json!({"scenario": scenario.name, "shifts": items, "end_gear": last.gear.name(), "end_speed_kph": last.vehicle_speed_m_s * 3.6, "faults": report::fault_memory_json(&run.faults)});
+        let v = json!({"scenario": scenario.name, "shifts": items, "end_gear": last.gear.name(), "end_speed_kph": last.vehicle_speed_m_s * 3.6, "faults": report::fault_memory_json(&run.faults), "adaptation": report::adaptation_json(&run.adaptation)});
         Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n")
     } else {
         Ok(text)

@@ -743,5 +743,10 @@ fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
         "gain_pct": e.pick(&l.gain_pct),
         "band": c.step.map(|s| s.band),
         "skipped": c.step.and_then(|s| s.skipped).map(|s| s.name()),
+        "observed": c.observation.map(|o| json!({
+            "level_rpm_s": o.level_rpm_s, "fast_dip_rpm_s": o.fast_dip_rpm_s,
+            "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "tp_dip_rpm_s": o.tp_dip_rpm_s,
+            "flare_rpm": o.flare_rpm, "sp_ms": o.sp_ms, "timeout": o.timeout,
+        })),
     })
 }

@@ -15,6 +15,7 @@ pub mod cli_search;
 pub mod evaluate;
 pub mod fault_matrix;
 pub mod faults;
+pub mod hexfile;
 pub mod limits;
 pub mod mil;
 pub mod outfile;

@@ -64,6 +64,12 @@ enum Command {
         plot: Option<PathBuf>,
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Start the controller on this adaptation image (Intel HEX; default: erased flash).
+        #[arg(long)]
+        adapt_in: Option<PathBuf>,
+        /// Write the adaptation region after the drive cycle (Intel HEX).
+        #[arg(long)]
+        adapt_out: Option<PathBuf>,
     },
     /// Weights and consistency of an AHP judgment matrix.
     Ahp {
@@ -252,12 +258,16 @@ fn main() -> ExitCode {
             json,
             plot,
             csv,
+            adapt_in,
+            adapt_out,
         } => cli::run(
             &scenario,
             values.as_deref(),
             json,
             plot.as_deref(),
             csv.as_deref(),
+            adapt_in.as_deref(),
+            adapt_out.as_deref(),
         ),
         Command::Ahp { matrix, json } => cli::ahp(Path::new(&matrix), json),
         Command::Gears { json } => cli::gears(json),

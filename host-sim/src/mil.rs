@@ -5,7 +5,9 @@
 //! period); the controller runs every `period_ms` on what the sensors show it, and its outputs
 //! are held between ticks (sample-and-hold), as on the TCU. Every plant step is logged.
 
+use calibration_map::image::{ADAPT_REGION_SIZE, ERASED};
 use calibration_map::{Calibration, Element, Gear};
+use firmware::adaptation::{AdaptSource, Learned, Observation, Step};
 use firmware::{CalSource, Controller, Fallback, Phase, ShiftInfo, Timeout};
 
 use crate::faults::Injector;
@@ -57,6 +59,20 @@ pub struct Sample {
 /// A fault the controller recorded, as a run reports it.
 pub type FaultRecord = firmware::diagnosis::FaultRecord;
 
+impl Adaptation {
+    /// A run whose controller was elsewhere (on the target): it started on erased flash, and
+    /// what it learned was not reported.
+    pub fn unreported() -> Adaptation {
+        Adaptation {
+            source: AdaptSource::Zero(firmware::adaptation::AdaptReset::Erased),
+            steps: Vec::new(),
+            learned: Learned::ZERO,
+            region: vec![ERASED; ADAPT_REGION_SIZE],
+            written: false,
+        }
+    }
+}
+
 /// A whole run.
 #[derive(Clone, Debug)]
 pub struct Run {
@@ -65,6 +81,24 @@ pub struct Run {
     pub period_ms: u32,
     /// The controller's fault memory at the end of the run.
     pub faults: Vec<FaultRecord>,
+    pub adaptation: Adaptation,
+}
+
+/// What the controller learned in a run (one drive cycle).
+#[derive(Clone, Debug)]
+pub struct Adaptation {
+    /// Where the offsets came from at start-up.
+    pub source: AdaptSource,
+    /// Every power-on upshift the monitor judged: when it ended (s), what was measured, what
+    /// was learned.
+    pub steps: Vec<(f64, Observation, Step)>,
+    /// The offsets at the end.
+    pub learned: Learned,
+    /// The adaptation region after the drive cycle: rewritten if anything was learned, else
+    /// as it was at start-up.
+    pub region: Vec<u8>,
+    /// Whether the controller rewrote it.
+    pub written: bool,
 }
 
 /// The closed loop at one instant: plant, controller, sensors. Cloneable, so that a settled
@@ -298,14 +332,49 @@ pub fn steps_per_tick(period_ms: u32, step_s: f64) -> Option<u64> {
 
 /// Runs a whole scenario from its start.
 pub fn run(scenario: &Scenario, cal: Calibration, source: CalSource, base: &PlantParams) -> Run {
+    run_adapted(scenario, cal, source, base, None)
+}
+
+/// [`run`] with the controller starting on an adaptation region (`None`: erased flash); the
+/// drive cycle ends with the region written back if anything was learned.
+pub fn run_adapted(
+    scenario: &Scenario,
+    cal: Calibration,
+    source: CalSource,
+    base: &PlantParams,
+    region: Option<&[u8]>,
+) -> Run {
     let mut l = Loop::new(scenario, cal, source, base);
+    let start = region.map_or_else(|| vec![ERASED; ADAPT_REGION_SIZE], <[u8]>::to_vec);
+    let adapt_source = l.controller.load_adaptation(&start);
     let steps = (scenario.duration_s / base.step_s).ceil() as usize;
     let mut samples = Vec::with_capacity(steps);
-    l.run_until(scenario, scenario.duration_s, &mut samples);
+    let mut learned_steps = Vec::new();
+    let h = base.step_s;
+    let mut seen = l.controller.adaptation_count();
+    while l.plant.time_s() + 0.5 * h < scenario.duration_s {
+        let s = l.step(scenario);
+        if l.controller.adaptation_count() != seen {
+            seen = l.controller.adaptation_count();
+            if let Some((o, st)) = l.controller.last_adaptation() {
+                learned_steps.push((s.t_s, *o, *st));
+            }
+        }
+        samples.push(s);
+    }
+    let mut out = [ERASED; ADAPT_REGION_SIZE];
+    let written = l.controller.write_adaptation(&mut out);
     Run {
         samples,
         cal_source: source,
         period_ms: scenario.period_ms,
         faults: l.controller.fault_memory().records().to_vec(),
+        adaptation: Adaptation {
+            source: adapt_source,
+            steps: learned_steps,
+            learned: *l.controller.learned(),
+            region: if written { out.to_vec() } else { start },
+            written,
+        },
     }
 }

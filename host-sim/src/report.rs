@@ -263,3 +263,105 @@ pub fn fault_memory_json(records: &[crate::mil::FaultRecord]) -> serde_json::Val
         })
         .collect()
 }
+
+fn adapt_source(s: firmware::adaptation::AdaptSource) -> String {
+    match s {
+        firmware::adaptation::AdaptSource::Flash { writes } => {
+            format!("the adaptation region (written {writes} times)")
+        }
+        firmware::adaptation::AdaptSource::Zero(r) => format!("zero ({})", r.name()),
+    }
+}
+
+/// The non-zero learned offsets, by name.
+pub fn learned_offsets(l: &firmware::adaptation::Learned) -> Vec<(String, f32, &'static str)> {
+    use calibration_map::{Element, Upshift};
+    let mut v = Vec::new();
+    let bands = ["cold", "warm", "hot"];
+    for u in Upshift::ALL {
+        for (b, x) in u.pick(&l.fill_time_ms).iter().enumerate() {
+            if *x != 0.0 {
+                v.push((
+                    format!("{} fill time ({} oil)", u.name(), bands[b]),
+                    *x,
+                    "ms",
+                ));
+            }
+        }
+    }
+    for e in Element::ALL {
+        if *e.pick(&l.kiss_bar) != 0.0 {
+            v.push((
+                format!("{} kiss point", e.name()),
+                *e.pick(&l.kiss_bar),
+                "bar",
+            ));
+        }
+        if *e.pick(&l.gain_pct) != 0.0 {
+            v.push((
+                format!("{} torque gain", e.name()),
+                *e.pick(&l.gain_pct),
+                "%",
+            ));
+        }
+    }
+    v
+}
+
+/// What the controller learned in a run, as text.
+pub fn adaptation(a: &crate::mil::Adaptation) -> String {
+    let mut s = format!("adaptation: started from {}\n", adapt_source(a.source));
+    for (t, o, st) in &a.steps {
+        let Some(u) = st.upshift else { continue };
+        let seen = format!(
+            "fast-fill dip {:.0}, kiss dip {:.0}, torque-phase dip {:.0} rpm/s, flare {:.0} rpm",
+            o.fast_dip_rpm_s, o.kiss_dip_rpm_s, o.tp_dip_rpm_s, o.flare_rpm
+        );
+        match st.skipped {
+            Some(why) => s.push_str(&format!(
+                "  {} ending {t:.3} s: nothing learned ({}); {seen}\n",
+                u.name(),
+                why.name()
+            )),
+            None => s.push_str(&format!(
+                "  {} ending {t:.3} s (oil {:.0} °C): fill time {:+.1} ms, kiss point {:+.3} bar, torque gain {:+.1} %; {seen}\n",
+                u.name(),
+                o.oil_temp_degc,
+                st.fill_time_ms,
+                st.kiss_bar,
+                st.gain_pct
+            )),
+        }
+    }
+    let offs = learned_offsets(&a.learned);
+    if offs.is_empty() {
+        s.push_str("  learned offsets: none\n");
+    } else {
+        s.push_str("  learned offsets:");
+        for (name, x, unit) in offs {
+            s.push_str(&format!(" {name} {x:+.3} {unit};"));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// What the controller learned in a run, as JSON.
+pub fn adaptation_json(a: &crate::mil::Adaptation) -> serde_json::Value {
+    serde_json::json!({
+        "source": adapt_source(a.source),
+        "written": a.written,
+        "steps": a.steps.iter().map(|(t, o, st)| serde_json::json!({
+            "t_s": t,
+            "shift": st.upshift.map(|u| u.name()),
+            "skipped": st.skipped.map(|w| w.name()),
+            "fill_time_ms": st.fill_time_ms, "kiss_bar": st.kiss_bar, "gain_pct": st.gain_pct,
+            "observed": {
+                "oil_temp_degc": o.oil_temp_degc, "fast_dip_rpm_s": o.fast_dip_rpm_s,
+                "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "tp_dip_rpm_s": o.tp_dip_rpm_s,
+                "flare_rpm": o.flare_rpm, "sp_ms": o.sp_ms, "timeout": o.timeout,
+            },
+        })).collect::<Vec<_>>(),
+        "learned": learned_offsets(&a.learned).into_iter().map(|(n, x, u)| serde_json::json!({"name": n, "value": x, "unit": u})).collect::<Vec<_>>(),
+    })
+}

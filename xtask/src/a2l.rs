@@ -3,14 +3,16 @@
 //! One flat CHARACTERISTIC per parameter (VALUE for scalars, CURVE with a COM_AXIS for curves),
 //! AXIS_PTS for shared axes, FLOAT32_IEEE record layouts, one COMPU_METHOD per unit, limits from
 //! the table, little-endian byte order (MSB_LAST), a MEMORY_SEGMENT over the whole region and one
-//! GROUP per table group. No TYPEDEF/INSTANCE: INCA does not accept them. Addresses are the
+//! GROUP per table group. Beside it the adaptation region: its own MEMORY_SEGMENT and one
+//! READ_ONLY CHARACTERISTIC per learned value (the controller writes them, tools only read). No TYPEDEF/INSTANCE: INCA does not accept them. Addresses are the
 //! image's: header length plus the parameter's payload offset.
 
 use std::fmt::Write as _;
 
 use calibration_map::desc::{params, Kind, Unit};
-use calibration_map::image::payload_address;
-use calibration_map::{CAL_BASE_ADDRESS, CAL_REGION_SIZE, GROUPS, LAYOUT_ID};
+use calibration_map::image::{payload_address, ADAPT_BASE_ADDRESS, ADAPT_REGION_SIZE};
+use calibration_map::{Element, Upshift, CAL_BASE_ADDRESS, CAL_REGION_SIZE, GROUPS, LAYOUT_ID};
+use firmware::adaptation;
 
 /// Name of the COMPU_METHOD of a unit.
 pub fn compu_method(u: Unit) -> String {
@@ -41,6 +43,95 @@ fn ascii(s: &str) -> String {
     } else {
         out
     }
+}
+
+/// COMPU_METHOD of counters.
+const COUNT_CM: &str = "CM_count";
+
+/// One learned value of the adaptation region as the A2L shows it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdaptEntry {
+    pub name: String,
+    pub description: String,
+    pub address: u32,
+    /// `None`: a u32 counter.
+    pub unit: Option<Unit>,
+    pub min: f32,
+    pub max: f32,
+}
+
+/// Oil-band names in entry names.
+pub const BAND_NAMES: [&str; adaptation::BANDS] = ["Cold", "Warm", "Hot"];
+
+/// Every learned value of the adaptation region, at its address, its limits from the
+/// calibration table's adaptation limits (their largest allowed value).
+pub fn adaptation_entries() -> Vec<AdaptEntry> {
+    let limit = |field: &str| {
+        calibration_map::AdaptCal::ITEMS
+            .iter()
+            .find(|i| i.field == field)
+            .map_or(f32::MAX, |i| i.max)
+    };
+    let at = |offset: usize| ADAPT_BASE_ADDRESS + offset as u32;
+    let mut v = vec![AdaptEntry {
+        name: "scmwf_cnt_AdptWrites".into(),
+        description: "Times the controller has written the adaptation region".into(),
+        address: at(adaptation::WRITES_OFFSET),
+        unit: None,
+        min: 0.0,
+        max: 4294967295.0,
+    }];
+    let ft = limit("fill_limit_ms");
+    for (k, u) in Upshift::ALL.iter().enumerate() {
+        for (b, band) in BAND_NAMES.iter().enumerate() {
+            v.push(AdaptEntry {
+                name: format!("scmwf_ms_{}AdptFt{band}", u.name()),
+                description: format!(
+                    "Learned fill-time offset on {} FillOC1FT, {} oil (ms)",
+                    u.name(),
+                    band.to_lowercase()
+                ),
+                address: at(adaptation::fill_time_offset(k, b)),
+                unit: Some(Unit::Ms),
+                min: -ft,
+                max: ft,
+            });
+        }
+        v.push(AdaptEntry {
+            name: format!("scmwf_cnt_{}AdptShifts", u.name()),
+            description: format!("{} shifts learned from", u.name()),
+            address: at(adaptation::shifts_offset(k)),
+            unit: None,
+            min: 0.0,
+            max: 4294967295.0,
+        });
+    }
+    let (kp, g) = (limit("kiss_limit_bar"), limit("gain_limit_pct"));
+    for e in Element::ALL {
+        v.push(AdaptEntry {
+            name: format!("scmwf_bar_{}AdptKp", e.name()),
+            description: format!(
+                "Learned kiss-point offset of {} (on its KissP and the fills' KP, bar)",
+                e.name()
+            ),
+            address: at(adaptation::kiss_offset(e.index())),
+            unit: Some(Unit::Bar),
+            min: -kp,
+            max: kp,
+        });
+        v.push(AdaptEntry {
+            name: format!("scmwf_pct_{}AdptGain", e.name()),
+            description: format!(
+                "Learned torque-gain correction of {} (% of TrqGain)",
+                e.name()
+            ),
+            address: at(adaptation::gain_offset(e.index())),
+            unit: Some(Unit::Pct),
+            min: -g,
+            max: g,
+        });
+    }
+    v
 }
 
 fn num(v: f32) -> String {
@@ -78,9 +169,17 @@ pub fn generate() -> String {
         "      /begin MEMORY_SEGMENT CalibrationRegion \"Flashable calibration region\" DATA FLASH INTERN 0x{CAL_BASE_ADDRESS:X} 0x{CAL_REGION_SIZE:X} -1 -1 -1 -1 -1"
     );
     let _ = writeln!(w, "      /end MEMORY_SEGMENT");
+    let _ = writeln!(
+        w,
+        "      /begin MEMORY_SEGMENT AdaptationRegion \"Learned offsets, written by the controller (read-only to tools)\" DATA FLASH INTERN 0x{ADAPT_BASE_ADDRESS:X} 0x{ADAPT_REGION_SIZE:X} -1 -1 -1 -1 -1"
+    );
+    let _ = writeln!(w, "      /end MEMORY_SEGMENT");
     let _ = writeln!(w, "    /end MOD_PAR");
     let _ = writeln!(w, "    /begin RECORD_LAYOUT RL_VALUE_F32");
     let _ = writeln!(w, "      FNC_VALUES 1 FLOAT32_IEEE COLUMN_DIR DIRECT");
+    let _ = writeln!(w, "    /end RECORD_LAYOUT");
+    let _ = writeln!(w, "    /begin RECORD_LAYOUT RL_VALUE_U32");
+    let _ = writeln!(w, "      FNC_VALUES 1 ULONG COLUMN_DIR DIRECT");
     let _ = writeln!(w, "    /end RECORD_LAYOUT");
     let _ = writeln!(w, "    /begin RECORD_LAYOUT RL_AXIS_F32");
     let _ = writeln!(w, "      AXIS_PTS_X 1 FLOAT32_IEEE INDEX_INCR DIRECT");
@@ -95,6 +194,11 @@ pub fn generate() -> String {
         );
         let _ = writeln!(w, "    /end COMPU_METHOD");
     }
+    let _ = writeln!(
+        w,
+        "    /begin COMPU_METHOD {COUNT_CM} \"A count\" IDENTICAL \"%10.0\" \"-\""
+    );
+    let _ = writeln!(w, "    /end COMPU_METHOD");
     for p in params() {
         let name = p.to_string();
         let desc = ascii(p.item.description);
@@ -134,6 +238,38 @@ pub fn generate() -> String {
             }
         }
     }
+    for a in adaptation_entries() {
+        let cm = a.unit.map_or(COUNT_CM.to_string(), compu_method);
+        let rl = if a.unit.is_some() {
+            "RL_VALUE_F32"
+        } else {
+            "RL_VALUE_U32"
+        };
+        let _ = writeln!(
+            w,
+            "    /begin CHARACTERISTIC {} \"{}\"",
+            a.name, a.description
+        );
+        let _ = writeln!(
+            w,
+            "      VALUE 0x{:X} {rl} 0 {cm} {} {}",
+            a.address,
+            num(a.min),
+            num(a.max)
+        );
+        let _ = writeln!(w, "      READ_ONLY");
+        let _ = writeln!(w, "    /end CHARACTERISTIC");
+    }
+    let _ = writeln!(
+        w,
+        "    /begin GROUP adaptation \"Learned offsets (adaptation region, read-only)\" ROOT"
+    );
+    let _ = writeln!(w, "      /begin REF_CHARACTERISTIC");
+    for a in adaptation_entries() {
+        let _ = writeln!(w, "        {}", a.name);
+    }
+    let _ = writeln!(w, "      /end REF_CHARACTERISTIC");
+    let _ = writeln!(w, "    /end GROUP");
     for g in GROUPS {
         let _ = writeln!(
             w,
@@ -171,8 +307,21 @@ mod tests {
         assert!(problems.is_empty(), "{problems:?}");
         let m = &file.project.module[0];
         let n_axes = params().filter(|p| p.item.kind == Kind::Axis).count();
-        assert_eq!(m.characteristic.len() + m.axis_pts.len(), params().count());
+        let n_adapt = adaptation_entries().len();
+        assert_eq!(
+            m.characteristic.len() + m.axis_pts.len(),
+            params().count() + n_adapt
+        );
         assert_eq!(m.axis_pts.len(), n_axes);
+        let read_only = m
+            .characteristic
+            .iter()
+            .filter(|c| c.read_only.is_some())
+            .count();
+        assert_eq!(
+            read_only, n_adapt,
+            "exactly the learned values are read-only"
+        );
     }
 
     #[test]
@@ -180,7 +329,7 @@ mod tests {
         let text = generate();
         let (file, _) = a2lfile::load_from_string(&text, None, true).unwrap();
         let m = &file.project.module[0];
-        assert_eq!(m.group.len(), GROUPS.len());
+        assert_eq!(m.group.len(), GROUPS.len() + 1);
         let listed: usize = m
             .group
             .iter()
@@ -212,6 +361,28 @@ mod tests {
                 .unwrap_or_else(|| panic!("{name} missing"));
             assert_eq!(got, want, "{name}");
         }
+    }
+
+    #[test]
+    fn the_learned_values_lie_in_the_adaptation_region_where_the_codec_puts_them() {
+        let mut l = adaptation::Learned::ZERO;
+        l.fill_time_ms[3][2] = 7.5;
+        l.kiss_bar[4] = -0.25;
+        l.shifts[0] = 9;
+        let region = adaptation::encode_region(&l, 4);
+        let at = |name: &str| {
+            let e = adaptation_entries()
+                .into_iter()
+                .find(|e| e.name == name)
+                .unwrap();
+            let o = (e.address - ADAPT_BASE_ADDRESS) as usize;
+            assert!(o + 4 <= ADAPT_REGION_SIZE);
+            [region[o], region[o + 1], region[o + 2], region[o + 3]]
+        };
+        assert_eq!(f32::from_le_bytes(at("scmwf_ms_D4D5AdptFtHot")), 7.5);
+        assert_eq!(f32::from_le_bytes(at("scmwf_bar_B2AdptKp")), -0.25);
+        assert_eq!(u32::from_le_bytes(at("scmwf_cnt_D1D2AdptShifts")), 9);
+        assert_eq!(u32::from_le_bytes(at("scmwf_cnt_AdptWrites")), 4);
     }
 
     use a2lfile::A2lObjectName;

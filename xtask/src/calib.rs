@@ -10,6 +10,7 @@ use calibration_map::{encode_region, validate_region, Calibration, LAYOUT_ID};
 use host_sim::outfile::Outputs;
 
 use crate::{a2l, hexfile};
+use calibration_map::image::{ADAPT_BASE_ADDRESS, ADAPT_REGION_SIZE};
 
 /// A command failure: the message is printed, the exit status is 1.
 pub type Result<T> = std::result::Result<T, String>;
@@ -75,8 +76,14 @@ pub fn a2l(out: &Path) -> Result<String> {
     ))
 }
 
-/// `calib read`: every value as a values file (or only the changed ones).
+/// `calib read`: every value as a values file (or only the changed ones); an adaptation image
+/// (data at the adaptation region's address) as its learned values, read as the controller
+/// reads them.
 pub fn read(hex_file: &Path, changed_only: bool) -> Result<String> {
+    let text = read_text(hex_file)?;
+    if let Ok(region) = hexfile::decode_at(&text, ADAPT_BASE_ADDRESS, ADAPT_REGION_SIZE) {
+        return Ok(read_adaptation(hex_file, &region, changed_only));
+    }
     let (_, cal) = load_hex(hex_file)?;
     let which = if changed_only {
         Render::Changed
@@ -91,6 +98,51 @@ pub fn read(hex_file: &Path, changed_only: bool) -> Result<String> {
             hex_file.display()
         ),
     ))
+}
+
+/// The learned values of an adaptation region, as the controller would take them (limits of
+/// the built-in calibration): a region it would refuse reads as zeros, with the reason.
+fn read_adaptation(hex_file: &Path, region: &[u8], changed_only: bool) -> String {
+    use firmware::adaptation::{decode_region, AdaptSource};
+    let (l, src) = decode_region(region, Calibration::DEFAULT.adapt());
+    let mut out = format!(
+        "# Read by `cargo xtask calib read` from {}: the adaptation region at 0x{ADAPT_BASE_ADDRESS:08X} (layout 0x{:08X})\n",
+        hex_file.display(),
+        firmware::adaptation::LAYOUT_ID
+    );
+    let writes = match src {
+        AdaptSource::Flash { writes } => {
+            out.push_str(&format!("# taken: written {writes} times\n"));
+            writes
+        }
+        AdaptSource::Zero(r) => {
+            out.push_str(&format!(
+                "# not taken ({}): the controller starts from zero offsets\n",
+                r.name()
+            ));
+            0
+        }
+    };
+    let bytes = firmware::adaptation::encode_region(&l, writes);
+    for e in a2l::adaptation_entries() {
+        let o = (e.address - ADAPT_BASE_ADDRESS) as usize;
+        let w = [bytes[o], bytes[o + 1], bytes[o + 2], bytes[o + 3]];
+        let line = if e.unit.is_some() {
+            let v = f32::from_le_bytes(w);
+            if changed_only && v == 0.0 {
+                continue;
+            }
+            format!("{} = {v:?}\n", e.name)
+        } else {
+            let v = u32::from_le_bytes(w);
+            if changed_only && v == 0 {
+                continue;
+            }
+            format!("{} = {v}\n", e.name)
+        };
+        out.push_str(&line);
+    }
+    out
 }
 
 /// `calib verify`.

@@ -9,6 +9,7 @@ pub mod a2l;
 pub mod calib;
 pub mod docs;
 pub mod firmware;
-pub mod hexfile;
+/// Intel HEX, shared with host-sim (which writes adaptation images).
+pub use host_sim::hexfile;
 pub mod long_runs;
 pub mod pil;

@@ -302,6 +302,7 @@ pub fn run_sabotaged(
             cal_source: source,
             period_ms: scenario.period_ms,
             faults: Vec::new(),
+            adaptation: host_sim::mil::Adaptation::unreported(),
         },
         hello: info,
         cycles,

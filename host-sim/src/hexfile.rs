@@ -1,5 +1,7 @@
-//! The calibration region as Intel HEX (I32HEX): extended linear address records wherever the
-//! upper 16 address bits change, 32-byte data records, one end-of-file record.
+//! Flash regions as Intel HEX (I32HEX): extended linear address records wherever the upper 16
+//! address bits change, 32-byte data records, one end-of-file record. The calibration region
+//! ([`encode`], [`decode`]) and the adaptation region ([`encode_at`], [`decode_at`] with its
+//! address) are written and read the same way.
 //!
 //! Reading accepts any record size, extended segment or linear addressing and any order, but
 //! refuses data outside the region and conflicting duplicates; bytes a file omits read as
@@ -14,13 +16,18 @@ use ihex::Record;
 
 const RECORD_BYTES: usize = 32;
 
-/// Encodes a whole region at [`CAL_BASE_ADDRESS`].
+/// Encodes a whole calibration region at [`CAL_BASE_ADDRESS`].
 pub fn encode(region: &Region) -> String {
+    encode_at(CAL_BASE_ADDRESS, region)
+}
+
+/// Encodes `region` at flash address `base`.
+pub fn encode_at(base: u32, region: &[u8]) -> String {
     let mut records = Vec::new();
     let mut upper: Option<u16> = None;
     let mut offset = 0usize;
     while offset < region.len() {
-        let addr = CAL_BASE_ADDRESS as usize + offset;
+        let addr = base as usize + offset;
         let hi = (addr >> 16) as u16;
         if upper != Some(hi) {
             records.push(Record::ExtendedLinearAddress(hi));
@@ -43,25 +50,38 @@ pub fn encode(region: &Region) -> String {
     }
 }
 
-/// Why a HEX file cannot be read as a calibration region.
+/// Why a HEX file cannot be read as a region.
 #[derive(Debug, PartialEq)]
 pub enum HexError {
-    Syntax { line: usize, message: String },
-    OutsideRegion { line: usize, address: u32 },
-    Conflict { line: usize, address: u32 },
+    Syntax {
+        line: usize,
+        message: String,
+    },
+    /// Data outside the region `base..=end`.
+    OutsideRegion {
+        line: usize,
+        address: u32,
+        base: u32,
+        end: u32,
+    },
+    Conflict {
+        line: usize,
+        address: u32,
+    },
     NoEndOfFile,
-    AfterEndOfFile { line: usize },
+    AfterEndOfFile {
+        line: usize,
+    },
 }
 
 impl fmt::Display for HexError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let end = CAL_BASE_ADDRESS as usize + CAL_REGION_SIZE - 1;
         match self {
             HexError::Syntax { line, message } => write!(f, "line {line}: not an Intel HEX record: {message}"),
-            HexError::OutsideRegion { line, address } => write!(
+            HexError::OutsideRegion { line, address, base, end } => write!(
                 f,
-                "line {line}: data at 0x{address:08X} lies outside the calibration region 0x{:08X}..=0x{end:08X}",
-                CAL_BASE_ADDRESS
+                "line {line}: data at 0x{address:08X} lies outside the {} region 0x{base:08X}..=0x{end:08X}",
+                if *base == CAL_BASE_ADDRESS { "calibration" } else { "flash" }
             ),
             HexError::Conflict { line, address } => {
                 write!(f, "line {line}: address 0x{address:08X} is written twice with different data")
@@ -74,8 +94,18 @@ impl fmt::Display for HexError {
 
 impl std::error::Error for HexError {}
 
-/// Decodes a HEX file into region bytes (no image validation: see `validate_region`).
+/// Decodes a HEX file into calibration region bytes (no image validation: see
+/// `validate_region`).
 pub fn decode(text: &str) -> Result<Region, HexError> {
+    let bytes = decode_at(text, CAL_BASE_ADDRESS, CAL_REGION_SIZE)?;
+    let mut region = [ERASED; CAL_REGION_SIZE];
+    region.copy_from_slice(&bytes);
+    Ok(region)
+}
+
+/// Decodes a HEX file into the `size` bytes of the region at `base`.
+pub fn decode_at(text: &str, base_address: u32, size: usize) -> Result<Vec<u8>, HexError> {
+    let end = base_address.wrapping_add(size.saturating_sub(1) as u32);
     let mut bytes: BTreeMap<u32, u8> = BTreeMap::new();
     let mut base: u32 = 0;
     let mut eof = false;
@@ -96,10 +126,15 @@ pub fn decode(text: &str) -> Result<Region, HexError> {
             Record::Data { offset, value } => {
                 for (k, b) in value.iter().enumerate() {
                     let address = base.wrapping_add(u32::from(offset)).wrapping_add(k as u32);
-                    let inside = address >= CAL_BASE_ADDRESS
-                        && ((address - CAL_BASE_ADDRESS) as usize) < CAL_REGION_SIZE;
+                    let inside =
+                        address >= base_address && ((address - base_address) as usize) < size;
                     if !inside {
-                        return Err(HexError::OutsideRegion { line, address });
+                        return Err(HexError::OutsideRegion {
+                            line,
+                            address,
+                            base: base_address,
+                            end,
+                        });
                     }
                     if let Some(old) = bytes.insert(address, *b) {
                         if old != *b {
@@ -117,9 +152,9 @@ pub fn decode(text: &str) -> Result<Region, HexError> {
     if !eof {
         return Err(HexError::NoEndOfFile);
     }
-    let mut region = [ERASED; CAL_REGION_SIZE];
+    let mut region = vec![ERASED; size];
     for (address, b) in bytes {
-        region[(address - CAL_BASE_ADDRESS) as usize] = b;
+        region[(address - base_address) as usize] = b;
     }
     Ok(region)
 }
@@ -164,7 +199,8 @@ mod tests {
             decode(":0400000001020304F2\n:00000001FF\n"),
             Err(HexError::OutsideRegion {
                 line: 1,
-                address: 0
+                address: 0,
+                ..
             })
         ));
         assert!(matches!(decode(":020000040003F7\n:04F00000DEADBEEFD4\n:04F00000DEADBEEFD4\n:04F00000DEADBEEED5\n:00000001FF\n"), Err(HexError::Conflict { line: 4, .. })));
@@ -176,6 +212,16 @@ mod tests {
             decode(":00000001FF\n:00000001FF\n"),
             Err(HexError::AfterEndOfFile { line: 2 })
         ));
+    }
+
+    #[test]
+    fn a_region_elsewhere_round_trips_at_its_own_address() {
+        let bytes: Vec<u8> = (0..300u32).map(|x| (x * 7) as u8).collect();
+        let text = encode_at(0x1000_0000, &bytes);
+        assert!(text.starts_with(":020000041000EA"), "{}", &text[..40]);
+        assert_eq!(decode_at(&text, 0x1000_0000, 300), Ok(bytes));
+        // The same file is not a calibration image.
+        assert!(matches!(decode(&text), Err(HexError::OutsideRegion { .. })));
     }
 
     mod props {

@@ -1,0 +1,292 @@
+//! Adaptation as a specification: what a unit that differs from the drawing teaches the
+//! controller, what teaches nothing, what a broken adaptation region does, and the population
+//! figure in CI size (the full 64-sample figures: docs/adaptation.md).
+
+use calibration_map::image::{ADAPT_REGION_SIZE, ERASED};
+use calibration_map::{Calibration, Element, Upshift};
+use firmware::adaptation::{
+    decode_region, encode_region, learn, AdaptReset, AdaptSource, Learned, Observation, Skip,
+};
+use firmware::CalSource;
+use host_sim::faults::FaultSpec;
+use host_sim::mil;
+use host_sim::plant::params::PlantParams;
+use host_sim::scenario::{Event, PlantVariation, Scenario};
+use host_sim::search::adapt::{population, sequence, summarise, Wear};
+use host_sim::search::robust::variations;
+
+const U: Upshift = Upshift::D2D3;
+
+fn unit(fill_volume_scale: f64) -> PlantVariation {
+    PlantVariation {
+        fill_volume_scale: Some(fill_volume_scale),
+        ..PlantVariation::default()
+    }
+}
+
+fn fill_time(l: &Learned, band: usize) -> f32 {
+    U.pick(&l.fill_time_ms)[band]
+}
+
+#[test]
+fn a_larger_fill_volume_teaches_a_longer_fill_until_the_fill_is_complete() {
+    // +15 % volume: the piston still strokes when the torque phase begins (79 ms late on the
+    // first shift); it bites into the torque phase, and the controller sees the bite.
+    let cal = Calibration::default();
+    let s = sequence(U, 30.0, &cal, &unit(1.15), 12, Wear::NONE);
+    let first = s.cycles[0].indicators.as_ref().unwrap();
+    assert!(first.fill_late_ms > 50.0, "{}", first.fill_late_ms);
+    let band = s.cycles[0].step.unwrap().band;
+    let last = s.cycles.last().unwrap();
+    assert!(fill_time(&last.learned, band) > 0.0, "{:?}", last.learned);
+    let i = last.indicators.as_ref().unwrap();
+    assert!(i.fill_late_ms <= 10.0 && i.all_goals(), "{i:?}");
+    // The fill time grew step by step, each within AdptFtStep.
+    let steps: Vec<f32> = s
+        .cycles
+        .iter()
+        .map(|c| c.step.unwrap().fill_time_ms)
+        .collect();
+    assert!(steps.iter().all(|d| d.abs() <= cal.adapt().fill_step_ms));
+}
+
+#[test]
+fn a_smaller_fill_volume_teaches_a_shorter_fill_until_the_tie_up_is_gone() {
+    // −15 %: the fast fill reaches the plates at FP, the car feels the on-coming grip early.
+    let cal = Calibration::default();
+    let s = sequence(U, 30.0, &cal, &unit(0.85), 12, Wear::NONE);
+    let first = s.cycles[0].indicators.as_ref().unwrap();
+    assert!(
+        first.turbine_og_rpm < -30.0 && first.fill_dip_m_s2 > 0.4,
+        "{first:?}"
+    );
+    let band = s.cycles[0].step.unwrap().band;
+    let last = s.cycles.last().unwrap();
+    assert!(fill_time(&last.learned, band) < -20.0, "{:?}", last.learned);
+    let i = last.indicators.as_ref().unwrap();
+    assert!(i.turbine_og_rpm.abs() < 30.0 && i.all_goals(), "{i:?}");
+}
+
+#[test]
+fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
+    // Nothing to learn but a first settling step: the offsets stay within one step and every
+    // shift meets every goal.
+    let cal = Calibration::default();
+    let s = sequence(U, 30.0, &cal, &PlantVariation::default(), 10, Wear::NONE);
+    for c in &s.cycles {
+        assert!(c.all_goals(), "{:?}", c.indicators);
+    }
+    let l = s.cycles.last().unwrap().learned;
+    assert!(l
+        .fill_time_ms
+        .iter()
+        .flatten()
+        .all(|x| x.abs() <= cal.adapt().fill_step_ms));
+    assert!(l
+        .kiss_bar
+        .iter()
+        .all(|x| x.abs() <= cal.adapt().kiss_step_bar));
+}
+
+/// The forced D2D3 upshift of the batch engine, as a scenario one can add events and faults to.
+fn d2d3() -> Scenario {
+    Scenario::forced_upshift(U, 30.0, &Calibration::default())
+}
+
+fn run(s: &Scenario, region: Option<&[u8]>) -> mil::Run {
+    s.check().unwrap();
+    mil::run_adapted(
+        s,
+        Calibration::default(),
+        CalSource::Flash,
+        &PlantParams::default(),
+        region,
+    )
+}
+
+/// A unit that teaches something (fill volume +15 %) — unless the shift is spoiled.
+fn teaching(mut s: Scenario) -> Scenario {
+    s.plant = unit(1.15);
+    s
+}
+
+#[test]
+fn a_kickdown_or_a_sensor_fault_during_the_shift_teaches_nothing() {
+    // The same unit teaches when the shift is clean.
+    let clean = run(&teaching(d2d3()), None);
+    assert!(clean.adaptation.written, "{:?}", clean.adaptation.steps);
+
+    // A tip-in during the fill: throttle not steady.
+    let mut kick = teaching(d2d3());
+    kick.events.push(Event {
+        t_s: Scenario::SETTLE_S + 0.2,
+        throttle_pct: Some(60.0),
+        ..Event::default()
+    });
+    let r = run(&kick, None);
+    let (_, _, step) = r.adaptation.steps.first().expect("the shift was judged");
+    assert_eq!(step.skipped, Some(Skip::ThrottleMoved));
+    assert_eq!(r.adaptation.learned, Learned::ZERO);
+    assert!(!r.adaptation.written);
+
+    // Output-speed dropouts during the shift: a signal fault, nothing learned.
+    let mut faulty = teaching(d2d3());
+    faulty.faults.push(FaultSpec {
+        target: "output_speed".into(),
+        kind: "loss".into(),
+        t_s: Scenario::SETTLE_S + 0.1,
+        until_s: Some(Scenario::SETTLE_S + 0.5),
+        value: None,
+        burst_s: None,
+        every_s: None,
+    });
+    let r = run(&faulty, None);
+    assert!(!r.faults.is_empty());
+    let (_, obs, step) = r.adaptation.steps.first().expect("the shift was judged");
+    assert!(obs.fault);
+    assert_eq!(step.skipped, Some(Skip::Fault));
+    assert_eq!(
+        (step.fill_time_ms, step.kiss_bar, step.gain_pct),
+        (0.0, 0.0, 0.0)
+    );
+    // The controller held the gear and shifted again once the signal healed: that clean shift
+    // may teach (and does, on this unit).
+    assert!(r.adaptation.steps.len() >= 2, "{:?}", r.adaptation.steps);
+}
+
+#[test]
+fn a_corrupted_adaptation_region_gives_zero_offsets_the_reason_and_the_flashed_calibration() {
+    let cal = Calibration::default();
+    let mut l = Learned::ZERO;
+    *U.pick_mut(&mut l.fill_time_ms) = [40.0; 3];
+    l.kiss_bar[Element::C3.index()] = 0.2;
+    let good = encode_region(&l, 5);
+    let mut bad = good;
+    bad[30] ^= 0x01;
+    assert_eq!(
+        decode_region(&bad, cal.adapt()),
+        (Learned::ZERO, AdaptSource::Zero(AdaptReset::Crc))
+    );
+    // In the loop: the shift on the corrupted region is the shift on erased flash, bit for bit,
+    // and the reason is reported.
+    let s = d2d3();
+    let on_bad = run(&s, Some(&bad));
+    let on_erased = run(&s, Some(&[ERASED; ADAPT_REGION_SIZE]));
+    assert_eq!(on_bad.adaptation.source, AdaptSource::Zero(AdaptReset::Crc));
+    assert_eq!(on_bad.samples, on_erased.samples);
+    // The sound region is taken and changes the shift.
+    let on_good = run(&s, Some(&good));
+    assert_eq!(on_good.adaptation.source, AdaptSource::Flash { writes: 5 });
+    assert_ne!(on_good.samples, on_erased.samples);
+    // The flashed calibration is never written: a controller on either region reports it.
+    let mut c = firmware::Controller::new(cal, CalSource::Flash, 1);
+    c.load_adaptation(&good);
+    assert_eq!(*c.calibration(), cal);
+    assert_ne!(*c.effective_calibration(), cal);
+}
+
+#[test]
+fn the_region_a_drive_cycle_writes_is_where_the_next_one_starts() {
+    let s = teaching(d2d3());
+    let first = run(&s, None);
+    assert!(first.adaptation.written);
+    let second = run(&s, Some(&first.adaptation.region));
+    assert_eq!(second.adaptation.source, AdaptSource::Flash { writes: 1 });
+    assert_eq!(
+        U.pick(&second.adaptation.learned.shifts),
+        &2,
+        "both cycles' shifts counted"
+    );
+}
+
+#[test]
+fn over_a_population_adaptation_lifts_the_share_meeting_every_goal_ci_size() {
+    // CI size: 16 of the 64 samples, 10 drive cycles, no wear (docs/adaptation.md has the
+    // full figures). Measured: 6 % (1 sample) at shift 1 → 94 % (15) at shift 10; the bounds
+    // leave two samples' room.
+    let cal = Calibration::default();
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let plants = variations(16, 1);
+    let seqs = population(U, 30.0, &cal, &plants, 10, Wear::NONE, &pool);
+    let s = summarise(U, &seqs, &cal);
+    let (first, last) = (s.all_goals[0], s.all_goals[9]);
+    assert!(first <= 0.2, "{first}");
+    assert!(last >= 0.8, "{:?}", s.all_goals);
+    assert!(s.settled >= 14, "{}", s.settled);
+}
+
+mod props {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn reading() -> impl Strategy<Value = f32> {
+        prop_oneof![
+            -1.0e4f32..1.0e4,
+            Just(f32::NAN),
+            Just(f32::INFINITY),
+            Just(f32::NEG_INFINITY),
+            Just(f32::MAX),
+            Just(-f32::MAX),
+        ]
+    }
+
+    fn observation() -> impl Strategy<Value = Observation> {
+        (
+            (reading(), reading(), reading(), reading(), reading()),
+            (reading(), reading(), reading(), reading()),
+            (
+                0u32..2000,
+                any::<bool>(),
+                any::<bool>(),
+                any::<bool>(),
+                0usize..3,
+            ),
+        )
+            .prop_map(
+                |((fd, kd, td, fl, thr), (trim, ff, oil, span), (sp, to, ab, fo, band))| {
+                    Observation {
+                        upshift: Some(U),
+                        band,
+                        oil_temp_degc: oil,
+                        throttle_pct: thr,
+                        throttle_span_pct: span,
+                        fast_dip_rpm_s: fd,
+                        kiss_dip_rpm_s: kd,
+                        tp_dip_rpm_s: td,
+                        flare_rpm: fl,
+                        sp_ms: sp,
+                        sp_target_ms: 200.0,
+                        sp_hold_ms: 250.0,
+                        sp_trim_bar: trim,
+                        sp_ff_bar: ff,
+                        timeout: to,
+                        aborted: ab,
+                        flared_out: fo,
+                        ..Observation::default()
+                    }
+                },
+            )
+    }
+
+    proptest! {
+        /// Whatever the monitor measured — NaN, infinities, extremes, in any order — every
+        /// offset stays finite and within its limit, and the region it is written to is taken
+        /// back unchanged.
+        #[test]
+        fn offsets_stay_within_their_limits(obs in proptest::collection::vec(observation(), 1..60)) {
+            let mut cal = Calibration::default();
+            cal.adapt[0].throttle_window_pct = [0.0, 100.0];
+            let a = *cal.adapt();
+            let mut l = Learned::ZERO;
+            for o in &obs {
+                let step = learn(&mut l, o, &cal);
+                prop_assert!(step.fill_time_ms.abs() <= a.fill_step_ms);
+                prop_assert!(step.kiss_bar.abs() <= a.kiss_step_bar);
+                prop_assert!(step.gain_pct.abs() <= a.gain_step_pct);
+                prop_assert!(l.within(&a), "{l:?}");
+            }
+            let r = encode_region(&l, 1);
+            prop_assert_eq!(decode_region(&r, &a), (l, AdaptSource::Flash { writes: 1 }));
+        }
+    }
+}
