@@ -438,7 +438,7 @@ calibration_table! {
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
         /// This upshift teaches (1) or not (0).
         enabled: f32 => Factor "AdptShiftOn", Kind::Value, range [0.0, 1.0],
-            default [0.0, 1.0, 0.0, 0.0, 0.0];
+            default [0.0, 1.0, 1.0, 0.0, 0.0];
         /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
         /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
