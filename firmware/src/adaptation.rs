@@ -1,27 +1,29 @@
 //! Adaptation: the controller learns its own unit from its own shifts.
 //!
 //! A unit's return springs, fill volumes and friction differ from the drawing the calibration
-//! was made on, and its oil changes with temperature and age. After every power-on upshift
-//! the [`Monitor`] has measured, from the speeds the controller already reads:
-//! - the **fill dip**: the output acceleration falling below its level at the shift's start
-//!   while the on-coming fills — it grips too early. A dip during the fast fill says the fast
-//!   fill overfills (fill time); a dip in the kiss stage says the kiss pressure presses the
-//!   plates (kiss point);
-//! - the **flare**: the turbine above the old gear's speed in the fill and torque phase — the
-//!   off-going let go before the on-coming could take the torque: the fill was short;
-//! - the **speed-phase time** against its target: the on-coming's torque per bar.
+//! was made on, and its oil changes with temperature and age. Over every power-on upshift the
+//! [`Monitor`] measures, from the speeds the controller already reads (the output shaft's slope
+//! over 20 ms windows, the turbine against the old gear):
+//! - the **fast-fill dip**: the slope falling below its level at the fill's start while the
+//!   fast fill runs — the piston reached the plates at FP (fill time too long);
+//! - the **kiss dip**: its fall over the kiss stage's end — the kiss pressure presses the
+//!   plates (kiss point above the spring);
+//! - the **torque-phase dip**: its deepest fall in the torque phase — a piston still stroking
+//!   when the torque phase began bites with a step (the fill was short);
+//! - the **flare**: the turbine above the old gear's speed — the off-going let go first;
+//! - the **speed phase**: its length against T5 and the closed loop's trim — the torque gain.
 //!
 //! [`learn`] turns one [`Observation`] into bounded steps of the [`Learned`] offsets: fill
 //! time per upshift and oil-temperature band, kiss point and torque gain per element (a
 //! spring and a friction coefficient belong to the element, a fill's speed to the upshift's
-//! oil path and viscosity). Only a shift fit to teach does ([`Observation::fit`]): power on,
-//! throttle steady, oil in the window, no fault, no phase limit; a shift that ran into a limit
-//! teaches only a conservative step back from the fill's extremes.
+//! oil path and viscosity). Only a shift fit to teach does: adaptation and its upshift on, no
+//! fault, throttle steady and within its window, oil within its window, the shift finished; a
+//! shift that ran into a limit, or was taken back on a flare, teaches only a conservative step.
 //!
-//! The offsets reach the shift through [`Learned::apply`], a copy of the flashed calibration
-//! with the offsets added, which the controller takes over only between shifts. The flashed
-//! calibration itself is never written; the offsets live in their own flash region
-//! ([`encode_region`], [`decode_region`]).
+//! The offsets reach the shifts through [`Learned::apply_to`], on the controller's own copy of
+//! the flashed calibration, taken over only between shifts. The flashed calibration itself is
+//! never written; the offsets live in their own flash region ([`encode_region`],
+//! [`decode_region`]). docs/adaptation.md has the readings' calibration and the figures.
 
 use calibration_map::desc::ItemDesc;
 use calibration_map::image::{ADAPT_REGION_SIZE, ERASED};
@@ -32,11 +34,11 @@ use crate::math::{abs, clamp};
 
 /// Oil-temperature bands of the learned fill time.
 pub const BANDS: usize = 3;
-/// The first part of the fill over which the output acceleration's pre-shift level is taken
-/// (ms): the piston is still stroking, nothing in the driveline has changed yet.
+/// The first part of the fill over which the output slope's pre-shift level is taken (ms): the
+/// piston is still stroking, nothing in the driveline has changed yet.
 const LEVEL_WINDOW_MS: u32 = 60;
 /// The fast fill's dip is taken until this long after the fast fill (ms): an overfilled piston
-/// reaches the plates at the fast-fill pressure, and the filtered rate shows it a little later.
+/// reaches the plates at the fast-fill pressure, and the driveline answers a little later.
 const FAST_DIP_TAIL_MS: u32 = 40;
 /// The kiss stage's last part, over which a dip that persists is averaged (ms): a kiss
 /// pressure above the spring presses the plates until the torque phase, a fast fill's
@@ -76,6 +78,7 @@ fn slope(from_rpm: f32, to_rpm: f32, span_ms: u32) -> f32 {
         (to_rpm - from_rpm) * 1000.0 / span_ms as f32
     }
 }
+
 /// Learning steps: the share of the per-shift step size taken per tolerance of error.
 const GAIN_PER_TOL: f32 = 0.5;
 /// A shift that ran into a phase limit steps the fill back by this share of the step size.
@@ -117,8 +120,6 @@ pub struct Observation {
     /// from a filled piston, a step from one that reaches the plates with the pressure already
     /// past its kiss point.
     pub tp_dip_rpm_s: f32,
-    /// The torque phase's planned time TPTm (ms).
-    pub tp_plan_ms: f32,
     /// Torque-phase and speed-phase duration (ms); 0 if the phase was not reached.
     pub tp_ms: u32,
     pub sp_ms: u32,
@@ -525,8 +526,6 @@ pub struct Seen {
     pub phase: Phase,
     pub turbine_rpm: f32,
     pub output_rpm: f32,
-    /// Filtered output-speed derivative (rpm/s).
-    pub output_rate_rpm_s: f32,
     pub throttle_pct: f32,
     pub oil_temp_degc: f32,
     /// A signal or gear check pending or qualified, or a fallback active (other than a
@@ -621,7 +620,6 @@ impl Monitor {
                 throttle_pct: s.throttle_pct,
                 sp_target_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_target_time_ms),
                 sp_hold_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_hold_time_ms),
-                tp_plan_ms: upshift.map_or(0.0, |u| cal.upshift(u).tp_time_ms),
                 ..Observation::default()
             },
             t_ms: 0,
@@ -944,7 +942,6 @@ mod tests {
             kiss_dip_rpm_s: 5.0,
             flare_rpm: 4.0,
             tp_dip_rpm_s: 100.0,
-            tp_plan_ms: 200.0,
             tp_ms: 250,
             sp_ms: 180,
             sp_target_ms: 200.0,

@@ -112,10 +112,9 @@ struct State {
     oil_temp_degc: f32,
     /// The shift's speed phase ran into T5 on the last tick.
     t5_hit: bool,
-    /// This tick's checked inputs, the filtered output-speed derivative (rpm/s) and whether
-    /// every signal check passed: what the adaptation's monitor reads.
+    /// This tick's checked inputs and whether every signal check passed: what the
+    /// adaptation's monitor reads.
     last_clean: Clean,
-    output_rate_rpm_s: f32,
     signals_ok: bool,
     diag: Diag,
 }
@@ -207,7 +206,6 @@ impl Controller {
                     oil_temp_degc: OIL_TEMP_SUBSTITUTE_DEGC,
                     fallback: Fallback::None,
                 },
-                output_rate_rpm_s: 0.0,
                 signals_ok: true,
                 diag: Diag {
                     turbine: Debounce::default(),
@@ -379,7 +377,6 @@ impl Controller {
             phase: out.phase,
             turbine_rpm: c.turbine_rpm,
             output_rpm: c.output_rpm,
-            output_rate_rpm_s: self.st.output_rate_rpm_s,
             throttle_pct: c.throttle_pct,
             oil_temp_degc: c.oil_temp_degc,
             fault: !self.st.signals_ok
@@ -656,7 +653,6 @@ impl State {
         };
         self.diag.output_prev_rpm = Some(c.output_rpm);
         let rate = self.diag.output_rate.step(rate);
-        self.output_rate_rpm_s = rate;
         self.signals_ok = signals_ok;
 
         let steady = self.shift.is_none() && self.time_in_gear_ms >= RATIO_CHECK_SETTLE_MS;

@@ -429,3 +429,30 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn a_reset_clears_the_learned_offsets_and_the_next_write_carries_the_zeros() {
+    use crate::adaptation::{encode_region, AdaptReset, AdaptSource, Learned};
+    use calibration_map::image::ADAPT_REGION_SIZE;
+    let mut l = Learned::ZERO;
+    l.kiss_bar[2] = 0.1;
+    let mut c = controller(1);
+    assert_eq!(
+        c.load_adaptation(&encode_region(&l, 7)),
+        AdaptSource::Flash { writes: 7 }
+    );
+    assert_ne!(c.effective_calibration(), c.calibration());
+    let mut out = [0u8; ADAPT_REGION_SIZE];
+    // Nothing learned yet: nothing to write.
+    assert!(!c.write_adaptation(&mut out));
+    c.reset_adaptation();
+    assert_eq!(*c.learned(), Learned::ZERO);
+    assert_eq!(
+        c.adaptation_source(),
+        AdaptSource::Zero(AdaptReset::Requested)
+    );
+    assert_eq!(c.effective_calibration(), c.calibration());
+    assert!(c.write_adaptation(&mut out));
+    assert_eq!(out, encode_region(&Learned::ZERO, 8));
+    assert!(!c.write_adaptation(&mut out), "written once per change");
+}
