@@ -1,0 +1,69 @@
+//! Numbers of the XCP protocol layer (ASAM MCD-1 XCP 1.x, part 2).
+
+/// Packet identifiers of responses.
+pub const PID_RES: u8 = 0xFF;
+pub const PID_ERR: u8 = 0xFE;
+pub const PID_EV: u8 = 0xFD;
+pub const PID_SERV: u8 = 0xFC;
+
+/// Standard commands.
+pub const CONNECT: u8 = 0xFF;
+pub const DISCONNECT: u8 = 0xFE;
+pub const GET_STATUS: u8 = 0xFD;
+pub const SYNCH: u8 = 0xFC;
+pub const GET_COMM_MODE_INFO: u8 = 0xFB;
+pub const GET_ID: u8 = 0xFA;
+pub const SET_MTA: u8 = 0xF6;
+pub const UPLOAD: u8 = 0xF5;
+pub const SHORT_UPLOAD: u8 = 0xF4;
+pub const BUILD_CHECKSUM: u8 = 0xF3;
+/// Calibration commands.
+pub const DOWNLOAD: u8 = 0xF0;
+pub const DOWNLOAD_NEXT: u8 = 0xEF;
+pub const SHORT_DOWNLOAD: u8 = 0xED;
+/// Page switching.
+pub const SET_CAL_PAGE: u8 = 0xEB;
+pub const GET_CAL_PAGE: u8 = 0xEA;
+pub const GET_PAG_PROCESSOR_INFO: u8 = 0xE9;
+pub const GET_SEGMENT_INFO: u8 = 0xE8;
+pub const GET_PAGE_INFO: u8 = 0xE7;
+pub const COPY_CAL_PAGE: u8 = 0xE4;
+
+/// Error codes of an ERR packet.
+pub const ERR_CMD_SYNCH: u8 = 0x00;
+pub const ERR_CMD_BUSY: u8 = 0x10;
+pub const ERR_DAQ_ACTIVE: u8 = 0x11;
+pub const ERR_PGM_ACTIVE: u8 = 0x12;
+pub const ERR_CMD_UNKNOWN: u8 = 0x20;
+pub const ERR_CMD_SYNTAX: u8 = 0x21;
+pub const ERR_OUT_OF_RANGE: u8 = 0x22;
+pub const ERR_WRITE_PROTECTED: u8 = 0x23;
+pub const ERR_ACCESS_DENIED: u8 = 0x24;
+pub const ERR_ACCESS_LOCKED: u8 = 0x25;
+pub const ERR_PAGE_NOT_VALID: u8 = 0x26;
+pub const ERR_MODE_NOT_VALID: u8 = 0x27;
+pub const ERR_SEGMENT_NOT_VALID: u8 = 0x28;
+pub const ERR_SEQUENCE: u8 = 0x29;
+pub const ERR_DAQ_CONFIG: u8 = 0x2A;
+pub const ERR_MEMORY_OVERFLOW: u8 = 0x30;
+pub const ERR_GENERIC: u8 = 0x31;
+pub const ERR_VERIFY: u8 = 0x32;
+
+/// RESOURCE bits of CONNECT's response.
+pub const RESOURCE_CAL_PAG: u8 = 0x01;
+pub const RESOURCE_DAQ: u8 = 0x04;
+pub const RESOURCE_STIM: u8 = 0x08;
+pub const RESOURCE_PGM: u8 = 0x10;
+
+/// Checksum types of BUILD_CHECKSUM.
+pub const XCP_ADD_44: u8 = 0x06;
+pub const XCP_CRC_32: u8 = 0x09;
+
+/// Modes of SET_CAL_PAGE / GET_CAL_PAGE: which access the page is for.
+pub const CAL_PAGE_ECU: u8 = 0x01;
+pub const CAL_PAGE_XCP: u8 = 0x02;
+pub const CAL_PAGE_ALL: u8 = 0x80;
+
+/// GET_ID types.
+pub const ID_ASCII: u8 = 0x00;
+pub const ID_ASAM_MC2_FILENAME: u8 = 0x01;
