@@ -274,6 +274,18 @@ impl Controller {
         self.st.released_last = None;
     }
 
+    /// Takes a new calibration (a calibration tool's working page), validated by the caller,
+    /// at a safe point: only while no shift is under way (returns whether it was taken). The
+    /// learned offsets apply to it as to the flashed one.
+    pub fn replace_calibration(&mut self, cal: Calibration) -> bool {
+        if self.st.shift.is_some() {
+            return false;
+        }
+        self.cal = cal;
+        self.refresh_effective(true, self.st.last_clean.oil_temp_degc);
+        true
+    }
+
     /// The calibration the shifts run on: the flashed one with the learned offsets.
     pub fn effective_calibration(&self) -> &Calibration {
         &self.eff

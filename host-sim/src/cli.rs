@@ -563,3 +563,53 @@ pub fn fault_table(cells: &[crate::fault_matrix::Cell]) -> String {
     ));
     s
 }
+
+/// `host-sim serve`.
+pub fn serve(
+    address: std::net::SocketAddr,
+    values_file: Option<&Path>,
+    scenario_file: Option<&Path>,
+    speed: f64,
+    linger_s: f64,
+) -> Result<String> {
+    if !(speed.is_finite() && (0.0..=1000.0).contains(&speed)) {
+        return Err(format!("--speed {speed}: must be within 0..=1000"));
+    }
+    if !(linger_s.is_finite() && (0.0..=3600.0).contains(&linger_s)) {
+        return Err(format!("--linger {linger_s}: must be within 0..=3600 s"));
+    }
+    let cal = load_values(values_file)?;
+    let scenario = match scenario_file {
+        Some(p) => Scenario::from_toml(&p.display().to_string(), &read(p)?)?,
+        None => Scenario::forced_upshift(Upshift::D2D3, 30.0, &cal),
+    };
+    scenario.check()?;
+    let opts = crate::xcp_ecu::ServeOptions {
+        address,
+        speed,
+        linger_s,
+    };
+    let r = crate::xcp_ecu::serve(&scenario, cal, &opts, |a| {
+        use std::io::Write as _;
+        println!(
+            "serving XCP on UDP {a}: {} ({} s, ×{speed}), A2L {}",
+            scenario.name,
+            scenario.duration_s,
+            crate::xcp_ecu::A2L_NAME
+        );
+        let _ = std::io::stdout().flush();
+    })?;
+    let mut t = format!(
+        "served {:.3} s: {} datagrams, {} answered; working pages taken {}",
+        r.sim_s, r.datagrams, r.answers, r.taken
+    );
+    if !r.refused.is_empty() {
+        t.push_str(&format!(
+            ", refused {} ({})",
+            r.refused.len(),
+            r.refused.join("; ")
+        ));
+    }
+    t.push('\n');
+    Ok(t)
+}

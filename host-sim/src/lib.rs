@@ -25,3 +25,4 @@ pub mod report;
 pub mod scenario;
 pub mod search;
 pub mod sensors;
+pub mod xcp_ecu;

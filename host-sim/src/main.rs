@@ -183,6 +183,24 @@ enum Command {
         #[command(flatten)]
         common: CommonArgs,
     },
+    /// The MIL loop as a virtual ECU over XCP on Ethernet (UDP): a calibration tool reads and
+    /// changes the working page while it runs.
+    Serve {
+        /// Address to serve on (e.g. 127.0.0.1:5555; port 0: any free port).
+        #[arg(long, default_value = "127.0.0.1:5555")]
+        xcp: std::net::SocketAddr,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        /// Scenario to run (default: the built-in D2D3 upshift at 30 %).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// Simulated seconds per second (1: real time; 0: as fast as possible).
+        #[arg(long, default_value_t = 1.0)]
+        speed: f64,
+        /// Keep serving this long (s) after the scenario has ended.
+        #[arg(long, default_value_t = 0.0)]
+        linger: f64,
+    },
     /// The fault matrix: every injected fault in D2D3, D4D5, a kickdown and a coast-down at
     /// 15 and 50 % throttle, with the safety figures from the plant.
     Faults {
@@ -356,6 +374,13 @@ fn main() -> ExitCode {
             &common.common(),
         ),
         Command::Faults { json, threads } => cli::faults(json, threads),
+        Command::Serve {
+            xcp,
+            values,
+            scenario,
+            speed,
+            linger,
+        } => cli::serve(xcp, values.as_deref(), scenario.as_deref(), speed, linger),
         Command::Bench { quick } => host_sim::bench::report(quick),
     };
     match result {
