@@ -27,6 +27,99 @@ use crate::mil::Loop;
 use crate::plant::params::PlantParams;
 use crate::scenario::Scenario;
 
+/// The measurement area: the loop's signals as f32, little-endian, rewritten at every tick of
+/// the controller task (event 0), in the virtual ECU's RAM.
+pub const MEAS_BASE_ADDRESS: u32 = 0x2000_7000;
+/// The signals of the measurement area, in order: name, unit.
+pub const MEASUREMENTS: [(&str, &str); 24] = [
+    ("time_s", "s"),
+    ("engine_rpm", "rpm"),
+    ("turbine_rpm", "rpm"),
+    ("output_rpm", "rpm"),
+    ("wheel_output_rpm", "rpm"),
+    ("vehicle_speed_m_s", "m/s"),
+    ("accel_m_s2", "m/s^2"),
+    ("throttle_pct", "%"),
+    ("engine_torque_nm", "Nm"),
+    ("output_torque_nm", "Nm"),
+    ("cmd_c1_bar", "bar"),
+    ("cmd_c2_bar", "bar"),
+    ("cmd_c3_bar", "bar"),
+    ("cmd_b1_bar", "bar"),
+    ("cmd_b2_bar", "bar"),
+    ("chamber_c1_bar", "bar"),
+    ("chamber_c2_bar", "bar"),
+    ("chamber_c3_bar", "bar"),
+    ("chamber_b1_bar", "bar"),
+    ("chamber_b2_bar", "bar"),
+    ("gear", "-"),
+    ("target_gear", "-"),
+    ("phase", "-"),
+    ("torque_reduction_nm", "Nm"),
+];
+const MEAS_LEN: usize = 4 * MEASUREMENTS.len();
+/// The controller task's event: channel 0, every task period.
+pub static EVENTS: [xcp::daq::Event; 1] = [xcp::daq::Event {
+    name: "controller task",
+    cycle_ms: 1,
+}];
+
+/// A measurement's address.
+pub fn measurement_address(name: &str) -> Option<u32> {
+    MEASUREMENTS
+        .iter()
+        .position(|(n, _)| *n == name)
+        .map(|k| MEAS_BASE_ADDRESS + 4 * k as u32)
+}
+
+/// The phase as a number (Idle 0, Fill 1, Torque 2, Speed 3, ShiftEnd 4, RapidRamp 5).
+fn phase_code(p: firmware::Phase) -> f32 {
+    use firmware::Phase::*;
+    match p {
+        Idle => 0.0,
+        Fill => 1.0,
+        Torque => 2.0,
+        Speed => 3.0,
+        ShiftEnd => 4.0,
+        RapidRamp => 5.0,
+    }
+}
+
+/// The measurement area's bytes for a logged step.
+pub fn measurement_bytes(s: &crate::mil::Sample) -> [u8; MEAS_LEN] {
+    let v: [f64; 24] = [
+        s.t_s,
+        s.engine_rpm,
+        s.turbine_rpm,
+        s.output_rpm,
+        s.wheel_output_rpm,
+        s.vehicle_speed_m_s,
+        s.accel_m_s2,
+        s.throttle_pct,
+        s.engine_torque_nm,
+        s.output_torque_nm,
+        s.cmd_bar[0],
+        s.cmd_bar[1],
+        s.cmd_bar[2],
+        s.cmd_bar[3],
+        s.cmd_bar[4],
+        s.chamber_bar[0],
+        s.chamber_bar[1],
+        s.chamber_bar[2],
+        s.chamber_bar[3],
+        s.chamber_bar[4],
+        f64::from(s.gear.number()),
+        f64::from(s.target_gear.number()),
+        f64::from(phase_code(s.phase)),
+        s.torque_reduction_nm,
+    ];
+    let mut out = [0u8; MEAS_LEN];
+    for (dst, x) in out.chunks_exact_mut(4).zip(v) {
+        dst.copy_from_slice(&(x as f32).to_le_bytes());
+    }
+    out
+}
+
 /// The A2L's name, as GET_ID (ASAM-MC2 file name without path and extension) gives it.
 pub const A2L_NAME: &str = "TcuShiftCalibration";
 /// Page properties (GET_PAGE_INFO): the reference page readable by ECU and XCP, the working
@@ -43,6 +136,8 @@ pub struct CalibrationPages {
     /// The ECU's page changed (a download to the page it uses, a switch, a copy) and has not
     /// been taken yet.
     pub pending: bool,
+    /// The measurement area.
+    pub measurements: [u8; MEAS_LEN],
 }
 
 impl CalibrationPages {
@@ -54,6 +149,7 @@ impl CalibrationPages {
             ecu_page: 1,
             xcp_page: 1,
             pending: false,
+            measurements: [0; MEAS_LEN],
         }
     }
 
@@ -84,6 +180,15 @@ fn offset_of(address: u32, len: usize) -> Result<usize, MemError> {
 
 impl Target for CalibrationPages {
     fn read(&mut self, address: u32, _ext: u8, out: &mut [u8]) -> Result<(), MemError> {
+        if let Some(at) = address.checked_sub(MEAS_BASE_ADDRESS) {
+            let at = at as usize;
+            let src = self
+                .measurements
+                .get(at..at.saturating_add(out.len()))
+                .ok_or(MemError::OutOfRange)?;
+            out.copy_from_slice(src);
+            return Ok(());
+        }
         let at = offset_of(address, out.len())?;
         out.copy_from_slice(&self.page(self.xcp_page)[at..at + out.len()]);
         Ok(())
@@ -203,6 +308,8 @@ pub struct ServeOptions {
 pub struct ServeReport {
     pub datagrams: u64,
     pub answers: u64,
+    /// Datagrams of DAQ samples sent.
+    pub dtos: u64,
     /// Working pages the controller took, and pages it refused (rules between parameters).
     pub taken: u64,
     pub refused: Vec<String>,
@@ -225,7 +332,7 @@ pub fn serve(
     let plant = PlantParams::default();
     let mut lp = Loop::new(scenario, cal, CalSource::Flash, &plant);
     let mut pages = CalibrationPages::new(&cal);
-    let mut slave = Slave::new();
+    let mut slave = Slave::new(&EVENTS);
     let mut master: Option<SocketAddr> = None;
     let mut report = ServeReport::default();
     let mut buf = [0u8; 2048];
@@ -282,8 +389,20 @@ pub fn serve(
         // At most 50 ms of simulation between socket polls.
         let mut budget = (0.05 / h) as u64;
         while lp.time_s() + 0.5 * h < until && budget > 0 {
-            lp.step(scenario);
+            let sample = lp.step(scenario);
             budget -= 1;
+            if lp.tick_inputs.is_some() {
+                // The controller ticked: the measurement area and the task's event.
+                pages.measurements = measurement_bytes(&sample);
+                slave.set_clock_us((sample.t_s * 1e6).round() as u32);
+                if slave.daq_running() {
+                    let k = slave.daq_event(&mut pages, 0, &mut out);
+                    if let (true, Some(m)) = (k > 0, master) {
+                        report.dtos += 1;
+                        let _ = sock.send_to(&out[..k], m);
+                    }
+                }
+            }
         }
         if lp.time_s() + 0.5 * h >= scenario.duration_s {
             let t = *ended_at.get_or_insert_with(Instant::now);

@@ -76,3 +76,98 @@ fn garbage_truncated_messages_a_wrong_ctr_and_a_second_master_get_defined_answer
     assert!(report.datagrams >= 9, "{report:?}");
     assert!(report.sim_s > 2.9, "{report:?}");
 }
+
+#[test]
+fn a_daq_list_at_the_controller_event_records_what_mil_logs() {
+    use host_sim::xcp_ecu::measurement_address;
+    let cal = Calibration::default();
+    let scenario = Scenario::forced_upshift(Upshift::D2D3, 30.0, &cal);
+    let reference = host_sim::mil::run(
+        &scenario,
+        cal,
+        firmware::CalSource::Flash,
+        &host_sim::plant::params::PlantParams::default(),
+    );
+    let (tx, rx) = mpsc::channel();
+    let s2 = scenario.clone();
+    let server = std::thread::spawn(move || {
+        let opts = ServeOptions {
+            address: "127.0.0.1:0".parse().unwrap(),
+            speed: 1.0,
+            linger_s: 0.5,
+        };
+        serve(&s2, cal, &opts, |a| tx.send(a).unwrap()).unwrap()
+    });
+    let addr = rx.recv().unwrap();
+    let m = UdpSocket::bind("127.0.0.1:0").unwrap();
+    m.connect(addr).unwrap();
+    m.set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
+    let signals = ["turbine_rpm", "output_rpm", "cmd_c3_bar"];
+    let mut cmds: Vec<Vec<u8>> = vec![
+        vec![0xFF, 0],             // CONNECT
+        vec![0xD6],                // FREE_DAQ
+        vec![0xD5, 0, 1, 0],       // ALLOC_DAQ 1
+        vec![0xD4, 0, 0, 0, 1],    // ALLOC_ODT list 0: 1
+        vec![0xD3, 0, 0, 0, 0, 3], // ALLOC_ODT_ENTRY list 0 odt 0: 3
+        vec![0xE2, 0, 0, 0, 0, 0], // SET_DAQ_PTR 0/0/0
+    ];
+    for s in signals {
+        let a = measurement_address(s).unwrap().to_le_bytes();
+        cmds.push(vec![0xE1, 0xFF, 4, 0, a[0], a[1], a[2], a[3]]); // WRITE_DAQ
+    }
+    cmds.push(vec![0xE0, 0x10, 0, 0, 0, 0, 1, 0]); // SET_DAQ_LIST_MODE timestamp, event 0
+    cmds.push(vec![0xDE, 1, 0, 0]); // START_STOP_DAQ_LIST start
+    for (k, c) in cmds.iter().enumerate() {
+        let r = ask(&m, &message(k as u16, c)).expect("answered");
+        assert_eq!(r[4], 0xFF, "{c:x?}: {r:x?}");
+    }
+    // Record until the server stops sending.
+    let mut got: Vec<(u32, [f32; 3])> = Vec::new();
+    let mut buf = [0u8; 4096];
+    while let Ok(n) = m.recv(&mut buf) {
+        let mut at = 0;
+        while at + 4 <= n {
+            let len = u16::from_le_bytes([buf[at], buf[at + 1]]) as usize;
+            let p = &buf[at + 4..at + 4 + len];
+            if p[0] == 0 && len == 1 + 4 + 12 {
+                let f = |k: usize| f32::from_le_bytes(p[5 + 4 * k..9 + 4 * k].try_into().unwrap());
+                got.push((
+                    u32::from_le_bytes(p[1..5].try_into().unwrap()),
+                    [f(0), f(1), f(2)],
+                ));
+            }
+            at += 4 + len;
+        }
+    }
+    let report = server.join().unwrap();
+    assert!(got.len() > 2000, "{} samples, {report:?}", got.len());
+    // Every sample is the MIL log's at its timestamp, to the f32 the area holds.
+    let by_us: std::collections::HashMap<u32, &host_sim::mil::Sample> = reference
+        .samples
+        .iter()
+        .map(|s| ((s.t_s * 1e6).round() as u32, s))
+        .collect();
+    let mut in_shift = 0;
+    for (t, v) in &got {
+        let s = by_us
+            .get(t)
+            .unwrap_or_else(|| panic!("no MIL sample at {t} µs"));
+        assert_eq!(
+            *v,
+            [
+                s.turbine_rpm as f32,
+                s.output_rpm as f32,
+                s.cmd_bar[2] as f32
+            ],
+            "{t}"
+        );
+        in_shift += usize::from(s.shift.is_some());
+    }
+    assert!(in_shift > 500, "{in_shift} samples during the shift");
+    // Consecutive timestamps one task period apart: nothing lost on loopback.
+    assert!(
+        got.windows(2).all(|w| w[1].0 - w[0].0 == 1000),
+        "gaps in the recording"
+    );
+}

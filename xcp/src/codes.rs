@@ -67,3 +67,18 @@ pub const CAL_PAGE_ALL: u8 = 0x80;
 /// GET_ID types.
 pub const ID_ASCII: u8 = 0x00;
 pub const ID_ASAM_MC2_FILENAME: u8 = 0x01;
+
+/// Dynamic DAQ commands.
+pub const SET_DAQ_PTR: u8 = 0xE2;
+pub const WRITE_DAQ: u8 = 0xE1;
+pub const SET_DAQ_LIST_MODE: u8 = 0xE0;
+pub const START_STOP_DAQ_LIST: u8 = 0xDE;
+pub const START_STOP_SYNCH: u8 = 0xDD;
+pub const GET_DAQ_CLOCK: u8 = 0xDC;
+pub const GET_DAQ_PROCESSOR_INFO: u8 = 0xDA;
+pub const GET_DAQ_RESOLUTION_INFO: u8 = 0xD9;
+pub const GET_DAQ_EVENT_INFO: u8 = 0xD7;
+pub const FREE_DAQ: u8 = 0xD6;
+pub const ALLOC_DAQ: u8 = 0xD5;
+pub const ALLOC_ODT: u8 = 0xD4;
+pub const ALLOC_ODT_ENTRY: u8 = 0xD3;

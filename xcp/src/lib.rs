@@ -5,6 +5,8 @@
 //! - [`eth`]: XCP on Ethernet (UDP/TCP) framing — each packet behind a LEN/CTR header, any
 //!   number of packets in one datagram.
 //! - [`codes`]: command codes, error codes and checksum types as the standard numbers them.
+//! - [`daq`]: dynamic DAQ — lists, ODTs and entries allocated by the master, sampled at an
+//!   event into DTOs.
 //! - [`slave`]: the command processor: a [`slave::Slave`] answers one command packet (CTO)
 //!   at a time, over a [`slave::Target`] that gives memory access and calibration pages.
 //!
@@ -14,7 +16,6 @@
 //! defines (a positive response, an error packet, or nothing while not connected) within
 //! bounded work; every buffer is a fixed array of [`slave::MAX_CTO`] bytes.
 //!
-//! Not here yet: dynamic DAQ (FREE_DAQ … START_STOP_SYNCH) and its event-driven DTOs.
 #![no_std]
 #![deny(
     clippy::unwrap_used,
@@ -25,6 +26,7 @@
 )]
 
 pub mod codes;
+pub mod daq;
 pub mod eth;
 pub mod slave;
 

@@ -6,6 +6,7 @@
 //! addresses, ranges and write protection, and both answer with the standard's error codes.
 
 use crate::codes::*;
+use crate::daq::{Daq, Event};
 use crate::eth;
 
 /// Largest command or response packet (bytes): XCP on Ethernet allows up to 255.
@@ -76,13 +77,23 @@ pub trait Target {
 }
 
 /// The slave's session state.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Slave {
     connected: bool,
     mta: u32,
     mta_ext: u8,
     /// Counter of the messages the slave sends (XCP on Ethernet's CTR).
     tx_ctr: u16,
+    daq: Daq,
+    events: &'static [Event],
+    /// The slave's clock (µs), as its timestamps and GET_DAQ_CLOCK give it.
+    clock_us: u32,
+}
+
+impl Default for Slave {
+    fn default() -> Slave {
+        Slave::new(&[])
+    }
 }
 
 /// A response being built in a CTO buffer.
@@ -113,13 +124,52 @@ fn byte(cmd: &[u8], at: usize) -> u8 {
 }
 
 impl Slave {
-    pub const fn new() -> Slave {
+    /// A slave whose DAQ lists may be assigned to `events`.
+    pub fn new(events: &'static [Event]) -> Slave {
         Slave {
             connected: false,
             mta: 0,
             mta_ext: 0,
             tx_ctr: 0,
+            daq: Daq::default(),
+            events,
+            clock_us: 0,
         }
+    }
+
+    /// Sets the slave's clock (µs): the timestamp of the next samples.
+    pub fn set_clock_us(&mut self, us: u32) {
+        self.clock_us = us;
+    }
+
+    /// Whether any DAQ list is running.
+    pub fn daq_running(&self) -> bool {
+        self.daq.running()
+    }
+
+    /// An occurrence of `event`: every running DAQ list assigned to it is sampled through the
+    /// target, its DTOs framed into `out` (one datagram); returns the bytes written.
+    pub fn daq_event<T: Target>(&mut self, t: &mut T, event: u16, out: &mut [u8]) -> usize {
+        if !self.connected {
+            return 0;
+        }
+        let mut written = 0usize;
+        let ctr = &mut self.tx_ctr;
+        self.daq.sample(
+            event,
+            self.clock_us,
+            &mut |a, e, b| t.read(a, e, b).is_ok(),
+            &mut |dto| {
+                if let Some(dst) = out.get_mut(written..) {
+                    let k = eth::encode(*ctr, dto, dst);
+                    if k > 0 {
+                        *ctr = ctr.wrapping_add(1);
+                        written = written.saturating_add(k);
+                    }
+                }
+            },
+        );
+        written
     }
 
     pub fn connected(&self) -> bool {
@@ -197,7 +247,7 @@ impl Slave {
                 let dto = MAX_DTO.to_le_bytes();
                 r.push(&[
                     PID_RES,
-                    RESOURCE_CAL_PAG,
+                    RESOURCE_CAL_PAG | RESOURCE_DAQ,
                     COMM_MODE_BASIC,
                     MAX_CTO as u8,
                     dto[0],
@@ -208,6 +258,7 @@ impl Slave {
             }
             DISCONNECT => {
                 self.connected = false;
+                self.daq = Daq::default();
                 r.push(&[PID_RES]);
             }
             GET_STATUS => r.push(&[PID_RES, 0, 0, 0, 0, 0]),
@@ -325,7 +376,17 @@ impl Slave {
                 t.copy_page((byte(cmd, 1), byte(cmd, 2)), (byte(cmd, 3), byte(cmd, 4)))?;
                 r.push(&[PID_RES]);
             }
-            _ => return Err(ERR_CMD_UNKNOWN),
+            GET_DAQ_CLOCK => {
+                let c = self.clock_us.to_le_bytes();
+                r.push(&[PID_RES, 0, 0, 0, c[0], c[1], c[2], c[3]]);
+            }
+            _ => {
+                let events = self.events;
+                match self.daq.command(cmd, events, &mut |b| r.push(b)) {
+                    Some(result) => result?,
+                    None => return Err(ERR_CMD_UNKNOWN),
+                }
+            }
         }
         Ok(())
     }
@@ -394,6 +455,10 @@ mod tests {
     }
 
     const BASE: u32 = 0x1000;
+    const EVENTS: &[Event] = &[Event {
+        name: "task",
+        cycle_ms: 1,
+    }];
 
     impl Mock {
         fn new() -> Mock {
@@ -502,18 +567,27 @@ mod tests {
     extern crate std;
 
     fn connected() -> (Slave, Mock) {
-        let mut s = Slave::new();
+        let mut s = Slave::new(EVENTS);
         let mut t = Mock::new();
         assert_eq!(
             ask(&mut s, &mut t, &[CONNECT, 0]),
-            [0xFF, RESOURCE_CAL_PAG, 0x80, 255, 0x00, 0x04, 1, 1]
+            [
+                0xFF,
+                RESOURCE_CAL_PAG | RESOURCE_DAQ,
+                0x80,
+                255,
+                0x00,
+                0x04,
+                1,
+                1
+            ]
         );
         (s, t)
     }
 
     #[test]
     fn before_connect_nothing_is_answered_and_connect_announces_the_sizes() {
-        let mut s = Slave::new();
+        let mut s = Slave::new(EVENTS);
         let mut t = Mock::new();
         assert!(ask(&mut s, &mut t, &[GET_STATUS]).is_empty());
         assert!(ask(&mut s, &mut t, &[UPLOAD, 4]).is_empty());
@@ -666,7 +740,7 @@ mod tests {
 
     #[test]
     fn a_datagram_of_several_commands_gets_their_answers_with_the_slaves_counter() {
-        let mut s = Slave::new();
+        let mut s = Slave::new(EVENTS);
         let mut t = Mock::new();
         let mut d = [0u8; 64];
         let mut n = eth::encode(100, &[CONNECT, 0], &mut d);
@@ -676,12 +750,72 @@ mod tests {
         let k = s.datagram(&mut t, &d[..n], &mut out);
         let answers: std::vec::Vec<_> = eth::messages(&out[..k]).collect();
         assert_eq!(answers.len(), 3);
-        assert_eq!(answers[0], Ok((0, &[0xFF, 1, 0x80, 255, 0, 4, 1, 1][..])));
+        assert_eq!(answers[0], Ok((0, &[0xFF, 5, 0x80, 255, 0, 4, 1, 1][..])));
         assert_eq!(answers[1], Ok((1, &[0xFF, 0, 0, 0, 0, 0][..])));
         assert_eq!(answers[2], Ok((2, &[0xFE, ERR_CMD_UNKNOWN][..])));
         // Garbage after a valid message: the valid one is answered, the rest dropped.
         let k = s.datagram(&mut t, &[1, 0, 0, 0, GET_STATUS, 9, 9], &mut out);
         assert_eq!(eth::messages(&out[..k]).count(), 1);
+    }
+
+    #[test]
+    fn a_daq_list_samples_its_entries_at_its_event_with_a_timestamp() {
+        let (mut s, mut t) = connected();
+        let ok = [0xFFu8];
+        let cmds: [&[u8]; 9] = [
+            &[FREE_DAQ],
+            &[ALLOC_DAQ, 0, 1, 0],
+            &[ALLOC_ODT, 0, 0, 0, 1],
+            &[ALLOC_ODT_ENTRY, 0, 0, 0, 0, 2],
+            &[SET_DAQ_PTR, 0, 0, 0, 0, 0],
+            &[WRITE_DAQ, 0xFF, 2, 0, 0x04, 0x10, 0, 0],
+            &[WRITE_DAQ, 0xFF, 1, 0, 0x20, 0x10, 0, 0],
+            &[
+                SET_DAQ_LIST_MODE,
+                crate::daq::MODE_TIMESTAMP,
+                0,
+                0,
+                0,
+                0,
+                1,
+                0,
+            ],
+            &[START_STOP_DAQ_LIST, 2, 0, 0],
+        ];
+        for c in cmds {
+            let r = ask(&mut s, &mut t, c);
+            assert_eq!(r[0], ok[0], "{c:?}: {r:?}");
+        }
+        assert_eq!(ask(&mut s, &mut t, &[START_STOP_SYNCH, 1]), [0xFF]);
+        assert!(s.daq_running());
+        s.set_clock_us(1234);
+        let mut out = [0u8; 64];
+        let n = s.daq_event(&mut t, 0, &mut out);
+        let dtos: std::vec::Vec<_> = eth::messages(&out[..n]).collect();
+        assert_eq!(dtos.len(), 1);
+        let (_, p) = dtos[0].unwrap();
+        // PID 0, timestamp 1234 µs, bytes 4 and 5, byte 32.
+        assert_eq!(p, [0, 0xD2, 0x04, 0, 0, 4, 5, 32]);
+        // Another event: nothing. Stopped: nothing.
+        assert_eq!(s.daq_event(&mut t, 1, &mut out), 0);
+        assert_eq!(ask(&mut s, &mut t, &[START_STOP_SYNCH, 0]), [0xFF]);
+        assert_eq!(s.daq_event(&mut t, 0, &mut out), 0);
+        // Out of order and beyond the bounds.
+        assert_eq!(
+            ask(&mut s, &mut t, &[ALLOC_DAQ, 0, 1, 0]),
+            [0xFE, ERR_SEQUENCE]
+        );
+        ask(&mut s, &mut t, &[FREE_DAQ]);
+        assert_eq!(
+            ask(&mut s, &mut t, &[ALLOC_ODT, 0, 0, 0, 1]),
+            [0xFE, ERR_SEQUENCE]
+        );
+        assert_eq!(
+            ask(&mut s, &mut t, &[ALLOC_DAQ, 0, 200, 0]),
+            [0xFE, ERR_MEMORY_OVERFLOW]
+        );
+        let info = ask(&mut s, &mut t, &[GET_DAQ_PROCESSOR_INFO]);
+        assert_eq!(info[..6], [0xFF, 0x13, 8, 0, 1, 0]);
     }
 
     mod props {
@@ -696,7 +830,7 @@ mod tests {
                 connect in any::<bool>(),
                 bytes in proptest::collection::vec(any::<u8>(), 0..600),
             ) {
-                let mut s = Slave::new();
+                let mut s = Slave::new(EVENTS);
                 let mut t = Mock::new();
                 if connect {
                     let mut res = [0u8; MAX_CTO];
