@@ -2,8 +2,11 @@
 """pyxcp (PyPI, an independent XCP master) against `host-sim serve`, the MIL loop as a virtual
 ECU over XCP on Ethernet (UDP): connect, GET_ID, upload the whole calibration region and
 compare it with the Intel HEX `cargo xtask calib hex` writes, download a new FP for D2D3 and
-read it back, and a download out of range refused with ERR_OUT_OF_RANGE and nothing changed.
-Round-trip latency of SHORT_UPLOAD on loopback is printed.
+read it back, and a download out of range refused with ERR_OUT_OF_RANGE and nothing changed;
+then a DAQ list (pyxcp's own DAQ processor) of turbine speed, output speed and C3's commanded
+pressure at the controller-task event over the D2D3 shift, compared with the CSV `host-sim
+shift` writes for the same calibration and scenario. Round-trip latency and DAQ rate are
+printed.
 """
 import logging
 import struct
@@ -17,6 +20,20 @@ from intelhex import IntelHex
 import pyxcp
 from pyxcp.config import create_application_from_config
 from pyxcp.master import Master
+from pyxcp.daq_stim import DaqList, DaqOnlinePolicy
+
+
+class Collect(DaqOnlinePolicy):
+    """Keeps every sample of every DAQ list."""
+
+    def initialize(self):
+        self.rows = []
+
+    def on_daq_list(self, daq_list, timestamp0, timestamp1, payload):
+        self.rows.append((timestamp1, list(payload)))
+
+    def finalize(self):
+        pass
 import pya2l
 import pya2l.model as model
 
@@ -40,6 +57,17 @@ def main():
         subprocess.run(["cargo", "xtask", "calib", "a2l", "--out", str(t / "cal.a2l")], cwd=ROOT, check=True, capture_output=True)
         db = pya2l.import_a2l(str(t / "cal.a2l"), in_memory=True, progress_bar=False, loglevel="ERROR")
         fp = db.query(model.Characteristic).filter(model.Characteristic.name == "scmwf_bar_D2D3FillOC1FP").one()
+        meas = {m.name: m.ecu_address.address for m in db.query(model.Measurement).all()}
+        check(len(meas) >= 20, f"pya2ldb reads {len(meas)} MEASUREMENTs")
+        subprocess.run(["cargo", "run", "--release", "-q", "-p", "host-sim", "--", "shift", "D2D3", "--throttle", "30",
+                        "--csv", str(t / "mil.csv")], cwd=ROOT, check=True, capture_output=True)
+        lines = (t / "mil.csv").read_text().splitlines()
+        head = lines[0].split(",")
+        col = {n: head.index(n) for n in ("t_s", "turbine_rpm", "output_rpm", "C3_cmd_bar")}
+        mil = {}
+        for l in lines[1:]:
+            v = l.split(",")
+            mil[round(float(v[col["t_s"]]) * 1000)] = [float(v[col[n]]) for n in ("turbine_rpm", "output_rpm", "C3_cmd_bar")]
         hexbytes = bytes(IntelHex(str(t / "cal.hex")).tobinarray(start=BASE, size=SIZE))
         server = subprocess.Popen(
             ["cargo", "run", "--release", "-q", "-p", "host-sim", "--", "serve", "--xcp", "127.0.0.1:0",
@@ -52,7 +80,13 @@ def main():
             app = create_application_from_config({"Transport": {"Eth": {"host": "127.0.0.1", "port": port, "protocol": "UDP"}}},
                                                 log_level=logging.WARNING)
             app.transport.layer = "ETH"
-            with Master("eth", config=app) as x:
+            daq = DaqList(name="shift", event_num=0, stim=False, enable_timestamps=True,
+                          measurements=[("turbine", meas["msr_turbine_rpm"], 0, "F32"),
+                                        ("output", meas["msr_output_rpm"], 0, "F32"),
+                                        ("cmd_c3", meas["msr_cmd_c3_bar"], 0, "F32")],
+                          priority=0, prescaler=1)
+            policy = Collect([daq])
+            with Master("eth", config=app, policy=policy) as x:
                 r = x.connect()
                 check(r.maxCto == 255, f"pyxcp {pyxcp.__version__} connects: MAX_CTO {r.maxCto}, MAX_DTO {r.maxDto}")
                 ident = x.identifier(1)
@@ -80,6 +114,37 @@ def main():
                     x.shortUpload(4, fp.address)
                 rtt = (time.perf_counter() - t0) / n * 1e6
                 print(f"round trip (SHORT_UPLOAD of 4 bytes, loopback): {rtt:.0f} µs mean over {n}")
+                # Back to the flashed FP, so that the shift is the MIL run's.
+                x.setMta(fp.address)
+                x.download(struct.pack("<f", 2.4))
+                policy.setup(write_multiple=False)
+                policy.start()
+                t0 = time.perf_counter()
+                time.sleep(17.0)  # the 3 s scenario at a fifth of real time
+                policy.stop()
+                wall = time.perf_counter() - t0
+                rows = policy.rows
+                print(f"DAQ: {len(rows)} samples of 3 signals in {wall:.1f} s wall ({len(rows) / wall:.0f} per s at a fifth of real time)")
+                check(len(rows) > 2000, f"pyxcp recorded {len(rows)} samples at the controller event")
+                tol = [1e-3, 1e-3, 1e-4]
+                close = lambda vals, want: all(abs(a - b) <= tl + 1e-6 * abs(b) for a, b, tl in zip(vals, want, tol))
+                # pyxcp gives timestamps from the list's start: the offset is the MIL time of
+                # the first sample — found once, then every sample must match at its time.
+                first_ms = round(rows[0][0] / 1e6)
+                offsets = [k - first_ms for k in sorted(mil) if close(rows[0][1], mil[k])]
+                check(len(offsets) >= 1, f"the first recorded sample is in the MIL log (offsets {offsets[:3]} ms)")
+                offset = offsets[0] if offsets else 0
+                wrong, seen = [], 0
+                for ts_ns, vals in rows:
+                    k = round(ts_ns / 1e6) + offset
+                    if k not in mil:
+                        wrong.append((k, vals, None))
+                        continue
+                    seen += 1
+                    if not close(vals, mil[k]):
+                        wrong.append((k, vals, mil[k]))
+                check(seen == len(rows) and not wrong,
+                      f"every recorded sample ({seen} matched by timestamp) equals the MIL CSV {wrong[:2]}")
                 x.disconnect()
         finally:
             server.terminate()

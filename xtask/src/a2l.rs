@@ -13,6 +13,7 @@ use calibration_map::desc::{params, Kind, Unit};
 use calibration_map::image::{payload_address, ADAPT_BASE_ADDRESS, ADAPT_REGION_SIZE};
 use calibration_map::{Element, Upshift, CAL_BASE_ADDRESS, CAL_REGION_SIZE, GROUPS, LAYOUT_ID};
 use firmware::adaptation;
+use host_sim::xcp_ecu::{MEASUREMENTS, MEAS_BASE_ADDRESS};
 
 /// Name of the COMPU_METHOD of a unit.
 pub fn compu_method(u: Unit) -> String {
@@ -43,6 +44,31 @@ fn ascii(s: &str) -> String {
     } else {
         out
     }
+}
+
+/// The measurement units and their COMPU_METHODs.
+fn measurement_units() -> Vec<(&'static str, String)> {
+    let mut v: Vec<(&'static str, String)> = Vec::new();
+    for (_, unit) in MEASUREMENTS {
+        if !v.iter().any(|(u, _)| *u == unit) {
+            v.push((unit, measurement_cm(unit)));
+        }
+    }
+    v
+}
+
+fn measurement_cm(unit: &str) -> String {
+    let tag: String = unit
+        .chars()
+        .map(|c| match c {
+            '%' => 'p',
+            '/' => '_',
+            '^' => 'e',
+            '-' => 'x',
+            c => c,
+        })
+        .collect();
+    format!("CM_msr_{tag}")
 }
 
 /// COMPU_METHOD of counters.
@@ -260,6 +286,37 @@ pub fn generate() -> String {
         let _ = writeln!(w, "      READ_ONLY");
         let _ = writeln!(w, "    /end CHARACTERISTIC");
     }
+    // The virtual ECU's measurement area (`host-sim serve`), sampled at the controller task.
+    for (unit, cm) in measurement_units() {
+        let _ = writeln!(
+            w,
+            "    /begin COMPU_METHOD {cm} \"Measured value in {unit}\" IDENTICAL \"%12.4\" \"{unit}\""
+        );
+        let _ = writeln!(w, "    /end COMPU_METHOD");
+    }
+    for (k, (name, unit)) in MEASUREMENTS.iter().enumerate() {
+        let cm = measurement_cm(unit);
+        let _ = writeln!(
+            w,
+            "    /begin MEASUREMENT msr_{name} \"{name} ({unit}), at every controller tick\" FLOAT32_IEEE {cm} 0 0 -1e9 1e9"
+        );
+        let _ = writeln!(
+            w,
+            "      ECU_ADDRESS 0x{:X}",
+            MEAS_BASE_ADDRESS + 4 * k as u32
+        );
+        let _ = writeln!(w, "    /end MEASUREMENT");
+    }
+    let _ = writeln!(
+        w,
+        "    /begin GROUP measurements \"The virtual ECU's signals (host-sim serve)\" ROOT"
+    );
+    let _ = writeln!(w, "      /begin REF_MEASUREMENT");
+    for (name, _) in MEASUREMENTS {
+        let _ = writeln!(w, "        msr_{name}");
+    }
+    let _ = writeln!(w, "      /end REF_MEASUREMENT");
+    let _ = writeln!(w, "    /end GROUP");
     let _ = writeln!(
         w,
         "    /begin GROUP adaptation \"Learned offsets (adaptation region, read-only)\" ROOT"
@@ -329,7 +386,7 @@ mod tests {
         let text = generate();
         let (file, _) = a2lfile::load_from_string(&text, None, true).unwrap();
         let m = &file.project.module[0];
-        assert_eq!(m.group.len(), GROUPS.len() + 1);
+        assert_eq!(m.group.len(), GROUPS.len() + 2);
         let listed: usize = m
             .group
             .iter()
@@ -360,6 +417,23 @@ mod tests {
                 })
                 .unwrap_or_else(|| panic!("{name} missing"));
             assert_eq!(got, want, "{name}");
+        }
+    }
+
+    #[test]
+    fn every_signal_of_the_measurement_area_is_a_measurement_at_its_address() {
+        let text = generate();
+        let (file, _) = a2lfile::load_from_string(&text, None, true).unwrap();
+        let m = &file.project.module[0];
+        assert_eq!(m.measurement.len(), MEASUREMENTS.len());
+        for (name, _) in MEASUREMENTS {
+            let got = m
+                .measurement
+                .iter()
+                .find(|x| x.get_name() == format!("msr_{name}"))
+                .and_then(|x| x.ecu_address.as_ref())
+                .map(|a| a.address);
+            assert_eq!(got, host_sim::xcp_ecu::measurement_address(name), "{name}");
         }
     }
 
