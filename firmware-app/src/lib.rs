@@ -1,4 +1,5 @@
-//! What the target programs share: SysTick arithmetic and the instruction-count reference.
+//! What the target programs share: SysTick arithmetic, the instruction-count reference and
+//! the UART.
 #![no_std]
 
 /// SysTick counts elapsed between two reads of the down-counter (24 bits).
@@ -26,4 +27,44 @@ pub fn nops_1000() {
 pub fn nops_0() {
     // SAFETY: as above, with no instruction at all.
     unsafe { core::arch::asm!("", options(nomem, nostack, preserves_flags)) }
+}
+
+/// UART0 (CMSDK APB UART at 0x4000_4000, QEMU's first serial port), polled.
+pub mod uart {
+    /// CMSDK APB UART0 of the MPS2 AN386 image.
+    const UART0: usize = 0x4000_4000;
+    const DATA: usize = UART0;
+    const STATE: usize = UART0 + 0x4;
+    const CTRL: usize = UART0 + 0x8;
+    const BAUDDIV: usize = UART0 + 0x10;
+    const STATE_TX_FULL: u32 = 1;
+    const STATE_RX_FULL: u32 = 2;
+
+    fn read(reg: usize) -> u32 {
+        // SAFETY: a device register of the UART, mapped on this board.
+        unsafe { core::ptr::read_volatile(reg as *const u32) }
+    }
+
+    fn write(reg: usize, v: u32) {
+        // SAFETY: as above.
+        unsafe { core::ptr::write_volatile(reg as *mut u32, v) }
+    }
+
+    pub fn init() {
+        // The smallest divider QEMU's model accepts; the emulation does not pace by baud rate.
+        write(BAUDDIV, 16);
+        write(CTRL, 0b11);
+    }
+
+    pub fn get_byte() -> u8 {
+        while read(STATE) & STATE_RX_FULL == 0 {}
+        (read(DATA) & 0xFF) as u8
+    }
+
+    pub fn put(bytes: &[u8]) {
+        for b in bytes {
+            while read(STATE) & STATE_TX_FULL != 0 {}
+            write(DATA, u32::from(*b));
+        }
+    }
 }

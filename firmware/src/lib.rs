@@ -16,6 +16,8 @@
 //! - [`filter`]: the first-order low-pass on the measured speeds (micromath's exp for its gain).
 //! - [`link`]: the processor-in-the-loop frames (sequence number, CRC-32) and the outputs'
 //!   codec, the same on host and target.
+//! - [`xcp_pages`]: the calibration region as an XCP slave offers it (reference and working
+//!   page, writes checked per parameter), for the host's virtual ECU and the target alike.
 //! - [`math`]: helpers that give the same f32 result on the host and on the target.
 //!
 //! # Contract
@@ -43,6 +45,7 @@ pub mod math;
 pub mod replay;
 pub mod schedule;
 pub mod shift;
+pub mod xcp_pages;
 
 pub use calibration_map::{Calibration, Element, Gear, Upshift};
 pub use controller::Controller;

@@ -1,25 +1,17 @@
 //! The MIL loop as a virtual ECU over XCP on Ethernet (UDP): `host-sim serve`.
 //!
-//! One calibration segment, the calibration region at its flash address, with two pages as an
-//! ECU has them: page 0 the reference page (the flashed image, read-only), page 1 the working
-//! page in RAM (it starts as the reference's copy). A download is checked against the range of
-//! every parameter it touches and refused with ERR_OUT_OF_RANGE, nothing applied, if it breaks
-//! one; the header is write-protected. The controller takes the working page (if the ECU
-//! accesses it) at a safe point — only between shifts — and only a page that passes the
-//! firmware's whole validation (the rules between parameters too); a page that does not stays
-//! pending and the controller keeps what it had.
+//! The calibration region with its reference and working page is the firmware's
+//! ([`firmware::xcp_pages`], the target's XCP program has the same); the controller takes the
+//! page the ECU uses at a safe point — only between shifts — and only if it passes the whole
+//! validation (the rules between parameters too); a page that does not is refused and the
+//! controller keeps what it had. Beside it the measurement area, rewritten at every tick of
+//! the controller task, where the running DAQ lists are sampled.
 
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
-use calibration_map::desc::params;
-use calibration_map::image::{
-    payload_of, Region, CAL_BASE_ADDRESS, CAL_REGION_SIZE, HEADER_LEN, IMAGE_LEN,
-};
-use calibration_map::validate::{check_param, validate_payload};
-use calibration_map::{encode_region, Calibration};
+use calibration_map::Calibration;
 use firmware::CalSource;
-use xcp::codes::*;
 use xcp::slave::{MemError, Segment, Target};
 use xcp::Slave;
 
@@ -120,66 +112,17 @@ pub fn measurement_bytes(s: &crate::mil::Sample) -> [u8; MEAS_LEN] {
     out
 }
 
-/// The A2L's name, as GET_ID (ASAM-MC2 file name without path and extension) gives it.
-pub const A2L_NAME: &str = "TcuShiftCalibration";
-/// Page properties (GET_PAGE_INFO): the reference page readable by ECU and XCP, the working
-/// page readable and writable by both.
-const REFERENCE_PAGE_PROPERTIES: u8 = 0x0F;
-const WORKING_PAGE_PROPERTIES: u8 = 0x3F;
+pub use firmware::xcp_pages::{CalibrationPages, A2L_NAME};
 
-/// The calibration segment as the tool and the controller see it.
-pub struct CalibrationPages {
-    reference: Region,
-    working: Region,
-    ecu_page: u8,
-    xcp_page: u8,
-    /// The ECU's page changed (a download to the page it uses, a switch, a copy) and has not
-    /// been taken yet.
-    pub pending: bool,
-    /// The measurement area.
+/// The virtual ECU's memory as the tool reaches it: the calibration pages, and the
+/// measurement area in its RAM (read-only to the tool).
+pub struct HostTarget {
+    pub pages: CalibrationPages,
     pub measurements: [u8; MEAS_LEN],
 }
 
-impl CalibrationPages {
-    pub fn new(cal: &Calibration) -> CalibrationPages {
-        let reference = encode_region(cal);
-        CalibrationPages {
-            reference,
-            working: reference,
-            ecu_page: 1,
-            xcp_page: 1,
-            pending: false,
-            measurements: [0; MEAS_LEN],
-        }
-    }
-
-    fn page(&self, p: u8) -> &Region {
-        if p == 0 {
-            &self.reference
-        } else {
-            &self.working
-        }
-    }
-
-    /// The calibration of the page the ECU uses, if it passes the firmware's validation.
-    pub fn ecu_calibration(&self) -> Result<Calibration, String> {
-        let payload = payload_of(self.page(self.ecu_page)).ok_or("no payload")?;
-        validate_payload(payload).map_err(|e| e.to_string())
-    }
-}
-
-fn offset_of(address: u32, len: usize) -> Result<usize, MemError> {
-    let at = address
-        .checked_sub(CAL_BASE_ADDRESS)
-        .ok_or(MemError::OutOfRange)? as usize;
-    if at.checked_add(len).is_none_or(|end| end > CAL_REGION_SIZE) {
-        return Err(MemError::OutOfRange);
-    }
-    Ok(at)
-}
-
-impl Target for CalibrationPages {
-    fn read(&mut self, address: u32, _ext: u8, out: &mut [u8]) -> Result<(), MemError> {
+impl Target for HostTarget {
+    fn read(&mut self, address: u32, ext: u8, out: &mut [u8]) -> Result<(), MemError> {
         if let Some(at) = address.checked_sub(MEAS_BASE_ADDRESS) {
             let at = at as usize;
             let src = self
@@ -189,107 +132,34 @@ impl Target for CalibrationPages {
             out.copy_from_slice(src);
             return Ok(());
         }
-        let at = offset_of(address, out.len())?;
-        out.copy_from_slice(&self.page(self.xcp_page)[at..at + out.len()]);
-        Ok(())
+        self.pages.read(address, ext, out)
     }
-
-    fn write(&mut self, address: u32, _ext: u8, data: &[u8]) -> Result<(), MemError> {
-        let at = offset_of(address, data.len())?;
-        if self.xcp_page == 0 || at < HEADER_LEN || at + data.len() > IMAGE_LEN {
+    fn write(&mut self, address: u32, ext: u8, data: &[u8]) -> Result<(), MemError> {
+        if address >= MEAS_BASE_ADDRESS {
             return Err(MemError::WriteProtected);
         }
-        // Try the write on a copy; every parameter it touches must stay in range.
-        let mut next = self.working;
-        next[at..at + data.len()].copy_from_slice(data);
-        let payload = payload_of(&next).ok_or(MemError::OutOfRange)?;
-        let (lo, hi) = (at - HEADER_LEN, at - HEADER_LEN + data.len());
-        for p in params() {
-            let (s, e) = (p.offset(), p.offset() + 4 * p.item.len);
-            if s < hi && lo < e && check_param(payload, p).is_err() {
-                return Err(MemError::OutOfRange);
-            }
-        }
-        self.working = next;
-        if self.ecu_page == 1 {
-            self.pending = true;
-        }
-        Ok(())
+        self.pages.write(address, ext, data)
     }
-
     fn id(&self, kind: u8) -> &[u8] {
-        match kind {
-            ID_ASAM_MC2_FILENAME => A2L_NAME.as_bytes(),
-            _ => b"host-sim virtual TCU",
-        }
+        self.pages.id(kind)
     }
-
     fn segment(&self, n: u8) -> Option<Segment> {
-        (n == 0).then_some(Segment {
-            address: CAL_BASE_ADDRESS,
-            length: CAL_REGION_SIZE as u32,
-            pages: 2,
-        })
+        self.pages.segment(n)
     }
-
     fn segments(&self) -> u8 {
-        1
+        self.pages.segments()
     }
-
     fn page_properties(&self, segment: u8, page: u8) -> Option<u8> {
-        match (segment, page) {
-            (0, 0) => Some(REFERENCE_PAGE_PROPERTIES),
-            (0, 1) => Some(WORKING_PAGE_PROPERTIES),
-            _ => None,
-        }
+        self.pages.page_properties(segment, page)
     }
-
     fn set_page(&mut self, mode: u8, segment: u8, page: u8) -> Result<(), u8> {
-        if segment != 0 && mode & CAL_PAGE_ALL == 0 {
-            return Err(ERR_SEGMENT_NOT_VALID);
-        }
-        if page > 1 {
-            return Err(ERR_PAGE_NOT_VALID);
-        }
-        if mode & (CAL_PAGE_ECU | CAL_PAGE_XCP) == 0 {
-            return Err(ERR_MODE_NOT_VALID);
-        }
-        if mode & CAL_PAGE_ECU != 0 && self.ecu_page != page {
-            self.ecu_page = page;
-            self.pending = true;
-        }
-        if mode & CAL_PAGE_XCP != 0 {
-            self.xcp_page = page;
-        }
-        Ok(())
+        self.pages.set_page(mode, segment, page)
     }
-
     fn page(&self, mode: u8, segment: u8) -> Result<u8, u8> {
-        if segment != 0 {
-            return Err(ERR_SEGMENT_NOT_VALID);
-        }
-        match mode {
-            CAL_PAGE_ECU => Ok(self.ecu_page),
-            CAL_PAGE_XCP => Ok(self.xcp_page),
-            _ => Err(ERR_MODE_NOT_VALID),
-        }
+        self.pages.page(mode, segment)
     }
-
     fn copy_page(&mut self, from: (u8, u8), to: (u8, u8)) -> Result<(), u8> {
-        if from.0 != 0 || to.0 != 0 {
-            return Err(ERR_SEGMENT_NOT_VALID);
-        }
-        if from.1 > 1 || to.1 > 1 {
-            return Err(ERR_PAGE_NOT_VALID);
-        }
-        if to.1 == 0 {
-            return Err(ERR_WRITE_PROTECTED);
-        }
-        self.working = *self.page(from.1);
-        if self.ecu_page == 1 {
-            self.pending = true;
-        }
-        Ok(())
+        self.pages.copy_page(from, to)
     }
 }
 
@@ -331,7 +201,10 @@ pub fn serve(
     ready(local);
     let plant = PlantParams::default();
     let mut lp = Loop::new(scenario, cal, CalSource::Flash, &plant);
-    let mut pages = CalibrationPages::new(&cal);
+    let mut mem = HostTarget {
+        pages: CalibrationPages::new(&cal),
+        measurements: [0; MEAS_LEN],
+    };
     let mut slave = Slave::new(&EVENTS);
     let mut master: Option<SocketAddr> = None;
     let mut report = ServeReport::default();
@@ -349,7 +222,7 @@ pub fn serve(
                     if slave.connected() && master.is_some_and(|m| m != from) {
                         continue;
                     }
-                    let k = slave.datagram(&mut pages, &buf[..n], &mut out);
+                    let k = slave.datagram(&mut mem, &buf[..n], &mut out);
                     master = slave.connected().then_some(from);
                     if k > 0 {
                         report.answers += 1;
@@ -369,15 +242,15 @@ pub fn serve(
             }
         }
         // The safe point: between shifts.
-        if pages.pending && lp.controller.shift().is_none() {
-            pages.pending = false;
-            match pages.ecu_calibration() {
+        if mem.pages.pending && lp.controller.shift().is_none() {
+            mem.pages.pending = false;
+            match mem.pages.ecu_calibration() {
                 Ok(c) => {
                     if lp.controller.replace_calibration(c) {
                         report.taken += 1;
                     }
                 }
-                Err(e) => report.refused.push(e),
+                Err(e) => report.refused.push(e.to_string()),
             }
         }
         let wall = start.elapsed().as_secs_f64();
@@ -393,10 +266,10 @@ pub fn serve(
             budget -= 1;
             if lp.tick_inputs.is_some() {
                 // The controller ticked: the measurement area and the task's event.
-                pages.measurements = measurement_bytes(&sample);
+                mem.measurements = measurement_bytes(&sample);
                 slave.set_clock_us((sample.t_s * 1e6).round() as u32);
                 if slave.daq_running() {
-                    let k = slave.daq_event(&mut pages, 0, &mut out);
+                    let k = slave.daq_event(&mut mem, 0, &mut out);
                     if let (true, Some(m)) = (k > 0, master) {
                         report.dtos += 1;
                         let _ = sock.send_to(&out[..k], m);
@@ -413,61 +286,4 @@ pub fn serve(
     }
     report.sim_s = lp.time_s();
     Ok(report)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn addr(name: &str) -> u32 {
-        let p = calibration_map::find(name).unwrap();
-        CAL_BASE_ADDRESS + (HEADER_LEN + p.offset()) as u32
-    }
-
-    #[test]
-    fn a_download_in_range_lands_on_the_working_page_one_out_of_range_changes_nothing() {
-        let cal = Calibration::default();
-        let mut pages = CalibrationPages::new(&cal);
-        let fp = addr("scmwf_bar_D2D3FillOC1FP");
-        pages.write(fp, 0, &2.2f32.to_le_bytes()).unwrap();
-        assert!(pages.pending);
-        assert_eq!(
-            pages.ecu_calibration().unwrap().upshift[1].fill_fast_pressure_bar,
-            2.2
-        );
-        let before = pages.working;
-        assert_eq!(
-            pages.write(fp, 0, &9.0f32.to_le_bytes()),
-            Err(MemError::OutOfRange)
-        );
-        assert_eq!(
-            pages.write(fp, 0, &f32::NAN.to_le_bytes()),
-            Err(MemError::OutOfRange)
-        );
-        assert_eq!(pages.working, before);
-        // The header and the reference page are write-protected.
-        assert_eq!(
-            pages.write(CAL_BASE_ADDRESS, 0, &[0; 4]),
-            Err(MemError::WriteProtected)
-        );
-        pages.set_page(CAL_PAGE_XCP, 0, 0).unwrap();
-        assert_eq!(
-            pages.write(fp, 0, &2.0f32.to_le_bytes()),
-            Err(MemError::WriteProtected)
-        );
-        // Reading the reference page gives the flashed value.
-        let mut b = [0u8; 4];
-        pages.read(fp, 0, &mut b).unwrap();
-        assert_eq!(f32::from_le_bytes(b), 2.4);
-    }
-
-    #[test]
-    fn a_working_page_breaking_a_rule_between_parameters_is_not_taken() {
-        let cal = Calibration::default();
-        let mut pages = CalibrationPages::new(&cal);
-        // A downshift line above its upshift line: each value in range, the pair inconsistent.
-        let dn = addr("scmwf_rpm_D3D2DnLine");
-        pages.write(dn, 0, &600.0f32.to_le_bytes()).unwrap();
-        assert!(pages.ecu_calibration().is_err());
-    }
 }

@@ -22,6 +22,7 @@ use defmt_rtt as _;
 use firmware::link::{self, Frame, Receiver};
 use firmware::replay::{self, RECORD_LEN};
 use firmware::Controller;
+use firmware_app::uart::{get_byte, init as uart_init, put};
 use firmware_app::{elapsed, nops_0, nops_1000};
 #[cfg(not(feature = "defmt"))]
 use panic_never as _;
@@ -36,43 +37,6 @@ fn panic(_: &core::panic::PanicInfo) -> ! {
 /// Keeps the default region in the image (the linker script places it).
 #[used]
 static REGION_KEEP: &[u8; CAL_REGION_SIZE] = &firmware::calibration::DEFAULT_REGION;
-
-/// CMSDK APB UART0 of the MPS2 AN386 image.
-const UART0: usize = 0x4000_4000;
-const DATA: usize = UART0;
-const STATE: usize = UART0 + 0x4;
-const CTRL: usize = UART0 + 0x8;
-const BAUDDIV: usize = UART0 + 0x10;
-const STATE_TX_FULL: u32 = 1;
-const STATE_RX_FULL: u32 = 2;
-
-fn read(reg: usize) -> u32 {
-    // SAFETY: a device register of the UART, mapped on this board.
-    unsafe { core::ptr::read_volatile(reg as *const u32) }
-}
-
-fn write(reg: usize, v: u32) {
-    // SAFETY: as above.
-    unsafe { core::ptr::write_volatile(reg as *mut u32, v) }
-}
-
-fn uart_init() {
-    // The smallest divider QEMU's model accepts; the emulation does not pace by baud rate.
-    write(BAUDDIV, 16);
-    write(CTRL, 0b11);
-}
-
-fn get_byte() -> u8 {
-    while read(STATE) & STATE_RX_FULL == 0 {}
-    (read(DATA) & 0xFF) as u8
-}
-
-fn put(bytes: &[u8]) {
-    for b in bytes {
-        while read(STATE) & STATE_TX_FULL != 0 {}
-        write(DATA, u32::from(*b));
-    }
-}
 
 fn send(f: &Frame) {
     let mut buf = [0u8; link::MAX_PAYLOAD + link::OVERHEAD];
