@@ -84,7 +84,7 @@ impl Target {
         self.stdin.write_all(&m).unwrap();
         self.stdin.flush().unwrap();
         let until = Instant::now() + Duration::from_secs(1);
-        let mut next = || {
+        let next = || {
             self.bytes
                 .recv_timeout(until.saturating_duration_since(Instant::now()))
                 .ok()
