@@ -116,6 +116,9 @@ pub struct Loop {
     pub tick_inputs: Option<firmware::Inputs>,
     /// The scenario's faults.
     injector: Injector,
+    /// The driver's inputs from elsewhere (a calibration tool over XCP) instead of the
+    /// scenario's.
+    pub driver_override: Option<crate::scenario::DriverState>,
 }
 
 impl Loop {
@@ -173,6 +176,7 @@ impl Loop {
                     .filter_map(|f| f.check(scenario.duration_s).ok())
                     .collect(),
             ),
+            driver_override: None,
         }
     }
 
@@ -232,7 +236,9 @@ impl Loop {
     ) -> Result<Sample, E> {
         let t = self.plant.time_s();
         // Events take effect on the step that begins at their time, to within half a step.
-        let d = scenario.driver_at(t + 0.5 * self.plant.params().step_s);
+        let d = self
+            .driver_override
+            .unwrap_or_else(|| scenario.driver_at(t + 0.5 * self.plant.params().step_s));
         let faulty = !self.injector.is_empty();
         if faulty {
             self.injector.plant(&mut self.plant, t);

@@ -5,7 +5,8 @@
 //! page the ECU uses at a safe point — only between shifts — and only if it passes the whole
 //! validation (the rules between parameters too); a page that does not is refused and the
 //! controller keeps what it had. Beside it the measurement area, rewritten at every tick of
-//! the controller task, where the running DAQ lists are sampled.
+//! the controller task, where the running DAQ lists are sampled, and the driver's inputs the
+//! tool may write (checked, and used instead of the scenario's while their override is on).
 
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
@@ -55,6 +56,47 @@ pub static EVENTS: [xcp::daq::Event; 1] = [xcp::daq::Event {
     name: "controller task",
     cycle_ms: 1,
 }];
+
+/// The driver's inputs, writable by the tool (f32 each): while `override` is 1 they replace
+/// the scenario's — a test or an engineer commands a shift from the tool.
+pub const DRIVER_BASE_ADDRESS: u32 = 0x2000_7100;
+/// Name, smallest and largest value of each driver input, in order.
+pub const DRIVER_INPUTS: [(&str, f32, f32); 5] = [
+    ("override", 0.0, 1.0),
+    ("throttle_pct", 0.0, 100.0),
+    ("brake", 0.0, 1.0),
+    // P 0, R 1, N 2, D 3.
+    ("selector", 0.0, 3.0),
+    // 0 the schedule, 1..6 a forward gear.
+    ("gear_request", 0.0, 6.0),
+];
+const DRIVER_LEN: usize = 4 * DRIVER_INPUTS.len();
+
+/// A driver input's address.
+pub fn driver_address(name: &str) -> Option<u32> {
+    DRIVER_INPUTS
+        .iter()
+        .position(|(n, _, _)| *n == name)
+        .map(|k| DRIVER_BASE_ADDRESS + 4 * k as u32)
+}
+
+/// The driver state the inputs hold, if the override is on.
+fn driver_state(bytes: &[u8; DRIVER_LEN]) -> Option<crate::scenario::DriverState> {
+    let v: Vec<f32> = bytes
+        .chunks_exact(4)
+        .map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+        .collect();
+    if v[0] < 0.5 {
+        return None;
+    }
+    use firmware::Selector::*;
+    Some(crate::scenario::DriverState {
+        throttle_pct: f64::from(v[1]),
+        brake: f64::from(v[2]),
+        selector: [P, R, N, D][(v[3].round() as usize).min(3)],
+        gear_request: calibration_map::Gear::forward(v[4].round() as i8),
+    })
+}
 
 /// A measurement's address.
 pub fn measurement_address(name: &str) -> Option<u32> {
@@ -119,10 +161,20 @@ pub use firmware::xcp_pages::{CalibrationPages, A2L_NAME};
 pub struct HostTarget {
     pub pages: CalibrationPages,
     pub measurements: [u8; MEAS_LEN],
+    pub driver: [u8; DRIVER_LEN],
 }
 
 impl Target for HostTarget {
     fn read(&mut self, address: u32, ext: u8, out: &mut [u8]) -> Result<(), MemError> {
+        if let Some(at) = address.checked_sub(DRIVER_BASE_ADDRESS) {
+            let at = at as usize;
+            let src = self
+                .driver
+                .get(at..at.saturating_add(out.len()))
+                .ok_or(MemError::OutOfRange)?;
+            out.copy_from_slice(src);
+            return Ok(());
+        }
         if let Some(at) = address.checked_sub(MEAS_BASE_ADDRESS) {
             let at = at as usize;
             let src = self
@@ -135,6 +187,29 @@ impl Target for HostTarget {
         self.pages.read(address, ext, out)
     }
     fn write(&mut self, address: u32, ext: u8, data: &[u8]) -> Result<(), MemError> {
+        if let Some(at) = address.checked_sub(DRIVER_BASE_ADDRESS) {
+            let at = at as usize;
+            let mut next = self.driver;
+            next.get_mut(at..at.saturating_add(data.len()))
+                .ok_or(MemError::OutOfRange)?
+                .copy_from_slice(data);
+            // Every input in its range, whole numbers where it names a position.
+            for (k, (_, lo, hi)) in DRIVER_INPUTS.iter().enumerate() {
+                let v = f32::from_le_bytes([
+                    next[4 * k],
+                    next[4 * k + 1],
+                    next[4 * k + 2],
+                    next[4 * k + 3],
+                ]);
+                // The selector and the gear request name positions: whole numbers.
+                let whole = k < 3 || v.fract() == 0.0;
+                if !(v >= *lo && v <= *hi && whole) {
+                    return Err(MemError::OutOfRange);
+                }
+            }
+            self.driver = next;
+            return Ok(());
+        }
         if address >= MEAS_BASE_ADDRESS {
             return Err(MemError::WriteProtected);
         }
@@ -204,6 +279,7 @@ pub fn serve(
     let mut mem = HostTarget {
         pages: CalibrationPages::new(&cal),
         measurements: [0; MEAS_LEN],
+        driver: [0; DRIVER_LEN],
     };
     let mut slave = Slave::new(&EVENTS);
     let mut master: Option<SocketAddr> = None;
@@ -253,6 +329,7 @@ pub fn serve(
                 Err(e) => report.refused.push(e.to_string()),
             }
         }
+        lp.driver_override = driver_state(&mem.driver);
         let wall = start.elapsed().as_secs_f64();
         let until = if opts.speed > 0.0 {
             (wall * opts.speed).min(scenario.duration_s)

@@ -171,3 +171,63 @@ fn a_daq_list_at_the_controller_event_records_what_mil_logs() {
         "gaps in the recording"
     );
 }
+
+#[test]
+fn the_tool_holds_the_gear_and_then_commands_the_shift_through_the_driver_inputs() {
+    use host_sim::xcp_ecu::{driver_address, measurement_address};
+    let cal = Calibration::default();
+    // The scenario asks for D3 at 0.6 s; the tool's inputs take over before that.
+    let scenario = Scenario::forced_upshift(Upshift::D2D3, 30.0, &cal);
+    let (tx, rx) = mpsc::channel();
+    let server = std::thread::spawn(move || {
+        let opts = ServeOptions {
+            address: "127.0.0.1:0".parse().unwrap(),
+            speed: 1.0,
+            linger_s: 0.0,
+        };
+        serve(&scenario, cal, &opts, |a| tx.send(a).unwrap()).unwrap()
+    });
+    let addr = rx.recv().unwrap();
+    let m = UdpSocket::bind("127.0.0.1:0").unwrap();
+    m.connect(addr).unwrap();
+    m.set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
+    let mut ctr = 0u16;
+    let mut cmd = |c: &[u8]| {
+        ctr += 1;
+        ask(&m, &message(ctr, c)).expect("answered")[4..].to_vec()
+    };
+    assert_eq!(cmd(&[0xFF, 0])[0], 0xFF);
+    let write = |name: &str, v: f32| {
+        let a = driver_address(name).unwrap().to_le_bytes();
+        let mut c = vec![0xED, 4, 0, 0, a[0], a[1], a[2], a[3]];
+        c.extend_from_slice(&v.to_le_bytes());
+        c
+    };
+    // Inputs out of range or between positions are refused.
+    assert_eq!(cmd(&write("throttle_pct", 120.0)), [0xFE, 0x22]);
+    assert_eq!(cmd(&write("gear_request", 2.5)), [0xFE, 0x22]);
+    for (n, v) in [
+        ("throttle_pct", 30.0),
+        ("selector", 3.0),
+        ("gear_request", 2.0),
+        ("override", 1.0),
+    ] {
+        assert_eq!(cmd(&write(n, v)), [0xFF], "{n}");
+    }
+    let gear = |cmd: &mut dyn FnMut(&[u8]) -> Vec<u8>| {
+        let a = measurement_address("gear").unwrap().to_le_bytes();
+        let r = cmd(&[0xF4, 4, 0, 0, a[0], a[1], a[2], a[3]]);
+        f32::from_le_bytes(r[1..5].try_into().unwrap())
+    };
+    std::thread::sleep(Duration::from_millis(1000));
+    assert_eq!(
+        gear(&mut cmd),
+        2.0,
+        "held in D2 past the scenario's request"
+    );
+    assert_eq!(cmd(&write("gear_request", 3.0)), [0xFF]);
+    std::thread::sleep(Duration::from_millis(1500));
+    assert_eq!(gear(&mut cmd), 3.0, "the tool's request shifted to D3");
+    server.join().unwrap();
+}

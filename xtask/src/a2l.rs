@@ -13,7 +13,7 @@ use calibration_map::desc::{params, Kind, Unit};
 use calibration_map::image::{payload_address, ADAPT_BASE_ADDRESS, ADAPT_REGION_SIZE};
 use calibration_map::{Element, Upshift, CAL_BASE_ADDRESS, CAL_REGION_SIZE, GROUPS, LAYOUT_ID};
 use firmware::adaptation;
-use host_sim::xcp_ecu::{MEASUREMENTS, MEAS_BASE_ADDRESS};
+use host_sim::xcp_ecu::{DRIVER_BASE_ADDRESS, DRIVER_INPUTS, MEASUREMENTS, MEAS_BASE_ADDRESS};
 
 /// Name of the COMPU_METHOD of a unit.
 pub fn compu_method(u: Unit) -> String {
@@ -307,6 +307,22 @@ pub fn generate() -> String {
         );
         let _ = writeln!(w, "    /end MEASUREMENT");
     }
+    // The driver's inputs a tool may write (READ_WRITE), with their ranges.
+    for (k, (name, lo, hi)) in DRIVER_INPUTS.iter().enumerate() {
+        let _ = writeln!(
+            w,
+            "    /begin MEASUREMENT drv_{name} \"Driver input {name}, used while drv_override is 1\" FLOAT32_IEEE {COUNT_CM} 0 0 {} {}",
+            num(*lo),
+            num(*hi)
+        );
+        let _ = writeln!(
+            w,
+            "      ECU_ADDRESS 0x{:X}",
+            DRIVER_BASE_ADDRESS + 4 * k as u32
+        );
+        let _ = writeln!(w, "      READ_WRITE");
+        let _ = writeln!(w, "    /end MEASUREMENT");
+    }
     let _ = writeln!(
         w,
         "    /begin GROUP measurements \"The virtual ECU's signals (host-sim serve)\" ROOT"
@@ -314,6 +330,9 @@ pub fn generate() -> String {
     let _ = writeln!(w, "      /begin REF_MEASUREMENT");
     for (name, _) in MEASUREMENTS {
         let _ = writeln!(w, "        msr_{name}");
+    }
+    for (name, _, _) in DRIVER_INPUTS {
+        let _ = writeln!(w, "        drv_{name}");
     }
     let _ = writeln!(w, "      /end REF_MEASUREMENT");
     let _ = writeln!(w, "    /end GROUP");
@@ -425,7 +444,20 @@ mod tests {
         let text = generate();
         let (file, _) = a2lfile::load_from_string(&text, None, true).unwrap();
         let m = &file.project.module[0];
-        assert_eq!(m.measurement.len(), MEASUREMENTS.len());
+        assert_eq!(
+            m.measurement.len(),
+            MEASUREMENTS.len() + DRIVER_INPUTS.len()
+        );
+        let writable = m
+            .measurement
+            .iter()
+            .filter(|x| x.read_write.is_some())
+            .count();
+        assert_eq!(
+            writable,
+            DRIVER_INPUTS.len(),
+            "only the driver's inputs are writable"
+        );
         for (name, _) in MEASUREMENTS {
             let got = m
                 .measurement
