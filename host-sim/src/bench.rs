@@ -175,5 +175,106 @@ pub fn report(quick: bool) -> Result<String, String> {
         rates[1].1 / rates[0].1
     ));
     out.push_str(&format!("design_10000_runs_s: {:.1}\n", 10_000.0 / all));
+    let (rtt_us, daq_rate, daq_lost) = xcp_loopback(if quick { 3.0 } else { 10.0 })?;
+    out.push_str(&format!(
+        "xcp_round_trip_us: {rtt_us:.0}\nxcp_daq_samples_per_s: {daq_rate:.0}\nxcp_daq_lost: {daq_lost}\n"
+    ));
     Ok(out)
+}
+
+/// `host-sim serve` on loopback: the mean round trip of a 4-byte SHORT_UPLOAD, and a DAQ list
+/// of three signals at the controller event with the loop served `speed` times faster than
+/// real time — samples received per second and samples lost (gaps in the timestamps).
+pub fn xcp_loopback(speed: f64) -> Result<(f64, f64, u64), String> {
+    use std::net::UdpSocket;
+    use std::time::{Duration, Instant};
+
+    use crate::xcp_ecu::{measurement_address, serve, ServeOptions};
+    let cal = calibration_map::Calibration::default();
+    let mut scenario = crate::scenario::Scenario::forced_upshift(Upshift::D2D3, 30.0, &cal);
+    scenario.duration_s = 30.0;
+    let (tx, rx) = std::sync::mpsc::channel();
+    let server = std::thread::spawn(move || {
+        let opts = ServeOptions {
+            address: "127.0.0.1:0".parse().map_err(|e| format!("{e}"))?,
+            speed,
+            linger_s: 0.2,
+        };
+        serve(&scenario, cal, &opts, |a| {
+            let _ = tx.send(a);
+        })
+    });
+    let addr = rx.recv().map_err(|e| format!("serve: {e}"))?;
+    let m = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;
+    m.connect(addr).map_err(|e| e.to_string())?;
+    m.set_read_timeout(Some(Duration::from_millis(300)))
+        .map_err(|e| e.to_string())?;
+    let mut buf = [0u8; 4096];
+    let mut ctr = 0u16;
+    let mut ask = |c: &[u8]| -> Result<Vec<u8>, String> {
+        let mut d = (c.len() as u16).to_le_bytes().to_vec();
+        d.extend_from_slice(&ctr.to_le_bytes());
+        d.extend_from_slice(c);
+        ctr = ctr.wrapping_add(1);
+        m.send(&d).map_err(|e| e.to_string())?;
+        // Answers only: DTOs (PID below 0xFC) are skipped.
+        loop {
+            let n = m.recv(&mut buf).map_err(|e| format!("no answer: {e}"))?;
+            if n > 4 && buf[4] >= 0xFC {
+                return Ok(buf[4..n].to_vec());
+            }
+        }
+    };
+    ask(&[0xFF, 0])?;
+    let a = measurement_address("turbine_rpm")
+        .unwrap_or(0)
+        .to_le_bytes();
+    let up = [0xF4, 4, 0, 0, a[0], a[1], a[2], a[3]];
+    let n = 500;
+    let t0 = Instant::now();
+    for _ in 0..n {
+        ask(&up)?;
+    }
+    let rtt_us = t0.elapsed().as_secs_f64() / n as f64 * 1e6;
+    let mut cmds: Vec<Vec<u8>> = vec![
+        vec![0xD6],
+        vec![0xD5, 0, 1, 0],
+        vec![0xD4, 0, 0, 0, 1],
+        vec![0xD3, 0, 0, 0, 0, 3],
+        vec![0xE2, 0, 0, 0, 0, 0],
+    ];
+    for s in ["turbine_rpm", "output_rpm", "cmd_c3_bar"] {
+        let a = measurement_address(s).unwrap_or(0).to_le_bytes();
+        cmds.push(vec![0xE1, 0xFF, 4, 0, a[0], a[1], a[2], a[3]]);
+    }
+    cmds.push(vec![0xE0, 0x10, 0, 0, 0, 0, 1, 0]);
+    cmds.push(vec![0xDE, 1, 0, 0]);
+    for c in &cmds {
+        if ask(c)?.first() != Some(&0xFF) {
+            return Err(format!("DAQ set-up refused at {c:x?}"));
+        }
+    }
+    let (mut got, mut lost, mut last) = (0u64, 0u64, None::<u32>);
+    let t0 = Instant::now();
+    while let Ok(n) = m.recv(&mut buf) {
+        let mut at = 0;
+        while at + 4 <= n {
+            let len = usize::from(u16::from_le_bytes([buf[at], buf[at + 1]]));
+            if at + 4 + len > n {
+                break;
+            }
+            if len == 17 && buf[at + 4] == 0 {
+                let ts = u32::from_le_bytes([buf[at + 5], buf[at + 6], buf[at + 7], buf[at + 8]]);
+                if let Some(l) = last {
+                    lost += u64::from((ts.saturating_sub(l) / 1000).saturating_sub(1));
+                }
+                last = Some(ts);
+                got += 1;
+            }
+            at += 4 + len;
+        }
+    }
+    let wall = t0.elapsed().as_secs_f64() - 0.3;
+    server.join().map_err(|_| "serve panicked".to_string())??;
+    Ok((rtt_us, got as f64 / wall.max(1e-3), lost))
 }
