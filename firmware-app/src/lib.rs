@@ -2,6 +2,28 @@
 //! the UART.
 #![no_std]
 
+use cortex_m_semihosting::debug;
+// The production build links only if no panic path survives (every program links this
+// library). With the `defmt` feature the RTT logger brings its own (re-entrancy) panics, so
+// that build halts on panic instead.
+#[cfg(feature = "defmt")]
+use defmt_rtt as _;
+#[cfg(not(feature = "defmt"))]
+use panic_never as _;
+
+#[cfg(feature = "defmt")]
+#[panic_handler]
+fn panic(_: &core::panic::PanicInfo) -> ! {
+    debug::exit(debug::EXIT_FAILURE);
+    loop {}
+}
+
+/// Ends the program with a failure exit status (QEMU's semihosting exit).
+pub fn fail() -> ! {
+    debug::exit(debug::EXIT_FAILURE);
+    loop {}
+}
+
 /// SysTick counts elapsed between two reads of the down-counter (24 bits).
 pub fn elapsed(start: u32, end: u32) -> u32 {
     start.wrapping_sub(end) & 0x00FF_FFFF

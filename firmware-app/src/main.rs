@@ -20,19 +20,7 @@ use cortex_m_semihosting::{debug, hio};
 use firmware::replay::{self, RECORD_LEN};
 use firmware::{CalSource, Controller};
 use firmware_app::{elapsed, nops_0, nops_1000};
-// The production build links only if no panic path survives. With the `defmt` feature the
-// RTT logger brings its own (re-entrancy) panics, so that build halts on panic instead.
-#[cfg(feature = "defmt")]
-use defmt_rtt as _;
-#[cfg(not(feature = "defmt"))]
-use panic_never as _;
-
-#[cfg(feature = "defmt")]
-#[panic_handler]
-fn panic(_: &core::panic::PanicInfo) -> ! {
-    debug::exit(debug::EXIT_FAILURE);
-    loop {}
-}
+// The panic handler (panic-never, or a halt with `defmt`) is the library's.
 
 /// Task period of the replayed drive (ms).
 const PERIOD_MS: u32 = 10;

@@ -32,8 +32,10 @@ use calibration_map::{crc32, AdaptCal, Calibration, Element, ElementCal, Upshift
 use crate::io::{Phase, ShiftInfo, ShiftKind};
 use crate::math::{abs, clamp};
 
-/// Oil-temperature bands of the learned fill time.
+/// Oil-temperature bands of the learned fill time, and their names (below AdptOilBand's first
+/// edge, between, above the second).
 pub const BANDS: usize = 3;
+pub const BAND_NAMES: [&str; BANDS] = ["Cold", "Warm", "Hot"];
 /// The first part of the fill over which the output slope's pre-shift level is taken (ms): the
 /// piston is still stroking, nothing in the driveline has changed yet.
 const LEVEL_WINDOW_MS: u32 = 60;
@@ -120,8 +122,7 @@ pub struct Observation {
     /// from a filled piston, a step from one that reaches the plates with the pressure already
     /// past its kiss point.
     pub tp_dip_rpm_s: f32,
-    /// Torque-phase and speed-phase duration (ms); 0 if the phase was not reached.
-    pub tp_ms: u32,
+    /// Speed-phase duration (ms); 0 if the phase was not reached.
     pub sp_ms: u32,
     /// Speed-phase target SPOC1TrgTm and limit T5 (ms).
     pub sp_target_ms: f32,
@@ -661,10 +662,8 @@ impl Active {
         o.timeout |= s.timeout;
         if s.phase != self.phase {
             let lasted = self.t_ms.saturating_sub(self.phase_start_ms);
-            match self.phase {
-                Phase::Torque => o.tp_ms = lasted,
-                Phase::Speed => o.sp_ms = lasted,
-                _ => {}
+            if self.phase == Phase::Speed {
+                o.sp_ms = lasted;
             }
             self.reached_end |= matches!(s.phase, Phase::ShiftEnd | Phase::RapidRamp);
             self.phase = s.phase;
@@ -942,7 +941,6 @@ mod tests {
             kiss_dip_rpm_s: 5.0,
             flare_rpm: 4.0,
             tp_dip_rpm_s: 100.0,
-            tp_ms: 250,
             sp_ms: 180,
             sp_target_ms: 200.0,
             sp_hold_ms: 250.0,

@@ -65,6 +65,14 @@ fn search_outputs(
     Ok(out)
 }
 
+/// `--samples`: at least one plant sample, at most [`MAX_SAMPLES`].
+fn check_samples(samples: usize) -> Result<()> {
+    if samples == 0 {
+        return Err("--samples 0: at least one plant sample is needed".into());
+    }
+    at_most("--samples", samples, MAX_SAMPLES, "plant samples")
+}
+
 fn indicator_fields(i: &Indicators) -> Value {
     report::json(i)
 }
@@ -474,10 +482,7 @@ pub fn robust_cmd(
 ) -> Result<String> {
     let u = parse_upshift(shift)?;
     check_throttle(throttle)?;
-    if samples == 0 {
-        return Err("--samples 0: at least one plant sample is needed".into());
-    }
-    at_most("--samples", samples, MAX_SAMPLES, "plant samples")?;
+    check_samples(samples)?;
     at_most("--adapted", adapted, MAX_ADAPT_SHIFTS, "learning shifts")?;
     let runs = runs_path(common, format!("robust-{}-{throttle}.jsonl", u.name()));
     let mut out = search_outputs(common, &runs, &[values], &[])?;
@@ -596,10 +601,7 @@ pub fn adapt_cmd(
 ) -> Result<String> {
     let u = parse_upshift(shift)?;
     check_throttle(throttle)?;
-    if samples == 0 {
-        return Err("--samples 0: at least one plant sample is needed".into());
-    }
-    at_most("--samples", samples, MAX_SAMPLES, "plant samples")?;
+    check_samples(samples)?;
     if shifts == 0 {
         return Err("--shifts 0: at least one shift is needed".into());
     }

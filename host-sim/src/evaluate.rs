@@ -53,6 +53,16 @@ use serde::Serialize;
 use crate::mil::Sample;
 use crate::plant::friction::Mode;
 
+/// The goals a shift is judged on, by name: Table 5's four, the fill complete, no phase limit.
+pub const GOAL_NAMES: [&str; 6] = [
+    "turbine_og_rpm",
+    "output_pp_rpm",
+    "turbine_sp_rpm",
+    "t_sp_ms",
+    "fill_complete",
+    "no_timeout",
+];
+
 /// Cut-off of the jerk filter (Hz).
 pub const JERK_FILTER_HZ: f64 = 10.0;
 /// Time after synchronism over which Δω_Turb-SP is taken (s).
@@ -163,6 +173,20 @@ impl Indicators {
             t_sp_ms: self.t_sp_ms <= GOAL_T_SP_MS,
             fill_complete: self.fill_late_ms <= FILL_LATE_TOL_MS,
         }
+    }
+
+    /// Each goal by name ([`GOAL_NAMES`]): Table 5's four, the fill's, no phase limit.
+    pub fn goal_list(&self) -> [(&'static str, bool); 6] {
+        let g = self.goals();
+        let met = [
+            g.turbine_og_rpm,
+            g.output_pp_rpm,
+            g.turbine_sp_rpm,
+            g.t_sp_ms,
+            g.fill_complete,
+            !self.timed_out,
+        ];
+        core::array::from_fn(|k| (GOAL_NAMES[k], met[k]))
     }
 
     /// Every goal met (Table 5's and the fill's) and no phase limit fired.

@@ -277,15 +277,12 @@ fn adapt_source(s: firmware::adaptation::AdaptSource) -> String {
 pub fn learned_offsets(l: &firmware::adaptation::Learned) -> Vec<(String, f32, &'static str)> {
     use calibration_map::{Element, Upshift};
     let mut v = Vec::new();
-    let bands = ["cold", "warm", "hot"];
     for u in Upshift::ALL {
-        for (b, x) in u.pick(&l.fill_time_ms).iter().enumerate() {
+        let bands = firmware::adaptation::BAND_NAMES;
+        for (x, band) in u.pick(&l.fill_time_ms).iter().zip(bands) {
             if *x != 0.0 {
-                v.push((
-                    format!("{} fill time ({} oil)", u.name(), bands[b]),
-                    *x,
-                    "ms",
-                ));
+                let band = band.to_lowercase();
+                v.push((format!("{} fill time ({band} oil)", u.name()), *x, "ms"));
             }
         }
     }

@@ -16,39 +16,40 @@ use firmware::CalSource;
 use xcp::slave::{MemError, Segment, Target};
 use xcp::Slave;
 
-use crate::mil::Loop;
+use crate::mil::{Loop, Sample};
 use crate::plant::params::PlantParams;
 use crate::scenario::Scenario;
 
 /// The measurement area: the loop's signals as f32, little-endian, rewritten at every tick of
 /// the controller task (event 0), in the virtual ECU's RAM.
 pub const MEAS_BASE_ADDRESS: u32 = 0x2000_7000;
-/// The signals of the measurement area, in order: name, unit.
-pub const MEASUREMENTS: [(&str, &str); 24] = [
-    ("time_s", "s"),
-    ("engine_rpm", "rpm"),
-    ("turbine_rpm", "rpm"),
-    ("output_rpm", "rpm"),
-    ("wheel_output_rpm", "rpm"),
-    ("vehicle_speed_m_s", "m/s"),
-    ("accel_m_s2", "m/s^2"),
-    ("throttle_pct", "%"),
-    ("engine_torque_nm", "Nm"),
-    ("output_torque_nm", "Nm"),
-    ("cmd_c1_bar", "bar"),
-    ("cmd_c2_bar", "bar"),
-    ("cmd_c3_bar", "bar"),
-    ("cmd_b1_bar", "bar"),
-    ("cmd_b2_bar", "bar"),
-    ("chamber_c1_bar", "bar"),
-    ("chamber_c2_bar", "bar"),
-    ("chamber_c3_bar", "bar"),
-    ("chamber_b1_bar", "bar"),
-    ("chamber_b2_bar", "bar"),
-    ("gear", "-"),
-    ("target_gear", "-"),
-    ("phase", "-"),
-    ("torque_reduction_nm", "Nm"),
+/// The signals of the measurement area, in order: name, unit, and where a logged step has it.
+pub type Signal = (&'static str, &'static str, fn(&Sample) -> f64);
+pub const MEASUREMENTS: [Signal; 24] = [
+    ("time_s", "s", |s| s.t_s),
+    ("engine_rpm", "rpm", |s| s.engine_rpm),
+    ("turbine_rpm", "rpm", |s| s.turbine_rpm),
+    ("output_rpm", "rpm", |s| s.output_rpm),
+    ("wheel_output_rpm", "rpm", |s| s.wheel_output_rpm),
+    ("vehicle_speed_m_s", "m/s", |s| s.vehicle_speed_m_s),
+    ("accel_m_s2", "m/s^2", |s| s.accel_m_s2),
+    ("throttle_pct", "%", |s| s.throttle_pct),
+    ("engine_torque_nm", "Nm", |s| s.engine_torque_nm),
+    ("output_torque_nm", "Nm", |s| s.output_torque_nm),
+    ("cmd_c1_bar", "bar", |s| s.cmd_bar[0]),
+    ("cmd_c2_bar", "bar", |s| s.cmd_bar[1]),
+    ("cmd_c3_bar", "bar", |s| s.cmd_bar[2]),
+    ("cmd_b1_bar", "bar", |s| s.cmd_bar[3]),
+    ("cmd_b2_bar", "bar", |s| s.cmd_bar[4]),
+    ("chamber_c1_bar", "bar", |s| s.chamber_bar[0]),
+    ("chamber_c2_bar", "bar", |s| s.chamber_bar[1]),
+    ("chamber_c3_bar", "bar", |s| s.chamber_bar[2]),
+    ("chamber_b1_bar", "bar", |s| s.chamber_bar[3]),
+    ("chamber_b2_bar", "bar", |s| s.chamber_bar[4]),
+    ("gear", "-", |s| f64::from(s.gear.number())),
+    ("target_gear", "-", |s| f64::from(s.target_gear.number())),
+    ("phase", "-", |s| phase_code(s.phase)),
+    ("torque_reduction_nm", "Nm", |s| s.torque_reduction_nm),
 ];
 const MEAS_LEN: usize = 4 * MEASUREMENTS.len();
 /// The controller task's event: channel 0, every task period.
@@ -102,12 +103,12 @@ fn driver_state(bytes: &[u8; DRIVER_LEN]) -> Option<crate::scenario::DriverState
 pub fn measurement_address(name: &str) -> Option<u32> {
     MEASUREMENTS
         .iter()
-        .position(|(n, _)| *n == name)
+        .position(|(n, _, _)| *n == name)
         .map(|k| MEAS_BASE_ADDRESS + 4 * k as u32)
 }
 
 /// The phase as a number (Idle 0, Fill 1, Torque 2, Speed 3, ShiftEnd 4, RapidRamp 5).
-fn phase_code(p: firmware::Phase) -> f32 {
+fn phase_code(p: firmware::Phase) -> f64 {
     use firmware::Phase::*;
     match p {
         Idle => 0.0,
@@ -120,36 +121,10 @@ fn phase_code(p: firmware::Phase) -> f32 {
 }
 
 /// The measurement area's bytes for a logged step.
-pub fn measurement_bytes(s: &crate::mil::Sample) -> [u8; MEAS_LEN] {
-    let v: [f64; 24] = [
-        s.t_s,
-        s.engine_rpm,
-        s.turbine_rpm,
-        s.output_rpm,
-        s.wheel_output_rpm,
-        s.vehicle_speed_m_s,
-        s.accel_m_s2,
-        s.throttle_pct,
-        s.engine_torque_nm,
-        s.output_torque_nm,
-        s.cmd_bar[0],
-        s.cmd_bar[1],
-        s.cmd_bar[2],
-        s.cmd_bar[3],
-        s.cmd_bar[4],
-        s.chamber_bar[0],
-        s.chamber_bar[1],
-        s.chamber_bar[2],
-        s.chamber_bar[3],
-        s.chamber_bar[4],
-        f64::from(s.gear.number()),
-        f64::from(s.target_gear.number()),
-        f64::from(phase_code(s.phase)),
-        s.torque_reduction_nm,
-    ];
+pub fn measurement_bytes(s: &Sample) -> [u8; MEAS_LEN] {
     let mut out = [0u8; MEAS_LEN];
-    for (dst, x) in out.chunks_exact_mut(4).zip(v) {
-        dst.copy_from_slice(&(x as f32).to_le_bytes());
+    for (dst, (_, _, get)) in out.chunks_exact_mut(4).zip(MEASUREMENTS) {
+        dst.copy_from_slice(&(get(s) as f32).to_le_bytes());
     }
     out
 }

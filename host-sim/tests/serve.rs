@@ -6,12 +6,44 @@ use std::time::Duration;
 
 use calibration_map::{Calibration, Upshift};
 use host_sim::scenario::Scenario;
-use host_sim::xcp_ecu::{serve, ServeOptions};
+use host_sim::xcp_ecu::{serve, ServeOptions, ServeReport};
 
 fn message(ctr: u16, packet: &[u8]) -> Vec<u8> {
     let mut m = (packet.len() as u16).to_le_bytes().to_vec();
     m.extend_from_slice(&ctr.to_le_bytes());
     m.extend_from_slice(packet);
+    m
+}
+
+/// Serves `scenario` on a free port in a thread; returns the server and a master socket
+/// connected to it (reads time out after `timeout_ms`).
+fn start(
+    scenario: Scenario,
+    speed: f64,
+    linger_s: f64,
+    timeout_ms: u64,
+) -> (std::thread::JoinHandle<ServeReport>, UdpSocket) {
+    let (tx, rx) = mpsc::channel();
+    let server = std::thread::spawn(move || {
+        let opts = ServeOptions {
+            address: "127.0.0.1:0".parse().unwrap(),
+            speed,
+            linger_s,
+        };
+        serve(&scenario, Calibration::default(), &opts, |a| {
+            tx.send(a).unwrap()
+        })
+        .unwrap()
+    });
+    let addr = rx.recv().unwrap();
+    (server, socket_to(addr, timeout_ms))
+}
+
+fn socket_to(addr: std::net::SocketAddr, timeout_ms: u64) -> UdpSocket {
+    let m = UdpSocket::bind("127.0.0.1:0").unwrap();
+    m.connect(addr).unwrap();
+    m.set_read_timeout(Some(Duration::from_millis(timeout_ms)))
+        .unwrap();
     m
 }
 
@@ -26,24 +58,10 @@ fn ask(sock: &UdpSocket, datagram: &[u8]) -> Option<Vec<u8>> {
 
 #[test]
 fn garbage_truncated_messages_a_wrong_ctr_and_a_second_master_get_defined_answers() {
-    let cal = Calibration::default();
-    let scenario = Scenario::forced_upshift(Upshift::D2D3, 30.0, &cal);
-    let (tx, rx) = mpsc::channel();
-    let server = std::thread::spawn(move || {
-        let opts = ServeOptions {
-            address: "127.0.0.1:0".parse().unwrap(),
-            // As fast as it goes; then serving on for the questions below.
-            speed: 0.0,
-            linger_s: 4.0,
-        };
-        serve(&scenario, cal, &opts, |a| tx.send(a).unwrap()).unwrap()
-    });
-    let addr = rx.recv().unwrap();
-    let master = UdpSocket::bind("127.0.0.1:0").unwrap();
-    master.connect(addr).unwrap();
-    master
-        .set_read_timeout(Some(Duration::from_millis(300)))
-        .unwrap();
+    let scenario = Scenario::forced_upshift(Upshift::D2D3, 30.0, &Calibration::default());
+    // As fast as it goes; then serving on for the questions below.
+    let (server, master) = start(scenario, 0.0, 4.0, 300);
+    let addr = master.peer_addr().unwrap();
     // Before CONNECT: nothing is answered.
     assert_eq!(ask(&master, &message(0, &[0xFD])), None);
     // Garbage and a truncated message: dropped, the server still answers what follows.
@@ -63,11 +81,7 @@ fn garbage_truncated_messages_a_wrong_ctr_and_a_second_master_get_defined_answer
         [0xFE, 0x21]
     );
     // A second master is not answered while the first is connected …
-    let other = UdpSocket::bind("127.0.0.1:0").unwrap();
-    other.connect(addr).unwrap();
-    other
-        .set_read_timeout(Some(Duration::from_millis(300)))
-        .unwrap();
+    let other = socket_to(addr, 300);
     assert_eq!(ask(&other, &message(0, &[0xFF, 0x00])), None);
     // … and is, once the first has disconnected.
     assert_eq!(ask(&master, &message(5, &[0xFE])).unwrap()[4..], [0xFF]);
@@ -88,21 +102,7 @@ fn a_daq_list_at_the_controller_event_records_what_mil_logs() {
         firmware::CalSource::Flash,
         &host_sim::plant::params::PlantParams::default(),
     );
-    let (tx, rx) = mpsc::channel();
-    let s2 = scenario.clone();
-    let server = std::thread::spawn(move || {
-        let opts = ServeOptions {
-            address: "127.0.0.1:0".parse().unwrap(),
-            speed: 1.0,
-            linger_s: 0.5,
-        };
-        serve(&s2, cal, &opts, |a| tx.send(a).unwrap()).unwrap()
-    });
-    let addr = rx.recv().unwrap();
-    let m = UdpSocket::bind("127.0.0.1:0").unwrap();
-    m.connect(addr).unwrap();
-    m.set_read_timeout(Some(Duration::from_millis(500)))
-        .unwrap();
+    let (server, m) = start(scenario.clone(), 1.0, 0.5, 500);
     let signals = ["turbine_rpm", "output_rpm", "cmd_c3_bar"];
     let mut cmds: Vec<Vec<u8>> = vec![
         vec![0xFF, 0],             // CONNECT
@@ -178,20 +178,7 @@ fn the_tool_holds_the_gear_and_then_commands_the_shift_through_the_driver_inputs
     let cal = Calibration::default();
     // The scenario asks for D3 at 0.6 s; the tool's inputs take over before that.
     let scenario = Scenario::forced_upshift(Upshift::D2D3, 30.0, &cal);
-    let (tx, rx) = mpsc::channel();
-    let server = std::thread::spawn(move || {
-        let opts = ServeOptions {
-            address: "127.0.0.1:0".parse().unwrap(),
-            speed: 1.0,
-            linger_s: 0.0,
-        };
-        serve(&scenario, cal, &opts, |a| tx.send(a).unwrap()).unwrap()
-    });
-    let addr = rx.recv().unwrap();
-    let m = UdpSocket::bind("127.0.0.1:0").unwrap();
-    m.connect(addr).unwrap();
-    m.set_read_timeout(Some(Duration::from_millis(500)))
-        .unwrap();
+    let (server, m) = start(scenario, 1.0, 0.0, 500);
     let mut ctr = 0u16;
     let mut cmd = |c: &[u8]| {
         ctr += 1;

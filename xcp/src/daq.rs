@@ -8,6 +8,7 @@
 //! ALLOC_ODT_ENTRY) or ERR_SEQUENCE, beyond the bounds ERR_MEMORY_OVERFLOW.
 
 use crate::codes::*;
+use crate::slave::{byte, u16_at, u32_at};
 
 /// Largest numbers of DAQ lists, ODTs and ODT entries (in all).
 pub const MAX_DAQ: usize = 8;
@@ -85,24 +86,6 @@ impl Default for Daq {
             ptr: (0, 0, 0),
         }
     }
-}
-
-fn u16_at(cmd: &[u8], at: usize) -> u16 {
-    match cmd.get(at..at.saturating_add(2)) {
-        Some([a, b]) => u16::from_le_bytes([*a, *b]),
-        _ => 0,
-    }
-}
-
-fn u32_at(cmd: &[u8], at: usize) -> u32 {
-    match cmd.get(at..at.saturating_add(4)) {
-        Some([a, b, c, d]) => u32::from_le_bytes([*a, *b, *c, *d]),
-        _ => 0,
-    }
-}
-
-fn byte(cmd: &[u8], at: usize) -> u8 {
-    cmd.get(at).copied().unwrap_or(0)
 }
 
 impl Daq {

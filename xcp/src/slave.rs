@@ -112,14 +112,23 @@ impl Res<'_> {
     }
 }
 
-fn u32_at(cmd: &[u8], at: usize) -> u32 {
+/// A command's fields: little-endian (the byte order CONNECT announces), 0 past its end (the
+/// callers check the length first).
+pub(crate) fn u16_at(cmd: &[u8], at: usize) -> u16 {
+    match cmd.get(at..at.saturating_add(2)) {
+        Some([a, b]) => u16::from_le_bytes([*a, *b]),
+        _ => 0,
+    }
+}
+
+pub(crate) fn u32_at(cmd: &[u8], at: usize) -> u32 {
     match cmd.get(at..at.saturating_add(4)) {
         Some([a, b, c, d]) => u32::from_le_bytes([*a, *b, *c, *d]),
         _ => 0,
     }
 }
 
-fn byte(cmd: &[u8], at: usize) -> u8 {
+pub(crate) fn byte(cmd: &[u8], at: usize) -> u8 {
     cmd.get(at).copied().unwrap_or(0)
 }
 

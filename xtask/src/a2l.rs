@@ -49,7 +49,7 @@ fn ascii(s: &str) -> String {
 /// The measurement units and their COMPU_METHODs.
 fn measurement_units() -> Vec<(&'static str, String)> {
     let mut v: Vec<(&'static str, String)> = Vec::new();
-    for (_, unit) in MEASUREMENTS {
+    for (_, unit, _) in MEASUREMENTS {
         if !v.iter().any(|(u, _)| *u == unit) {
             v.push((unit, measurement_cm(unit)));
         }
@@ -86,9 +86,6 @@ pub struct AdaptEntry {
     pub max: f32,
 }
 
-/// Oil-band names in entry names.
-pub const BAND_NAMES: [&str; adaptation::BANDS] = ["Cold", "Warm", "Hot"];
-
 /// Every learned value of the adaptation region, at its address, its limits from the
 /// calibration table's adaptation limits (their largest allowed value).
 pub fn adaptation_entries() -> Vec<AdaptEntry> {
@@ -109,7 +106,7 @@ pub fn adaptation_entries() -> Vec<AdaptEntry> {
     }];
     let ft = limit("fill_limit_ms");
     for (k, u) in Upshift::ALL.iter().enumerate() {
-        for (b, band) in BAND_NAMES.iter().enumerate() {
+        for (b, band) in adaptation::BAND_NAMES.iter().enumerate() {
             v.push(AdaptEntry {
                 name: format!("scmwf_ms_{}AdptFt{band}", u.name()),
                 description: format!(
@@ -294,7 +291,7 @@ pub fn generate() -> String {
         );
         let _ = writeln!(w, "    /end COMPU_METHOD");
     }
-    for (k, (name, unit)) in MEASUREMENTS.iter().enumerate() {
+    for (k, (name, unit, _)) in MEASUREMENTS.iter().enumerate() {
         let cm = measurement_cm(unit);
         let _ = writeln!(
             w,
@@ -328,7 +325,7 @@ pub fn generate() -> String {
         "    /begin GROUP measurements \"The virtual ECU's signals (host-sim serve)\" ROOT"
     );
     let _ = writeln!(w, "      /begin REF_MEASUREMENT");
-    for (name, _) in MEASUREMENTS {
+    for (name, _, _) in MEASUREMENTS {
         let _ = writeln!(w, "        msr_{name}");
     }
     for (name, _, _) in DRIVER_INPUTS {
@@ -458,7 +455,7 @@ mod tests {
             DRIVER_INPUTS.len(),
             "only the driver's inputs are writable"
         );
-        for (name, _) in MEASUREMENTS {
+        for (name, _, _) in MEASUREMENTS {
             let got = m
                 .measurement
                 .iter()

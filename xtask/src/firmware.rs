@@ -333,3 +333,38 @@ pub fn qemu_run() -> Result<String, String> {
     }
     Ok(out)
 }
+
+/// Whether this machine has the target toolchain and QEMU (the tests that need them say they
+/// are skipped without).
+pub fn target_tools_present() -> bool {
+    Path::new(DEBIAN_RUSTC).exists()
+        && Command::new("qemu-system-arm")
+            .arg("--version")
+            .output()
+            .is_ok()
+}
+
+/// QEMU running `elf` on the `mps2-an386` with UART0 on its stdin/stdout, semihosting on and,
+/// with `icount_shift`, instruction counting (what SysTick then measures is instructions).
+pub fn qemu_on_stdio(elf: &Path, icount_shift: Option<u32>) -> Command {
+    let mut c = Command::new("qemu-system-arm");
+    c.args([
+        "-machine",
+        "mps2-an386",
+        "-cpu",
+        "cortex-m4",
+        "-display",
+        "none",
+        "-monitor",
+        "none",
+        "-serial",
+        "stdio",
+        "-semihosting-config",
+        "enable=on,target=native",
+    ]);
+    if let Some(shift) = icount_shift {
+        c.arg("-icount").arg(format!("shift={shift}"));
+    }
+    c.arg("-kernel").arg(elf);
+    c
+}

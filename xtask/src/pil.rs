@@ -96,25 +96,7 @@ struct Link {
 
 impl Link {
     fn start(elf: &Path, hex: &Path) -> Result<Link, String> {
-        let mut child = Command::new("qemu-system-arm")
-            .args([
-                "-machine",
-                "mps2-an386",
-                "-cpu",
-                "cortex-m4",
-                "-display",
-                "none",
-                "-monitor",
-                "none",
-                "-serial",
-                "stdio",
-                "-semihosting-config",
-                "enable=on,target=native",
-                "-icount",
-                "shift=7",
-                "-kernel",
-            ])
-            .arg(elf)
+        let mut child = crate::firmware::qemu_on_stdio(elf, Some(7))
             .arg("-device")
             .arg(format!("loader,file={}", hex.display()))
             .stdin(Stdio::piped())

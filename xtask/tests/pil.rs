@@ -20,12 +20,7 @@ fn root() -> PathBuf {
 fn elf() -> Option<&'static Path> {
     static ELF: OnceLock<Option<PathBuf>> = OnceLock::new();
     ELF.get_or_init(|| {
-        let have = Path::new("/usr/bin/rustc").exists()
-            && std::process::Command::new("qemu-system-arm")
-                .arg("--version")
-                .output()
-                .is_ok();
-        if !have {
+        if !xtask::firmware::target_tools_present() {
             eprintln!("skipped: no Debian rustc-web or qemu-system-arm (apt-get install rustc-web cargo-web rust-web-src binutils-arm-none-eabi qemu-system-arm)");
             return None;
         }

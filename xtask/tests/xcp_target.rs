@@ -4,7 +4,7 @@
 //! without them the test says it is skipped.
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -12,12 +12,7 @@ use calibration_map::image::HEADER_LEN;
 use calibration_map::{encode_region, Calibration, CAL_BASE_ADDRESS, CAL_REGION_SIZE};
 
 fn xcp_elf() -> Option<PathBuf> {
-    let have = Path::new("/usr/bin/rustc").exists()
-        && Command::new("qemu-system-arm")
-            .arg("--version")
-            .output()
-            .is_ok();
-    if !have {
+    if !xtask::firmware::target_tools_present() {
         eprintln!("skipped: no Debian rustc-web or qemu-system-arm");
         return None;
     }
@@ -34,23 +29,7 @@ struct Target {
 
 impl Target {
     fn start(elf: &Path) -> Target {
-        let mut child = Command::new("qemu-system-arm")
-            .args([
-                "-machine",
-                "mps2-an386",
-                "-cpu",
-                "cortex-m4",
-                "-display",
-                "none",
-                "-monitor",
-                "none",
-                "-serial",
-                "stdio",
-                "-semihosting-config",
-                "enable=on,target=native",
-                "-kernel",
-            ])
-            .arg(elf)
+        let mut child = xtask::firmware::qemu_on_stdio(elf, None)
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::null())

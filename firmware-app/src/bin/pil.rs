@@ -17,22 +17,12 @@ use cortex_m::peripheral::syst::SystClkSource;
 use cortex_m::peripheral::SYST;
 use cortex_m_rt::entry;
 use cortex_m_semihosting::debug;
-#[cfg(feature = "defmt")]
-use defmt_rtt as _;
 use firmware::link::{self, Frame, Receiver};
 use firmware::replay::{self, RECORD_LEN};
 use firmware::Controller;
+use firmware_app::fail;
 use firmware_app::uart::{get_byte, init as uart_init, put};
 use firmware_app::{elapsed, nops_0, nops_1000};
-#[cfg(not(feature = "defmt"))]
-use panic_never as _;
-
-#[cfg(feature = "defmt")]
-#[panic_handler]
-fn panic(_: &core::panic::PanicInfo) -> ! {
-    debug::exit(debug::EXIT_FAILURE);
-    loop {}
-}
 
 /// Keeps the default region in the image (the linker script places it).
 #[used]
@@ -53,11 +43,6 @@ fn receive(rx: &mut Receiver) -> Option<Frame> {
             Some(Err(_)) => return None,
         }
     }
-}
-
-fn fail() -> ! {
-    debug::exit(debug::EXIT_FAILURE);
-    loop {}
 }
 
 #[entry]

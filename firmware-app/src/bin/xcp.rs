@@ -8,31 +8,14 @@
 
 use calibration_map::{CAL_BASE_ADDRESS, CAL_REGION_SIZE};
 use cortex_m_rt::entry;
-use cortex_m_semihosting::debug;
-#[cfg(feature = "defmt")]
-use defmt_rtt as _;
 use firmware::xcp_pages::CalibrationPages;
-use firmware_app::uart;
-#[cfg(not(feature = "defmt"))]
-use panic_never as _;
+use firmware_app::{fail, uart};
 use xcp::slave::MAX_CTO;
 use xcp::{eth, Slave};
-
-#[cfg(feature = "defmt")]
-#[panic_handler]
-fn panic(_: &core::panic::PanicInfo) -> ! {
-    debug::exit(debug::EXIT_FAILURE);
-    loop {}
-}
 
 /// Keeps the default region in the image (the linker script places it).
 #[used]
 static REGION_KEEP: &[u8; CAL_REGION_SIZE] = &firmware::calibration::DEFAULT_REGION;
-
-fn fail() -> ! {
-    debug::exit(debug::EXIT_FAILURE);
-    loop {}
-}
 
 #[entry]
 fn main() -> ! {

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::batch::{Prepared, ShiftCase};
-use crate::evaluate::Indicators;
+use crate::evaluate::{Indicators, GOAL_NAMES};
 use crate::scenario::PlantVariation;
 
 /// Wear over a sequence: the friction coefficient falls and the fill volume grows by this
@@ -53,16 +53,13 @@ impl Wear {
 }
 
 /// One drive cycle of a sequence.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug)]
 pub struct Cycle {
     pub indicators: Result<Indicators, String>,
     /// What the controller measured and learned in this cycle's shift.
-    #[serde(skip)]
     pub observation: Option<Observation>,
-    #[serde(skip)]
     pub step: Option<Step>,
     /// The offsets at the end of the cycle.
-    #[serde(skip)]
     pub learned: Learned,
 }
 
@@ -130,19 +127,6 @@ pub fn population(
             .map(|p| sequence(u, throttle, cal, p, shifts, wear))
             .collect()
     })
-}
-
-/// The Table 5 goals (and the fill's, and no phase limit) a shift met, by name.
-pub fn goals_met(i: &Indicators) -> [(&'static str, bool); 6] {
-    let g = i.goals();
-    [
-        ("turbine_og_rpm", g.turbine_og_rpm),
-        ("output_pp_rpm", g.output_pp_rpm),
-        ("turbine_sp_rpm", g.turbine_sp_rpm),
-        ("t_sp_ms", g.t_sp_ms),
-        ("fill_complete", g.fill_complete),
-        ("no_timeout", !i.timed_out),
-    ]
 }
 
 /// Summary over the population.
@@ -214,15 +198,7 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
         .map(|k| seqs.iter().filter(|s| s.cycles[k].all_goals()).count() as f64 / n)
         .collect();
     let per_goal = |k: usize| -> Vec<(&'static str, f64)> {
-        let names = [
-            "turbine_og_rpm",
-            "output_pp_rpm",
-            "turbine_sp_rpm",
-            "t_sp_ms",
-            "fill_complete",
-            "no_timeout",
-        ];
-        names
+        GOAL_NAMES
             .iter()
             .enumerate()
             .map(|(g, name)| {
@@ -232,7 +208,7 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
                         s.cycles
                             .get(k)
                             .and_then(|c| c.indicators.as_ref().ok())
-                            .is_some_and(|i| goals_met(i)[g].1)
+                            .is_some_and(|i| i.goal_list()[g].1)
                     })
                     .count();
                 (*name, met as f64 / n)
@@ -243,8 +219,20 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
         .iter()
         .enumerate()
         .filter_map(|(k, s)| {
-            let first = s.cycles.first()?.indicators.as_ref().ok().map(goals_met);
-            let last = s.cycles.last()?.indicators.as_ref().ok().map(goals_met);
+            let first = s
+                .cycles
+                .first()?
+                .indicators
+                .as_ref()
+                .ok()
+                .map(Indicators::goal_list);
+            let last = s
+                .cycles
+                .last()?
+                .indicators
+                .as_ref()
+                .ok()
+                .map(Indicators::goal_list);
             let lost: Vec<&'static str> = match (first, last) {
                 (Some(f), Some(l)) => f
                     .iter()

@@ -80,14 +80,12 @@ pub fn summarise(results: &[Result<Indicators, String>]) -> Summary {
         samples: results.len(),
         failed_runs: results.len() - ok.len(),
         all_goals: frac(&|i| i.all_goals()),
-        per_goal: [
-            ("turbine_og_rpm", frac(&|i| i.goals().turbine_og_rpm)),
-            ("output_pp_rpm", frac(&|i| i.goals().output_pp_rpm)),
-            ("turbine_sp_rpm", frac(&|i| i.goals().turbine_sp_rpm)),
-            ("t_sp_ms", frac(&|i| i.goals().t_sp_ms)),
-            ("fill_complete", frac(&|i| i.goals().fill_complete)),
-            ("no_timeout", frac(&|i| !i.timed_out)),
-        ],
+        per_goal: core::array::from_fn(|k| {
+            (
+                crate::evaluate::GOAL_NAMES[k],
+                frac(&|i| i.goal_list()[k].1),
+            )
+        }),
         worst,
     }
 }
