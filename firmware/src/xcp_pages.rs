@@ -21,8 +21,8 @@ use xcp::slave::{MemError, Segment, Target};
 pub const A2L_NAME: &str = "TcuShiftCalibration";
 /// Page properties (GET_PAGE_INFO): the reference page readable by ECU and XCP, the working
 /// page readable and writable by both.
-const REFERENCE_PAGE_PROPERTIES: u8 = 0x0F;
-const WORKING_PAGE_PROPERTIES: u8 = 0x3F;
+pub const REFERENCE_PAGE_PROPERTIES: u8 = 0x0F;
+pub const WORKING_PAGE_PROPERTIES: u8 = 0x3F;
 
 /// The calibration segment's two pages and which of them ECU and tool use.
 #[derive(Clone, Debug)]

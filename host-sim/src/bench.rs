@@ -200,9 +200,15 @@ pub fn xcp_loopback(speed: f64) -> Result<(f64, f64, u64), String> {
             speed,
             linger_s: 0.2,
         };
-        serve(&scenario, cal, &opts, |a| {
-            let _ = tx.send(a);
-        })
+        serve(
+            &scenario,
+            cal,
+            &opts,
+            |a| {
+                let _ = tx.send(a);
+            },
+            || false,
+        )
     });
     let addr = rx.recv().map_err(|e| format!("serve: {e}"))?;
     let m = UdpSocket::bind("127.0.0.1:0").map_err(|e| e.to_string())?;

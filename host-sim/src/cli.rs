@@ -589,19 +589,38 @@ pub fn serve(
         speed,
         linger_s,
     };
-    let r = crate::xcp_ecu::serve(&scenario, cal, &opts, |a| {
-        use std::io::Write as _;
-        println!(
-            "serving XCP on UDP {a}: {} ({} s, ×{speed}), A2L {}",
-            scenario.name,
-            scenario.duration_s,
-            crate::xcp_ecu::A2L_NAME
-        );
-        let _ = std::io::stdout().flush();
-    })?;
+    // Ctrl-C (SIGINT; SIGTERM and SIGHUP too) ends the session: the master is told, the report printed.
+    static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+    ctrlc::set_handler(|| STOP.store(true, std::sync::atomic::Ordering::SeqCst))
+        .map_err(|e| format!("cannot catch Ctrl-C: {e}"))?;
+    let stop = || STOP.load(std::sync::atomic::Ordering::SeqCst);
+    let r = crate::xcp_ecu::serve(
+        &scenario,
+        cal,
+        &opts,
+        |a| {
+            use std::io::Write as _;
+            println!(
+                "serving XCP on UDP {a}: {} ({} s, ×{speed}), A2L {}",
+                scenario.name,
+                scenario.duration_s,
+                crate::xcp_ecu::A2L_NAME
+            );
+            let _ = std::io::stdout().flush();
+        },
+        stop,
+    )?;
     let mut t = format!(
-        "served {:.3} s: {} datagrams, {} answered; working pages taken {}",
-        r.sim_s, r.datagrams, r.answers, r.taken
+        "{} {:.3} s: {} datagrams, {} answered; working pages taken {}",
+        if r.interrupted {
+            "interrupted (Ctrl-C) after serving"
+        } else {
+            "served"
+        },
+        r.sim_s,
+        r.datagrams,
+        r.answers,
+        r.taken
     );
     if !r.refused.is_empty() {
         t.push_str(&format!(

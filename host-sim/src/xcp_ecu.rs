@@ -234,14 +234,20 @@ pub struct ServeReport {
     pub taken: u64,
     pub refused: Vec<String>,
     pub sim_s: f64,
+    /// Ended by the caller's stop (Ctrl-C) before the scenario and its linger were over; a
+    /// connected master was sent EV_SESSION_TERMINATED.
+    pub interrupted: bool,
 }
 
-/// Serves the MIL loop of `scenario` over XCP until the scenario ends (and `linger_s` after).
+/// Serves the MIL loop of `scenario` over XCP until the scenario ends (and `linger_s` after),
+/// or until `stop()` says so (checked at least every 50 ms of simulation and after every wait
+/// for a datagram).
 pub fn serve(
     scenario: &Scenario,
     cal: Calibration,
     opts: &ServeOptions,
     mut ready: impl FnMut(SocketAddr),
+    stop: impl Fn() -> bool,
 ) -> Result<ServeReport, String> {
     let sock = UdpSocket::bind(opts.address).map_err(|e| format!("{}: {e}", opts.address))?;
     // A short blocking wait instead of a sleep: a command is answered as soon as it arrives.
@@ -265,6 +271,15 @@ pub fn serve(
     let mut ended_at: Option<Instant> = None;
     let h = plant.step_s;
     loop {
+        if stop() {
+            // Tell the master the session is over rather than leave it to time out.
+            let k = slave.terminate_session(&mut out);
+            if let (true, Some(m)) = (k > 0, master) {
+                let _ = sock.send_to(&out[..k], m);
+            }
+            report.interrupted = true;
+            break;
+        }
         loop {
             match sock.recv_from(&mut buf) {
                 Ok((n, from)) => {
@@ -283,7 +298,10 @@ pub fn serve(
                 Err(e)
                     if matches!(
                         e.kind(),
-                        std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                        std::io::ErrorKind::WouldBlock
+                            | std::io::ErrorKind::TimedOut
+                            // A signal (Ctrl-C) interrupted the wait: the stop check is next.
+                            | std::io::ErrorKind::Interrupted
                     ) =>
                 {
                     break

@@ -30,9 +30,13 @@ fn start(
             speed,
             linger_s,
         };
-        serve(&scenario, Calibration::default(), &opts, |a| {
-            tx.send(a).unwrap()
-        })
+        serve(
+            &scenario,
+            Calibration::default(),
+            &opts,
+            |a| tx.send(a).unwrap(),
+            || false,
+        )
         .unwrap()
     });
     let addr = rx.recv().unwrap();
@@ -217,4 +221,52 @@ fn the_tool_holds_the_gear_and_then_commands_the_shift_through_the_driver_inputs
     std::thread::sleep(Duration::from_millis(1500));
     assert_eq!(gear(&mut cmd), 3.0, "the tool's request shifted to D3");
     server.join().unwrap();
+}
+
+#[test]
+fn ctrl_c_ends_the_served_ecu_cleanly_and_tells_the_master() {
+    // The binary, as an engineer runs it: a long scenario at real time, interrupted.
+    let exe = env!("CARGO_BIN_EXE_host-sim");
+    let mut child = std::process::Command::new(exe)
+        .args(["serve", "--xcp", "127.0.0.1:0", "--linger", "600"])
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut out, &mut line).unwrap();
+    assert!(line.starts_with("serving XCP on UDP "), "{line}");
+    let addr: std::net::SocketAddr = line["serving XCP on UDP ".len()..]
+        .split(':')
+        .take(2)
+        .collect::<Vec<_>>()
+        .join(":")
+        .parse()
+        .unwrap();
+    let master = socket_to(addr, 2000);
+    assert_eq!(
+        ask(&master, &message(0, &[0xFF, 0x00])).unwrap()[4],
+        0xFF,
+        "connected"
+    );
+    let kill = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    // The master hears that the session is over (EV_SESSION_TERMINATED) ...
+    let mut buf = [0u8; 64];
+    let n = master
+        .recv(&mut buf)
+        .expect("an event before the server goes");
+    assert_eq!(buf[4..n], [0xFD, 0x07]);
+    // ... and the server ends with its report and success, long before its linger is over.
+    let status = child.wait().unwrap();
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut out, &mut rest).unwrap();
+    assert!(status.success(), "{status:?}: {rest}");
+    assert!(
+        rest.starts_with("interrupted (Ctrl-C) after serving "),
+        "{rest}"
+    );
 }

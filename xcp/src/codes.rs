@@ -82,3 +82,39 @@ pub const FREE_DAQ: u8 = 0xD6;
 pub const ALLOC_DAQ: u8 = 0xD5;
 pub const ALLOC_ODT: u8 = 0xD4;
 pub const ALLOC_ODT_ENTRY: u8 = 0xD3;
+
+/// Event codes of EV packets.
+pub const EV_SESSION_TERMINATED: u8 = 0x07;
+
+/// The commands this slave answers beyond the four every slave must (CONNECT, DISCONNECT,
+/// GET_STATUS, SYNCH), named as the A2L's OPTIONAL_CMD lists them. Every other code is
+/// answered ERR_CMD_UNKNOWN (a test holds the slave to this list).
+pub const OPTIONAL_COMMANDS: [(u8, &str); 27] = [
+    (GET_COMM_MODE_INFO, "GET_COMM_MODE_INFO"),
+    (GET_ID, "GET_ID"),
+    (SET_MTA, "SET_MTA"),
+    (UPLOAD, "UPLOAD"),
+    (SHORT_UPLOAD, "SHORT_UPLOAD"),
+    (BUILD_CHECKSUM, "BUILD_CHECKSUM"),
+    (DOWNLOAD, "DOWNLOAD"),
+    (SHORT_DOWNLOAD, "SHORT_DOWNLOAD"),
+    (SET_CAL_PAGE, "SET_CAL_PAGE"),
+    (GET_CAL_PAGE, "GET_CAL_PAGE"),
+    (GET_PAG_PROCESSOR_INFO, "GET_PAG_PROCESSOR_INFO"),
+    (GET_SEGMENT_INFO, "GET_SEGMENT_INFO"),
+    (GET_PAGE_INFO, "GET_PAGE_INFO"),
+    (COPY_CAL_PAGE, "COPY_CAL_PAGE"),
+    (SET_DAQ_PTR, "SET_DAQ_PTR"),
+    (WRITE_DAQ, "WRITE_DAQ"),
+    (SET_DAQ_LIST_MODE, "SET_DAQ_LIST_MODE"),
+    (START_STOP_DAQ_LIST, "START_STOP_DAQ_LIST"),
+    (START_STOP_SYNCH, "START_STOP_SYNCH"),
+    (GET_DAQ_CLOCK, "GET_DAQ_CLOCK"),
+    (GET_DAQ_PROCESSOR_INFO, "GET_DAQ_PROCESSOR_INFO"),
+    (GET_DAQ_RESOLUTION_INFO, "GET_DAQ_RESOLUTION_INFO"),
+    (GET_DAQ_EVENT_INFO, "GET_DAQ_EVENT_INFO"),
+    (FREE_DAQ, "FREE_DAQ"),
+    (ALLOC_DAQ, "ALLOC_DAQ"),
+    (ALLOC_ODT, "ALLOC_ODT"),
+    (ALLOC_ODT_ENTRY, "ALLOC_ODT_ENTRY"),
+];

@@ -296,7 +296,15 @@ impl Daq {
                         .ok_or(ERR_OUT_OF_RANGE)?;
                     // DAQ direction, any number of lists, name length (the name is not
                     // uploaded: 0), its cycle in ms.
-                    res(&[PID_RES, 0x04, 0xFF, 0, e.cycle_ms, 6, 0]);
+                    res(&[
+                        PID_RES,
+                        0x04,
+                        EVENT_MAX_DAQ_LIST,
+                        0,
+                        e.cycle_ms,
+                        EVENT_TIME_UNIT_1MS,
+                        0,
+                    ]);
                 }
                 _ => return Err(ERR_CMD_UNKNOWN),
             }
@@ -390,7 +398,12 @@ impl Daq {
 /// Largest DTO (bytes): PID, timestamp and entries.
 pub const MAX_DTO_PAYLOAD: usize = 255;
 /// Timestamp unit code of 1 µs (GET_DAQ_RESOLUTION_INFO).
-const TIMESTAMP_UNIT_1US: u8 = 3;
+pub const TIMESTAMP_UNIT_1US: u8 = 3;
+
+/// DAQ lists an event takes (GET_DAQ_EVENT_INFO): 0xFF, any number.
+pub const EVENT_MAX_DAQ_LIST: u8 = 0xFF;
+/// Time unit code of an event's cycle: 1 ms.
+pub const EVENT_TIME_UNIT_1MS: u8 = 6;
 
 /// An event channel: what makes the slave sample (e.g. the controller's task).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -18,8 +18,8 @@ pub const MAX_CHECKSUM_BLOCK: u32 = 1 << 20;
 /// Chunk BUILD_CHECKSUM reads at a time (bytes).
 const CHECKSUM_CHUNK: usize = 64;
 /// Protocol and transport layer versions announced at CONNECT (1.x).
-const PROTOCOL_LAYER_VERSION: u8 = 1;
-const TRANSPORT_LAYER_VERSION: u8 = 1;
+pub const PROTOCOL_LAYER_VERSION: u8 = 1;
+pub const TRANSPORT_LAYER_VERSION: u8 = 1;
 /// COMM_MODE_BASIC: Intel byte order, byte granularity, no slave block mode, GET_COMM_MODE_INFO
 /// available (OPTIONAL bit).
 const COMM_MODE_BASIC: u8 = 0x80;
@@ -183,6 +183,22 @@ impl Slave {
 
     pub fn connected(&self) -> bool {
         self.connected
+    }
+
+    /// The slave ends the session (e.g. it is shutting down): an EV_SESSION_TERMINATED event
+    /// packet framed into `out` for the master, DAQ stopped and freed, disconnected. Returns
+    /// the bytes written (0 when no master was connected).
+    pub fn terminate_session(&mut self, out: &mut [u8]) -> usize {
+        if !self.connected {
+            return 0;
+        }
+        self.connected = false;
+        self.daq = Daq::default();
+        let k = eth::encode(self.tx_ctr, &[PID_EV, EV_SESSION_TERMINATED], out);
+        if k > 0 {
+            self.tx_ctr = self.tx_ctr.wrapping_add(1);
+        }
+        k
     }
 
     /// The memory transfer address and its extension.
@@ -604,6 +620,37 @@ mod tests {
         assert_eq!(ask(&mut s, &mut t, &[GET_STATUS]), [0xFF, 0, 0, 0, 0, 0]);
         assert_eq!(ask(&mut s, &mut t, &[DISCONNECT]), [0xFF]);
         assert!(ask(&mut s, &mut t, &[GET_STATUS]).is_empty());
+    }
+
+    #[test]
+    fn exactly_the_listed_optional_commands_are_known() {
+        // The A2L's OPTIONAL_CMD list is `OPTIONAL_COMMANDS`: a tool that trusts it must find
+        // each command answered, and every other code ERR_CMD_UNKNOWN.
+        let mandatory = [CONNECT, DISCONNECT, GET_STATUS, SYNCH];
+        for code in 0xC0..=0xFFu8 {
+            if mandatory.contains(&code) {
+                continue;
+            }
+            let (mut s, mut t) = connected();
+            // A long enough packet of zeros: any command's fields are present.
+            let mut cmd = [0u8; 8];
+            cmd[0] = code;
+            let r = ask(&mut s, &mut t, &cmd);
+            let listed = OPTIONAL_COMMANDS.iter().any(|(c, _)| *c == code);
+            let unknown = r == [PID_ERR, ERR_CMD_UNKNOWN];
+            assert_eq!(listed, !unknown, "command 0x{code:02X}: answer {r:02X?}");
+        }
+    }
+
+    #[test]
+    fn terminating_the_session_tells_the_master_and_disconnects() {
+        let (mut s, mut t) = connected();
+        let mut out = [0u8; 16];
+        let k = s.terminate_session(&mut out);
+        assert_eq!(out[..k], [2, 0, 0, 0, PID_EV, EV_SESSION_TERMINATED]);
+        assert!(!s.connected());
+        assert!(ask(&mut s, &mut t, &[GET_STATUS]).is_empty());
+        assert_eq!(s.terminate_session(&mut out), 0, "nobody left to tell");
     }
 
     #[test]

@@ -8,12 +8,15 @@
 //! image's: header length plus the parameter's payload offset.
 
 use std::fmt::Write as _;
+use std::net::SocketAddr;
 
 use calibration_map::desc::{params, Kind, Unit};
 use calibration_map::image::{payload_address, ADAPT_BASE_ADDRESS, ADAPT_REGION_SIZE};
 use calibration_map::{Element, Upshift, CAL_BASE_ADDRESS, CAL_REGION_SIZE, GROUPS, LAYOUT_ID};
 use firmware::adaptation;
 use host_sim::xcp_ecu::{DRIVER_BASE_ADDRESS, DRIVER_INPUTS, MEASUREMENTS, MEAS_BASE_ADDRESS};
+
+pub mod xcp;
 
 /// Name of the COMPU_METHOD of a unit.
 pub fn compu_method(u: Unit) -> String {
@@ -162,8 +165,13 @@ fn num(v: f32) -> String {
     format!("{v:?}")
 }
 
-/// The whole A2L text.
+/// The whole A2L text, with the ECU reached over XCP on UDP at [`xcp::default_address`].
 pub fn generate() -> String {
+    generate_for(xcp::default_address())
+}
+
+/// The whole A2L text, with the ECU reached over XCP on UDP at `address`.
+pub fn generate_for(address: SocketAddr) -> String {
     let mut a = String::new();
     let w = &mut a;
     let _ = writeln!(
@@ -182,6 +190,7 @@ pub fn generate() -> String {
     let _ = writeln!(w, "    VERSION \"layout 0x{LAYOUT_ID:08X}\"");
     let _ = writeln!(w, "  /end HEADER");
     let _ = writeln!(w, "  /begin MODULE ShiftController \"Shift controller calibration (layout 0x{LAYOUT_ID:08X})\"");
+    w.push_str(&xcp::a2ml());
     let _ = writeln!(w, "    /begin MOD_COMMON \"Cortex-M4F, little-endian\"");
     let _ = writeln!(w, "      BYTE_ORDER MSB_LAST");
     let _ = writeln!(w, "      ALIGNMENT_FLOAT32_IEEE 4");
@@ -191,6 +200,7 @@ pub fn generate() -> String {
         w,
         "      /begin MEMORY_SEGMENT CalibrationRegion \"Flashable calibration region\" DATA FLASH INTERN 0x{CAL_BASE_ADDRESS:X} 0x{CAL_REGION_SIZE:X} -1 -1 -1 -1 -1"
     );
+    w.push_str(&xcp::segment_if_data());
     let _ = writeln!(w, "      /end MEMORY_SEGMENT");
     let _ = writeln!(
         w,
@@ -198,6 +208,7 @@ pub fn generate() -> String {
     );
     let _ = writeln!(w, "      /end MEMORY_SEGMENT");
     let _ = writeln!(w, "    /end MOD_PAR");
+    w.push_str(&xcp::module_if_data(address));
     let _ = writeln!(w, "    /begin RECORD_LAYOUT RL_VALUE_F32");
     let _ = writeln!(w, "      FNC_VALUES 1 FLOAT32_IEEE COLUMN_DIR DIRECT");
     let _ = writeln!(w, "    /end RECORD_LAYOUT");
@@ -302,6 +313,7 @@ pub fn generate() -> String {
             "      ECU_ADDRESS 0x{:X}",
             MEAS_BASE_ADDRESS + 4 * k as u32
         );
+        w.push_str(&xcp::measurement_if_data());
         let _ = writeln!(w, "    /end MEASUREMENT");
     }
     // The driver's inputs a tool may write (READ_WRITE), with their ranges.
@@ -395,6 +407,37 @@ mod tests {
             read_only, n_adapt,
             "exactly the learned values are read-only"
         );
+    }
+
+    /// Every IF_DATA of `text` and whether it matched the file's A2ML.
+    fn if_data_validity(text: &str) -> Vec<bool> {
+        let (file, _) = a2lfile::load_from_string(text, None, true).expect("strict parse");
+        let m = &file.project.module[0];
+        let mut v: Vec<bool> = m.if_data.iter().map(|d| d.ifdata_valid).collect();
+        let par = m.mod_par.as_ref().expect("MOD_PAR");
+        for s in &par.memory_segment {
+            v.extend(s.if_data.iter().map(|d| d.ifdata_valid));
+        }
+        for x in &m.measurement {
+            v.extend(x.if_data.iter().map(|d| d.ifdata_valid));
+        }
+        v
+    }
+
+    #[test]
+    fn every_if_data_xcp_follows_the_a2ml_it_declares() {
+        let text = generate_for("192.168.7.2:5556".parse().unwrap());
+        let valid = if_data_validity(&text);
+        // The module's, the calibration segment's and one per signal of the measurement area.
+        assert_eq!(valid.len(), 2 + MEASUREMENTS.len());
+        assert!(valid.iter().all(|v| *v), "{valid:?}");
+        assert!(text.contains("/begin XCP_ON_UDP_IP 0x0100 5556 ADDRESS \"192.168.7.2\""));
+        for (_, name) in ::xcp::codes::OPTIONAL_COMMANDS {
+            assert!(text.contains(&format!("OPTIONAL_CMD {name}\n")), "{name}");
+        }
+        // The check can fail: a port that is not a number no longer matches the grammar.
+        let broken = text.replace("0x0100 5556 ADDRESS", "0x0100 port ADDRESS");
+        assert!(!if_data_validity(&broken)[0]);
     }
 
     #[test]

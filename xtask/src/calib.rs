@@ -67,10 +67,11 @@ pub fn hex(values_file: &Path, out: &Path) -> Result<String> {
 }
 
 /// `calib a2l`.
-pub fn a2l(out: &Path) -> Result<String> {
-    write(out, &a2l::generate(), None)?;
+pub fn a2l(out: &Path, xcp: Option<std::net::SocketAddr>) -> Result<String> {
+    let address = xcp.unwrap_or_else(a2l::xcp::default_address);
+    write(out, &a2l::generate_for(address), None)?;
     Ok(format!(
-        "wrote {} ({} parameters)",
+        "wrote {} ({} parameters; XCP on UDP {address})",
         out.display(),
         calibration_map::params().count()
     ))

@@ -72,6 +72,10 @@ enum Calib {
     A2l {
         #[arg(long)]
         out: PathBuf,
+        /// Where the ECU answers XCP on UDP (the IF_DATA's address and port; default
+        /// 127.0.0.1:5555).
+        #[arg(long)]
+        xcp: Option<std::net::SocketAddr>,
     },
     /// Print an image's values as a values file.
     Read {
@@ -135,7 +139,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Calib(c) => match c {
             Calib::Hex { values, out } => calib::hex(&values, &out),
-            Calib::A2l { out } => calib::a2l(&out),
+            Calib::A2l { out, xcp } => calib::a2l(&out, xcp),
             Calib::Read { hex, changed } => calib::read(&hex, changed),
             Calib::Verify { hex } => calib::verify(&hex),
             Calib::Diff { a, b } => calib::diff(&a, &b),
