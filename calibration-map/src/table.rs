@@ -423,10 +423,6 @@ calibration_table! {
         /// (AdptShift group) were calibrated in; the learned offsets are used at every throttle.
         throttle_window_pct: [f32; 2] => Pct "AdptThrWin", Kind::Axis,
             range [0.0, 100.0], default [[10.0, 40.0]];
-        /// The speed phase's mean closed-loop trim as a share of its feed-forward pressure on
-        /// the unit the calibration was made on (%): the loop's own steady share (the DP8 ramp
-        /// and the inertia estimate leave it), against which a unit's trim tells its gain.
-        sp_trim_ref_pct: f32 => Pct "AdptSpTrimRef", Kind::Value, range [-50.0, 50.0], default [10.0];
         /// A trim further than this from the reference teaches the torque gain (%).
         sp_tol_pct: f32 => Pct "AdptSpTrimTol", Kind::Value, range [0.0, 100.0], default [4.0];
     }
@@ -448,6 +444,12 @@ calibration_table! {
         /// level that says the kiss pressure presses the plates, above the return spring (rpm/s).
         kiss_dip_tol_rpm_s: f32 => RpmPerS "AdptKissDipTol", Kind::Value, range [1.0, 2000.0],
             default [15.0, 15.0, 15.0, 15.0, 15.0];
+        /// The same fall from which the piston is at the plates when the kiss stage ends
+        /// (rpm/s): the fill is complete, and the fill time is not probed further — a fast
+        /// fill probed closer to the touch only lets the on-coming drag sooner against the
+        /// off-going (a deeper Δω_Turb-OG) with no fill left to gain.
+        kiss_touch_rpm_s: f32 => RpmPerS "AdptKissTouch", Kind::Value, range [0.0, 2000.0],
+            default [9.5, 9.5, 9.5, 9.5, 9.5];
         /// Largest fall of the output-shaft slope in the torque phase below its slope at the
         /// kiss stage's end (rpm/s): a filled piston takes the torque along the ramp, one still
         /// stroking when the torque phase began bites with the pressure already past its kiss
@@ -458,6 +460,12 @@ calibration_table! {
         /// off-going let go before the on-coming could take the torque (rpm).
         flare_tol_rpm: f32 => Rpm "AdptFlareTol", Kind::Value, range [1.0, 500.0],
             default [15.0, 15.0, 15.0, 15.0, 15.0];
+        /// The speed phase's mean closed-loop trim as a share of its feed-forward pressure on
+        /// the units the calibration was made for (%; the median over the population at 30 %
+        /// throttle): the loop's own steady share (the DP8 ramp and the inertia estimate leave
+        /// it, and it differs by gear), against which a unit's trim tells its gain.
+        sp_trim_ref_pct: f32 => Pct "AdptSpTrimRef", Kind::Value, range [-50.0, 50.0],
+            default [-2.0, 10.0, 4.0, 31.0, -1.0];
     }
 }
 

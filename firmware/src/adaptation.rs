@@ -133,6 +133,14 @@ pub struct Observation {
     pub sp_ff_bar: f32,
 }
 
+impl Observation {
+    /// The speed phase's mean closed-loop trim as a share of its feed-forward (%), or `None`
+    /// when there was too little feed-forward to compare with.
+    pub fn sp_trim_pct(&self) -> Option<f32> {
+        (self.sp_ff_bar > 0.05).then(|| self.sp_trim_bar / self.sp_ff_bar * 100.0)
+    }
+}
+
 /// The learned offsets, as they are kept in the adaptation region.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Learned {
@@ -354,11 +362,17 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         s.skipped = skip;
         return s;
     }
+    // A flare the monitor measured in the fill and torque phase — the turbine above the old
+    // gear, before any limit or take-back acted — is read the same whatever ended the shift:
+    // its sign is unambiguous (the on-coming could not take the torque: its fill or kiss point
+    // is short), and the step it asks for, bounded per shift, is toward more capacity.
+    let flare = excess(o.flare_rpm, us.flare_tol_rpm.max(1.0));
     if o.flared_out {
-        // Taken back on a flare: the fill was far too short. A conservative step up of the
-        // kiss point and fill time, as after a phase limit.
-        let dkp = TIMEOUT_STEP_SHARE * a.kiss_step_bar * GAIN_PER_TOL;
-        let dft = TIMEOUT_STEP_SHARE * a.fill_step_ms * GAIN_PER_TOL;
+        // Taken back on a flare: the fill was far too short. The flare's own step up of the
+        // kiss point and fill time, at least the conservative one after a phase limit.
+        let least = TIMEOUT_STEP_SHARE * GAIN_PER_TOL;
+        let dkp = step_of(-flare, a.kiss_step_bar).max(least * a.kiss_step_bar);
+        let dft = (0.25 * step_of(-flare, a.fill_step_ms)).max(least * a.fill_step_ms);
         return apply_step(l, o, a, u, dft, dkp, 0.0, s);
     }
     // What a well-filled shift looks like to the controller: the fast fill stops short of the
@@ -380,7 +394,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     } else {
         excess(o.tp_dip_rpm_s, us.tp_dip_tol_rpm_s.max(1.0))
     };
-    let late = bite.max(excess(o.flare_rpm, us.flare_tol_rpm.max(1.0)));
+    let late = bite.max(flare);
     // Kiss point: it decides whether the kiss stage finishes the stroke (too low, the spring
     // pushes the piston back) and whether it then presses the plates (too high).
     let mut dkp = if pressing > 0.0 {
@@ -397,10 +411,17 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         step_of(overfilled.max(0.5), a.fill_step_ms)
     } else if late > 0.0 && pressing <= 0.0 {
         0.25 * step_of(-late.max(0.5), a.fill_step_ms)
-    } else if o.fast_dip_rpm_s < touch && pressing <= 0.0 {
-        // Nothing wrong, and the fast fill stopped clear of the plates: probe toward the
-        // touch, so that the fast fill takes up as much of the clearance as it can (what is
-        // left the kiss stage must fill, at its low pressure, slowly).
+    } else if o.fast_dip_rpm_s < touch
+        && pressing <= 0.0
+        && o.kiss_dip_rpm_s < us.kiss_touch_rpm_s
+        && u.pick(&l.memory)[0] >= 0.0
+    {
+        // Nothing wrong, the fast fill stopped clear of the plates, and the kiss stage did not
+        // end at them: probe toward the touch, so that the fast fill takes up as much of the
+        // clearance as it can (what is left the kiss stage must fill, at its low pressure,
+        // slowly). Not after a step down (the last fill-time step was an overfill's): the touch
+        // once found is not sought again — each return to it costs a shift with a tie-up —
+        // until a reading moves the fill time up again.
         a.fill_probe_ms
     } else {
         0.0
@@ -410,29 +431,25 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let mut dg = 0.0;
     if o.sp_ms > 0 && o.sp_target_ms > 0.0 {
         let t5 = o.sp_hold_ms.max(o.sp_target_ms);
-        let trim_pct = if o.sp_ff_bar > 0.05 {
-            o.sp_trim_bar / o.sp_ff_bar * 100.0
-        } else {
-            a.sp_trim_ref_pct
-        };
+        let trim_pct = o.sp_trim_pct().unwrap_or(us.sp_trim_ref_pct);
         let tol = a.sp_tol_pct.max(0.5);
         if o.timeout || o.sp_ms as f32 > SP_SLOW_SHARE * t5 {
             dg = -a.gain_step_pct * GAIN_PER_TOL;
-        } else if trim_pct > a.sp_trim_ref_pct + tol {
+        } else if trim_pct > us.sp_trim_ref_pct + tol {
             dg = step_of(
-                excess(trim_pct - a.sp_trim_ref_pct, tol).max(0.5),
+                excess(trim_pct - us.sp_trim_ref_pct, tol).max(0.5),
                 a.gain_step_pct,
             );
-        } else if trim_pct < a.sp_trim_ref_pct - tol {
+        } else if trim_pct < us.sp_trim_ref_pct - tol {
             dg = step_of(
-                -excess(a.sp_trim_ref_pct - trim_pct, tol).max(0.5),
+                -excess(us.sp_trim_ref_pct - trim_pct, tol).max(0.5),
                 a.gain_step_pct,
             );
         }
     }
-    if o.timeout {
+    if o.timeout && flare <= 0.0 {
         // A shift that hit a limit says little about how far the fill is off: only its sign,
-        // by a fraction of a step.
+        // by a fraction of a step (unless it flared, above).
         dft = sign_or_zero(dft) * TIMEOUT_STEP_SHARE * a.fill_step_ms * GAIN_PER_TOL;
         dkp = sign_or_zero(dkp) * TIMEOUT_STEP_SHARE * a.kiss_step_bar * GAIN_PER_TOL;
     }
@@ -1027,18 +1044,45 @@ mod tests {
     }
 
     #[test]
-    fn a_shift_taken_back_on_a_flare_steps_the_fill_up_conservatively() {
+    fn a_shift_taken_back_on_a_flare_steps_the_fill_up_by_the_flare_it_measured() {
         let c = cal();
         let a = *c.adapt();
+        let tol = c.adapt_shift(Upshift::D2D3).flare_tol_rpm;
         let mut o = clean();
         o.aborted = true;
         o.flared_out = true;
+        // Taken back with no flare of its own on record: the conservative step.
+        o.flare_rpm = 0.0;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar > 0.0 && s.kiss_bar < a.kiss_step_bar, "{s:?}");
         assert!(
             s.fill_time_ms > 0.0 && s.fill_time_ms < a.fill_step_ms,
             "{s:?}"
         );
+        // A flare of ten tolerances before the take-back: the flare's full step.
+        o.flare_rpm = 10.0 * tol;
+        let big = learn(&mut zero(), &o, &c);
+        assert_eq!(big.kiss_bar, a.kiss_step_bar, "{big:?}");
+        assert_eq!(big.fill_time_ms, 0.25 * a.fill_step_ms, "{big:?}");
+    }
+
+    #[test]
+    fn a_phase_limit_teaches_only_a_sign_unless_the_shift_flared() {
+        let c = cal();
+        let a = *c.adapt();
+        let us = *c.adapt_shift(Upshift::D2D3);
+        let mut o = clean();
+        o.timeout = true;
+        o.tp_dip_rpm_s = 10.0 * us.tp_dip_tol_rpm_s;
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!(
+            s.kiss_bar,
+            TIMEOUT_STEP_SHARE * GAIN_PER_TOL * a.kiss_step_bar
+        );
+        o.tp_dip_rpm_s = 0.0;
+        o.flare_rpm = 10.0 * us.flare_tol_rpm;
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!(s.kiss_bar, a.kiss_step_bar, "{s:?}");
     }
 
     #[test]

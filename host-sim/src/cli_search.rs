@@ -653,6 +653,11 @@ pub fn adapt_cmd(
                     None,
                 ),
                 (
+                    "Table 5's four met (% of samples)",
+                    s.table5.iter().map(|x| x * 100.0).collect(),
+                    None,
+                ),
+                (
                     "median |dw_Turb-OG| (rpm)",
                     median(&|i| i.turbine_og_rpm.abs()),
                     Some(crate::evaluate::GOAL_TURBINE_OG_RPM),
@@ -695,6 +700,11 @@ pub fn adapt_cmd(
     );
     t.push_str("  every goal (Table 5's, the fill's, no phase limit) met, by shift:\n   ");
     for (k, f) in s.all_goals.iter().enumerate() {
+        t.push_str(&format!(" {}:{:.0}%", k + 1, f * 100.0));
+    }
+    t.push('\n');
+    t.push_str("  Table 5's four goals met, by shift:\n   ");
+    for (k, f) in s.table5.iter().enumerate() {
         t.push_str(&format!(" {}:{:.0}%", k + 1, f * 100.0));
     }
     t.push('\n');
@@ -748,7 +758,8 @@ fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
         "observed": c.observation.map(|o| json!({
             "level_rpm_s": o.level_rpm_s, "fast_dip_rpm_s": o.fast_dip_rpm_s,
             "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "tp_dip_rpm_s": o.tp_dip_rpm_s,
-            "flare_rpm": o.flare_rpm, "sp_ms": o.sp_ms, "timeout": o.timeout,
+            "flare_rpm": o.flare_rpm, "sp_ms": o.sp_ms, "sp_target_ms": o.sp_target_ms,
+            "sp_trim_pct": o.sp_trim_pct(), "timeout": o.timeout,
         })),
     })
 }

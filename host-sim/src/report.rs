@@ -356,7 +356,8 @@ pub fn adaptation_json(a: &crate::mil::Adaptation) -> serde_json::Value {
             "observed": {
                 "oil_temp_degc": o.oil_temp_degc, "fast_dip_rpm_s": o.fast_dip_rpm_s,
                 "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "tp_dip_rpm_s": o.tp_dip_rpm_s,
-                "flare_rpm": o.flare_rpm, "sp_ms": o.sp_ms, "timeout": o.timeout,
+                "flare_rpm": o.flare_rpm, "sp_ms": o.sp_ms, "sp_target_ms": o.sp_target_ms,
+            "sp_trim_pct": o.sp_trim_pct(), "timeout": o.timeout,
             },
         })).collect::<Vec<_>>(),
         "learned": learned_offsets(&a.learned).into_iter().map(|(n, x, u)| serde_json::json!({"name": n, "value": x, "unit": u})).collect::<Vec<_>>(),

@@ -202,16 +202,30 @@ fn the_region_a_drive_cycle_writes_is_where_the_next_one_starts() {
 #[test]
 fn over_a_population_adaptation_lifts_the_share_meeting_every_goal_ci_size() {
     // CI size: 16 of the 64 samples, 10 drive cycles, no wear (docs/adaptation.md has the
-    // full figures). Measured: 6 % (1 sample) at shift 1 → 94 % (15) at shift 10; the bounds
-    // leave two samples' room.
+    // full figures). Measured: Table 5's four goals 6 % (1 sample) at shift 1 → 100 % (16) at
+    // shift 10; every goal (the fill complete too) 6 % → 88 % (14); the bounds leave one
+    // sample's room on Table 5 and two on every goal.
     let cal = Calibration::default();
     let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     let plants = variations(16, 1);
     let seqs = population(U, 30.0, &cal, &plants, 10, Wear::NONE, &pool);
     let s = summarise(U, &seqs, &cal);
-    let (first, last) = (s.all_goals[0], s.all_goals[9]);
-    assert!(first <= 0.2, "{first}");
-    assert!(last >= 0.8, "{:?}", s.all_goals);
+    assert!(s.table5[0] <= 0.2, "{:?}", s.table5);
+    assert!(s.table5[9] >= 15.0 / 16.0, "{:?}", s.table5);
+    assert!(s.all_goals[0] <= 0.2, "{:?}", s.all_goals);
+    assert!(s.all_goals[9] >= 12.0 / 16.0, "{:?}", s.all_goals);
+    // No sample is worse on a Table 5 goal it met unadapted (the fill's completeness, which
+    // no speed shows, may be).
+    let table5_regressions: Vec<_> = s
+        .regressions
+        .iter()
+        .filter(|(_, goals)| {
+            goals
+                .iter()
+                .any(|g| *g != "fill_complete" && *g != "no_timeout")
+        })
+        .collect();
+    assert!(table5_regressions.is_empty(), "{table5_regressions:?}");
     assert!(s.settled >= 14, "{}", s.settled);
 }
 

@@ -67,6 +67,11 @@ impl Cycle {
     pub fn all_goals(&self) -> bool {
         self.indicators.as_ref().is_ok_and(|i| i.all_goals())
     }
+
+    /// Table 5's four goals met (the target figure).
+    pub fn table5(&self) -> bool {
+        self.indicators.as_ref().is_ok_and(|i| i.goals().table5())
+    }
 }
 
 /// A sample's sequence.
@@ -136,6 +141,8 @@ pub struct Summary {
     pub shifts: usize,
     /// Share of samples meeting every goal, per shift (index 0 = the first, unadapted shift).
     pub all_goals: Vec<f64>,
+    /// Share of samples meeting Table 5's four goals, per shift.
+    pub table5: Vec<f64>,
     /// Share meeting each goal at the first and at the last shift.
     pub per_goal_first: Vec<(&'static str, f64)>,
     pub per_goal_last: Vec<(&'static str, f64)>,
@@ -194,9 +201,13 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
     let samples = seqs.len();
     let shifts = seqs.iter().map(|s| s.cycles.len()).min().unwrap_or(0);
     let n = samples.max(1) as f64;
-    let all_goals = (0..shifts)
-        .map(|k| seqs.iter().filter(|s| s.cycles[k].all_goals()).count() as f64 / n)
-        .collect();
+    let share = |met: fn(&Cycle) -> bool| -> Vec<f64> {
+        (0..shifts)
+            .map(|k| seqs.iter().filter(|s| met(&s.cycles[k])).count() as f64 / n)
+            .collect()
+    };
+    let all_goals = share(Cycle::all_goals);
+    let table5 = share(Cycle::table5);
     let per_goal = |k: usize| -> Vec<(&'static str, f64)> {
         GOAL_NAMES
             .iter()
@@ -260,6 +271,7 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
         samples,
         shifts,
         all_goals,
+        table5,
         per_goal_first: per_goal(0),
         per_goal_last: per_goal(shifts.saturating_sub(1)),
         regressions,
