@@ -20,7 +20,11 @@
 #![no_std]
 #![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
 
+#[cfg(feature = "std")]
+pub mod cdfx;
 pub mod crc32;
+#[cfg(feature = "std")]
+pub mod dcm;
 pub mod desc;
 pub mod image;
 pub mod keys;

@@ -87,6 +87,20 @@ pub fn parse_onto(
         errors,
     };
     let assignments = read_assignments(text).map_err(fail)?;
+    apply(file, assignments, base)
+}
+
+/// Puts checked assignments on top of `base` and validates the result like the firmware (the
+/// rules between parameters too); an error names the line of the parameter it is about.
+pub fn apply(
+    file: &str,
+    assignments: Vec<Assignment>,
+    base: &Calibration,
+) -> Result<(Calibration, Vec<Assignment>), ValuesErrors> {
+    let fail = |errors: Vec<ValueError>| ValuesErrors {
+        file: file.to_string(),
+        errors,
+    };
     let mut payload = [0u8; PAYLOAD_LEN];
     base.encode(&mut payload);
     for a in &assignments {
@@ -212,19 +226,12 @@ pub fn read_assignments(text: &str) -> Result<Vec<Assignment>, Vec<ValueError>> 
             line: Some(line),
             message,
         };
-        if name.chars().count() > MAX_NAME_CHARS {
-            errors.push(err(std::format!(
-                "unknown parameter {}: names are at most {MAX_NAME_CHARS} characters (limit MAX_NAME_CHARS)",
-                shown_name(name)
-            )));
-            continue;
-        }
-        let Some(param) = find(name) else {
-            let hint = nearest(name)
-                .map(|n| std::format!(" (did you mean {n}?)"))
-                .unwrap_or_default();
-            errors.push(err(std::format!("unknown parameter {name}{hint}")));
-            continue;
+        let param = match find(name) {
+            Some(p) if name.chars().count() <= MAX_NAME_CHARS => p,
+            _ => {
+                errors.push(unknown_name(name, line));
+                continue;
+            }
         };
         let Some(value) = item.as_value() else {
             errors.push(err(std::format!(
@@ -270,38 +277,92 @@ pub fn read_assignments(text: &str) -> Result<Vec<Assignment>, Vec<ValueError>> 
                 continue;
             }
         };
-        let mut bad = false;
-        for (k, v) in values.iter().enumerate() {
-            let at = if param.item.len > 1 {
-                std::format!("[{k}]")
-            } else {
-                String::new()
-            };
-            if !v.is_finite() {
-                errors.push(err(std::format!("{name}{at} = {v}: not a finite number")));
-                bad = true;
-            } else if !param.accepts(*v) {
-                errors.push(err(std::format!(
-                    "{name}{at} = {v}: outside the allowed range [{}, {}] {}",
-                    param.item.min,
-                    param.item.max,
-                    param.item.unit.display()
-                )));
-                bad = true;
-            }
-        }
-        if !bad {
-            out.push(Assignment {
-                param,
-                values,
-                line,
-            });
+        match checked(param, values, line) {
+            Ok(a) => out.push(a),
+            Err(e) => errors.extend(e),
         }
     }
     if errors.is_empty() {
         Ok(out)
     } else {
         Err(errors)
+    }
+}
+
+/// The checks every word of an assignment passes, whatever file it came from: finite, within
+/// the parameter's range. Each failing word is one error naming it, its value and the range.
+pub fn checked(param: Param, values: Vec<f32>, line: usize) -> Result<Assignment, Vec<ValueError>> {
+    let mut errors = Vec::new();
+    for (k, v) in values.iter().enumerate() {
+        let at = if param.item.len > 1 {
+            std::format!("[{k}]")
+        } else {
+            String::new()
+        };
+        let message = if !v.is_finite() {
+            std::format!("{param}{at} = {v}: not a finite number")
+        } else if !param.accepts(*v) {
+            std::format!(
+                "{param}{at} = {v}: outside the allowed range [{}, {}] {}",
+                param.item.min,
+                param.item.max,
+                param.item.unit.display()
+            )
+        } else {
+            continue;
+        };
+        errors.push(ValueError {
+            line: Some(line),
+            message,
+        });
+    }
+    if errors.is_empty() {
+        Ok(Assignment {
+            param,
+            values,
+            line,
+        })
+    } else {
+        Err(errors)
+    }
+}
+
+/// An unknown name's error, with the nearest declared name when one is close; a name too long
+/// to look up is refused without being searched.
+pub fn unknown_name(name: &str, line: usize) -> ValueError {
+    let message = if name.chars().count() > MAX_NAME_CHARS {
+        std::format!(
+            "unknown parameter {}: names are at most {MAX_NAME_CHARS} characters (limit MAX_NAME_CHARS)",
+            shown_name(name)
+        )
+    } else {
+        let hint = nearest(name)
+            .map(|n| std::format!(" (did you mean {n}?)"))
+            .unwrap_or_default();
+        std::format!("unknown parameter {name}{hint}")
+    };
+    ValueError {
+        line: Some(line),
+        message,
+    }
+}
+
+/// Parses a calibration file on top of the defaults: DCM when its name ends in `.dcm` (any
+/// case), a TOML values file otherwise — the same checks and errors either way.
+pub fn parse_file(file: &str, text: &str) -> Result<Calibration, ValuesErrors> {
+    parse_file_onto(file, text, &Calibration::DEFAULT).map(|(cal, _)| cal)
+}
+
+/// [`parse_file`] on top of `base`.
+pub fn parse_file_onto(
+    file: &str,
+    text: &str,
+    base: &Calibration,
+) -> Result<(Calibration, Vec<Assignment>), ValuesErrors> {
+    if crate::dcm::is_dcm_name(file) {
+        crate::dcm::parse_onto(file, text, base)
+    } else {
+        parse_onto(file, text, base)
     }
 }
 

@@ -28,7 +28,9 @@ fn read(path: &Path) -> Result<String> {
 pub fn load_values(path: Option<&Path>) -> Result<Calibration> {
     match path {
         None => Ok(Calibration::DEFAULT),
-        Some(p) => values::parse(&p.display().to_string(), &read(p)?).map_err(|e| e.to_string()),
+        Some(p) => {
+            values::parse_file(&p.display().to_string(), &read(p)?).map_err(|e| e.to_string())
+        }
     }
 }
 
@@ -49,17 +51,27 @@ pub fn parse_upshift(s: &str) -> Result<Upshift> {
     })
 }
 
+/// The files a traced run may write: a Fig. 15-style plot, the CSV trace, the MDF4 file.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct TraceFiles<'a> {
+    pub plot: Option<&'a Path>,
+    pub csv: Option<&'a Path>,
+    pub mdf: Option<&'a Path>,
+}
+
+impl TraceFiles<'_> {
+    fn all(&self) -> impl Iterator<Item = &Path> {
+        [self.plot, self.csv, self.mdf].into_iter().flatten()
+    }
+}
+
 /// The outputs of a traced run, checked against its inputs before any work.
-fn trace_outputs(
-    inputs: &[Option<&Path>],
-    plot: Option<&Path>,
-    csv: Option<&Path>,
-) -> Result<Outputs> {
+fn trace_outputs(inputs: &[Option<&Path>], files: TraceFiles<'_>) -> Result<Outputs> {
     let mut out = Outputs::new();
     for i in inputs {
         out.input(*i);
     }
-    out.output(plot).output(csv);
+    out.output(files.plot).output(files.csv).output(files.mdf);
     out.check()?;
     Ok(out)
 }
@@ -72,19 +84,23 @@ pub fn read_adaptation(path: &Path) -> Result<Vec<u8>> {
         .map_err(|e| format!("{}: {e}", path.display()))
 }
 
-/// Renders the plot and the CSV, then writes both or neither.
+/// Renders the plot, the CSV and the MDF4 file, then writes all or none.
 fn write_trace(
     mut out: Outputs,
     run: &Run,
     title: &str,
-    plot: Option<&Path>,
-    csv: Option<&Path>,
+    cal: &Calibration,
+    files: TraceFiles<'_>,
 ) -> Result<()> {
-    if let Some(path) = plot {
+    if let Some(path) = files.plot {
         out.stage(path, plot::fig15(&run.samples, title)?);
     }
-    if let Some(path) = csv {
+    if let Some(path) = files.csv {
         out.stage(path, report::csv(&run.samples));
+    }
+    if let Some(path) = files.mdf {
+        let comment = crate::mdf::calibration_comment(title, cal);
+        out.stage(path, crate::mdf::trace(&run.samples, &comment)?);
     }
     out.commit()
 }
@@ -133,19 +149,18 @@ pub fn shift(
     values_file: Option<&Path>,
     period_ms: u32,
     as_json: bool,
-    plot: Option<&Path>,
-    csv: Option<&Path>,
+    files: TraceFiles<'_>,
 ) -> Result<String> {
     let u = parse_upshift(name)?;
     check_throttle(throttle)?;
     if !(1..=50).contains(&period_ms) {
         return Err(format!("--period-ms {period_ms}: must be within 1..=50"));
     }
-    let out = trace_outputs(&[values_file], plot, csv)?;
+    let out = trace_outputs(&[values_file], files)?;
     let cal = load_values(values_file)?;
     let (run, ind) = run_shift(u, throttle, cal, period_ms)?;
     let title = format!("{} power-on upshift at {throttle} % throttle", u.name());
-    write_trace(out, &run, &title, plot, csv)?;
+    write_trace(out, &run, &title, &cal, files)?;
     if as_json {
         let mut v = report::json(&ind);
         v["shift"] = json!(u.name());
@@ -158,7 +173,7 @@ pub fn shift(
             &format!("{title} (calibration: {src}, task {period_ms} ms)"),
             &ind,
         );
-        for p in [plot, csv].into_iter().flatten() {
+        for p in files.all() {
             out.push_str(&format!("  wrote {}\n", p.display()));
         }
         Ok(out)
@@ -249,12 +264,11 @@ pub fn run(
     path: &Path,
     values_file: Option<&Path>,
     as_json: bool,
-    plot: Option<&Path>,
-    csv: Option<&Path>,
+    files: TraceFiles<'_>,
     adapt_in: Option<&Path>,
     adapt_out: Option<&Path>,
 ) -> Result<String> {
-    let mut out = trace_outputs(&[Some(path), values_file, adapt_in], plot, csv)?;
+    let mut out = trace_outputs(&[Some(path), values_file, adapt_in], files)?;
     out.output(adapt_out);
     out.check()?;
     let scenario = Scenario::from_toml(&path.display().to_string(), &read(path)?)?;
@@ -276,7 +290,7 @@ pub fn run(
             crate::hexfile::encode_at(ADAPT_BASE_ADDRESS, &run.adaptation.region),
         );
     }
-    write_trace(out, &run, &scenario.name, plot, csv)?;
+    write_trace(out, &run, &scenario.name, &cal, files)?;
     let spans = shifts(&run.samples);
     let mut items = Vec::new();
     let mut text = format!(

@@ -17,6 +17,7 @@ pub mod fault_matrix;
 pub mod faults;
 pub mod hexfile;
 pub mod limits;
+pub mod mdf;
 pub mod mil;
 pub mod outfile;
 pub mod plant;

@@ -40,6 +40,9 @@ enum Command {
         /// Write the trace as CSV.
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Write the trace as MDF4 (CANape, INCA, asammdf).
+        #[arg(long)]
+        mdf: Option<PathBuf>,
     },
     /// Step-size convergence: the same shift at plant steps of 1, 0.5, 0.25 and 0.1 ms, every
     /// indicator against the finest.
@@ -64,6 +67,9 @@ enum Command {
         plot: Option<PathBuf>,
         #[arg(long)]
         csv: Option<PathBuf>,
+        /// Write the trace as MDF4 (CANape, INCA, asammdf).
+        #[arg(long)]
+        mdf: Option<PathBuf>,
         /// Start the controller on this adaptation image (Intel HEX; default: erased flash).
         #[arg(long)]
         adapt_in: Option<PathBuf>,
@@ -255,14 +261,18 @@ fn main() -> ExitCode {
             json,
             plot,
             csv,
+            mdf,
         } => cli::shift(
             &shift,
             throttle,
             values.as_deref(),
             period_ms,
             json,
-            plot.as_deref(),
-            csv.as_deref(),
+            cli::TraceFiles {
+                plot: plot.as_deref(),
+                csv: csv.as_deref(),
+                mdf: mdf.as_deref(),
+            },
         ),
         Command::Converge {
             shift,
@@ -276,14 +286,18 @@ fn main() -> ExitCode {
             json,
             plot,
             csv,
+            mdf,
             adapt_in,
             adapt_out,
         } => cli::run(
             &scenario,
             values.as_deref(),
             json,
-            plot.as_deref(),
-            csv.as_deref(),
+            cli::TraceFiles {
+                plot: plot.as_deref(),
+                csv: csv.as_deref(),
+                mdf: mdf.as_deref(),
+            },
             adapt_in.as_deref(),
             adapt_out.as_deref(),
         ),

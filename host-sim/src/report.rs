@@ -2,7 +2,6 @@
 
 use std::fmt::Write as _;
 
-use calibration_map::Element;
 use serde_json::{json, Value};
 
 use crate::evaluate::{
@@ -152,36 +151,63 @@ pub fn json(i: &Indicators) -> Value {
     })
 }
 
+/// One numeric signal of the trace: its CSV name, unit, the decimals the CSV prints and where
+/// a logged step has it. The CSV and the MDF4 file ([`crate::mdf`]) are written from this list.
+pub struct TraceColumn {
+    pub name: &'static str,
+    pub unit: &'static str,
+    pub decimals: usize,
+    pub get: fn(&Sample) -> f64,
+}
+
+/// The numeric columns of the trace, in the CSV's order (time first).
+#[rustfmt::skip]
+pub const TRACE_COLUMNS: [TraceColumn; 31] = [
+    TraceColumn { name: "t_s", unit: "s", decimals: 3, get: |s| s.t_s },
+    TraceColumn { name: "throttle_pct", unit: "%", decimals: 2, get: |s| s.throttle_pct },
+    TraceColumn { name: "engine_rpm", unit: "rpm", decimals: 3, get: |s| s.engine_rpm },
+    TraceColumn { name: "turbine_rpm", unit: "rpm", decimals: 3, get: |s| s.turbine_rpm },
+    TraceColumn { name: "output_rpm", unit: "rpm", decimals: 3, get: |s| s.output_rpm },
+    TraceColumn { name: "wheel_output_rpm", unit: "rpm", decimals: 3, get: |s| s.wheel_output_rpm },
+    TraceColumn { name: "vehicle_speed_m_s", unit: "m/s", decimals: 5, get: |s| s.vehicle_speed_m_s },
+    TraceColumn { name: "accel_m_s2", unit: "m/s^2", decimals: 5, get: |s| s.accel_m_s2 },
+    TraceColumn { name: "engine_torque_nm", unit: "Nm", decimals: 3, get: |s| s.engine_torque_nm },
+    TraceColumn { name: "output_torque_nm", unit: "Nm", decimals: 3, get: |s| s.output_torque_nm },
+    TraceColumn { name: "C1_cmd_bar", unit: "bar", decimals: 4, get: |s| s.cmd_bar[0] },
+    TraceColumn { name: "C1_chamber_bar", unit: "bar", decimals: 4, get: |s| s.chamber_bar[0] },
+    TraceColumn { name: "C1_torque_nm", unit: "Nm", decimals: 3, get: |s| s.torque_nm[0] },
+    TraceColumn { name: "C1_slip_rpm", unit: "rpm", decimals: 3, get: |s| s.slip_rpm[0] },
+    TraceColumn { name: "C2_cmd_bar", unit: "bar", decimals: 4, get: |s| s.cmd_bar[1] },
+    TraceColumn { name: "C2_chamber_bar", unit: "bar", decimals: 4, get: |s| s.chamber_bar[1] },
+    TraceColumn { name: "C2_torque_nm", unit: "Nm", decimals: 3, get: |s| s.torque_nm[1] },
+    TraceColumn { name: "C2_slip_rpm", unit: "rpm", decimals: 3, get: |s| s.slip_rpm[1] },
+    TraceColumn { name: "C3_cmd_bar", unit: "bar", decimals: 4, get: |s| s.cmd_bar[2] },
+    TraceColumn { name: "C3_chamber_bar", unit: "bar", decimals: 4, get: |s| s.chamber_bar[2] },
+    TraceColumn { name: "C3_torque_nm", unit: "Nm", decimals: 3, get: |s| s.torque_nm[2] },
+    TraceColumn { name: "C3_slip_rpm", unit: "rpm", decimals: 3, get: |s| s.slip_rpm[2] },
+    TraceColumn { name: "B1_cmd_bar", unit: "bar", decimals: 4, get: |s| s.cmd_bar[3] },
+    TraceColumn { name: "B1_chamber_bar", unit: "bar", decimals: 4, get: |s| s.chamber_bar[3] },
+    TraceColumn { name: "B1_torque_nm", unit: "Nm", decimals: 3, get: |s| s.torque_nm[3] },
+    TraceColumn { name: "B1_slip_rpm", unit: "rpm", decimals: 3, get: |s| s.slip_rpm[3] },
+    TraceColumn { name: "B2_cmd_bar", unit: "bar", decimals: 4, get: |s| s.cmd_bar[4] },
+    TraceColumn { name: "B2_chamber_bar", unit: "bar", decimals: 4, get: |s| s.chamber_bar[4] },
+    TraceColumn { name: "B2_torque_nm", unit: "Nm", decimals: 3, get: |s| s.torque_nm[4] },
+    TraceColumn { name: "B2_slip_rpm", unit: "rpm", decimals: 3, get: |s| s.slip_rpm[4] },
+    TraceColumn { name: "friction_j", unit: "J", decimals: 3, get: |s| s.friction_j },
+];
+
 /// The trace as CSV: one row per plant step, Fig. 15's signals and more.
 pub fn csv(samples: &[Sample]) -> String {
     let mut s = String::with_capacity(samples.len() * 256);
-    s.push_str("t_s,throttle_pct,engine_rpm,turbine_rpm,output_rpm,wheel_output_rpm,vehicle_speed_m_s,accel_m_s2,engine_torque_nm,output_torque_nm");
-    for e in Element::ALL {
-        let n = e.name();
-        let _ = write!(s, ",{n}_cmd_bar,{n}_chamber_bar,{n}_torque_nm,{n}_slip_rpm");
-    }
-    s.push_str(",friction_j,gear,target_gear,phase,shift,timeout,fallback\n");
+    let names: Vec<&str> = TRACE_COLUMNS.iter().map(|c| c.name).collect();
+    s.push_str(&names.join(","));
+    s.push_str(",gear,target_gear,phase,shift,timeout,fallback\n");
     for x in samples {
-        let _ = write!(
-            s,
-            "{:.3},{:.2},{:.3},{:.3},{:.3},{:.3},{:.5},{:.5},{:.3},{:.3}",
-            x.t_s,
-            x.throttle_pct,
-            x.engine_rpm,
-            x.turbine_rpm,
-            x.output_rpm,
-            x.wheel_output_rpm,
-            x.vehicle_speed_m_s,
-            x.accel_m_s2,
-            x.engine_torque_nm,
-            x.output_torque_nm
-        );
-        for k in 0..5 {
-            let _ = write!(
-                s,
-                ",{:.4},{:.4},{:.3},{:.3}",
-                x.cmd_bar[k], x.chamber_bar[k], x.torque_nm[k], x.slip_rpm[k]
-            );
+        for (k, c) in TRACE_COLUMNS.iter().enumerate() {
+            if k > 0 {
+                s.push(',');
+            }
+            let _ = write!(s, "{:.*}", c.decimals, (c.get)(x));
         }
         let shift = x.shift.map_or(String::new(), |i| {
             format!("{}{}", i.from.name(), i.to.name())
@@ -189,8 +215,7 @@ pub fn csv(samples: &[Sample]) -> String {
         let timeout = x.timeout.map_or(String::new(), |t| format!("{t:?}"));
         let _ = writeln!(
             s,
-            ",{:.3},{},{},{},{},{},{:?}",
-            x.friction_j,
+            ",{},{},{},{},{},{:?}",
             x.gear.name(),
             x.target_gear.name(),
             x.phase.name(),

@@ -108,7 +108,7 @@ pub fn measurement_address(name: &str) -> Option<u32> {
 }
 
 /// The phase as a number (Idle 0, Fill 1, Torque 2, Speed 3, ShiftEnd 4, RapidRamp 5).
-fn phase_code(p: firmware::Phase) -> f64 {
+pub fn phase_code(p: firmware::Phase) -> f64 {
     use firmware::Phase::*;
     match p {
         Idle => 0.0,

@@ -181,7 +181,8 @@ pub fn generate_for(address: SocketAddr) -> String {
     let _ = writeln!(w, "ASAP2_VERSION 1 71");
     let _ = writeln!(
         w,
-        "/begin PROJECT TcuShiftCalibration \"Six-speed automatic: shift controller calibration\""
+        "/begin PROJECT {} \"Six-speed automatic: shift controller calibration\"",
+        firmware::xcp_pages::A2L_NAME
     );
     let _ = writeln!(
         w,

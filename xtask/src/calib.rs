@@ -31,7 +31,7 @@ fn write(path: &Path, text: &str, input: Option<&Path>) -> Result<()> {
 /// Values file → validated calibration.
 pub fn load_values(path: &Path) -> Result<Calibration> {
     let text = read_text(path)?;
-    values::parse(&path.display().to_string(), &text).map_err(|e| e.to_string())
+    values::parse_file(&path.display().to_string(), &text).map_err(|e| e.to_string())
 }
 
 /// HEX file → region bytes → the firmware's validation.
@@ -63,6 +63,49 @@ pub fn hex(values_file: &Path, out: &Path) -> Result<String> {
         region.len(),
         calibration_map::CAL_BASE_ADDRESS,
         values::diff(&Calibration::DEFAULT, &cal).len()
+    ))
+}
+
+/// `calib dcm`: every parameter of a values file's calibration as DCM.
+pub fn dcm(values_file: &Path, out: &Path) -> Result<String> {
+    let mut check = Outputs::new();
+    check.input(Some(values_file)).output(Some(out));
+    check.check()?;
+    let cal = load_values(values_file)?;
+    let header = format!(
+        "Written by `cargo xtask calib dcm` from {} (layout 0x{LAYOUT_ID:08X}, {} values changed from defaults)",
+        values_file.display(),
+        values::diff(&Calibration::DEFAULT, &cal).len()
+    );
+    write(
+        out,
+        &calibration_map::dcm::render(&cal, &header),
+        Some(values_file),
+    )?;
+    Ok(format!(
+        "wrote {} ({} parameters as DCM 2.0)",
+        out.display(),
+        calibration_map::params().count()
+    ))
+}
+
+/// `calib cdfx`: every parameter of a values file's calibration as CDF 2.0.
+pub fn cdfx(values_file: &Path, out: &Path) -> Result<String> {
+    let mut check = Outputs::new();
+    check.input(Some(values_file)).output(Some(out));
+    check.check()?;
+    let cal = load_values(values_file)?;
+    let comment = format!(
+        "Written by cargo xtask calib cdfx from {} (layout 0x{LAYOUT_ID:08X}, {} values changed from defaults)",
+        values_file.display(),
+        values::diff(&Calibration::DEFAULT, &cal).len()
+    );
+    let text = calibration_map::cdfx::render(&cal, firmware::xcp_pages::A2L_NAME, &comment);
+    write(out, &text, Some(values_file))?;
+    Ok(format!(
+        "wrote {} ({} parameters as CDF 2.0)",
+        out.display(),
+        calibration_map::params().count()
     ))
 }
 

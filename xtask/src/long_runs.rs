@@ -8,7 +8,13 @@ use std::process::Command;
 use std::time::Instant;
 
 /// The fuzz targets, in `fuzz/fuzz_targets/`.
-pub const FUZZ_TARGETS: [&str; 4] = ["image_region", "hex_file", "values_file", "scenario_file"];
+pub const FUZZ_TARGETS: [&str; 5] = [
+    "image_region",
+    "hex_file",
+    "values_file",
+    "dcm_file",
+    "scenario_file",
+];
 
 fn cargo() -> String {
     std::env::var("CARGO").unwrap_or_else(|_| "cargo".into())

@@ -77,6 +77,20 @@ enum Calib {
         #[arg(long)]
         xcp: Option<std::net::SocketAddr>,
     },
+    /// Write the calibration of a values file (TOML or DCM) as DCM (DAMOS format 2.0).
+    Dcm {
+        #[arg(long)]
+        values: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Write the calibration of a values file (TOML or DCM) as ASAM CDF 2.0 (CDF-X).
+    Cdfx {
+        #[arg(long)]
+        values: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Print an image's values as a values file.
     Read {
         hex: PathBuf,
@@ -140,6 +154,8 @@ fn main() -> ExitCode {
         Command::Calib(c) => match c {
             Calib::Hex { values, out } => calib::hex(&values, &out),
             Calib::A2l { out, xcp } => calib::a2l(&out, xcp),
+            Calib::Dcm { values, out } => calib::dcm(&values, &out),
+            Calib::Cdfx { values, out } => calib::cdfx(&values, &out),
             Calib::Read { hex, changed } => calib::read(&hex, changed),
             Calib::Verify { hex } => calib::verify(&hex),
             Calib::Diff { a, b } => calib::diff(&a, &b),

@@ -59,6 +59,9 @@ pub struct Options {
     pub plot: Option<PathBuf>,
     #[arg(long)]
     pub csv: Option<PathBuf>,
+    /// The PIL trace as MDF4.
+    #[arg(long)]
+    pub mdf: Option<PathBuf>,
     /// Every indicator of PIL and MIL side by side.
     #[arg(long)]
     pub compare_mil: bool,
@@ -372,7 +375,8 @@ pub fn pil(o: &Options) -> Result<String, String> {
         .input(o.hex.as_deref())
         .input(o.scenario.as_deref())
         .output(o.plot.as_deref())
-        .output(o.csv.as_deref());
+        .output(o.csv.as_deref())
+        .output(o.mdf.as_deref());
     outputs.check()?;
     let dir = crate::firmware::out_dir().join("pil");
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
@@ -428,6 +432,10 @@ pub fn pil(o: &Options) -> Result<String, String> {
     }
     if let Some(path) = &o.csv {
         outputs.stage(path, host_sim::report::csv(&p.run.samples));
+    }
+    if let Some(path) = &o.mdf {
+        let comment = host_sim::mdf::calibration_comment(&format!("PIL: {}", scenario.name), &cal);
+        outputs.stage(path, host_sim::mdf::trace(&p.run.samples, &comment)?);
     }
     outputs.commit()?;
     let pil_ind = indicators(&p.run, &cal);
@@ -508,7 +516,7 @@ pub fn pil(o: &Options) -> Result<String, String> {
         "  target: {max_i:.0} instructions per tick at most, {mean_i:.0} on average; on an {ASSUMED_PART}: {tick_us:.1} µs worst case, {load_pct:.2} % of the {} ms task\n",
         scenario.period_ms
     ));
-    for path in [&o.plot, &o.csv].into_iter().flatten() {
+    for path in [&o.plot, &o.csv, &o.mdf].into_iter().flatten() {
         t.push_str(&format!("  wrote {}\n", path.display()));
     }
     if diff.is_some() {

@@ -208,3 +208,100 @@ fn a_hex_over_its_own_values_file_is_refused_and_the_values_survive() {
     );
     assert!(stderr(&o).contains("does not exist"), "{}", stderr(&o));
 }
+
+#[test]
+fn dcm_carries_the_calibration_and_reads_back_to_the_same_image() {
+    let d = scratch("dcm");
+    fs::write(d.join("tuned.toml"), TUNED).unwrap();
+    let run = |args: &[&str]| {
+        let o = xtask(args, &d);
+        assert!(o.status.success(), "{args:?}: {}", stderr(&o));
+    };
+    run(&[
+        "calib",
+        "dcm",
+        "--values",
+        "tuned.toml",
+        "--out",
+        "tuned.dcm",
+    ]);
+    run(&[
+        "calib",
+        "hex",
+        "--values",
+        "tuned.toml",
+        "--out",
+        "toml.hex",
+    ]);
+    run(&["calib", "hex", "--values", "tuned.dcm", "--out", "dcm.hex"]);
+    assert_eq!(
+        fs::read(d.join("toml.hex")).unwrap(),
+        fs::read(d.join("dcm.hex")).unwrap(),
+        "DCM -> hex is TOML -> hex"
+    );
+    // A DCM written from a DCM is the same file (but its header line naming the source).
+    run(&[
+        "calib",
+        "dcm",
+        "--values",
+        "tuned.dcm",
+        "--out",
+        "again.dcm",
+    ]);
+    let body = |f: &str| {
+        let t = fs::read_to_string(d.join(f)).unwrap();
+        t.lines().skip(1).collect::<Vec<_>>().join("\n")
+    };
+    assert_eq!(body("tuned.dcm"), body("again.dcm"));
+    run(&[
+        "calib",
+        "cdfx",
+        "--values",
+        "tuned.dcm",
+        "--out",
+        "tuned.cdfx",
+    ]);
+    let x = fs::read_to_string(d.join("tuned.cdfx")).unwrap();
+    assert!(x.contains("<SHORT-NAME>scmwf_bar_D2D3FillOC1FP</SHORT-NAME>"));
+}
+
+#[test]
+fn a_bad_dcm_is_refused_as_a_bad_values_file_is_and_nothing_is_written() {
+    let d = scratch("dcm-bad");
+    let fp = "scmwf_bar_D2D3FillOC1FP";
+    let up = "scmwf_rpm_D2D3UpLine";
+    let head = "KONSERVIERUNG_FORMAT 2.0\n";
+    // The same mistake as DCM and as TOML, and what both errors must say besides file:line.
+    let cases = [
+        (
+            format!("{head}FESTWERT {fp}\n  WERT 9\nEND\n"),
+            format!("{fp} = 9\n"),
+            format!("{fp} = 9: outside the allowed range [1, 5] bar"),
+        ),
+        (
+            format!("{head}FESTWERT {fp}X\n  WERT 2\nEND\n"),
+            format!("{fp}X = 2\n"),
+            format!("unknown parameter {fp}X (did you mean {fp}?)"),
+        ),
+        (
+            format!("{head}GRUPPENKENNLINIE {up} 6\n  WERT 1 2 3\nEND\n"),
+            format!("{up} = [1, 2, 3]\n"),
+            format!("{up}: expected"),
+        ),
+    ];
+    for (k, (dcm, toml, says)) in cases.iter().enumerate() {
+        let (fd, ft) = (format!("bad{k}.dcm"), format!("bad{k}.toml"));
+        fs::write(d.join(&fd), dcm).unwrap();
+        fs::write(d.join(&ft), toml).unwrap();
+        for f in [&fd, &ft] {
+            let o = xtask(&["calib", "hex", "--values", f, "--out", "x.hex"], &d);
+            let e = stderr(&o);
+            assert_eq!(o.status.code(), Some(1), "{f}: {e}");
+            assert!(
+                e.contains(&format!("{f}:")) && e.contains(says.as_str()),
+                "{f}: {e}"
+            );
+            assert!(!d.join("x.hex").exists());
+        }
+    }
+}
