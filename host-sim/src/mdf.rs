@@ -185,11 +185,8 @@ mod tests {
     #[test]
     fn a_trace_reads_back_channel_for_channel_with_its_units() {
         let cal = Calibration::DEFAULT;
-        let scenario = crate::scenario::Scenario::forced_upshift(
-            calibration_map::Upshift::D2D3,
-            30.0,
-            &cal,
-        );
+        let scenario =
+            crate::scenario::Scenario::forced_upshift(calibration_map::Upshift::D2D3, 30.0, &cal);
         let run = crate::mil::run(
             &scenario,
             cal,
