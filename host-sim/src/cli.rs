@@ -646,3 +646,29 @@ pub fn serve(
     t.push('\n');
     Ok(t)
 }
+
+/// `host-sim report`.
+pub fn report(runs: &[std::path::PathBuf], out_path: &Path) -> Result<String> {
+    let mut out = Outputs::new();
+    for r in runs {
+        out.input(Some(r));
+    }
+    out.output(Some(out_path));
+    out.check()?;
+    let mut records = Vec::new();
+    let mut sources = Vec::new();
+    for r in runs {
+        let name = r.display().to_string();
+        records.extend(crate::campaign_report::read(&name, &read(r)?)?);
+        sources.push(name);
+    }
+    let page = crate::campaign_report::html(&records, &sources)?;
+    out.stage(out_path, page);
+    out.commit()?;
+    Ok(format!(
+        "wrote {} ({} records from {} file(s))\n",
+        out_path.display(),
+        records.len(),
+        runs.len()
+    ))
+}

@@ -110,7 +110,7 @@ pub struct ShiftSpan {
 }
 
 /// The indicators of one shift.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Indicators {
     pub t_delay_ms: f64,
     pub t_sp_ms: f64,

@@ -10,6 +10,7 @@
 pub mod ahp;
 pub mod batch;
 pub mod bench;
+pub mod campaign_report;
 pub mod cli;
 pub mod cli_search;
 pub mod evaluate;

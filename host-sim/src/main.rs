@@ -189,6 +189,16 @@ enum Command {
         #[command(flatten)]
         common: CommonArgs,
     },
+    /// One self-contained HTML page of a campaign from its runs files: tendencies and refined
+    /// intervals (sweeps), the optimum against Table 5 and its sensitivity (optimize), the
+    /// robustness distribution (robust).
+    Report {
+        /// Runs files (JSON Lines) written by sweep, optimize or robust (`--runs`).
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// The MIL loop as a virtual ECU over XCP on Ethernet (UDP): a calibration tool reads and
     /// changes the working page while it runs.
     Serve {
@@ -395,6 +405,7 @@ fn main() -> ExitCode {
             speed,
             linger,
         } => cli::serve(xcp, values.as_deref(), scenario.as_deref(), speed, linger),
+        Command::Report { runs, out } => cli::report(&runs, &out),
         Command::Bench { quick } => host_sim::bench::report(quick),
     };
     match result {

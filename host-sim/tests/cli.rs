@@ -675,3 +675,87 @@ fn hostile_input_never_panics() {
         );
     }
 }
+
+#[test]
+fn a_campaign_report_is_one_page_whose_figures_are_the_commands_own() {
+    let d = scratch("report");
+    let ok = |args: &[&str]| {
+        let o = host_sim(args, &d);
+        assert!(o.status.success(), "{args:?}: {}", err(&o));
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let sweep = ok(&[
+        "sweep", "--shift", "D2D3", "--param", "FP", "--quiet", "--runs", "fp.jsonl",
+    ]);
+    let opt = ok(&[
+        "optimize",
+        "--shift",
+        "D2D3",
+        "--budget",
+        "120",
+        "--quiet",
+        "--runs",
+        "opt.jsonl",
+        "--out",
+        "best.toml",
+    ]);
+    ok(&[
+        "robust",
+        "--shift",
+        "D2D3",
+        "--samples",
+        "16",
+        "--quiet",
+        "--runs",
+        "rob.jsonl",
+    ]);
+    let said = ok(&[
+        "report",
+        "fp.jsonl",
+        "opt.jsonl",
+        "rob.jsonl",
+        "--out",
+        "report.html",
+    ]);
+    assert!(said.contains("wrote report.html"), "{said}");
+    let page = fs::read_to_string(d.join("report.html")).unwrap();
+    for id in ["sweeps", "optimum", "sensitivity", "robustness"] {
+        assert!(page.contains(&format!("<section id=\"{id}\">")), "{id}");
+    }
+    // The sweep's refined interval, as `sweep` printed it.
+    let refined = sweep
+        .lines()
+        .find_map(|l| l.strip_prefix("refined interval: "))
+        .unwrap();
+    let interval = refined.split(" bar").next().unwrap();
+    assert!(
+        page.contains(&format!("<td>{interval} bar</td>")),
+        "{interval}"
+    );
+    assert!(page.contains("[2.3, 2.6] bar"), "the paper's beside it");
+    // The sensitivity fitted again on the same design: the points and R² `optimize` printed.
+    let sens = opt
+        .lines()
+        .find(|l| l.contains("sensitivity (quadratic surface on"))
+        .unwrap();
+    let n = sens.split("on ").nth(1).unwrap().split(' ').next().unwrap();
+    let r2 = sens.split("R² ").nth(1).unwrap().trim_end_matches("):");
+    assert!(
+        page.contains(&format!("on the {n} design points, R&sup2; {r2}")),
+        "{sens}"
+    );
+    // Self-contained: no script, nothing to fetch.
+    for bad in ["<script", "src=", "href=\"http", "url("] {
+        assert!(!page.contains(bad), "{bad}");
+    }
+    // A broken runs file is refused with its line, and nothing is written.
+    fs::write(d.join("bad.jsonl"), "{\"run\":0}\nnot json\n").unwrap();
+    let o = host_sim(&["report", "bad.jsonl", "--out", "r2.html"], &d);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        err(&o).contains("bad.jsonl:2: not a JSON record"),
+        "{}",
+        err(&o)
+    );
+    assert!(!d.join("r2.html").exists());
+}

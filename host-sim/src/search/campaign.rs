@@ -25,6 +25,8 @@ pub struct Campaign {
     pub cases: Vec<Prepared>,
     pool: rayon::ThreadPool,
     records: Mutex<Vec<Value>>,
+    /// Fields added to every record from now on (e.g. an optimiser's stage and box).
+    tag: Mutex<Option<Value>>,
     progress: bool,
     label: String,
 }
@@ -53,9 +55,15 @@ impl Campaign {
             cases,
             pool,
             records: Mutex::new(Vec::new()),
+            tag: Mutex::new(None),
             progress,
             label: label.to_string(),
         })
+    }
+
+    /// Adds `fields` (an object) to every record from now on; `None` stops.
+    pub fn tag(&self, fields: Option<Value>) {
+        *self.tag.lock().unwrap_or_else(|e| e.into_inner()) = fields;
     }
 
     pub fn threads(&self) -> usize {
@@ -106,10 +114,17 @@ impl Campaign {
                 .collect()
         });
         pb.finish_and_clear();
+        let tag = self.tag.lock().unwrap_or_else(|e| e.into_inner()).clone();
         let mut rec = self.records.lock().unwrap_or_else(|e| e.into_inner());
         for r in &out {
             let n = rec.len();
-            rec.push(record(&case.case, r, n));
+            let mut v = record(&case.case, r, n);
+            if let (Some(Value::Object(fields)), Value::Object(m)) = (&tag, &mut v) {
+                for (k, x) in fields {
+                    m.insert(k.clone(), x.clone());
+                }
+            }
+            rec.push(v);
         }
         out
     }

@@ -141,7 +141,15 @@ pub fn optimize_in(
     let knobs: Vec<Knob> = knobs.to_vec();
     let d = knobs.len();
     let n_design = (budget / 2).max((d + 1).min(budget)).min(budget);
+    // The design's records carry the box, so that the sensitivity can be fitted again from
+    // a runs file (`host-sim report`).
+    let bounds: serde_json::Map<String, serde_json::Value> = knobs
+        .iter()
+        .map(|k| (k.param.to_string(), serde_json::json!([k.lo, k.hi])))
+        .collect();
+    c.tag(Some(serde_json::json!({"stage": "design", "box": bounds})));
     let design = evaluate(c, base, &knobs, agg, &latin_hypercube(n_design, d, seed));
+    c.tag(Some(serde_json::json!({"stage": "search"})));
     let mut all: Vec<Evaluated> = design.clone();
     let mut used = design.len();
     // Nelder–Mead from the best design points, restarting when a simplex collapses.
@@ -225,6 +233,7 @@ pub fn optimize_in(
             }
         }
     }
+    c.tag(None);
     let best = all
         .iter()
         .min_by(|a, b| a.value.total_cmp(&b.value))

@@ -47,7 +47,8 @@ pub fn phase_goals(phase: PhaseOf) -> &'static [&'static str] {
     }
 }
 
-fn holds(phase: PhaseOf, i: &Indicators) -> bool {
+/// Whether `i` meets the goals `phase`'s parameters are judged by ([`phase_goals`]).
+pub fn holds(phase: PhaseOf, i: &Indicators) -> bool {
     let g = i.goals();
     match phase {
         PhaseOf::Fill => g.turbine_og_rpm && g.fill_complete,
@@ -126,11 +127,32 @@ pub fn sweep(
             PhaseOf::Speed => s.speed,
         });
     }
-    // Refined interval: the longest contiguous run of points meeting the phase's goals.
+    let refined = refined_interval(
+        &points
+            .iter()
+            .map(|p| (p.value, p.phase_goals))
+            .collect::<Vec<_>>(),
+    );
+    let best = best_point(&points);
+    Sweep {
+        param: k.param.to_string(),
+        short: k.short,
+        unit: k.param.item.unit.display(),
+        phase: k.phase,
+        goals: phase_goals(k.phase),
+        points,
+        refined,
+        best,
+    }
+}
+
+/// The refined interval of a sweep: the ends of the longest contiguous run of points (in the
+/// order given, ascending value) meeting the phase's goals; the first such run on a tie.
+pub fn refined_interval(points: &[(f32, bool)]) -> Option<[f32; 2]> {
     let mut best_run: Option<(usize, usize)> = None;
     let mut start = None;
-    for (i, p) in points.iter().enumerate() {
-        match (p.phase_goals, start) {
+    for (i, (_, ok)) in points.iter().enumerate() {
+        match (*ok, start) {
             (true, None) => start = Some(i),
             (false, Some(s)) => {
                 if best_run.is_none_or(|(a, b)| i - s > b - a + 1) {
@@ -147,18 +169,7 @@ pub fn sweep(
             best_run = Some((s, e));
         }
     }
-    let refined = best_run.map(|(a, b)| [points[a].value, points[b].value]);
-    let best = best_point(&points);
-    Sweep {
-        param: k.param.to_string(),
-        short: k.short,
-        unit: k.param.item.unit.display(),
-        phase: k.phase,
-        goals: phase_goals(k.phase),
-        points,
-        refined,
-        best,
-    }
+    best_run.map(|(a, b)| [points[a].0, points[b].0])
 }
 
 /// The best point of a sweep: the lowest score among those meeting every goal (Table 5's, the
