@@ -4,8 +4,8 @@ shift, a MIL scenario run with a changed calibration, a PIL shift — opens with
 no error logged; version 4.10 or later; the time master channel equals the CSV's t_s; one
 channel per CSV signal with its unit, named as the A2L names it (pya2ldb: every `msr_` channel
 is a MEASUREMENT of the A2L) or by its CSV name; every sample equal to the CSV's within the
-CSV's printed decimals; gear, target gear and phase as value-to-text conversions giving the
-CSV's texts; the header comment naming the layout id, the region's CRC-32 (zlib, from the HEX
+CSV's printed decimals; gear, target gear, phase, shift, timeout and fallback as value-to-text
+conversions giving the CSV's texts; the header comment naming the layout id, the region's CRC-32 (zlib, from the HEX
 `calib hex` writes) and every changed value.
 """
 import csv
@@ -71,10 +71,11 @@ def compare(label, mf4, csv_path, values_file, measurements, t):
     head, body = rows[0], rows[1:]
     col = {n: [r[k] for r in body] for k, n in enumerate(head)}
     t_csv = np.array([float(x) for x in col["t_s"]])
-    text_cols = {"gear": "msr_gear", "target_gear": "msr_target_gear", "phase": "msr_phase"}
+    text_cols = {"gear": "msr_gear", "target_gear": "msr_target_gear", "phase": "msr_phase",
+                 "shift": "shift", "timeout": "timeout", "fallback": "fallback"}
     wrong, units, names = [], [], []
     for name in head:
-        if name in ("t_s", "shift", "timeout", "fallback"):
+        if name == "t_s":
             continue
         mdf_name = text_cols.get(name)
         if mdf_name is None:

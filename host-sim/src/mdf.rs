@@ -3,7 +3,9 @@
 //! One channel group: the time master channel (s), then one channel per signal of the CSV
 //! trace ([`crate::report::TRACE_COLUMNS`]) as f64 with its unit, named as the A2L names it
 //! where the virtual ECU's measurement area has it (`msr_turbine_rpm`), else by its CSV name;
-//! gear, target gear and phase as integers with value-to-text conversions. The header comment
+//! gear, target gear and phase as integers with value-to-text conversions (the A2L's codes),
+//! the CSV's text columns (shift, timeout, fallback) likewise, each distinct text of the trace
+//! one code. The header comment
 //! names the calibration: layout id, the region's CRC-32 and every value changed from the
 //! defaults. The writing is `mf4-rs`'s; only this module knows it, so it can be swapped.
 
@@ -18,7 +20,7 @@ use mf4_rs::parsing::decoder::DecodedValue;
 use mf4_rs::writer::MdfWriter;
 
 use crate::mil::Sample;
-use crate::report::TRACE_COLUMNS;
+use crate::report::{trace_texts, TRACE_COLUMNS, TRACE_TEXTS};
 use crate::xcp_ecu::{phase_code, MEASUREMENTS};
 
 /// Link offsets in an MDF4 block: the 24-byte header, then 8 bytes per link.
@@ -146,9 +148,29 @@ pub fn trace(samples: &[Sample], comment: &str) -> Result<Vec<u8>, String> {
         w.add_value_to_text_conversion(texts, "?", Some(&cn))
             .map_err(e)?;
     }
+    // The text columns: each distinct text of the trace a code, in order of appearance.
+    let texts: Vec<[String; 3]> = samples.iter().map(trace_texts).collect();
+    let mut dictionaries: [Vec<String>; 3] = Default::default();
+    for row in &texts {
+        for (d, t) in dictionaries.iter_mut().zip(row) {
+            if !d.contains(t) {
+                d.push(t.clone());
+            }
+        }
+    }
+    for (name, d) in TRACE_TEXTS.iter().zip(&dictionaries) {
+        let cn = add(&mut w, name, "-", DataType::UnsignedIntegerLE, 16)?;
+        let map: Vec<(i64, &str)> = d
+            .iter()
+            .enumerate()
+            .map(|(k, t)| (k as i64, t.as_str()))
+            .collect();
+        w.add_value_to_text_conversion(&map, "?", Some(&cn))
+            .map_err(e)?;
+    }
     w.start_data_block_for_cg(&cg, 0).map_err(e)?;
-    for s in samples {
-        let mut rec: Vec<DecodedValue> = Vec::with_capacity(TRACE_COLUMNS.len() + 3);
+    for (s, row) in samples.iter().zip(&texts) {
+        let mut rec: Vec<DecodedValue> = Vec::with_capacity(TRACE_COLUMNS.len() + 6);
         rec.push(DecodedValue::Float(s.t_s));
         for c in TRACE_COLUMNS.iter().skip(1) {
             rec.push(DecodedValue::Float((c.get)(s)));
@@ -158,6 +180,10 @@ pub fn trace(samples: &[Sample], comment: &str) -> Result<Vec<u8>, String> {
             s.target_gear.number(),
         )));
         rec.push(DecodedValue::SignedInteger(phase_code(s.phase) as i64));
+        for (d, t) in dictionaries.iter().zip(row) {
+            let code = d.iter().position(|x| x == t).unwrap_or(0);
+            rec.push(DecodedValue::UnsignedInteger(code as u64));
+        }
         w.write_record(&cg, &rec).map_err(e)?;
     }
     w.finish_data_block(&cg).map_err(e)?;
@@ -198,7 +224,10 @@ mod tests {
         assert_eq!(&bytes[..8], b"MDF     ");
         let m = mf4_rs::api::mdf::MDF::from_bytes(bytes).unwrap();
         let g = &m.channel_groups()[0];
-        assert_eq!(g.channels().len(), 1 + TRACE_COLUMNS.len() - 1 + 3);
+        assert_eq!(
+            g.channels().len(),
+            TRACE_COLUMNS.len() + 3 + TRACE_TEXTS.len()
+        );
         let c = g.channel("msr_turbine_rpm").unwrap();
         assert_eq!(c.unit().unwrap().as_deref(), Some("rpm"));
         let v = c.values_as_f64().unwrap();

@@ -196,12 +196,29 @@ pub const TRACE_COLUMNS: [TraceColumn; 31] = [
     TraceColumn { name: "friction_j", unit: "J", decimals: 3, get: |s| s.friction_j },
 ];
 
+/// The trace's text columns, in order.
+pub const TRACE_TEXTS: [&str; 3] = ["shift", "timeout", "fallback"];
+
+/// A logged step's text columns ([`TRACE_TEXTS`]): the shift under way (`D2D3`, empty when
+/// none), the phase limit that fired, the fault reaction.
+pub fn trace_texts(x: &Sample) -> [String; 3] {
+    [
+        x.shift.map_or(String::new(), |i| {
+            format!("{}{}", i.from.name(), i.to.name())
+        }),
+        x.timeout.map_or(String::new(), |t| format!("{t:?}")),
+        format!("{:?}", x.fallback),
+    ]
+}
+
 /// The trace as CSV: one row per plant step, Fig. 15's signals and more.
 pub fn csv(samples: &[Sample]) -> String {
     let mut s = String::with_capacity(samples.len() * 256);
     let names: Vec<&str> = TRACE_COLUMNS.iter().map(|c| c.name).collect();
     s.push_str(&names.join(","));
-    s.push_str(",gear,target_gear,phase,shift,timeout,fallback\n");
+    s.push_str(",gear,target_gear,phase,");
+    s.push_str(&TRACE_TEXTS.join(","));
+    s.push('\n');
     for x in samples {
         for (k, c) in TRACE_COLUMNS.iter().enumerate() {
             if k > 0 {
@@ -209,19 +226,13 @@ pub fn csv(samples: &[Sample]) -> String {
             }
             let _ = write!(s, "{:.*}", c.decimals, (c.get)(x));
         }
-        let shift = x.shift.map_or(String::new(), |i| {
-            format!("{}{}", i.from.name(), i.to.name())
-        });
-        let timeout = x.timeout.map_or(String::new(), |t| format!("{t:?}"));
+        let [shift, timeout, fallback] = trace_texts(x);
         let _ = writeln!(
             s,
-            ",{},{},{},{},{},{:?}",
+            ",{},{},{},{shift},{timeout},{fallback}",
             x.gear.name(),
             x.target_gear.name(),
             x.phase.name(),
-            shift,
-            timeout,
-            x.fallback
         );
     }
     s
