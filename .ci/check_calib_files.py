@@ -11,23 +11,17 @@ physical values equal to the same.
 """
 import struct
 import subprocess
-import sys
 import tempfile
 import tomllib
 from pathlib import Path
+
+from ci_common import ROOT, check, finish
 
 from dcmReader.dcm_reader import DcmReader
 from intelhex import IntelHex
 from lxml import etree
 
-ROOT = Path(__file__).resolve().parent.parent
-failures = []
 
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
 
 
 def f32(x):
@@ -126,10 +120,7 @@ def main():
                     wrong.append((name, "axis", ref))
         check(len(inst) == len(want) and not wrong,
               f"the CDF-X holds {len(inst)} SW-INSTANCEs, every value, unit and category right {wrong[:3]}")
-    if failures:
-        print(f"{len(failures)} check(s) failed")
-        sys.exit(1)
-    print("all calibration-file checks passed")
+    finish("calibration-file")
 
 
 if __name__ == "__main__":

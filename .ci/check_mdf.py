@@ -11,11 +11,12 @@ conversions giving the CSV's texts; the header comment naming the layout id, the
 import csv
 import logging
 import subprocess
-import sys
 import tempfile
 import warnings
 import zlib
 from pathlib import Path
+
+from ci_common import ROOT, check, finish
 
 import numpy as np
 import pya2l
@@ -23,8 +24,6 @@ import pya2l.model as model
 from asammdf import MDF
 from intelhex import IntelHex
 
-ROOT = Path(__file__).resolve().parent.parent
-failures = []
 
 
 class Collect(logging.Handler):
@@ -35,11 +34,6 @@ class Collect(logging.Handler):
     def emit(self, r):
         self.records.append(r.getMessage())
 
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
 
 
 def run(*args):
@@ -135,10 +129,7 @@ def main():
         compare("MIL run d2-d5-sequence (optimised values)", t / "r.mf4", t / "r.csv", tuned, measurements, t)
         run("cargo", "xtask", "pil", "--shift", "D2D3", "--throttle", "30", "--csv", str(t / "p.csv"), "--mdf", str(t / "p.mf4"))
         compare("PIL shift D2D3", t / "p.mf4", t / "p.csv", t / "empty.toml", measurements, t)
-    if failures:
-        print(f"{len(failures)} check(s) failed")
-        sys.exit(1)
-    print("all MDF4 checks passed")
+    finish("MDF4")
 
 
 if __name__ == "__main__":

@@ -17,6 +17,8 @@ import tomllib
 import zlib
 from pathlib import Path
 
+from ci_common import ROOT, check, finish
+
 import bincopy
 from intelhex import IntelHex
 import pya2l
@@ -24,14 +26,7 @@ import pya2l.model as model
 
 BASE, SIZE, HEADER = 0x3F000, 0x1000, 16
 ADAPT_BASE, ADAPT_SIZE, ADAPT_HEADER = 0x10000000, 0x800, 20
-ROOT = Path(__file__).resolve().parent.parent
-failures = []
 
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
 
 
 def xtask(*args, cwd):
@@ -139,10 +134,7 @@ def main():
         check(not wrong, f"adapt.hex: every learned value at its A2L address is what `calib read` prints {wrong[:3]}")
         moved = [c.name for c in learned if values.get(c.name) not in (0, 0.0) and "Writes" not in c.name]
         check(moved, f"adapt.hex: the drive cycle learned {moved[:4]}")
-    if failures:
-        print(f"{len(failures)} check(s) failed")
-        sys.exit(1)
-    print("all independent checks passed")
+    finish("independent")
 
 
 if __name__ == "__main__":

@@ -11,20 +11,14 @@ figures present in what the browser rendered.
 import re
 import shutil
 import subprocess
-import sys
 import tempfile
 from pathlib import Path
 
+from ci_common import ROOT, check, finish
+
 import html5lib
 
-ROOT = Path(__file__).resolve().parent.parent
-failures = []
 
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
 
 
 def run(*args, cwd):
@@ -68,10 +62,7 @@ def main():
                 check(f'<section id="{sec}">' in dom, f"the browser rendered the {sec} section")
             svgs = len(re.findall(r"<svg", dom))
             check(svgs >= 8, f"{svgs} figures (SVG) rendered")
-    if failures:
-        print(f"{len(failures)} check(s) failed")
-        sys.exit(1)
-    print("all report checks passed")
+    finish("report")
 
 
 if __name__ == "__main__":

@@ -20,10 +20,11 @@ import signal
 import socket
 import struct
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
+
+from ci_common import ROOT, check, finish
 
 from intelhex import IntelHex
 import pyxcp
@@ -46,15 +47,8 @@ class Collect(DaqOnlinePolicy):
 import pya2l
 import pya2l.model as model
 
-ROOT = Path(__file__).resolve().parent.parent
 BASE, SIZE = 0x3F000, 0x1000
-failures = []
 
-
-def check(ok, what):
-    print(("ok   " if ok else "FAIL ") + what)
-    if not ok:
-        failures.append(what)
 
 
 def main():
@@ -217,10 +211,7 @@ def main():
             if server.poll() is None:
                 server.terminate()
                 server.wait(timeout=10)
-    if failures:
-        print(f"{len(failures)} check(s) failed")
-        sys.exit(1)
-    print("all XCP checks passed")
+    finish("XCP")
 
 
 if __name__ == "__main__":

@@ -659,7 +659,10 @@ pub fn report(runs: &[std::path::PathBuf], out_path: &Path) -> Result<String> {
     let mut sources = Vec::new();
     for r in runs {
         let name = r.display().to_string();
-        records.extend(crate::campaign_report::read(&name, &read(r)?)?);
+        records.extend(crate::campaign_report::read(
+            &name,
+            &crate::limits::read_campaign_file(r)?,
+        )?);
         sources.push(name);
     }
     let page = crate::campaign_report::html(&records, &sources)?;

@@ -15,7 +15,7 @@ use crate::search::campaign::Campaign;
 use crate::search::optimize::{optimize_in, Aggregate, Optimum};
 use crate::search::robust::{summarise, variations};
 use crate::search::sweep::sweep;
-use crate::search::{knob, values_file};
+use crate::search::{knob, values_file, Knob};
 use crate::{plot, report};
 
 /// Options shared by the search commands.
@@ -77,54 +77,90 @@ fn indicator_fields(i: &Indicators) -> Value {
     report::json(i)
 }
 
+/// A sweep as asked for: the upshift, throttle, parameter, interval and base values.
+pub struct SweepSpec<'a> {
+    pub shift: &'a str,
+    pub throttle: f64,
+    pub param: &'a str,
+    pub from: Option<f64>,
+    pub to: Option<f64>,
+    pub step: Option<f64>,
+    pub values: Option<&'a Path>,
+}
+
+/// A sweep resolved: its knob and interval.
+pub struct SweepSetup {
+    pub upshift: Upshift,
+    pub knob: Knob,
+    pub from: f64,
+    pub to: f64,
+    pub step: f64,
+}
+
+impl SweepSpec<'_> {
+    /// Table 6's interval and the paper's step unless given; each checked (finite, a positive
+    /// step, a non-empty interval inside the parameter's range, at most [`MAX_SWEEP_POINTS`]
+    /// points).
+    pub fn resolve(&self) -> Result<SweepSetup> {
+        let u = parse_upshift(self.shift)?;
+        check_throttle(self.throttle)?;
+        let k = knob(u, self.param)?;
+        let (from, to, step) = (
+            self.from.unwrap_or(f64::from(k.lo)),
+            self.to.unwrap_or(f64::from(k.hi)),
+            self.step.unwrap_or(f64::from(k.step)),
+        );
+        finite("--from", from)?;
+        finite("--to", to)?;
+        finite("--step", step)?;
+        if step <= 0.0 {
+            return Err(format!("--step {step}: must be greater than 0"));
+        }
+        if from >= to {
+            return Err(format!(
+                "--from {from} --to {to}: the interval is empty or inverted"
+            ));
+        }
+        for (flag, v) in [("--from", from), ("--to", to)] {
+            if !k.param.accepts(v as f32) {
+                return Err(format!(
+                    "{flag} {v}: {} allows only [{}, {}] {}",
+                    k.param,
+                    k.param.item.min,
+                    k.param.item.max,
+                    k.param.item.unit.display()
+                ));
+            }
+        }
+        if (to - from) / step > MAX_SWEEP_POINTS as f64 {
+            return Err(format!(
+                "--step {step}: more than {MAX_SWEEP_POINTS} points between {from} and {to} (the limit of one sweep)"
+            ));
+        }
+        Ok(SweepSetup {
+            upshift: u,
+            knob: k,
+            from,
+            to,
+            step,
+        })
+    }
+}
+
 /// `host-sim sweep`.
-#[allow(clippy::too_many_arguments)]
 pub fn sweep_cmd(
-    shift: &str,
-    throttle: f64,
-    param: &str,
-    from: Option<f64>,
-    to: Option<f64>,
-    step: Option<f64>,
-    values: Option<&Path>,
+    spec: &SweepSpec<'_>,
     plot_path: Option<&Path>,
     common: &Common,
 ) -> Result<String> {
-    let u = parse_upshift(shift)?;
-    check_throttle(throttle)?;
-    let k = knob(u, param)?;
-    let (from, to, step) = (
-        from.unwrap_or(f64::from(k.lo)),
-        to.unwrap_or(f64::from(k.hi)),
-        step.unwrap_or(f64::from(k.step)),
-    );
-    finite("--from", from)?;
-    finite("--to", to)?;
-    finite("--step", step)?;
-    if step <= 0.0 {
-        return Err(format!("--step {step}: must be greater than 0"));
-    }
-    if from >= to {
-        return Err(format!(
-            "--from {from} --to {to}: the interval is empty or inverted"
-        ));
-    }
-    for (flag, v) in [("--from", from), ("--to", to)] {
-        if !k.param.accepts(v as f32) {
-            return Err(format!(
-                "{flag} {v}: {} allows only [{}, {}] {}",
-                k.param,
-                k.param.item.min,
-                k.param.item.max,
-                k.param.item.unit.display()
-            ));
-        }
-    }
-    if (to - from) / step > MAX_SWEEP_POINTS as f64 {
-        return Err(format!(
-            "--step {step}: more than {MAX_SWEEP_POINTS} points between {from} and {to} (the limit of one sweep)"
-        ));
-    }
+    let SweepSetup {
+        upshift: u,
+        knob: k,
+        from,
+        to,
+        step,
+    } = spec.resolve()?;
+    let (values, throttle) = (spec.values, spec.throttle);
     let runs = runs_path(
         common,
         format!("sweep-{}-{throttle}-{}.jsonl", u.name(), k.short),
@@ -762,4 +798,105 @@ fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
             "sp_trim_pct": o.sp_trim_pct(), "timeout": o.timeout,
         })),
     })
+}
+
+/// Writes a plan file (refusing to replace an input).
+fn write_plan(plan: &crate::plan::Plan, values: Option<&Path>, out_path: &Path) -> Result<String> {
+    let mut out = Outputs::new();
+    out.input(values).output(Some(out_path));
+    out.check()?;
+    out.stage(out_path, plan.jsonl());
+    out.commit()?;
+    Ok(format!(
+        "wrote {} (plan {}, {} cases)\n",
+        out_path.display(),
+        plan.id,
+        plan.cases.len()
+    ))
+}
+
+/// `host-sim plan sweep`: the sweep's grid (no refinement: each point a case).
+pub fn plan_sweep(spec: &SweepSpec<'_>, out_path: &Path) -> Result<String> {
+    let g = spec.resolve()?;
+    let base = load_values(spec.values)?;
+    let grid = crate::search::sweep::grid(g.from as f32, g.to as f32, g.step as f32);
+    let shift = ShiftCase::new(g.upshift, spec.throttle);
+    let plan = crate::plan::sweep_plan(base, shift, g.knob.param, &grid);
+    write_plan(&plan, spec.values, out_path)
+}
+
+/// `host-sim plan robust`: one case per plant variant, as `robust` draws them.
+pub fn plan_robust(
+    shift: &str,
+    throttle: f64,
+    samples: usize,
+    seed: u64,
+    values: Option<&Path>,
+    out_path: &Path,
+) -> Result<String> {
+    let u = parse_upshift(shift)?;
+    check_throttle(throttle)?;
+    check_samples(samples)?;
+    let base = load_values(values)?;
+    let plan = crate::plan::robust_plan(
+        base,
+        &ShiftCase::new(u, throttle),
+        &variations(samples, seed),
+    );
+    write_plan(&plan, values, out_path)
+}
+
+/// `host-sim exec`.
+pub fn exec(
+    plan_path: &Path,
+    shard: &str,
+    out_path: Option<&Path>,
+    common: &Common,
+) -> Result<String> {
+    let (k, n) = crate::plan::parse_shard(shard)?;
+    let default = PathBuf::from(format!("{}.part-{k}-of-{n}.jsonl", plan_path.display()));
+    let out_path = out_path.unwrap_or(&default);
+    let mut out = Outputs::new();
+    out.input(Some(plan_path)).output(Some(out_path));
+    out.check()?;
+    let plan = crate::plan::Plan::parse(
+        &plan_path.display().to_string(),
+        &crate::limits::read_campaign_file(plan_path)?,
+    )?;
+    let text = crate::plan::exec(&plan, k, n, common.threads, common.progress)?;
+    out.stage(out_path, text);
+    out.commit()?;
+    Ok(format!(
+        "wrote {} (plan {}, shard {k}/{n}: {} of {} cases)\n",
+        out_path.display(),
+        plan.id,
+        crate::plan::shard_cases(plan.cases.len(), k, n).len(),
+        plan.cases.len()
+    ))
+}
+
+/// `host-sim merge`.
+pub fn merge(parts: &[PathBuf], out_path: &Path) -> Result<String> {
+    let mut out = Outputs::new();
+    for p in parts {
+        out.input(Some(p));
+    }
+    out.output(Some(out_path));
+    out.check()?;
+    let mut texts = Vec::new();
+    for p in parts {
+        texts.push((
+            p.display().to_string(),
+            crate::limits::read_campaign_file(p)?,
+        ));
+    }
+    let merged = crate::plan::merge(&texts)?;
+    let n = merged.lines().count();
+    out.stage(out_path, merged);
+    out.commit()?;
+    Ok(format!(
+        "wrote {} ({n} records from {} part(s))\n",
+        out_path.display(),
+        parts.len()
+    ))
 }

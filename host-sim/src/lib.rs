@@ -21,6 +21,7 @@ pub mod limits;
 pub mod mdf;
 pub mod mil;
 pub mod outfile;
+pub mod plan;
 pub mod plant;
 pub mod plot;
 pub mod report;

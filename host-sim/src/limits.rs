@@ -19,16 +19,28 @@ pub const MAX_THREADS: usize = 256;
 /// Most driver events and faults in one scenario.
 pub const MAX_EVENTS: usize = 10_000;
 
+/// Largest plan, part or runs file (bytes): a million cases' records.
+pub const MAX_CAMPAIGN_BYTES: u64 = 1 << 30;
+
 /// Reads a text input, refusing one larger than [`MAX_INPUT_BYTES`] before reading it.
 pub fn read_input(path: &Path) -> Result<String, String> {
+    read_limited(path, MAX_INPUT_BYTES, "MAX_INPUT_BYTES")
+}
+
+/// Reads a plan, a shard's part or a runs file, up to [`MAX_CAMPAIGN_BYTES`].
+pub fn read_campaign_file(path: &Path) -> Result<String, String> {
+    read_limited(path, MAX_CAMPAIGN_BYTES, "MAX_CAMPAIGN_BYTES")
+}
+
+fn read_limited(path: &Path, max: u64, name: &str) -> Result<String, String> {
     let f = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let mut text = String::new();
-    f.take(MAX_INPUT_BYTES + 1)
+    f.take(max + 1)
         .read_to_string(&mut text)
         .map_err(|e| format!("{}: {e}", path.display()))?;
-    if text.len() as u64 > MAX_INPUT_BYTES {
+    if text.len() as u64 > max {
         return Err(format!(
-            "{}: larger than {MAX_INPUT_BYTES} bytes, the limit for an input file (MAX_INPUT_BYTES); nothing was read",
+            "{}: larger than {max} bytes, the limit for an input file ({name}); nothing was read",
             path.display()
         ));
     }

@@ -92,22 +92,8 @@ enum Command {
     },
     /// One-at-a-time sweep of a Table 2 parameter (paper §5).
     Sweep {
-        #[arg(long)]
-        shift: String,
-        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
-        throttle: f64,
-        /// FP, FT, KP, KT, DP5, DP6, DP8, T5, or a full name.
-        #[arg(long)]
-        param: String,
-        /// Interval and step (defaults: Table 6 and the paper's steps).
-        #[arg(long, allow_negative_numbers = true)]
-        from: Option<f64>,
-        #[arg(long, allow_negative_numbers = true)]
-        to: Option<f64>,
-        #[arg(long, allow_negative_numbers = true)]
-        step: Option<f64>,
-        #[arg(long)]
-        values: Option<PathBuf>,
+        #[command(flatten)]
+        grid: SweepGrid,
         /// Tendency plot (SVG).
         #[arg(long)]
         plot: Option<PathBuf>,
@@ -189,6 +175,33 @@ enum Command {
         #[command(flatten)]
         common: CommonArgs,
     },
+    /// Write a campaign as a plan of independent cases (to run in shards with `exec`).
+    Plan {
+        #[command(subcommand)]
+        kind: PlanKind,
+    },
+    /// Run exactly the cases of one shard of a plan (K of N, 1-based).
+    Exec {
+        plan: PathBuf,
+        #[arg(long)]
+        shard: String,
+        /// The part's file (default: beside the plan, PLAN.part-K-of-N.jsonl).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads (0: every core).
+        #[arg(long, default_value_t = 0)]
+        threads: usize,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Merge the parts of a plan into its runs file: every case exactly once.
+    Merge {
+        #[arg(required = true)]
+        parts: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// One self-contained HTML page of a campaign from its runs files: tendencies and refined
     /// intervals (sweeps), the optimum against Table 5 and its sensitivity (optimize), the
     /// robustness distribution (robust).
@@ -231,6 +244,68 @@ enum Command {
         /// Shorter measurements (for CI smoke runs).
         #[arg(long)]
         quick: bool,
+    },
+}
+
+/// What a sweep sweeps: one parameter of one upshift over an interval.
+#[derive(clap::Args, Debug)]
+struct SweepGrid {
+    #[arg(long)]
+    shift: String,
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+    throttle: f64,
+    /// FP, FT, KP, KT, DP5, DP6, DP8, T5, or a full name.
+    #[arg(long)]
+    param: String,
+    /// Interval and step (defaults: Table 6 and the paper's steps).
+    #[arg(long, allow_negative_numbers = true)]
+    from: Option<f64>,
+    #[arg(long, allow_negative_numbers = true)]
+    to: Option<f64>,
+    #[arg(long, allow_negative_numbers = true)]
+    step: Option<f64>,
+    #[arg(long)]
+    values: Option<PathBuf>,
+}
+
+impl SweepGrid {
+    fn spec(&self) -> host_sim::cli_search::SweepSpec<'_> {
+        host_sim::cli_search::SweepSpec {
+            shift: &self.shift,
+            throttle: self.throttle,
+            param: &self.param,
+            from: self.from,
+            to: self.to,
+            step: self.step,
+            values: self.values.as_deref(),
+        }
+    }
+}
+
+/// The campaigns a plan can hold.
+#[derive(Subcommand, Debug)]
+enum PlanKind {
+    /// A one-at-a-time sweep's grid (as `sweep`, without its refinement).
+    Sweep {
+        #[command(flatten)]
+        grid: SweepGrid,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The plant variants of `robust`, one case each.
+    Robust {
+        #[arg(long)]
+        shift: String,
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+        throttle: f64,
+        #[arg(long, default_value_t = 64)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
     },
 }
 
@@ -313,27 +388,9 @@ fn main() -> ExitCode {
         ),
         Command::Ahp { matrix, json } => cli::ahp(Path::new(&matrix), json),
         Command::Gears { json } => cli::gears(json),
-        Command::Sweep {
-            shift,
-            throttle,
-            param,
-            from,
-            to,
-            step,
-            values,
-            plot,
-            common,
-        } => host_sim::cli_search::sweep_cmd(
-            &shift,
-            throttle,
-            &param,
-            from,
-            to,
-            step,
-            values.as_deref(),
-            plot.as_deref(),
-            &common.common(),
-        ),
+        Command::Sweep { grid, plot, common } => {
+            host_sim::cli_search::sweep_cmd(&grid.spec(), plot.as_deref(), &common.common())
+        }
         Command::Optimize {
             shift,
             all,
@@ -406,6 +463,42 @@ fn main() -> ExitCode {
             linger,
         } => cli::serve(xcp, values.as_deref(), scenario.as_deref(), speed, linger),
         Command::Report { runs, out } => cli::report(&runs, &out),
+        Command::Plan { kind } => match kind {
+            PlanKind::Sweep { grid, out } => host_sim::cli_search::plan_sweep(&grid.spec(), &out),
+            PlanKind::Robust {
+                shift,
+                throttle,
+                samples,
+                seed,
+                values,
+                out,
+            } => host_sim::cli_search::plan_robust(
+                &shift,
+                throttle,
+                samples,
+                seed,
+                values.as_deref(),
+                &out,
+            ),
+        },
+        Command::Exec {
+            plan,
+            shard,
+            out,
+            threads,
+            quiet,
+        } => host_sim::cli_search::exec(
+            &plan,
+            &shard,
+            out.as_deref(),
+            &host_sim::cli_search::Common {
+                threads,
+                json: false,
+                runs: None,
+                progress: !quiet,
+            },
+        ),
+        Command::Merge { parts, out } => host_sim::cli_search::merge(&parts, &out),
         Command::Bench { quick } => host_sim::bench::report(quick),
     };
     match result {

@@ -1,27 +1,11 @@
 //! `host-sim` as a new user runs it: the main job on defaults, machine-readable output, and
 //! clear refusals of bad input that leave no partial files.
+mod common;
+
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::PathBuf;
 
-fn host_sim(args: &[&str], dir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_host-sim"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run host-sim")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn err(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{err, host_sim, ok_line, scratch};
 
 #[test]
 fn the_main_job_prints_every_indicator_and_writes_its_plot_and_trace() {
@@ -679,44 +663,16 @@ fn hostile_input_never_panics() {
 #[test]
 fn a_campaign_report_is_one_page_whose_figures_are_the_commands_own() {
     let d = scratch("report");
-    let ok = |args: &[&str]| {
-        let o = host_sim(args, &d);
-        assert!(o.status.success(), "{args:?}: {}", err(&o));
-        String::from_utf8_lossy(&o.stdout).into_owned()
-    };
-    let sweep = ok(&[
-        "sweep", "--shift", "D2D3", "--param", "FP", "--quiet", "--runs", "fp.jsonl",
-    ]);
-    let opt = ok(&[
-        "optimize",
-        "--shift",
-        "D2D3",
-        "--budget",
-        "120",
-        "--quiet",
-        "--runs",
-        "opt.jsonl",
-        "--out",
-        "best.toml",
-    ]);
-    ok(&[
-        "robust",
-        "--shift",
-        "D2D3",
-        "--samples",
-        "16",
-        "--quiet",
-        "--runs",
-        "rob.jsonl",
-    ]);
-    let said = ok(&[
-        "report",
-        "fp.jsonl",
-        "opt.jsonl",
-        "rob.jsonl",
-        "--out",
-        "report.html",
-    ]);
+    let sweep = ok_line("sweep --shift D2D3 --param FP --quiet --runs fp.jsonl", &d);
+    let opt = ok_line(
+        "optimize --shift D2D3 --budget 120 --quiet --runs opt.jsonl --out best.toml",
+        &d,
+    );
+    ok_line(
+        "robust --shift D2D3 --samples 16 --quiet --runs rob.jsonl",
+        &d,
+    );
+    let said = ok_line("report fp.jsonl opt.jsonl rob.jsonl --out report.html", &d);
     assert!(said.contains("wrote report.html"), "{said}");
     let page = fs::read_to_string(d.join("report.html")).unwrap();
     for id in ["sweeps", "optimum", "sensitivity", "robustness"] {

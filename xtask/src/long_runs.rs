@@ -8,12 +8,13 @@ use std::process::Command;
 use std::time::Instant;
 
 /// The fuzz targets, in `fuzz/fuzz_targets/`.
-pub const FUZZ_TARGETS: [&str; 5] = [
+pub const FUZZ_TARGETS: [&str; 6] = [
     "image_region",
     "hex_file",
     "values_file",
     "dcm_file",
     "scenario_file",
+    "campaign_files",
 ];
 
 fn cargo() -> String {

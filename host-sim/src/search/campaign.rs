@@ -160,7 +160,8 @@ impl Campaign {
     }
 }
 
-fn record(case: &ShiftCase, r: &RunResult, n: usize) -> Value {
+/// The record of one run, as every runs file holds it (`n`: its place).
+pub fn record(case: &ShiftCase, r: &RunResult, n: usize) -> Value {
     let params: serde_json::Map<String, Value> = r
         .values
         .iter()

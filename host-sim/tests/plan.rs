@@ -1,0 +1,147 @@
+//! Campaigns beyond one machine: a plan run in shards and merged is the single-process run, byte
+//! for byte; every way a set of parts can be wrong is refused with the case ids named.
+mod common;
+
+use std::fs;
+use std::path::Path;
+
+use common::{ok, ok_line, refused_line, scratch};
+
+/// Runs `plan` in `n` shards and merges them; returns the merged bytes.
+fn sharded(plan: &str, n: usize, d: &Path) -> Vec<u8> {
+    let mut parts = Vec::new();
+    for k in 1..=n {
+        let part = format!("{plan}-{k}-of-{n}.jsonl");
+        ok(
+            &[
+                "exec",
+                plan,
+                "--shard",
+                &format!("{k}/{n}"),
+                "--out",
+                &part,
+                "--quiet",
+            ],
+            d,
+        );
+        parts.push(part);
+    }
+    let out = format!("{plan}-merged-{n}.jsonl");
+    let mut args = vec!["merge"];
+    args.extend(parts.iter().map(String::as_str));
+    args.extend(["--out", &out]);
+    ok(&args, d);
+    fs::read(d.join(&out)).unwrap()
+}
+
+#[test]
+fn merging_1_2_and_7_shards_gives_the_single_process_runs_byte_for_byte() {
+    let d = scratch("plan-merge");
+    ok_line("plan sweep --shift D2D3 --param FP --out fp.plan", &d);
+    ok_line("plan robust --shift D2D3 --samples 16 --out rob.plan", &d);
+    for plan in ["fp.plan", "rob.plan"] {
+        let one = sharded(plan, 1, &d);
+        assert!(!one.is_empty());
+        assert_eq!(one, sharded(plan, 2, &d), "{plan}: 2 shards");
+        assert_eq!(one, sharded(plan, 7, &d), "{plan}: 7 shards");
+    }
+    // Re-running a shard writes the same bytes.
+    let a = fs::read(d.join("fp.plan-3-of-7.jsonl")).unwrap();
+    ok_line("exec fp.plan --shard 3/7 --out again.jsonl --quiet", &d);
+    assert_eq!(a, fs::read(d.join("again.jsonl")).unwrap());
+    // The plan's robustness cases are `robust`'s: the same records, with the plan and case.
+    ok_line(
+        "robust --shift D2D3 --samples 16 --quiet --runs rob.jsonl",
+        &d,
+    );
+    let merged = fs::read_to_string(d.join("rob.plan-merged-7.jsonl")).unwrap();
+    let single = fs::read_to_string(d.join("rob.jsonl")).unwrap();
+    let strip = |l: &str| {
+        let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+        let m = v.as_object_mut().unwrap();
+        m.remove("plan");
+        m.remove("case");
+        v
+    };
+    let merged: Vec<_> = merged.lines().map(strip).collect();
+    let single: Vec<serde_json::Value> = single
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(merged, single);
+    // And the analyses read the merged runs as they read a command's.
+    ok_line("report fp.plan-merged-7.jsonl --out r.html", &d);
+    assert!(fs::read_to_string(d.join("r.html"))
+        .unwrap()
+        .contains("<section id=\"sweeps\">"));
+}
+
+#[test]
+fn a_missing_duplicated_truncated_or_foreign_part_is_refused_naming_the_cases() {
+    let d = scratch("plan-refuse");
+    ok_line("plan robust --shift D2D3 --samples 9 --out a.plan", &d);
+    ok_line(
+        "plan robust --shift D2D3 --samples 9 --seed 2 --out b.plan",
+        &d,
+    );
+    for k in 1..=3 {
+        let s = format!("{k}/3");
+        ok(
+            &[
+                "exec",
+                "a.plan",
+                "--shard",
+                &s,
+                "--out",
+                &format!("a{k}.jsonl"),
+                "--quiet",
+            ],
+            &d,
+        );
+    }
+    ok_line("exec b.plan --shard 2/3 --out b2.jsonl --quiet", &d);
+    // Missing shard 2: cases 1, 4, 7.
+    let e = refused_line("merge a1.jsonl a3.jsonl --out m.jsonl", &d);
+    assert!(e.contains("shard 2/3 is missing: cases 1, 4, 7"), "{e}");
+    // Shard 1 twice.
+    let e = refused_line(
+        "merge a1.jsonl a1.jsonl a2.jsonl a3.jsonl --out m.jsonl",
+        &d,
+    );
+    assert!(e.contains("shard 1/3 again"), "{e}");
+    // Another plan's shard.
+    let e = refused_line("merge a1.jsonl b2.jsonl a3.jsonl --out m.jsonl", &d);
+    assert!(e.contains("mixed plans"), "{e}");
+    // A part cut short: its last line gone (no trailer), or a record cut in the middle.
+    let a2 = fs::read_to_string(d.join("a2.jsonl")).unwrap();
+    let lines: Vec<&str> = a2.lines().collect();
+    fs::write(
+        d.join("cut.jsonl"),
+        lines[..lines.len() - 1].join("\n") + "\n",
+    )
+    .unwrap();
+    let e = refused_line("merge a1.jsonl cut.jsonl a3.jsonl --out m.jsonl", &d);
+    assert!(
+        e.contains("cut.jsonl:") && e.contains("no shard trailer"),
+        "{e}"
+    );
+    let mut broken = a2.clone();
+    let mid = broken.find('\n').unwrap() / 2;
+    broken.replace_range(mid..broken.find('\n').unwrap(), "");
+    fs::write(d.join("broken.jsonl"), broken).unwrap();
+    let e = refused_line("merge a1.jsonl broken.jsonl a3.jsonl --out m.jsonl", &d);
+    assert!(e.contains("broken.jsonl:1: corrupted line"), "{e}");
+    assert!(e.contains("lacks cases 1"), "{e}");
+    assert!(!d.join("m.jsonl").exists(), "nothing written");
+    // A shard out of range, and an edited plan.
+    let e = refused_line("exec a.plan --shard 4/3", &d);
+    assert!(e.contains("--shard 4/3"), "{e}");
+    let plan = fs::read_to_string(d.join("a.plan")).unwrap();
+    fs::write(
+        d.join("edited.plan"),
+        plan.replacen("\"throttle_pct\":30.0", "\"throttle_pct\":31.0", 1),
+    )
+    .unwrap();
+    let e = refused_line("exec edited.plan --shard 1/1", &d);
+    assert!(e.contains("do not hash to the plan id"), "{e}");
+}
