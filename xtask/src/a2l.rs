@@ -5,7 +5,8 @@
 //! the table, little-endian byte order (MSB_LAST), a MEMORY_SEGMENT over the whole region and one
 //! GROUP per table group. Beside it the adaptation region: its own MEMORY_SEGMENT and one
 //! READ_ONLY CHARACTERISTIC per learned value (the controller writes them, tools only read). No TYPEDEF/INSTANCE: INCA does not accept them. Addresses are the
-//! image's: header length plus the parameter's payload offset.
+//! image's: header length plus the parameter's payload offset. The XCP parts (A2ML, IF_DATA
+//! XCP, the segment's pages, each measurement's event) are [`xcp`]'s.
 
 use std::fmt::Write as _;
 use std::net::SocketAddr;
