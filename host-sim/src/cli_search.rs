@@ -418,10 +418,7 @@ pub fn optimize_cmd(
         ),
     );
     let mut outputs = search_outputs(common, &runs, &[values, box_file], &[out])?;
-    let entries = match box_file {
-        Some(p) => crate::search::parse_box(&p.display().to_string(), &read_input(p)?)?,
-        None => Vec::new(),
-    };
+    let entries = box_entries(box_file)?;
     let base = load_values(values)?;
     let mut cal = base;
     let mut reports = Vec::new();
@@ -846,6 +843,47 @@ pub fn plan_robust(
     write_plan(&plan, values, out_path)
 }
 
+/// The entries of a search-box file (none: Table 6's box).
+fn box_entries(box_file: Option<&Path>) -> Result<Vec<crate::search::BoxEntry>> {
+    match box_file {
+        Some(p) => crate::search::parse_box(&p.display().to_string(), &read_input(p)?),
+        None => Ok(Vec::new()),
+    }
+}
+
+/// `host-sim plan optimize`: `starts` independent optimiser starts, a case each.
+#[allow(clippy::too_many_arguments)]
+pub fn plan_optimize(
+    shift: &str,
+    throttle: f64,
+    budget: usize,
+    starts: usize,
+    seed: u64,
+    box_file: Option<&Path>,
+    values: Option<&Path>,
+    out_path: &Path,
+) -> Result<String> {
+    let u = parse_upshift(shift)?;
+    check_throttle(throttle)?;
+    at_most("--budget", budget, MAX_BUDGET, "evaluations")?;
+    at_most("--starts", starts, MAX_SAMPLES, "starts")?;
+    if budget == 0 || starts == 0 {
+        return Err("--budget and --starts: at least one each".into());
+    }
+    let entries = box_entries(box_file)?;
+    let knobs = crate::search::search_box(u, &entries)?;
+    let base = load_values(values)?;
+    let plan = crate::plan::optimize_plan(
+        base,
+        ShiftCase::new(u, throttle),
+        &knobs,
+        budget,
+        starts,
+        seed,
+    );
+    write_plan(&plan, values, out_path)
+}
+
 /// `host-sim exec`.
 pub fn exec(
     plan_path: &Path,
@@ -875,13 +913,16 @@ pub fn exec(
     ))
 }
 
-/// `host-sim merge`.
-pub fn merge(parts: &[PathBuf], out_path: &Path) -> Result<String> {
+/// `host-sim merge`; with `best` (and the plan) also the values file of the best record.
+pub fn merge(parts: &[PathBuf], out_path: &Path, best: Option<(&Path, &Path)>) -> Result<String> {
     let mut out = Outputs::new();
     for p in parts {
         out.input(Some(p));
     }
     out.output(Some(out_path));
+    if let Some((plan, values)) = best {
+        out.input(Some(plan)).output(Some(values));
+    }
     out.check()?;
     let mut texts = Vec::new();
     for p in parts {
@@ -892,11 +933,30 @@ pub fn merge(parts: &[PathBuf], out_path: &Path) -> Result<String> {
     }
     let merged = crate::plan::merge(&texts)?;
     let n = merged.lines().count();
-    out.stage(out_path, merged);
-    out.commit()?;
-    Ok(format!(
+    let mut said = format!(
         "wrote {} ({n} records from {} part(s))\n",
         out_path.display(),
         parts.len()
-    ))
+    );
+    if let Some((plan_path, values_path)) = best {
+        let plan = crate::plan::Plan::parse(
+            &plan_path.display().to_string(),
+            &crate::limits::read_campaign_file(plan_path)?,
+        )?;
+        let (cal, rec) = crate::plan::best(&plan, &merged)?;
+        let header = format!(
+            "Written by `host-sim merge --best` from plan {} (case {}, objective {}); values that differ from the defaults.",
+            plan.id, rec["case"], rec["objective"]
+        );
+        out.stage(values_path, values_file(&cal, &header));
+        said.push_str(&format!(
+            "wrote {} (the best: case {}, objective {})\n",
+            values_path.display(),
+            rec["case"],
+            rec["objective"]
+        ));
+    }
+    out.stage(out_path, merged);
+    out.commit()?;
+    Ok(said)
 }

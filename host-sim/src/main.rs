@@ -201,6 +201,11 @@ enum Command {
         parts: Vec<PathBuf>,
         #[arg(long)]
         out: PathBuf,
+        /// Also write the best record's values file (needs --plan: its base calibration).
+        #[arg(long, requires = "plan")]
+        best: Option<PathBuf>,
+        #[arg(long)]
+        plan: Option<PathBuf>,
     },
     /// One self-contained HTML page of a campaign from its runs files: tendencies and refined
     /// intervals (sweeps), the optimum against Table 5 and its sensitivity (optimize), the
@@ -289,6 +294,28 @@ enum PlanKind {
     Sweep {
         #[command(flatten)]
         grid: SweepGrid,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Independent optimiser starts (seeds SEED, SEED+1, …), a case each: the multi-start
+    /// search; the best is taken at the merge (`merge --best`).
+    Optimize {
+        #[arg(long)]
+        shift: String,
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+        throttle: f64,
+        /// Evaluations per start.
+        #[arg(long, default_value_t = 400)]
+        budget: usize,
+        #[arg(long, default_value_t = 8)]
+        starts: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Search box (as `optimize --box`).
+        #[arg(long = "box")]
+        box_file: Option<PathBuf>,
+        #[arg(long)]
+        values: Option<PathBuf>,
         #[arg(long)]
         out: PathBuf,
     },
@@ -465,6 +492,25 @@ fn main() -> ExitCode {
         Command::Report { runs, out } => cli::report(&runs, &out),
         Command::Plan { kind } => match kind {
             PlanKind::Sweep { grid, out } => host_sim::cli_search::plan_sweep(&grid.spec(), &out),
+            PlanKind::Optimize {
+                shift,
+                throttle,
+                budget,
+                starts,
+                seed,
+                box_file,
+                values,
+                out,
+            } => host_sim::cli_search::plan_optimize(
+                &shift,
+                throttle,
+                budget,
+                starts,
+                seed,
+                box_file.as_deref(),
+                values.as_deref(),
+                &out,
+            ),
             PlanKind::Robust {
                 shift,
                 throttle,
@@ -498,7 +544,16 @@ fn main() -> ExitCode {
                 progress: !quiet,
             },
         ),
-        Command::Merge { parts, out } => host_sim::cli_search::merge(&parts, &out),
+        Command::Merge {
+            parts,
+            out,
+            best,
+            plan,
+        } => host_sim::cli_search::merge(
+            &parts,
+            &out,
+            best.as_deref().zip(plan.as_deref()).map(|(b, p)| (p, b)),
+        ),
         Command::Bench { quick } => host_sim::bench::report(quick),
     };
     match result {

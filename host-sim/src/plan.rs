@@ -21,13 +21,24 @@ use serde_json::{json, Value};
 use crate::batch::ShiftCase;
 use crate::scenario::PlantVariation;
 use crate::search::campaign::Campaign;
+use crate::search::optimize::{optimize_in, Aggregate};
+use crate::search::{knob, Knob};
 
-/// One case of a plan.
-#[derive(Clone, Debug, PartialEq)]
+/// One case of a plan: a run of a shift with parameters set, or one optimiser start.
+#[derive(Clone, Debug)]
 pub struct Case {
     pub index: usize,
     pub shift: ShiftCase,
     pub params: Vec<(Param, f32)>,
+    pub start: Option<Start>,
+}
+
+/// An independent start of the optimiser: its box, budget and seed (`optimize --seed`).
+#[derive(Clone, Debug)]
+pub struct Start {
+    pub knobs: Vec<Knob>,
+    pub budget: usize,
+    pub seed: u64,
 }
 
 /// A plan: its id, the base calibration's changed values and its cases.
@@ -62,14 +73,23 @@ fn case_json(c: &Case) -> Value {
         .iter()
         .map(|(p, v)| (p.to_string(), json!(v)))
         .collect();
-    json!({
+    let mut v = json!({
         "case": c.index,
         "shift": c.shift.upshift.name(),
         "throttle_pct": c.shift.throttle_pct,
         "period_ms": c.shift.period_ms,
         "plant": c.shift.plant,
         "params": params,
-    })
+    });
+    if let Some(st) = &c.start {
+        let bx: Vec<Value> = st
+            .knobs
+            .iter()
+            .map(|k| json!([k.param.to_string(), k.lo, k.hi]))
+            .collect();
+        v["optimize"] = json!({"budget": st.budget, "seed": st.seed, "box": bx});
+    }
+    v
 }
 
 impl Plan {
@@ -162,8 +182,39 @@ impl Plan {
                     params.push((p, x));
                 }
             }
+            let start = match v.get("optimize") {
+                None => None,
+                Some(o) => {
+                    let mut knobs = Vec::new();
+                    for b in o["box"].as_array().ok_or(at("optimize: no box".into()))? {
+                        let name = b[0]
+                            .as_str()
+                            .ok_or(at("optimize: a box entry without a name".into()))?;
+                        let mut k = knob(u, name).map_err(at)?;
+                        k.lo = b[1].as_f64().ok_or(at(format!("{name}: no lower bound")))? as f32;
+                        k.hi = b[2].as_f64().ok_or(at(format!("{name}: no upper bound")))? as f32;
+                        knobs.push(k);
+                    }
+                    let budget = o["budget"]
+                        .as_u64()
+                        .ok_or(at("optimize: no budget".into()))?
+                        as usize;
+                    crate::limits::at_most(
+                        "budget",
+                        budget,
+                        crate::limits::MAX_BUDGET,
+                        "evaluations",
+                    )?;
+                    Some(Start {
+                        knobs,
+                        budget,
+                        seed: o["seed"].as_u64().ok_or(at("optimize: no seed".into()))?,
+                    })
+                }
+            };
             cases.push(Case {
                 index,
+                start,
                 shift: ShiftCase {
                     upshift: u,
                     throttle_pct: v["throttle_pct"].as_f64().ok_or(at("no throttle".into()))?,
@@ -201,6 +252,7 @@ pub fn sweep_plan(base: Calibration, shift: ShiftCase, param: Param, values: &[f
             index,
             shift: shift.clone(),
             params: vec![(param, *v)],
+            start: None,
         })
         .collect();
     Plan::new(base, cases)
@@ -218,6 +270,32 @@ pub fn robust_plan(base: Calibration, shift: &ShiftCase, plants: &[PlantVariatio
                 ..shift.clone()
             },
             params: Vec::new(),
+            start: None,
+        })
+        .collect();
+    Plan::new(base, cases)
+}
+
+/// `starts` independent optimiser starts over `knobs` (seeds `seed`, `seed` + 1, …), each of
+/// `budget` evaluations: the multi-start search, a start per case.
+pub fn optimize_plan(
+    base: Calibration,
+    shift: ShiftCase,
+    knobs: &[Knob],
+    budget: usize,
+    starts: usize,
+    seed: u64,
+) -> Plan {
+    let cases = (0..starts)
+        .map(|index| Case {
+            index,
+            shift: shift.clone(),
+            params: Vec::new(),
+            start: Some(Start {
+                knobs: knobs.to_vec(),
+                budget,
+                seed: seed.wrapping_add(index as u64),
+            }),
         })
         .collect();
     Plan::new(base, cases)
@@ -251,9 +329,40 @@ pub fn exec(
     progress: bool,
 ) -> Result<String, String> {
     let mine = shard_cases(plan.cases.len(), k, n);
+    let mut records: BTreeMap<usize, Value> = BTreeMap::new();
+    // An optimiser start runs alone: its record is its optimum's run, with the start.
+    for &i in &mine {
+        let case = &plan.cases[i];
+        let Some(st) = &case.start else { continue };
+        let c = Campaign::new(
+            "start",
+            vec![case.shift.clone()],
+            plan.base,
+            threads,
+            progress,
+        )?;
+        let o = optimize_in(
+            &c,
+            &plan.base,
+            &st.knobs,
+            st.budget,
+            st.seed,
+            Aggregate::Mean,
+        )?;
+        let best = o
+            .best
+            .per_case
+            .first()
+            .ok_or("the optimiser evaluated nothing")?;
+        let mut v = crate::search::campaign::record(&case.shift, best, i);
+        v["plan"] = json!(plan.id);
+        v["case"] = json!(i);
+        v["start"] = json!({"seed": st.seed, "budget": st.budget, "evaluations": o.evaluations});
+        records.insert(i, v);
+    }
     // Cases that share a shift case run as one campaign batch; records keep case order.
     let mut groups: Vec<(ShiftCase, Vec<usize>)> = Vec::new();
-    for &i in &mine {
+    for &i in mine.iter().filter(|i| plan.cases[**i].start.is_none()) {
         let sc = &plan.cases[i].shift;
         match groups.iter_mut().find(|(s, _)| s == sc) {
             Some((_, v)) => v.push(i),
@@ -262,7 +371,6 @@ pub fn exec(
     }
     let shifts: Vec<ShiftCase> = groups.iter().map(|(s, _)| s.clone()).collect();
     let c = Campaign::new("exec", shifts, plan.base, threads, progress)?;
-    let mut records: BTreeMap<usize, Value> = BTreeMap::new();
     for (g, (_, idx)) in groups.iter().enumerate() {
         let points: Vec<Vec<(Param, f32)>> =
             idx.iter().map(|i| plan.cases[*i].params.clone()).collect();
@@ -415,6 +523,28 @@ pub fn merge(parts: &[(String, String)]) -> Result<String, String> {
         out.push('\n');
     }
     Ok(out)
+}
+
+/// The best of merged runs: the record of lowest objective among those that set parameters
+/// (an optimiser start's optimum, or a sweep's point), its parameters put on the plan's base.
+pub fn best(plan: &Plan, merged: &str) -> Result<(Calibration, Value), String> {
+    let mut best: Option<(f64, Value)> = None;
+    for line in merged.lines() {
+        let v: Value = serde_json::from_str(line).map_err(|e| format!("merged runs: {e}"))?;
+        let sets = v["params"].as_object().is_some_and(|m| !m.is_empty());
+        let o = v["objective"].as_f64().unwrap_or(f64::INFINITY);
+        if sets && best.as_ref().is_none_or(|(b, _)| o < *b) {
+            best = Some((o, v));
+        }
+    }
+    let (_, v) = best.ok_or("no record of the merged runs sets a parameter")?;
+    let mut values = Vec::new();
+    for (name, x) in v["params"].as_object().into_iter().flatten() {
+        let p = calibration_map::find(name).ok_or(format!("unknown parameter {name}"))?;
+        values.push((p, x.as_f64().unwrap_or(f64::NAN) as f32));
+    }
+    let cal = crate::search::apply(&plan.base, &values)?;
+    Ok((cal, v))
 }
 
 /// Case ids for a message: at most 20 of them.

@@ -145,3 +145,48 @@ fn a_missing_duplicated_truncated_or_foreign_part_is_refused_naming_the_cases() 
     let e = refused_line("exec edited.plan --shard 1/1", &d);
     assert!(e.contains("do not hash to the plan id"), "{e}");
 }
+
+#[test]
+fn a_multi_start_search_in_shards_takes_the_best_start_as_optimize_finds_it() {
+    let d = scratch("plan-optimize");
+    ok_line(
+        "plan optimize --shift D2D3 --budget 30 --starts 3 --seed 5 --out o.plan",
+        &d,
+    );
+    let one = sharded("o.plan", 1, &d);
+    assert_eq!(one, sharded("o.plan", 3, &d), "3 shards");
+    ok_line(
+        "merge o.plan-1-of-3.jsonl o.plan-2-of-3.jsonl o.plan-3-of-3.jsonl --out m.jsonl --plan o.plan --best best.toml",
+        &d,
+    );
+    // Each start is `optimize --seed S` with the same budget: the best start's values file is
+    // the one `optimize` writes for its seed.
+    let merged = fs::read_to_string(d.join("m.jsonl")).unwrap();
+    let (seed, _) = merged
+        .lines()
+        .map(|l| {
+            let v: serde_json::Value = serde_json::from_str(l).unwrap();
+            (
+                v["start"]["seed"].as_u64().unwrap(),
+                v["objective"].as_f64().unwrap(),
+            )
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap();
+    ok_line(
+        &format!(
+            "optimize --shift D2D3 --budget 30 --seed {seed} --quiet --runs s.jsonl --out s.toml"
+        ),
+        &d,
+    );
+    let values = |f: &str| -> Vec<String> {
+        fs::read_to_string(d.join(f))
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+            .map(String::from)
+            .collect()
+    };
+    assert!(!values("s.toml").is_empty());
+    assert_eq!(values("best.toml"), values("s.toml"), "seed {seed}");
+}
