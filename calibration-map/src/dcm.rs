@@ -461,10 +461,7 @@ pub fn parse_onto(
     text: &str,
     base: &Calibration,
 ) -> Result<(Calibration, Vec<Assignment>), ValuesErrors> {
-    let fail = |errors: Vec<ValueError>| ValuesErrors {
-        file: file.to_string(),
-        errors,
-    };
+    let fail = |errors: Vec<ValueError>| ValuesErrors::new(file, errors);
     let read = read(text).map_err(fail)?;
     let stx: Vec<(Param, usize, Vec<f32>)> = read
         .iter()

@@ -63,6 +63,16 @@ impl fmt::Display for ValuesErrors {
 
 impl std::error::Error for ValuesErrors {}
 
+impl ValuesErrors {
+    /// The errors of `file`.
+    pub fn new(file: &str, errors: Vec<ValueError>) -> ValuesErrors {
+        ValuesErrors {
+            file: file.to_string(),
+            errors,
+        }
+    }
+}
+
 /// One assignment read from a file.
 #[derive(Clone, Debug)]
 pub struct Assignment {
@@ -82,10 +92,7 @@ pub fn parse_onto(
     text: &str,
     base: &Calibration,
 ) -> Result<(Calibration, Vec<Assignment>), ValuesErrors> {
-    let fail = |errors: Vec<ValueError>| ValuesErrors {
-        file: file.to_string(),
-        errors,
-    };
+    let fail = |errors: Vec<ValueError>| ValuesErrors::new(file, errors);
     let assignments = read_assignments(text).map_err(fail)?;
     apply(file, assignments, base)
 }
@@ -97,10 +104,7 @@ pub fn apply(
     assignments: Vec<Assignment>,
     base: &Calibration,
 ) -> Result<(Calibration, Vec<Assignment>), ValuesErrors> {
-    let fail = |errors: Vec<ValueError>| ValuesErrors {
-        file: file.to_string(),
-        errors,
-    };
+    let fail = |errors: Vec<ValueError>| ValuesErrors::new(file, errors);
     let mut payload = [0u8; PAYLOAD_LEN];
     base.encode(&mut payload);
     for a in &assignments {

@@ -141,23 +141,19 @@ pub struct HostTarget {
 
 impl Target for HostTarget {
     fn read(&mut self, address: u32, ext: u8, out: &mut [u8]) -> Result<(), MemError> {
-        if let Some(at) = address.checked_sub(DRIVER_BASE_ADDRESS) {
-            let at = at as usize;
-            let src = self
-                .driver
-                .get(at..at.saturating_add(out.len()))
-                .ok_or(MemError::OutOfRange)?;
-            out.copy_from_slice(src);
-            return Ok(());
-        }
-        if let Some(at) = address.checked_sub(MEAS_BASE_ADDRESS) {
-            let at = at as usize;
-            let src = self
-                .measurements
-                .get(at..at.saturating_add(out.len()))
-                .ok_or(MemError::OutOfRange)?;
-            out.copy_from_slice(src);
-            return Ok(());
+        // The driver inputs lie above the measurement area: looked at first.
+        for (area, base) in [
+            (&self.driver[..], DRIVER_BASE_ADDRESS),
+            (&self.measurements[..], MEAS_BASE_ADDRESS),
+        ] {
+            if let Some(at) = address.checked_sub(base) {
+                let at = at as usize;
+                let src = area
+                    .get(at..at.saturating_add(out.len()))
+                    .ok_or(MemError::OutOfRange)?;
+                out.copy_from_slice(src);
+                return Ok(());
+            }
         }
         self.pages.read(address, ext, out)
     }

@@ -235,19 +235,34 @@ fn page_access(props: u8) -> String {
     )
 }
 
+/// The A2L's word for the timestamp's size (bytes).
 fn timestamp_size() -> &'static str {
     match TIMESTAMP_LEN {
+        0 => "NO_TIMESTAMP",
         1 => "SIZE_BYTE",
         2 => "SIZE_WORD",
         _ => "SIZE_DWORD",
     }
 }
 
+/// The A2L's word for the timestamp's unit code (GET_DAQ_RESOLUTION_INFO's, 0 = 1 ns … 9 = 1 s).
 fn timestamp_unit() -> &'static str {
-    match TIMESTAMP_UNIT_1US {
-        3 => "UNIT_1US",
-        _ => "UNIT_1MS",
-    }
+    const UNITS: [&str; 10] = [
+        "UNIT_1NS",
+        "UNIT_10NS",
+        "UNIT_100NS",
+        "UNIT_1US",
+        "UNIT_10US",
+        "UNIT_100US",
+        "UNIT_1MS",
+        "UNIT_10MS",
+        "UNIT_100MS",
+        "UNIT_1S",
+    ];
+    UNITS
+        .get(usize::from(TIMESTAMP_UNIT_1US))
+        .copied()
+        .unwrap_or("UNIT_1US")
 }
 
 /// An event's short name (at most 8 characters): its words' initials and its cycle.
