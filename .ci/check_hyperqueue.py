@@ -34,9 +34,11 @@ def main():
     n = 4
     with tempfile.TemporaryDirectory() as t:
         t = Path(t)
-        for kind, args in [("robust", ["--samples", "24"]), ("sweep", ["--param", "KP"])]:
+        for kind, args in [("robust", ["--shift", "D2D3", "--samples", "24"]),
+                           ("sweep", ["--shift", "D2D3", "--param", "KP"]),
+                           ("all", ["--throttles", "15,30", "--points", "8", "--samples", "4"])]:
             plan = t / f"{kind}.plan"
-            subprocess.run([hs, "plan", kind, "--shift", "D2D3", *args, "--out", str(plan)], check=True, capture_output=True)
+            subprocess.run([hs, "plan", kind, *args, "--out", str(plan)], check=True, capture_output=True)
             subprocess.run([hs, "exec", str(plan), "--shard", "1/1", "--out", str(t / f"{kind}-single.part"), "--quiet"],
                            check=True, capture_output=True)
             subprocess.run([hs, "merge", str(t / f"{kind}-single.part"), "--out", str(t / f"{kind}-single.jsonl")],

@@ -175,9 +175,71 @@ pub fn report(quick: bool) -> Result<String, String> {
         rates[1].1 / rates[0].1
     ));
     out.push_str(&format!("design_10000_runs_s: {:.1}\n", 10_000.0 / all));
+    out.push_str(&campaign_scale(quick, rates[0].1)?);
     let (rtt_us, daq_rate, daq_lost) = xcp_loopback(if quick { 3.0 } else { 10.0 })?;
     out.push_str(&format!(
         "xcp_round_trip_us: {rtt_us:.0}\nxcp_daq_samples_per_s: {daq_rate:.0}\nxcp_daq_lost: {daq_lost}\n"
+    ));
+    Ok(out)
+}
+
+/// Campaigns beyond one machine: a robustness plan's cases (each plant variant settled first)
+/// through `exec` on every core, the merge of a large synthetic set of parts, and the full
+/// campaign's projection from the measured per-core rate `per_core` (shifts/s on one thread).
+fn campaign_scale(quick: bool, per_core: f64) -> Result<String, String> {
+    use crate::plan::{exec, merge, robust_plan};
+    let cal = Calibration::DEFAULT;
+    let n = if quick { 16 } else { 128 };
+    let plan = robust_plan(
+        cal,
+        &ShiftCase::new(Upshift::D2D3, 30.0),
+        &crate::search::robust::variations(n, 1),
+    );
+    let (t, part) = best_of(if quick { 1 } else { 3 }, || exec(&plan, 1, 1, 0, false));
+    let part = part?;
+    let mut out = format!("plan_exec_variants_per_s: {:.0}\n", n as f64 / t);
+    // Parts of 8 shards, each record a real one renumbered: what merge reads is the lines.
+    let record = part.lines().next().ok_or("exec wrote no record")?;
+    let v: serde_json::Value = serde_json::from_str(record).map_err(|e| e.to_string())?;
+    let total = if quick { 2_000 } else { 20_000 };
+    let shards = 8;
+    let parts: Vec<(String, String)> = (1..=shards)
+        .map(|k| {
+            let mine = crate::plan::shard_cases(total, k, shards);
+            let mut text = String::new();
+            for i in &mine {
+                let mut r = v.clone();
+                r["case"] = serde_json::json!(i);
+                text.push_str(&r.to_string());
+                text.push('\n');
+            }
+            text.push_str(
+                &serde_json::json!({"plan": plan.id, "shard": format!("{k}/{shards}"), "cases": total, "done": mine})
+                    .to_string(),
+            );
+            text.push('\n');
+            (format!("part-{k}"), text)
+        })
+        .collect();
+    let bytes: usize = parts.iter().map(|(_, t)| t.len()).sum();
+    let (t, merged) = best_of(if quick { 1 } else { 3 }, || merge(&parts));
+    let lines = merged?.lines().count();
+    if lines != total {
+        return Err(format!("merge wrote {lines} of {total} records"));
+    }
+    let mb_s = bytes as f64 / 1e6 / t;
+    out.push_str(&format!(
+        "merge_records_per_s: {:.0}\nmerge_mb_per_s: {mb_s:.0}\nrecord_bytes: {}\n",
+        total as f64 / t,
+        bytes / total
+    ));
+    // 5 upshifts × 3 throttles × 64 plant variants × 1 000 design points.
+    let shifts = 960_000.0;
+    let core_s = shifts / per_core;
+    let merge_s = shifts * (bytes / total) as f64 / 1e6 / mb_s;
+    out.push_str(&format!(
+        "campaign_960000_shifts_core_s: {core_s:.0}\ncampaign_960000_shifts_16_nodes_x2_s: {:.0}\ncampaign_960000_merge_s: {merge_s:.1}\n",
+        core_s / 32.0
     ));
     Ok(out)
 }

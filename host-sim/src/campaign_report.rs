@@ -251,8 +251,9 @@ type SeriesKey = (String, String, String);
 /// The whole page.
 pub fn html(records: &[Record], sources: &[String]) -> Result<String, String> {
     let mut sweeps: BTreeMap<SeriesKey, Vec<(f64, Option<Indicators>)>> = BTreeMap::new();
-    let mut multi: Vec<&Record> = Vec::new();
-    let mut variants: Vec<(&Record, Indicators)> = Vec::new();
+    // Optimisations' and designs' records, and plant variants, by shift and throttle.
+    let mut multi: BTreeMap<(String, String), Vec<&Record>> = BTreeMap::new();
+    let mut variants: BTreeMap<(String, String), Vec<Indicators>> = BTreeMap::new();
     let robustness_files: Vec<&str> = records
         .iter()
         .map(|r| r.file.as_str())
@@ -272,9 +273,13 @@ pub fn html(records: &[Record], sources: &[String]) -> Result<String, String> {
             .and_then(Value::as_f64)
             .unwrap_or(f64::NAN);
         let ps = params(v);
-        if robustness_files.contains(&r.file.as_str()) {
+        let robust_stage = v.get("stage").and_then(Value::as_str) == Some("robust");
+        if robust_stage || robustness_files.contains(&r.file.as_str()) {
             if let Some(i) = indicators(v) {
-                variants.push((r, i));
+                variants
+                    .entry((shift, format!("{thr}")))
+                    .or_default()
+                    .push(i);
             }
         } else if ps.len() == 1 {
             sweeps
@@ -282,7 +287,7 @@ pub fn html(records: &[Record], sources: &[String]) -> Result<String, String> {
                 .or_default()
                 .push((ps[0].1, indicators(v)));
         } else if ps.len() > 1 {
-            multi.push(r);
+            multi.entry((shift, format!("{thr}"))).or_default().push(r);
         }
     }
     let mut body = String::new();
@@ -364,132 +369,44 @@ pub fn html(records: &[Record], sources: &[String]) -> Result<String, String> {
         body.push_str("</section>\n");
     }
 
-    // Optimum and sensitivity.
-    if let Some(best) = multi.iter().min_by(|a, b| {
-        let o = |r: &Record| {
-            r.value
-                .get("objective")
-                .and_then(Value::as_f64)
-                .unwrap_or(f64::INFINITY)
+    // Optimum and sensitivity, for each shift and throttle.
+    if !multi.is_empty() {
+        let heading = |body: &mut String, (shift, thr): &(String, String)| {
+            if multi.len() > 1 {
+                let _ = writeln!(body, "<h3>{} at {} %</h3>", esc(shift), esc(thr));
+            }
         };
-        o(a).total_cmp(&o(b))
-    }) {
         toc.push(("optimum", "The optimum against Table 5"));
         body.push_str("<section id=\"optimum\"><h2>The optimum against Table 5</h2>\n");
-        let _ = writeln!(
-            body,
-            "<p>The lowest objective of {} evaluations ({}, line {}): {:.4}.</p>",
-            multi.len(),
-            esc(&best.file),
-            best.line,
-            best.value
-                .get("objective")
-                .and_then(Value::as_f64)
-                .unwrap_or(f64::NAN)
-        );
-        body.push_str("<table><tr><th>parameter</th><th>value</th></tr>\n");
-        for (n, x) in params(&best.value) {
-            let _ = writeln!(body, "<tr><td>{}</td><td>{x}</td></tr>", esc(&n));
-        }
-        body.push_str("</table>\n");
-        if let Some(i) = indicators(&best.value) {
-            body.push_str("<table><tr><th>indicator</th><th>value</th><th>goal (Table 5)</th><th>verdict</th></tr>\n");
-            for (label, x, goal, met) in table5(&i) {
-                let _ = writeln!(
-                    body,
-                    "<tr><td>{label}</td><td>{x:.3}</td><td>{goal}</td><td class=\"{}\">{}</td></tr>",
-                    if met { "pass" } else { "fail" },
-                    if met { "pass" } else { "FAIL" }
-                );
-            }
-            body.push_str("</table>\n");
+        for (key, recs) in &multi {
+            heading(&mut body, key);
+            optimum(&mut body, recs);
         }
         body.push_str("</section>\n");
-        // The design points, tagged with the box the optimiser drew them in.
-        let design: Vec<&&Record> = multi
-            .iter()
-            .filter(|r| r.value.get("stage").and_then(Value::as_str) == Some("design"))
-            .collect();
         toc.push(("sensitivity", "Sensitivity"));
         body.push_str("<section id=\"sensitivity\"><h2>Sensitivity</h2>\n");
-        match sensitivity_of(&design) {
-            Some(s) => {
-                let _ = writeln!(
-                    body,
-                    "<p>Quadratic response surface of log(objective) on the {} design points, R&sup2; {:.2}: the share of its variance each parameter's own terms carry, and each pair's interaction.</p>",
-                    s.samples, s.r_squared
-                );
-                let mut items: Vec<(String, f64)> =
-                    s.main.iter().map(|(n, x)| (n.clone(), *x)).collect();
-                items.extend(
-                    s.interactions
-                        .iter()
-                        .take(6)
-                        .map(|(a, b, x)| (format!("{a} x {b}"), *x)),
-                );
-                body.push_str(&bars("share of variance", &items));
-            }
-            None => body.push_str("<p>No sensitivity: the runs hold no single-case design tagged with its box (written by <code>host-sim optimize --runs</code>), or too few points for the surface.</p>\n"),
+        for (key, recs) in &multi {
+            heading(&mut body, key);
+            // The design points, tagged with the box they were drawn in.
+            let design: Vec<&Record> = recs
+                .iter()
+                .copied()
+                .filter(|r| r.value.get("stage").and_then(Value::as_str) == Some("design"))
+                .collect();
+            sensitivity_section(&mut body, &design);
         }
         body.push_str("</section>\n");
     }
 
-    // Robustness.
+    // Robustness, for each shift and throttle.
     if !variants.is_empty() {
         toc.push(("robustness", "Robustness over plant variants"));
         body.push_str("<section id=\"robustness\"><h2>Robustness over plant variants</h2>\n");
-        let n = variants.len() as f64;
-        let share = |f: &dyn Fn(&Indicators) -> bool| {
-            variants.iter().filter(|(_, i)| f(i)).count() as f64 / n
-        };
-        let items = vec![
-            ("every goal".to_string(), share(&|i| i.all_goals())),
-            ("Table 5's four".to_string(), share(&|i| i.goals().table5())),
-            (
-                "dw_Turb-OG".to_string(),
-                share(&|i| i.goals().turbine_og_rpm),
-            ),
-            ("dw_out".to_string(), share(&|i| i.goals().output_pp_rpm)),
-            (
-                "dw_Turb-SP".to_string(),
-                share(&|i| i.goals().turbine_sp_rpm),
-            ),
-            ("t_sp".to_string(), share(&|i| i.goals().t_sp_ms)),
-            (
-                "fill complete".to_string(),
-                share(&|i| i.goals().fill_complete),
-            ),
-            ("no phase limit".to_string(), share(&|i| !i.timed_out)),
-        ];
-        let _ = writeln!(body, "<p>{} plant variants.</p>", variants.len());
-        body.push_str(&bars("share of variants meeting each goal", &items));
-        let col = |f: fn(&Indicators) -> f64| -> Vec<f64> {
-            variants.iter().map(|(_, i)| f(i)).collect()
-        };
-        for (title, xs, lim) in [
-            (
-                "dw_Turb-OG (rpm)",
-                col(|i| i.turbine_og_rpm),
-                Some((GOAL_TURBINE_OG_RPM, true)),
-            ),
-            (
-                "dw_out (rpm)",
-                col(|i| i.output_pp_rpm),
-                Some((GOAL_OUTPUT_PP_RPM, true)),
-            ),
-            (
-                "dw_Turb-SP (rpm)",
-                col(|i| i.turbine_sp_rpm),
-                Some((GOAL_TURBINE_SP_RPM, true)),
-            ),
-            ("t_sp (ms)", col(|i| i.t_sp_ms), Some((GOAL_T_SP_MS, false))),
-            (
-                "fill late (ms)",
-                col(|i| i.fill_late_ms),
-                Some((10.0, false)),
-            ),
-        ] {
-            let _ = writeln!(body, "<figure>{}</figure>", histogram(title, &xs, lim));
+        for ((shift, thr), vs) in &variants {
+            if variants.len() > 1 {
+                let _ = writeln!(body, "<h3>{} at {} %</h3>", esc(shift), esc(thr));
+            }
+            robustness(&mut body, vs);
         }
         body.push_str("</section>\n");
     }
@@ -519,8 +436,128 @@ pub fn html(records: &[Record], sources: &[String]) -> Result<String, String> {
     Ok(page)
 }
 
+/// The lowest objective of an optimisation's (or a design's) records, against Table 5.
+fn optimum(body: &mut String, recs: &[&Record]) {
+    let Some(best) = recs.iter().min_by(|a, b| {
+        let o = |r: &Record| {
+            r.value
+                .get("objective")
+                .and_then(Value::as_f64)
+                .unwrap_or(f64::INFINITY)
+        };
+        o(a).total_cmp(&o(b))
+    }) else {
+        return;
+    };
+    let _ = writeln!(
+        body,
+        "<p>The lowest objective of {} evaluations ({}, line {}): {:.4}.</p>",
+        recs.len(),
+        esc(&best.file),
+        best.line,
+        best.value
+            .get("objective")
+            .and_then(Value::as_f64)
+            .unwrap_or(f64::NAN)
+    );
+    body.push_str("<table><tr><th>parameter</th><th>value</th></tr>\n");
+    for (n, x) in params(&best.value) {
+        let _ = writeln!(body, "<tr><td>{}</td><td>{x}</td></tr>", esc(&n));
+    }
+    body.push_str("</table>\n");
+    if let Some(i) = indicators(&best.value) {
+        body.push_str("<table><tr><th>indicator</th><th>value</th><th>goal (Table 5)</th><th>verdict</th></tr>\n");
+        for (label, x, goal, met) in table5(&i) {
+            let _ = writeln!(
+                body,
+                "<tr><td>{label}</td><td>{x:.3}</td><td>{goal}</td><td class=\"{}\">{}</td></tr>",
+                if met { "pass" } else { "fail" },
+                if met { "pass" } else { "FAIL" }
+            );
+        }
+        body.push_str("</table>\n");
+    }
+}
+
+/// The sensitivity of a design's tagged records, or why there is none.
+fn sensitivity_section(body: &mut String, design: &[&Record]) {
+    match sensitivity_of(design) {
+        Some(s) => {
+            let _ = writeln!(
+                body,
+                "<p>Quadratic response surface of log(objective) on the {} design points, R&sup2; {:.2}: the share of its variance each parameter's own terms carry, and each pair's interaction.</p>",
+                s.samples, s.r_squared
+            );
+            let mut items: Vec<(String, f64)> =
+                s.main.iter().map(|(n, x)| (n.clone(), *x)).collect();
+            items.extend(
+                s.interactions
+                    .iter()
+                    .take(6)
+                    .map(|(a, b, x)| (format!("{a} x {b}"), *x)),
+            );
+            body.push_str(&bars("share of variance", &items));
+        }
+        None => body.push_str("<p>No sensitivity: the runs hold no single-case design tagged with its box (written by <code>host-sim optimize --runs</code>, <code>plan design</code> or <code>plan all</code>), or too few points for the surface (a quadratic in d parameters needs more than 1 + 2d + d(d&minus;1)/2).</p>\n"),
+    }
+}
+
+/// The shares of plant variants meeting each goal and each indicator's distribution.
+fn robustness(body: &mut String, variants: &[Indicators]) {
+    let n = variants.len() as f64;
+    let share =
+        |f: &dyn Fn(&Indicators) -> bool| variants.iter().filter(|i| f(i)).count() as f64 / n;
+    let items = vec![
+        ("every goal".to_string(), share(&|i| i.all_goals())),
+        ("Table 5's four".to_string(), share(&|i| i.goals().table5())),
+        (
+            "dw_Turb-OG".to_string(),
+            share(&|i| i.goals().turbine_og_rpm),
+        ),
+        ("dw_out".to_string(), share(&|i| i.goals().output_pp_rpm)),
+        (
+            "dw_Turb-SP".to_string(),
+            share(&|i| i.goals().turbine_sp_rpm),
+        ),
+        ("t_sp".to_string(), share(&|i| i.goals().t_sp_ms)),
+        (
+            "fill complete".to_string(),
+            share(&|i| i.goals().fill_complete),
+        ),
+        ("no phase limit".to_string(), share(&|i| !i.timed_out)),
+    ];
+    let _ = writeln!(body, "<p>{} plant variants.</p>", variants.len());
+    body.push_str(&bars("share of variants meeting each goal", &items));
+    let col = |f: fn(&Indicators) -> f64| -> Vec<f64> { variants.iter().map(f).collect() };
+    for (title, xs, lim) in [
+        (
+            "dw_Turb-OG (rpm)",
+            col(|i| i.turbine_og_rpm),
+            Some((GOAL_TURBINE_OG_RPM, true)),
+        ),
+        (
+            "dw_out (rpm)",
+            col(|i| i.output_pp_rpm),
+            Some((GOAL_OUTPUT_PP_RPM, true)),
+        ),
+        (
+            "dw_Turb-SP (rpm)",
+            col(|i| i.turbine_sp_rpm),
+            Some((GOAL_TURBINE_SP_RPM, true)),
+        ),
+        ("t_sp (ms)", col(|i| i.t_sp_ms), Some((GOAL_T_SP_MS, false))),
+        (
+            "fill late (ms)",
+            col(|i| i.fill_late_ms),
+            Some((10.0, false)),
+        ),
+    ] {
+        let _ = writeln!(body, "<figure>{}</figure>", histogram(title, &xs, lim));
+    }
+}
+
 /// The sensitivity of an optimisation's design, fitted again from its tagged records.
-fn sensitivity_of(design: &[&&Record]) -> Option<crate::search::sensitivity::Sensitivity> {
+fn sensitivity_of(design: &[&Record]) -> Option<crate::search::sensitivity::Sensitivity> {
     let first = design.first()?;
     let bx = first.value.get("box")?.as_object()?;
     let u = Upshift::ALL

@@ -884,6 +884,52 @@ pub fn plan_optimize(
     write_plan(&plan, values, out_path)
 }
 
+/// `host-sim plan design`: a Latin hypercube over the search box, a point per case.
+#[allow(clippy::too_many_arguments)]
+pub fn plan_design(
+    shift: &str,
+    throttle: f64,
+    points: usize,
+    seed: u64,
+    box_file: Option<&Path>,
+    values: Option<&Path>,
+    out_path: &Path,
+) -> Result<String> {
+    let u = parse_upshift(shift)?;
+    check_throttle(throttle)?;
+    at_most("--points", points, crate::plan::MAX_CASES, "points")?;
+    if points == 0 {
+        return Err("--points 0: at least one point".into());
+    }
+    let knobs = crate::search::search_box(u, &box_entries(box_file)?)?;
+    let base = load_values(values)?;
+    let plan = crate::plan::design_plan(base, ShiftCase::new(u, throttle), &knobs, points, seed);
+    write_plan(&plan, values, out_path)
+}
+
+/// `host-sim plan all`: every power-on upshift at every throttle — design, plant variants and
+/// (with `sweeps`) the paper's sweeps — in one plan.
+pub fn plan_all(
+    spec: &crate::plan::AllSpec,
+    values: Option<&Path>,
+    out_path: &Path,
+) -> Result<String> {
+    if spec.throttles.is_empty() {
+        return Err("--throttles: at least one".into());
+    }
+    for t in &spec.throttles {
+        check_throttle(*t)?;
+    }
+    at_most("--points", spec.points, crate::plan::MAX_CASES, "points")?;
+    check_samples(spec.samples.max(1))?;
+    if spec.points == 0 && spec.samples == 0 && !spec.sweeps {
+        return Err("--points 0 --samples 0 without --sweeps: the plan would be empty".into());
+    }
+    let base = load_values(values)?;
+    let plan = crate::plan::all_plan(base, spec)?;
+    write_plan(&plan, values, out_path)
+}
+
 /// `host-sim exec`.
 pub fn exec(
     plan_path: &Path,
@@ -943,17 +989,32 @@ pub fn merge(parts: &[PathBuf], out_path: &Path, best: Option<(&Path, &Path)>) -
             &plan_path.display().to_string(),
             &crate::limits::read_campaign_file(plan_path)?,
         )?;
-        let (cal, rec) = crate::plan::best(&plan, &merged)?;
+        let (cal, chosen) = crate::plan::best(&plan, &merged)?;
+        let which = chosen
+            .iter()
+            .map(|b| {
+                let (r, mean, n) = (&b.record, b.mean_objective, b.throttles);
+                let over = if n > 1 {
+                    format!("mean objective over {n} throttles {mean}")
+                } else {
+                    format!("objective {mean}")
+                };
+                format!(
+                    "{} case {}, {over}",
+                    r["shift"].as_str().unwrap_or("?"),
+                    r["case"]
+                )
+            })
+            .collect::<Vec<_>>()
+            .join("; ");
         let header = format!(
-            "Written by `host-sim merge --best` from plan {} (case {}, objective {}); values that differ from the defaults.",
-            plan.id, rec["case"], rec["objective"]
+            "Written by `host-sim merge --best` from plan {} (the best: {which}); values that differ from the defaults.",
+            plan.id
         );
         out.stage(values_path, values_file(&cal, &header));
         said.push_str(&format!(
-            "wrote {} (the best: case {}, objective {})\n",
-            values_path.display(),
-            rec["case"],
-            rec["objective"]
+            "wrote {} (the best: {which})\n",
+            values_path.display()
         ));
     }
     out.stage(out_path, merged);

@@ -319,6 +319,47 @@ enum PlanKind {
         #[arg(long)]
         out: PathBuf,
     },
+    /// A space-filling design (Latin hypercube over Table 6's box, or --box), a point per
+    /// case: the design `optimize --seed` starts from; the merged runs give the sensitivity.
+    Design {
+        #[arg(long)]
+        shift: String,
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+        throttle: f64,
+        #[arg(long, default_value_t = 200)]
+        points: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Search box (as `optimize --box`).
+        #[arg(long = "box")]
+        box_file: Option<PathBuf>,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// The whole campaign: every power-on upshift at every throttle — its design (the same
+    /// points at each throttle), its plant variants and, with --sweeps, the paper's sweeps.
+    All {
+        /// Throttles (%), comma-separated.
+        #[arg(long, value_delimiter = ',', default_value = "15,30,50")]
+        throttles: Vec<f64>,
+        /// Design points per upshift (0: no design).
+        #[arg(long, default_value_t = 200)]
+        points: usize,
+        /// Plant variants per upshift and throttle (0: none).
+        #[arg(long, default_value_t = 64)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Also every Table 2 parameter's one-at-a-time sweep (Table 6's intervals and steps).
+        #[arg(long)]
+        sweeps: bool,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// The plant variants of `robust`, one case each.
     Robust {
         #[arg(long)]
@@ -508,6 +549,42 @@ fn main() -> ExitCode {
                 starts,
                 seed,
                 box_file.as_deref(),
+                values.as_deref(),
+                &out,
+            ),
+            PlanKind::Design {
+                shift,
+                throttle,
+                points,
+                seed,
+                box_file,
+                values,
+                out,
+            } => host_sim::cli_search::plan_design(
+                &shift,
+                throttle,
+                points,
+                seed,
+                box_file.as_deref(),
+                values.as_deref(),
+                &out,
+            ),
+            PlanKind::All {
+                throttles,
+                points,
+                samples,
+                seed,
+                sweeps,
+                values,
+                out,
+            } => host_sim::cli_search::plan_all(
+                &host_sim::plan::AllSpec {
+                    throttles,
+                    points,
+                    samples,
+                    seed,
+                    sweeps,
+                },
                 values.as_deref(),
                 &out,
             ),

@@ -20,8 +20,9 @@ use serde_json::{json, Value};
 
 use crate::batch::ShiftCase;
 use crate::scenario::PlantVariation;
-use crate::search::campaign::Campaign;
-use crate::search::optimize::{optimize_in, Aggregate};
+use crate::search::campaign::{record, tagged, Campaign, RunResult};
+use crate::search::design::latin_hypercube;
+use crate::search::optimize::{design_tag, optimize_in, to_values, Aggregate};
 use crate::search::{knob, Knob};
 
 /// One case of a plan: a run of a shift with parameters set, or one optimiser start.
@@ -31,6 +32,9 @@ pub struct Case {
     pub shift: ShiftCase,
     pub params: Vec<(Param, f32)>,
     pub start: Option<Start>,
+    /// Fields the case's record carries besides the run's (a design point's stage and box, a
+    /// campaign's stage), as the single-process command tags its records.
+    pub tag: Option<Value>,
 }
 
 /// An independent start of the optimiser: its box, budget and seed (`optimize --seed`).
@@ -89,6 +93,18 @@ fn case_json(c: &Case) -> Value {
             .collect();
         v["optimize"] = json!({"budget": st.budget, "seed": st.seed, "box": bx});
     }
+    if let Some(t) = &c.tag {
+        v["tag"] = t.clone();
+    }
+    v
+}
+
+/// A record with its plan, case and the case's tag.
+fn plan_record(plan: &Plan, i: usize, r: &RunResult) -> Value {
+    let case = &plan.cases[i];
+    let mut v = tagged(record(&case.shift, r, i), case.tag.as_ref());
+    v["plan"] = json!(plan.id);
+    v["case"] = json!(i);
     v
 }
 
@@ -212,9 +228,15 @@ impl Plan {
                     })
                 }
             };
+            let tag = match v.get("tag") {
+                None => None,
+                Some(t) if t.is_object() => Some(t.clone()),
+                Some(_) => return Err(at("tag: not an object".into())),
+            };
             cases.push(Case {
                 index,
                 start,
+                tag,
                 shift: ShiftCase {
                     upshift: u,
                     throttle_pct: v["throttle_pct"].as_f64().ok_or(at("no throttle".into()))?,
@@ -253,6 +275,7 @@ pub fn sweep_plan(base: Calibration, shift: ShiftCase, param: Param, values: &[f
             shift: shift.clone(),
             params: vec![(param, *v)],
             start: None,
+            tag: None,
         })
         .collect();
     Plan::new(base, cases)
@@ -271,6 +294,7 @@ pub fn robust_plan(base: Calibration, shift: &ShiftCase, plants: &[PlantVariatio
             },
             params: Vec::new(),
             start: None,
+            tag: None,
         })
         .collect();
     Plan::new(base, cases)
@@ -296,9 +320,112 @@ pub fn optimize_plan(
                 budget,
                 seed: seed.wrapping_add(index as u64),
             }),
+            tag: None,
         })
         .collect();
     Plan::new(base, cases)
+}
+
+/// A space-filling design: `points` Latin-hypercube points over `knobs` (seed `seed`), a case
+/// each — the design `optimize --seed` starts from, its records tagged with their stage and box
+/// so that the merged runs give the sensitivity.
+pub fn design_plan(
+    base: Calibration,
+    shift: ShiftCase,
+    knobs: &[Knob],
+    points: usize,
+    seed: u64,
+) -> Plan {
+    Plan::new(base, design_cases(&[shift], knobs, points, seed, 0))
+}
+
+/// The design's cases on each shift case in turn (the same points on every one).
+fn design_cases(
+    shifts: &[ShiftCase],
+    knobs: &[Knob],
+    points: usize,
+    seed: u64,
+    first: usize,
+) -> Vec<Case> {
+    let tag = design_tag(knobs);
+    let units = latin_hypercube(points, knobs.len(), seed);
+    let mut cases = Vec::new();
+    for shift in shifts {
+        for u in &units {
+            cases.push(Case {
+                index: first + cases.len(),
+                shift: shift.clone(),
+                params: to_values(knobs, u),
+                start: None,
+                tag: Some(tag.clone()),
+            });
+        }
+    }
+    cases
+}
+
+/// What `plan all` holds for every power-on upshift at every throttle.
+#[derive(Clone, Debug)]
+pub struct AllSpec {
+    pub throttles: Vec<f64>,
+    /// Design points per upshift (the same at every throttle; 0: none).
+    pub points: usize,
+    /// Plant variants of the base calibration per upshift and throttle (0: none).
+    pub samples: usize,
+    pub seed: u64,
+    /// The paper's one-at-a-time sweeps of Table 2's parameters (Table 6's intervals and steps).
+    pub sweeps: bool,
+}
+
+/// The whole campaign: for every power-on upshift at every throttle its design (Table 6's box),
+/// its plant variants and, if asked, the paper's sweeps; each case tagged with its stage.
+pub fn all_plan(base: Calibration, spec: &AllSpec) -> Result<Plan, String> {
+    let variants = crate::search::robust::variations(spec.samples, spec.seed);
+    let mut cases: Vec<Case> = Vec::new();
+    for u in Upshift::ALL {
+        let shifts: Vec<ShiftCase> = spec
+            .throttles
+            .iter()
+            .map(|t| ShiftCase::new(u, *t))
+            .collect();
+        let knobs = crate::search::search_box(u, &[])?;
+        cases.extend(design_cases(
+            &shifts,
+            &knobs,
+            spec.points,
+            spec.seed,
+            cases.len(),
+        ));
+        for shift in &shifts {
+            for p in &variants {
+                cases.push(Case {
+                    index: cases.len(),
+                    shift: ShiftCase {
+                        plant: p.clone(),
+                        ..shift.clone()
+                    },
+                    params: Vec::new(),
+                    start: None,
+                    tag: Some(json!({"stage": "robust"})),
+                });
+            }
+            if spec.sweeps {
+                for k in &knobs {
+                    for v in crate::search::sweep::grid(k.lo, k.hi, k.step) {
+                        cases.push(Case {
+                            index: cases.len(),
+                            shift: shift.clone(),
+                            params: vec![(k.param, v)],
+                            start: None,
+                            tag: Some(json!({"stage": "sweep"})),
+                        });
+                    }
+                }
+            }
+        }
+    }
+    crate::limits::at_most("cases", cases.len(), MAX_CASES, "cases in a plan")?;
+    Ok(Plan::new(base, cases))
 }
 
 /// `K/N` with 1 ≤ K ≤ N.
@@ -354,9 +481,7 @@ pub fn exec(
             .per_case
             .first()
             .ok_or("the optimiser evaluated nothing")?;
-        let mut v = crate::search::campaign::record(&case.shift, best, i);
-        v["plan"] = json!(plan.id);
-        v["case"] = json!(i);
+        let mut v = plan_record(plan, i, best);
         v["start"] = json!({"seed": st.seed, "budget": st.budget, "evaluations": o.evaluations});
         records.insert(i, v);
     }
@@ -376,10 +501,7 @@ pub fn exec(
             idx.iter().map(|i| plan.cases[*i].params.clone()).collect();
         let results = c.run_case(g, &plan.base, &points);
         for (i, r) in idx.iter().zip(&results) {
-            let mut v = crate::search::campaign::record(&plan.cases[*i].shift, r, *i);
-            v["plan"] = json!(plan.id);
-            v["case"] = json!(i);
-            records.insert(*i, v);
+            records.insert(*i, plan_record(plan, *i, r));
         }
     }
     let mut s = String::new();
@@ -525,26 +647,82 @@ pub fn merge(parts: &[(String, String)]) -> Result<String, String> {
     Ok(out)
 }
 
-/// The best of merged runs: the record of lowest objective among those that set parameters
-/// (an optimiser start's optimum, or a sweep's point), its parameters put on the plan's base.
-pub fn best(plan: &Plan, merged: &str) -> Result<(Calibration, Value), String> {
-    let mut best: Option<(f64, Value)> = None;
-    for line in merged.lines() {
-        let v: Value = serde_json::from_str(line).map_err(|e| format!("merged runs: {e}"))?;
-        let sets = v["params"].as_object().is_some_and(|m| !m.is_empty());
-        let o = v["objective"].as_f64().unwrap_or(f64::INFINITY);
-        if sets && best.as_ref().is_none_or(|(b, _)| o < *b) {
-            best = Some((o, v));
+/// One upshift's best parameter set: its first record, its mean objective and the number of
+/// throttles the mean is taken over.
+#[derive(Clone, Debug)]
+pub struct Best {
+    pub record: Value,
+    pub mean_objective: f64,
+    pub throttles: usize,
+}
+
+/// The best of merged runs, per upshift: among the parameter sets its records evaluated at every
+/// throttle the plan holds for it (an optimiser start's optimum, a sweep's or a design's point),
+/// the one of lowest mean objective — as `optimize --all` aggregates its throttles — put on the
+/// plan's base; the earliest wins a tie. Returns the calibration and each upshift's choice.
+pub fn best(plan: &Plan, merged: &str) -> Result<(Calibration, Vec<Best>), String> {
+    // Per upshift: the throttles the plan runs it at, and per parameter set (in order of first
+    // appearance) its records' objectives by throttle.
+    type Set = (String, Vec<(String, f64)>, Value);
+    let mut throttles: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for c in &plan.cases {
+        let t = throttles
+            .entry(c.shift.upshift.name().to_string())
+            .or_default();
+        let thr = c.shift.throttle_pct.to_string();
+        if !t.contains(&thr) {
+            t.push(thr);
         }
     }
-    let (_, v) = best.ok_or("no record of the merged runs sets a parameter")?;
+    let mut sets: BTreeMap<String, Vec<Set>> = BTreeMap::new();
+    for line in merged.lines() {
+        let v: Value = serde_json::from_str(line).map_err(|e| format!("merged runs: {e}"))?;
+        let Some(m) = v["params"].as_object().filter(|m| !m.is_empty()) else {
+            continue;
+        };
+        let key = Value::Object(m.clone()).to_string();
+        let shift = v["shift"].as_str().unwrap_or("").to_string();
+        let thr = v["throttle_pct"].as_f64().unwrap_or(f64::NAN).to_string();
+        let o = v["objective"].as_f64().unwrap_or(f64::INFINITY);
+        let list = sets.entry(shift).or_default();
+        match list.iter_mut().find(|(k, _, _)| *k == key) {
+            Some((_, objs, _)) => objs.push((thr, o)),
+            None => list.push((key, vec![(thr, o)], v)),
+        }
+    }
     let mut values = Vec::new();
-    for (name, x) in v["params"].as_object().into_iter().flatten() {
-        let p = calibration_map::find(name).ok_or(format!("unknown parameter {name}"))?;
-        values.push((p, x.as_f64().unwrap_or(f64::NAN) as f32));
+    let mut chosen = Vec::new();
+    for (shift, list) in &sets {
+        let want = throttles.get(shift).map_or(1, Vec::len);
+        let mut best: Option<(f64, &Value)> = None;
+        for (_, objs, v) in list {
+            let mut seen: Vec<&String> = objs.iter().map(|(t, _)| t).collect();
+            seen.sort();
+            seen.dedup();
+            if seen.len() < want {
+                continue;
+            }
+            let mean = objs.iter().map(|(_, o)| o).sum::<f64>() / objs.len() as f64;
+            if best.as_ref().is_none_or(|(b, _)| mean.total_cmp(b).is_lt()) {
+                best = Some((mean, v));
+            }
+        }
+        let Some((mean, v)) = best else { continue };
+        for (name, x) in v["params"].as_object().into_iter().flatten() {
+            let p = calibration_map::find(name).ok_or(format!("unknown parameter {name}"))?;
+            values.push((p, x.as_f64().unwrap_or(f64::NAN) as f32));
+        }
+        chosen.push(Best {
+            record: v.clone(),
+            mean_objective: mean,
+            throttles: want,
+        });
+    }
+    if chosen.is_empty() {
+        return Err("no record of the merged runs sets a parameter".into());
     }
     let cal = crate::search::apply(&plan.base, &values)?;
-    Ok((cal, v))
+    Ok((cal, chosen))
 }
 
 /// Case ids for a message: at most 20 of them.

@@ -190,3 +190,122 @@ fn a_multi_start_search_in_shards_takes_the_best_start_as_optimize_finds_it() {
     assert!(!values("s.toml").is_empty());
     assert_eq!(values("best.toml"), values("s.toml"), "seed {seed}");
 }
+
+/// A runs file's records as JSON, without the fields that say where a record was run.
+fn records_without(text: &str, fields: &[&str]) -> Vec<serde_json::Value> {
+    text.lines()
+        .map(|l| {
+            let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
+            let m = v.as_object_mut().unwrap();
+            for f in fields {
+                m.remove(*f);
+            }
+            v
+        })
+        .collect()
+}
+
+#[test]
+fn a_sharded_design_is_the_optimisers_own_design_and_gives_its_sensitivity() {
+    let d = scratch("plan-design");
+    ok_line(
+        "plan design --shift D2D3 --points 60 --seed 3 --out d.plan",
+        &d,
+    );
+    let one = sharded("d.plan", 1, &d);
+    assert_eq!(one, sharded("d.plan", 3, &d), "3 shards");
+    // `optimize --budget 120` starts from a design of 60 points: the same points, the same
+    // records (stage and box included), but for where each was run.
+    let opt = ok_line(
+        "optimize --shift D2D3 --budget 120 --seed 3 --quiet --runs opt.jsonl --out best.toml",
+        &d,
+    );
+    let single: Vec<_> =
+        records_without(&fs::read_to_string(d.join("opt.jsonl")).unwrap(), &["run"])
+            .into_iter()
+            .filter(|v| v["stage"] == "design")
+            .collect();
+    let merged = records_without(&String::from_utf8(one).unwrap(), &["run", "plan", "case"]);
+    assert_eq!(merged.len(), 60);
+    assert_eq!(merged, single);
+    // The report fits the sensitivity on the merged design: the points and R² optimize printed.
+    ok_line("report d.plan-merged-3.jsonl --out r.html", &d);
+    let page = fs::read_to_string(d.join("r.html")).unwrap();
+    let sens = opt
+        .lines()
+        .find(|l| l.contains("sensitivity (quadratic surface on"))
+        .unwrap();
+    let r2 = sens.split("R² ").nth(1).unwrap().trim_end_matches("):");
+    assert!(
+        page.contains(&format!("on the 60 design points, R&sup2; {r2}")),
+        "{sens}"
+    );
+}
+
+#[test]
+fn the_whole_campaign_in_one_plan_holds_each_upshifts_design_variants_and_sweeps() {
+    let d = scratch("plan-all");
+    let said = ok_line(
+        "plan all --throttles 15,30 --points 4 --samples 3 --sweeps --seed 2 --out all.plan",
+        &d,
+    );
+    let one = sharded("all.plan", 1, &d);
+    assert_eq!(one, sharded("all.plan", 5, &d), "5 shards");
+    let merged = String::from_utf8(one).unwrap();
+    let recs = records_without(&merged, &[]);
+    assert!(said.contains(&format!("{} cases", recs.len())), "{said}");
+    let count = |shift: &str, thr: f64, stage: &str| {
+        recs.iter()
+            .filter(|v| v["shift"] == shift && v["throttle_pct"] == thr && v["stage"] == stage)
+            .count()
+    };
+    for u in ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
+        for t in [15.0, 30.0] {
+            assert_eq!(count(u, t, "design"), 4, "{u} {t}");
+            assert_eq!(count(u, t, "robust"), 3, "{u} {t}");
+            assert!(count(u, t, "sweep") > 40, "{u} {t}");
+        }
+    }
+    // Its D2D3 design at 30 % is `plan design`'s, its variants `plan robust`'s, record for record.
+    ok_line(
+        "plan design --shift D2D3 --throttle 30 --points 4 --seed 2 --out d.plan",
+        &d,
+    );
+    ok_line(
+        "plan robust --shift D2D3 --throttle 30 --samples 3 --seed 2 --out r.plan",
+        &d,
+    );
+    let of = |stage: &str| -> Vec<serde_json::Value> {
+        records_without(&merged, &["run", "plan", "case", "stage"])
+            .into_iter()
+            .zip(&recs)
+            .filter(|(_, v)| {
+                v["shift"] == "D2D3" && v["throttle_pct"] == 30.0 && v["stage"] == stage
+            })
+            .map(|(x, _)| x)
+            .collect()
+    };
+    let single = |plan: &str| {
+        records_without(
+            &String::from_utf8(sharded(plan, 1, &d)).unwrap(),
+            &["run", "plan", "case", "stage"],
+        )
+    };
+    assert_eq!(of("design"), single("d.plan"));
+    assert_eq!(of("robust"), single("r.plan"));
+    // The best per upshift over both throttles, into one values file with every upshift's.
+    let said = ok_line(
+        "merge all.plan-1-of-5.jsonl all.plan-2-of-5.jsonl all.plan-3-of-5.jsonl all.plan-4-of-5.jsonl all.plan-5-of-5.jsonl --out m.jsonl --plan all.plan --best best.toml",
+        &d,
+    );
+    for u in ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
+        assert!(said.contains(&format!("{u} case")), "{said}");
+    }
+    assert!(said.contains("mean objective over 2 throttles"), "{said}");
+    ok_line("report m.jsonl --out r.html", &d);
+    let page = fs::read_to_string(d.join("r.html")).unwrap();
+    for id in ["sweeps", "optimum", "sensitivity", "robustness"] {
+        assert!(page.contains(&format!("<section id=\"{id}\">")), "{id}");
+    }
+    assert!(page.contains("<h3>D4D5 at 15 %</h3>"));
+}

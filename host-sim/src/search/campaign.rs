@@ -118,13 +118,7 @@ impl Campaign {
         let mut rec = self.records.lock().unwrap_or_else(|e| e.into_inner());
         for r in &out {
             let n = rec.len();
-            let mut v = record(&case.case, r, n);
-            if let (Some(Value::Object(fields)), Value::Object(m)) = (&tag, &mut v) {
-                for (k, x) in fields {
-                    m.insert(k.clone(), x.clone());
-                }
-            }
-            rec.push(v);
+            rec.push(tagged(record(&case.case, r, n), tag.as_ref()));
         }
         out
     }
@@ -158,6 +152,16 @@ impl Campaign {
         }
         text
     }
+}
+
+/// A record with the fields of `tag` (an object) added.
+pub fn tagged(mut v: Value, tag: Option<&Value>) -> Value {
+    if let (Some(Value::Object(fields)), Value::Object(m)) = (tag, &mut v) {
+        for (k, x) in fields {
+            m.insert(k.clone(), x.clone());
+        }
+    }
+    v
 }
 
 /// The record of one run, as every runs file holds it (`n`: its place).

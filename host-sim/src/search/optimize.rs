@@ -63,7 +63,8 @@ pub struct Optimum {
     pub calibration: Calibration,
 }
 
-fn to_values(knobs: &[Knob], unit: &[f64]) -> Vec<(Param, f32)> {
+/// A point of the unit cube as the knobs' values (each scaled onto its interval).
+pub fn to_values(knobs: &[Knob], unit: &[f64]) -> Vec<(Param, f32)> {
     let bounds: Vec<(f64, f64)> = knobs
         .iter()
         .map(|k| (f64::from(k.lo), f64::from(k.hi)))
@@ -110,6 +111,16 @@ fn lin(a: &[f64], b: &[f64], t: f64) -> Vec<f64> {
     a.iter().zip(b).map(|(x, y)| x + t * (y - x)).collect()
 }
 
+/// The tag of a design's records: their stage and the box the points were drawn in, so that
+/// the sensitivity can be fitted again from a runs file (`host-sim report`).
+pub fn design_tag(knobs: &[Knob]) -> serde_json::Value {
+    let bounds: serde_json::Map<String, serde_json::Value> = knobs
+        .iter()
+        .map(|k| (k.param.to_string(), serde_json::json!([k.lo, k.hi])))
+        .collect();
+    serde_json::json!({"stage": "design", "box": bounds})
+}
+
 /// Runs the search over `u`'s Table 2 parameters at Table 6's intervals
 /// ([`super::search_names`]) with `budget` point evaluations (each costs one run per case).
 pub fn optimize(
@@ -141,13 +152,7 @@ pub fn optimize_in(
     let knobs: Vec<Knob> = knobs.to_vec();
     let d = knobs.len();
     let n_design = (budget / 2).max((d + 1).min(budget)).min(budget);
-    // The design's records carry the box, so that the sensitivity can be fitted again from
-    // a runs file (`host-sim report`).
-    let bounds: serde_json::Map<String, serde_json::Value> = knobs
-        .iter()
-        .map(|k| (k.param.to_string(), serde_json::json!([k.lo, k.hi])))
-        .collect();
-    c.tag(Some(serde_json::json!({"stage": "design", "box": bounds})));
+    c.tag(Some(design_tag(&knobs)));
     let design = evaluate(c, base, &knobs, agg, &latin_hypercube(n_design, d, seed));
     c.tag(Some(serde_json::json!({"stage": "search"})));
     let mut all: Vec<Evaluated> = design.clone();
