@@ -432,7 +432,9 @@ calibration_table! {
     /// element, so each upshift's thresholds are calibrated on its own population). Off for an
     /// upshift whose thresholds have not been calibrated: its offsets stay zero.
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
-        /// This upshift teaches (1) or not (0).
+        /// This upshift teaches (1) or not (0). Off where learning leaves a unit worse on a
+        /// goal it met: D1D2 (uncalibrated), D4D5 and D5D6 (calibrated thresholds, but units
+        /// whose kiss point reaches its limit still flare, and t_sp counts the flare).
         enabled: f32 => Factor "AdptShiftOn", Kind::Value, range [0.0, 1.0],
             default [0.0, 1.0, 1.0, 0.0, 0.0];
         /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
@@ -442,8 +444,11 @@ calibration_table! {
             range [0.0, 5000.0], default [[95.0, 110.0], [95.0, 110.0], [95.0, 110.0], [95.0, 110.0], [95.0, 110.0]];
         /// Fall of the output-shaft slope over the kiss stage's last 80 ms below its pre-shift
         /// level that says the kiss pressure presses the plates, above the return spring (rpm/s).
+        /// On D4D5 and D5D6 the reading jumps for the whole population with the fast-fill time
+        /// (a few ms of FT: D4D5 3 ↔ 25 rpm/s, D5D6 9 ↔ 44) and hardly with the spring (|r| ≤
+        /// 0.3), so their tolerance sits above that alias.
         kiss_dip_tol_rpm_s: f32 => RpmPerS "AdptKissDipTol", Kind::Value, range [1.0, 2000.0],
-            default [15.0, 15.0, 15.0, 15.0, 15.0];
+            default [15.0, 15.0, 15.0, 60.0, 100.0];
         /// The same fall from which the piston is at the plates when the kiss stage ends
         /// (rpm/s): the fill is complete, and the fill time is not probed further — a fast
         /// fill probed closer to the touch only lets the on-coming drag sooner against the
@@ -455,11 +460,12 @@ calibration_table! {
         /// stroking when the torque phase began bites with the pressure already past its kiss
         /// point — a step the driveline answers deeper.
         tp_dip_tol_rpm_s: f32 => RpmPerS "AdptTpDipTol", Kind::Value, range [1.0, 5000.0],
-            default [130.0, 130.0, 130.0, 130.0, 130.0];
+            default [130.0, 130.0, 130.0, 130.0, 160.0];
         /// Turbine above the old gear's speed during the fill and torque phase that says the
-        /// off-going let go before the on-coming could take the torque (rpm).
+        /// off-going let go before the on-coming could take the torque (rpm). D5D6's units that
+        /// meet every goal reach 15 rpm.
         flare_tol_rpm: f32 => Rpm "AdptFlareTol", Kind::Value, range [1.0, 500.0],
-            default [15.0, 15.0, 15.0, 15.0, 15.0];
+            default [15.0, 15.0, 15.0, 15.0, 20.0];
         /// The speed phase's mean closed-loop trim as a share of its feed-forward pressure on
         /// the units the calibration was made for (%; the median over the population at 30 %
         /// throttle): the loop's own steady share (the DP8 ramp and the inertia estimate leave

@@ -851,60 +851,58 @@ fn box_entries(box_file: Option<&Path>) -> Result<Vec<crate::search::BoxEntry>> 
     }
 }
 
+/// What a plan of optimiser starts or of a design searches: one upshift's box on a base
+/// calibration, with its seed and the plan's file.
+pub struct BoxPlan<'a> {
+    pub shift: &'a str,
+    pub throttle: f64,
+    pub seed: u64,
+    pub box_file: Option<&'a Path>,
+    pub values: Option<&'a Path>,
+    pub out: &'a Path,
+}
+
+impl BoxPlan<'_> {
+    /// The shift case, the box's knobs and the base calibration, each checked.
+    fn resolve(
+        &self,
+    ) -> Result<(
+        ShiftCase,
+        Vec<crate::search::Knob>,
+        calibration_map::Calibration,
+    )> {
+        let u = parse_upshift(self.shift)?;
+        check_throttle(self.throttle)?;
+        let knobs = crate::search::search_box(u, &box_entries(self.box_file)?)?;
+        Ok((
+            ShiftCase::new(u, self.throttle),
+            knobs,
+            load_values(self.values)?,
+        ))
+    }
+}
+
 /// `host-sim plan optimize`: `starts` independent optimiser starts, a case each.
-#[allow(clippy::too_many_arguments)]
-pub fn plan_optimize(
-    shift: &str,
-    throttle: f64,
-    budget: usize,
-    starts: usize,
-    seed: u64,
-    box_file: Option<&Path>,
-    values: Option<&Path>,
-    out_path: &Path,
-) -> Result<String> {
-    let u = parse_upshift(shift)?;
-    check_throttle(throttle)?;
+pub fn plan_optimize(b: &BoxPlan<'_>, budget: usize, starts: usize) -> Result<String> {
     at_most("--budget", budget, MAX_BUDGET, "evaluations")?;
     at_most("--starts", starts, MAX_SAMPLES, "starts")?;
     if budget == 0 || starts == 0 {
         return Err("--budget and --starts: at least one each".into());
     }
-    let entries = box_entries(box_file)?;
-    let knobs = crate::search::search_box(u, &entries)?;
-    let base = load_values(values)?;
-    let plan = crate::plan::optimize_plan(
-        base,
-        ShiftCase::new(u, throttle),
-        &knobs,
-        budget,
-        starts,
-        seed,
-    );
-    write_plan(&plan, values, out_path)
+    let (shift, knobs, base) = b.resolve()?;
+    let plan = crate::plan::optimize_plan(base, shift, &knobs, budget, starts, b.seed);
+    write_plan(&plan, b.values, b.out)
 }
 
 /// `host-sim plan design`: a Latin hypercube over the search box, a point per case.
-#[allow(clippy::too_many_arguments)]
-pub fn plan_design(
-    shift: &str,
-    throttle: f64,
-    points: usize,
-    seed: u64,
-    box_file: Option<&Path>,
-    values: Option<&Path>,
-    out_path: &Path,
-) -> Result<String> {
-    let u = parse_upshift(shift)?;
-    check_throttle(throttle)?;
+pub fn plan_design(b: &BoxPlan<'_>, points: usize) -> Result<String> {
     at_most("--points", points, crate::plan::MAX_CASES, "points")?;
     if points == 0 {
         return Err("--points 0: at least one point".into());
     }
-    let knobs = crate::search::search_box(u, &box_entries(box_file)?)?;
-    let base = load_values(values)?;
-    let plan = crate::plan::design_plan(base, ShiftCase::new(u, throttle), &knobs, points, seed);
-    write_plan(&plan, values, out_path)
+    let (shift, knobs, base) = b.resolve()?;
+    let plan = crate::plan::design_plan(base, shift, &knobs, points, b.seed);
+    write_plan(&plan, b.values, b.out)
 }
 
 /// `host-sim plan all`: every power-on upshift at every throttle — design, plant variants and

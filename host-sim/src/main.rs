@@ -300,43 +300,21 @@ enum PlanKind {
     /// Independent optimiser starts (seeds SEED, SEED+1, …), a case each: the multi-start
     /// search; the best is taken at the merge (`merge --best`).
     Optimize {
-        #[arg(long)]
-        shift: String,
-        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
-        throttle: f64,
+        #[command(flatten)]
+        search: PlanBox,
         /// Evaluations per start.
         #[arg(long, default_value_t = 400)]
         budget: usize,
         #[arg(long, default_value_t = 8)]
         starts: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Search box (as `optimize --box`).
-        #[arg(long = "box")]
-        box_file: Option<PathBuf>,
-        #[arg(long)]
-        values: Option<PathBuf>,
-        #[arg(long)]
-        out: PathBuf,
     },
     /// A space-filling design (Latin hypercube over Table 6's box, or --box), a point per
     /// case: the design `optimize --seed` starts from; the merged runs give the sensitivity.
     Design {
-        #[arg(long)]
-        shift: String,
-        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
-        throttle: f64,
+        #[command(flatten)]
+        search: PlanBox,
         #[arg(long, default_value_t = 200)]
         points: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-        /// Search box (as `optimize --box`).
-        #[arg(long = "box")]
-        box_file: Option<PathBuf>,
-        #[arg(long)]
-        values: Option<PathBuf>,
-        #[arg(long)]
-        out: PathBuf,
     },
     /// The whole campaign: every power-on upshift at every throttle — its design (the same
     /// points at each throttle), its plant variants and, with --sweeps, the paper's sweeps.
@@ -375,6 +353,37 @@ enum PlanKind {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// What a plan of optimiser starts or of a design searches.
+#[derive(clap::Args, Debug)]
+struct PlanBox {
+    #[arg(long)]
+    shift: String,
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+    throttle: f64,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Search box (as `optimize --box`).
+    #[arg(long = "box")]
+    box_file: Option<PathBuf>,
+    #[arg(long)]
+    values: Option<PathBuf>,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+impl PlanBox {
+    fn spec(&self) -> host_sim::cli_search::BoxPlan<'_> {
+        host_sim::cli_search::BoxPlan {
+            shift: &self.shift,
+            throttle: self.throttle,
+            seed: self.seed,
+            box_file: self.box_file.as_deref(),
+            values: self.values.as_deref(),
+            out: &self.out,
+        }
+    }
 }
 
 #[derive(clap::Args)]
@@ -534,41 +543,13 @@ fn main() -> ExitCode {
         Command::Plan { kind } => match kind {
             PlanKind::Sweep { grid, out } => host_sim::cli_search::plan_sweep(&grid.spec(), &out),
             PlanKind::Optimize {
-                shift,
-                throttle,
+                search,
                 budget,
                 starts,
-                seed,
-                box_file,
-                values,
-                out,
-            } => host_sim::cli_search::plan_optimize(
-                &shift,
-                throttle,
-                budget,
-                starts,
-                seed,
-                box_file.as_deref(),
-                values.as_deref(),
-                &out,
-            ),
-            PlanKind::Design {
-                shift,
-                throttle,
-                points,
-                seed,
-                box_file,
-                values,
-                out,
-            } => host_sim::cli_search::plan_design(
-                &shift,
-                throttle,
-                points,
-                seed,
-                box_file.as_deref(),
-                values.as_deref(),
-                &out,
-            ),
+            } => host_sim::cli_search::plan_optimize(&search.spec(), budget, starts),
+            PlanKind::Design { search, points } => {
+                host_sim::cli_search::plan_design(&search.spec(), points)
+            }
             PlanKind::All {
                 throttles,
                 points,

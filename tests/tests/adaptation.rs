@@ -229,6 +229,40 @@ fn over_a_population_adaptation_lifts_the_share_meeting_every_goal_ci_size() {
     assert!(s.settled >= 14, "{}", s.settled);
 }
 
+#[test]
+fn d4d5_learns_with_its_own_kiss_dip_tolerance_and_unlearns_with_d2d3s_ci_size() {
+    // D4D5's kiss-dip reading jumps for the whole population with a few ms of fill time (3 ↔
+    // 25 rpm/s at 30 %) and hardly with the spring: with D2D3's tolerance (15 rpm/s) the first
+    // fill-time step makes every later shift read "pressing", and the kiss point walks down
+    // until the fill is late and the shift flares. Its own (60) sits above that alias.
+    // Measured (16 samples, 10 cycles, learning switched on): every goal 6 → 11 of 16 with
+    // 60, 6 → 2 with 15 (9 samples worse); Table 5 7 → 13 and 7 → 4.
+    let u = Upshift::D4D5;
+    let on = "scmwf_fac_D4D5AdptShiftOn = 1\n";
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let plants = variations(16, 1);
+    let share = |values: &str| {
+        let cal = calibration_map::values::parse("test", values).unwrap();
+        let seqs = population(u, 30.0, &cal, &plants, 10, Wear::NONE, &pool);
+        summarise(u, &seqs, &cal)
+    };
+    let own = share(on);
+    let borrowed = share(&format!("{on}scmwf_rpmps_D4D5AdptKissDipTol = 15\n"));
+    assert!(own.all_goals[9] >= 10.0 / 16.0, "{:?}", own.all_goals);
+    assert!(own.table5[9] >= 12.0 / 16.0, "{:?}", own.table5);
+    assert!(own.regressions.len() <= 2, "{:?}", own.regressions);
+    assert!(
+        borrowed.all_goals[9] <= own.all_goals[0],
+        "{:?}",
+        borrowed.all_goals
+    );
+    assert!(
+        borrowed.regressions.len() >= 6,
+        "{:?}",
+        borrowed.regressions
+    );
+}
+
 mod props {
     use super::*;
     use proptest::prelude::*;
