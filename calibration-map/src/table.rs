@@ -433,10 +433,10 @@ calibration_table! {
     /// upshift whose thresholds have not been calibrated: its offsets stay zero.
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
         /// This upshift teaches (1) or not (0). Off where learning leaves a unit worse on a
-        /// goal it met: D1D2 (uncalibrated), D4D5 and D5D6 (calibrated thresholds, but units
-        /// whose kiss point reaches its limit still flare, and t_sp counts the flare).
+        /// goal it met: D1D2 (its thresholds uncalibrated) and D5D6 (weak-spring units in hot
+        /// oil, whose tie-up no reading of this upshift shows, end with a long t_sp).
         enabled: f32 => Factor "AdptShiftOn", Kind::Value, range [0.0, 1.0],
-            default [0.0, 1.0, 1.0, 0.0, 0.0];
+            default [0.0, 1.0, 1.0, 1.0, 0.0];
         /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
         /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.

@@ -25,7 +25,9 @@ use firmware_app::{elapsed, nops_0, nops_1000};
 /// Task period of the replayed drive (ms).
 const PERIOD_MS: u32 = 10;
 
-static INPUTS: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/inputs.bin"));
+include!(concat!(env!("OUT_DIR"), "/inputs_len.rs"));
+#[link_section = ".replay"]
+static INPUTS: [u8; INPUTS_LEN] = *include_bytes!(concat!(env!("OUT_DIR"), "/inputs.bin"));
 
 /// Keeps the default region in the image (the linker script places it).
 #[used]

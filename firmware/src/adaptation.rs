@@ -373,7 +373,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         let least = TIMEOUT_STEP_SHARE * GAIN_PER_TOL;
         let dkp = step_of(-flare, a.kiss_step_bar).max(least * a.kiss_step_bar);
         let dft = (0.25 * step_of(-flare, a.fill_step_ms)).max(least * a.fill_step_ms);
-        return apply_step(l, o, a, u, dft, dkp, 0.0, s);
+        return apply_step(l, o, a, u, [dft, dkp, 0.0], true, s);
     }
     // What a well-filled shift looks like to the controller: the fast fill stops short of the
     // plates (no dip), the kiss pressure finishes the stroke without pressing them (no drag at
@@ -453,19 +453,25 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         dft = sign_or_zero(dft) * TIMEOUT_STEP_SHARE * a.fill_step_ms * GAIN_PER_TOL;
         dkp = sign_or_zero(dkp) * TIMEOUT_STEP_SHARE * a.kiss_step_bar * GAIN_PER_TOL;
     }
-    apply_step(l, o, a, u, dft, dkp, dg, s)
+    apply_step(l, o, a, u, [dft, dkp, dg], flare > 0.0, s)
 }
 
-/// Adds one step to the offsets, each kept within its limit; returns what was applied.
-#[allow(clippy::too_many_arguments)]
+/// Adds one step (fill time, kiss point, gain) to the offsets, each kept within its limit;
+/// returns what was applied. After a flare the off-going element's kiss point takes the kiss
+/// point's step up too: the turbine ran above the old gear because the off-going let go before
+/// the on-coming had the torque — a short on-coming, or an off-going whose return spring is
+/// stronger than drawn, so that it opens while its ramp still plans capacity. An off-going
+/// that opens early and is cured only by the on-coming leaves the torque with an on-coming that
+/// carries little more than the load: the speed change hangs after the release (measured on
+/// D4D5: t_sp 254–276 ms with the controller's own speed phase at 183–197 ms). An element that
+/// is no upshift's on-coming (C1) learns its kiss point only this way.
 fn apply_step(
     l: &mut Learned,
     o: &Observation,
     a: &AdaptCal,
     u: Upshift,
-    dft: f32,
-    dkp: f32,
-    dg: f32,
+    [dft, dkp, dg]: [f32; 3],
+    flared: bool,
     mut s: Step,
 ) -> Step {
     let e = u.on_coming();
@@ -483,6 +489,10 @@ fn apply_step(
     let new = clamp(*kp + dkp, -a.kiss_limit_bar, a.kiss_limit_bar);
     dkp = new - *kp;
     *kp = new;
+    if let (true, Some(og)) = (flared && dkp > 0.0, u.off_going()) {
+        let k = og.pick_mut(&mut l.kiss_bar);
+        *k = clamp(*k + dkp, -a.kiss_limit_bar, a.kiss_limit_bar);
+    }
     let g = e.pick_mut(&mut l.gain_pct);
     let new = clamp(*g + dg, -a.gain_limit_pct, a.gain_limit_pct);
     dg = new - *g;
@@ -1064,6 +1074,29 @@ mod tests {
         let big = learn(&mut zero(), &o, &c);
         assert_eq!(big.kiss_bar, a.kiss_step_bar, "{big:?}");
         assert_eq!(big.fill_time_ms, 0.25 * a.fill_step_ms, "{big:?}");
+    }
+
+    #[test]
+    fn a_flare_steps_the_off_goings_kiss_point_up_with_the_on_comings() {
+        // D4D5: C1 lets go, C3 takes over. C1 is no upshift's on-coming: a flare is the one
+        // reading that says its spring is stronger than drawn.
+        let cal = cal();
+        let (u, og, oc) = (Upshift::D4D5, Element::C1, Element::C3);
+        let mut o = clean();
+        o.upshift = Some(u);
+        o.flare_rpm = 60.0;
+        let mut l = zero();
+        let s = learn(&mut l, &o, &cal);
+        assert!(s.kiss_bar > 0.0, "{s:?}");
+        assert_eq!(*og.pick(&l.kiss_bar), *oc.pick(&l.kiss_bar));
+        // A late fill seen in the torque phase's dip, without a flare, is the on-coming's alone.
+        let mut o = clean();
+        o.upshift = Some(u);
+        o.tp_dip_rpm_s = 600.0;
+        let mut l = zero();
+        let s = learn(&mut l, &o, &cal);
+        assert!(s.kiss_bar > 0.0, "{s:?}");
+        assert_eq!(*og.pick(&l.kiss_bar), 0.0);
     }
 
     #[test]

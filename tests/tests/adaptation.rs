@@ -235,10 +235,9 @@ fn d4d5_learns_with_its_own_kiss_dip_tolerance_and_unlearns_with_d2d3s_ci_size()
     // 25 rpm/s at 30 %) and hardly with the spring: with D2D3's tolerance (15 rpm/s) the first
     // fill-time step makes every later shift read "pressing", and the kiss point walks down
     // until the fill is late and the shift flares. Its own (60) sits above that alias.
-    // Measured (16 samples, 10 cycles, learning switched on): every goal 6 → 11 of 16 with
-    // 60, 6 → 2 with 15 (9 samples worse); Table 5 7 → 13 and 7 → 4.
+    // Measured (16 samples, 10 cycles): Table 5's four 7 → 15 of 16 and every goal 6 → 11
+    // with no sample worse on anything; with 15: Table 5 7 → 5, every goal 6 → 2, 11 worse.
     let u = Upshift::D4D5;
-    let on = "scmwf_fac_D4D5AdptShiftOn = 1\n";
     let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     let plants = variations(16, 1);
     let share = |values: &str| {
@@ -246,11 +245,11 @@ fn d4d5_learns_with_its_own_kiss_dip_tolerance_and_unlearns_with_d2d3s_ci_size()
         let seqs = population(u, 30.0, &cal, &plants, 10, Wear::NONE, &pool);
         summarise(u, &seqs, &cal)
     };
-    let own = share(on);
-    let borrowed = share(&format!("{on}scmwf_rpmps_D4D5AdptKissDipTol = 15\n"));
+    let own = share("");
+    let borrowed = share("scmwf_rpmps_D4D5AdptKissDipTol = 15\n");
+    assert!(own.table5[9] >= 14.0 / 16.0, "{:?}", own.table5);
     assert!(own.all_goals[9] >= 10.0 / 16.0, "{:?}", own.all_goals);
-    assert!(own.table5[9] >= 12.0 / 16.0, "{:?}", own.table5);
-    assert!(own.regressions.len() <= 2, "{:?}", own.regressions);
+    assert!(own.regressions.is_empty(), "{:?}", own.regressions);
     assert!(
         borrowed.all_goals[9] <= own.all_goals[0],
         "{:?}",

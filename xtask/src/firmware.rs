@@ -177,7 +177,7 @@ pub fn build() -> Result<(PathBuf, Vec<u8>, String), String> {
     let msg = format!(
         "built {} for {TARGET} (panic-never: no panic path) and the defmt variant\nflash_bytes: {}\nstatic_ram_bytes: {}\nrecorded_ticks: {}\n",
         elf.display(),
-        sizes.flash - records.len() as u64,
+        sizes.flash,
         sizes.ram,
         records.len() / replay::RECORD_LEN
     );
@@ -186,7 +186,8 @@ pub fn build() -> Result<(PathBuf, Vec<u8>, String), String> {
 
 /// Section sizes of the program.
 pub struct Sizes {
-    /// Flash: code, read-only data, data initialisers and the calibration region.
+    /// Flash: code, read-only data, data initialisers and the calibration region (not the
+    /// recorded drive the QEMU program replays: its own `.replay` section, above them).
     pub flash: u64,
     /// Static RAM: .data and .bss.
     pub ram: u64,
@@ -311,10 +312,7 @@ pub fn qemu_run() -> Result<String, String> {
         "mean_instructions_per_tick: {:.0}\n",
         to_instr(sum as f64 / ticks.max(1) as f64)
     ));
-    out.push_str(&format!(
-        "flash_bytes: {}\n",
-        sizes.flash - records.len() as u64
-    ));
+    out.push_str(&format!("flash_bytes: {}\n", sizes.flash));
     out.push_str(&format!("static_ram_bytes: {}\n", sizes.ram));
     out.push_str(&format!(
         "controller_state_bytes: {}\n",
