@@ -1081,21 +1081,20 @@ mod tests {
         // D4D5: C1 lets go, C3 takes over. C1 is no upshift's on-coming: a flare is the one
         // reading that says its spring is stronger than drawn.
         let cal = cal();
-        let (u, og, oc) = (Upshift::D4D5, Element::C1, Element::C3);
-        let mut o = clean();
-        o.upshift = Some(u);
-        o.flare_rpm = 60.0;
-        let mut l = zero();
-        let s = learn(&mut l, &o, &cal);
-        assert!(s.kiss_bar > 0.0, "{s:?}");
+        let (og, oc) = (Element::C1, Element::C3);
+        let learned = |set: fn(&mut Observation)| {
+            let mut o = clean();
+            o.upshift = Some(Upshift::D4D5);
+            set(&mut o);
+            let mut l = zero();
+            let s = learn(&mut l, &o, &cal);
+            assert!(s.kiss_bar > 0.0, "{s:?}");
+            l
+        };
+        let l = learned(|o| o.flare_rpm = 60.0);
         assert_eq!(*og.pick(&l.kiss_bar), *oc.pick(&l.kiss_bar));
         // A late fill seen in the torque phase's dip, without a flare, is the on-coming's alone.
-        let mut o = clean();
-        o.upshift = Some(u);
-        o.tp_dip_rpm_s = 600.0;
-        let mut l = zero();
-        let s = learn(&mut l, &o, &cal);
-        assert!(s.kiss_bar > 0.0, "{s:?}");
+        let l = learned(|o| o.tp_dip_rpm_s = 600.0);
         assert_eq!(*og.pick(&l.kiss_bar), 0.0);
     }
 
