@@ -10,7 +10,7 @@ use crate::cli::{check_throttle, load_values, parse_upshift, Result};
 use crate::evaluate::Indicators;
 use crate::limits::{at_most, read_input, MAX_BUDGET, MAX_SAMPLES, MAX_SWEEP_POINTS};
 use crate::outfile::Outputs;
-use crate::search::adapt::{population, summarise as summarise_adapt, Wear};
+use crate::search::adapt::{population, summarise as summarise_adapt, Drive, Wear};
 use crate::search::campaign::Campaign;
 use crate::search::optimize::{optimize_in, Aggregate, Optimum};
 use crate::search::robust::{summarise, variations};
@@ -511,19 +511,33 @@ pub fn robust_cmd(
     samples: usize,
     seed: u64,
     adapted: usize,
+    learned_at: Option<f64>,
     common: &Common,
 ) -> Result<String> {
     let u = parse_upshift(shift)?;
     check_throttle(throttle)?;
     check_samples(samples)?;
     at_most("--adapted", adapted, MAX_ADAPT_SHIFTS, "learning shifts")?;
+    if let Some(t) = learned_at {
+        check_throttle(t)?;
+        if adapted == 0 {
+            return Err("--learned-at needs --adapted K (learning shifts)".into());
+        }
+    }
     let runs = runs_path(common, format!("robust-{}-{throttle}.jsonl", u.name()));
     let mut out = search_outputs(common, &runs, &[values], &[])?;
     let cal = load_values(values)?;
     let vars = variations(samples, seed);
     let (inds, jsonl): (Vec<std::result::Result<Indicators, String>>, String) = if adapted > 0 {
         let pool = thread_pool(common.threads)?;
-        let seqs = population(u, throttle, &cal, &vars, adapted + 1, Wear::NONE, &pool);
+        let drive = match learned_at {
+            Some(t) => Drive {
+                throttle: t,
+                judged_at: Some(throttle),
+            },
+            None => Drive::at(throttle),
+        };
+        let seqs = population(u, drive, &cal, &vars, adapted + 1, Wear::NONE, &pool);
         let inds: Vec<_> = seqs
             .iter()
             .map(|s| {
@@ -629,11 +643,15 @@ pub fn adapt_cmd(
     shifts: usize,
     seed: u64,
     wear_pct: f64,
+    judged_at: Option<f64>,
     plot_path: Option<&Path>,
     common: &Common,
 ) -> Result<String> {
     let u = parse_upshift(shift)?;
     check_throttle(throttle)?;
+    if let Some(t) = judged_at {
+        check_throttle(t)?;
+    }
     check_samples(samples)?;
     if shifts == 0 {
         return Err("--shifts 0: at least one shift is needed".into());
@@ -656,7 +674,11 @@ pub fn adapt_cmd(
     let vars = variations(samples, seed);
     let wear = Wear::of(wear_pct / 100.0);
     let pool = thread_pool(common.threads)?;
-    let seqs = population(u, throttle, &cal, &vars, shifts, wear, &pool);
+    let drive = Drive {
+        throttle,
+        judged_at,
+    };
+    let seqs = population(u, drive, &cal, &vars, shifts, wear, &pool);
     let s = summarise_adapt(u, &seqs, &cal);
     if let Some(p) = plot_path {
         let xs: Vec<f64> = (1..=shifts).map(|k| k as f64).collect();
@@ -724,12 +746,13 @@ pub fn adapt_cmd(
                 })
             })
             .collect();
-        let v = json!({"shift": u.name(), "throttle_pct": throttle, "wear_pct": wear_pct, "summary": s, "samples": per});
+        let v = json!({"shift": u.name(), "throttle_pct": throttle, "judged_at_pct": judged_at, "wear_pct": wear_pct, "summary": s, "samples": per});
         return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
     }
     let mut t = format!(
-        "{} at {throttle} % throttle: {samples} plant samples (mu ±20 %, spring ±0.2 bar, fill volume ±15 %, torque estimate ±10 %, oil 20–100 °C) × {shifts} shifts, wear {wear_pct} % (mu down, fill volume up) over the sequence\n",
-        u.name()
+        "{} at {throttle} % throttle{}: {samples} plant samples (mu ±20 %, spring ±0.2 bar, fill volume ±15 %, torque estimate ±10 %, oil 20–100 °C) × {shifts} shifts, wear {wear_pct} % (mu down, fill volume up) over the sequence\n",
+        u.name(),
+        judged_at.map_or(String::new(), |t| format!(", each shift judged at {t} % on the offsets learned so far"))
     );
     t.push_str("  every goal (Table 5's, the fill's, no phase limit) met, by shift:\n   ");
     for (k, f) in s.all_goals.iter().enumerate() {

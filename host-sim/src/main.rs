@@ -147,6 +147,10 @@ enum Command {
         /// Judge each sample on its shift after this many learning shifts (0: unadapted).
         #[arg(long, default_value_t = 0)]
         adapted: usize,
+        /// With --adapted: learn at this throttle (%), judged at --throttle (the offsets are
+        /// used at every throttle).
+        #[arg(long, allow_negative_numbers = true)]
+        learned_at: Option<f64>,
         #[command(flatten)]
         common: CommonArgs,
     },
@@ -169,6 +173,10 @@ enum Command {
         /// Wear over the sequence (%): friction down and fill volume up by this much.
         #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
         wear: f64,
+        /// Judge each shift at this throttle (%) instead, on the offsets learned so far at
+        /// --throttle (a shift that writes nothing back).
+        #[arg(long, allow_negative_numbers = true)]
+        judged_at: Option<f64>,
         /// Convergence plot (SVG): goals met and indicators against shift number.
         #[arg(long)]
         plot: Option<PathBuf>,
@@ -500,6 +508,7 @@ fn main() -> ExitCode {
             samples,
             seed,
             adapted,
+            learned_at,
             common,
         } => host_sim::cli_search::robust_cmd(
             &shift,
@@ -508,6 +517,7 @@ fn main() -> ExitCode {
             samples,
             seed,
             adapted,
+            learned_at,
             &common.common(),
         ),
         Command::Adapt {
@@ -518,6 +528,7 @@ fn main() -> ExitCode {
             shifts,
             seed,
             wear,
+            judged_at,
             plot,
             common,
         } => host_sim::cli_search::adapt_cmd(
@@ -528,6 +539,7 @@ fn main() -> ExitCode {
             shifts,
             seed,
             wear,
+            judged_at,
             plot.as_deref(),
             &common.common(),
         ),

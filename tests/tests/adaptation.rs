@@ -12,7 +12,7 @@ use host_sim::faults::FaultSpec;
 use host_sim::mil;
 use host_sim::plant::params::PlantParams;
 use host_sim::scenario::{Event, PlantVariation, Scenario};
-use host_sim::search::adapt::{population, sequence, summarise, Wear};
+use host_sim::search::adapt::{population, sequence, summarise, Drive, Wear};
 use host_sim::search::robust::variations;
 
 const U: Upshift = Upshift::D2D3;
@@ -33,7 +33,7 @@ fn a_larger_fill_volume_teaches_a_longer_fill_until_the_fill_is_complete() {
     // +15 % volume: the piston still strokes when the torque phase begins (79 ms late on the
     // first shift); it bites into the torque phase, and the controller sees the bite.
     let cal = Calibration::default();
-    let s = sequence(U, 30.0, &cal, &unit(1.15), 12, Wear::NONE);
+    let s = sequence(U, Drive::at(30.0), &cal, &unit(1.15), 12, Wear::NONE);
     let first = s.cycles[0].indicators.as_ref().unwrap();
     assert!(first.fill_late_ms > 50.0, "{}", first.fill_late_ms);
     let band = s.cycles[0].step.unwrap().band;
@@ -54,7 +54,7 @@ fn a_larger_fill_volume_teaches_a_longer_fill_until_the_fill_is_complete() {
 fn a_smaller_fill_volume_teaches_a_shorter_fill_until_the_tie_up_is_gone() {
     // −15 %: the fast fill reaches the plates at FP, the car feels the on-coming grip early.
     let cal = Calibration::default();
-    let s = sequence(U, 30.0, &cal, &unit(0.85), 12, Wear::NONE);
+    let s = sequence(U, Drive::at(30.0), &cal, &unit(0.85), 12, Wear::NONE);
     let first = s.cycles[0].indicators.as_ref().unwrap();
     assert!(
         first.turbine_og_rpm < -30.0 && first.fill_dip_m_s2 > 0.4,
@@ -72,7 +72,14 @@ fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
     // Nothing to learn but a first settling step: the offsets stay within one step and every
     // shift meets every goal.
     let cal = Calibration::default();
-    let s = sequence(U, 30.0, &cal, &PlantVariation::default(), 10, Wear::NONE);
+    let s = sequence(
+        U,
+        Drive::at(30.0),
+        &cal,
+        &PlantVariation::default(),
+        10,
+        Wear::NONE,
+    );
     for c in &s.cycles {
         assert!(c.all_goals(), "{:?}", c.indicators);
     }
@@ -208,7 +215,7 @@ fn over_a_population_adaptation_lifts_the_share_meeting_every_goal_ci_size() {
     let cal = Calibration::default();
     let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     let plants = variations(16, 1);
-    let seqs = population(U, 30.0, &cal, &plants, 10, Wear::NONE, &pool);
+    let seqs = population(U, Drive::at(30.0), &cal, &plants, 10, Wear::NONE, &pool);
     let s = summarise(U, &seqs, &cal);
     assert!(s.table5[0] <= 0.2, "{:?}", s.table5);
     assert!(s.table5[9] >= 15.0 / 16.0, "{:?}", s.table5);
@@ -242,7 +249,7 @@ fn d4d5_learns_with_its_own_kiss_dip_tolerance_and_unlearns_with_d2d3s_ci_size()
     let plants = variations(16, 1);
     let share = |values: &str| {
         let cal = calibration_map::values::parse("test", values).unwrap();
-        let seqs = population(u, 30.0, &cal, &plants, 10, Wear::NONE, &pool);
+        let seqs = population(u, Drive::at(30.0), &cal, &plants, 10, Wear::NONE, &pool);
         summarise(u, &seqs, &cal)
     };
     let own = share("");

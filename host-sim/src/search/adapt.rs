@@ -81,10 +81,30 @@ pub struct Sequence {
     pub cycles: Vec<Cycle>,
 }
 
+/// Where a sequence drives and where it is judged: each drive cycle's upshift at `throttle`
+/// (the one it learns from), and, with `judged_at`, each cycle's indicators from a shift at that
+/// throttle on the same offsets instead — the unit learns where it mostly drives and is judged
+/// where it is driven too (the offsets are used at every throttle).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Drive {
+    pub throttle: f64,
+    pub judged_at: Option<f64>,
+}
+
+impl Drive {
+    /// Learns and is judged at `throttle`.
+    pub fn at(throttle: f64) -> Drive {
+        Drive {
+            throttle,
+            judged_at: None,
+        }
+    }
+}
+
 /// Runs `shifts` drive cycles of a forced upshift on one plant sample.
 pub fn sequence(
     u: Upshift,
-    throttle: f64,
+    drive: Drive,
     cal: &Calibration,
     plant: &PlantVariation,
     shifts: usize,
@@ -93,13 +113,24 @@ pub fn sequence(
     let mut region = [ERASED; ADAPT_REGION_SIZE];
     let mut cycles = Vec::with_capacity(shifts);
     for k in 0..shifts {
-        let case = ShiftCase {
-            plant: wear.at(plant, k, shifts),
-            ..ShiftCase::new(u, throttle)
+        let at = |throttle: f64| {
+            Prepared::new(
+                ShiftCase {
+                    plant: wear.at(plant, k, shifts),
+                    ..ShiftCase::new(u, throttle)
+                },
+                *cal,
+            )
         };
-        let p = Prepared::new(case, *cal);
+        // The judging shift runs on the offsets this cycle starts on and writes nothing back.
+        let judged = drive.judged_at.map(|t| {
+            let p = at(t);
+            let (log, _) = p.trace_adapted(cal, Some(&region));
+            p.evaluate(&log, cal)
+        });
+        let p = at(drive.throttle);
         let (log, mut l) = p.trace_adapted(cal, Some(&region));
-        let indicators = p.evaluate(&log, cal);
+        let indicators = judged.unwrap_or_else(|| p.evaluate(&log, cal));
         let last = l.controller.last_adaptation().copied();
         // Ignition off: the controller writes the region if it learned anything.
         l.controller.write_adaptation(&mut region);
@@ -119,7 +150,7 @@ pub fn sequence(
 /// Every sample's sequence, in parallel, in sample order.
 pub fn population(
     u: Upshift,
-    throttle: f64,
+    drive: Drive,
     cal: &Calibration,
     plants: &[PlantVariation],
     shifts: usize,
@@ -129,7 +160,7 @@ pub fn population(
     pool.install(|| {
         plants
             .par_iter()
-            .map(|p| sequence(u, throttle, cal, p, shifts, wear))
+            .map(|p| sequence(u, drive, cal, p, shifts, wear))
             .collect()
     })
 }
@@ -307,5 +338,36 @@ mod tests {
                 ..PlantVariation::default()
             }
         );
+    }
+
+    #[test]
+    fn a_shift_judged_where_it_learns_is_the_learning_shift_and_teaches_nothing_itself() {
+        // A unit with a fill volume 15 % over the drawing: it learns every cycle.
+        let p = PlantVariation {
+            fill_volume_scale: Some(1.15),
+            ..PlantVariation::default()
+        };
+        let cal = Calibration::default();
+        let run = |d: Drive| sequence(Upshift::D2D3, d, &cal, &p, 3, Wear::NONE);
+        let plain = run(Drive::at(30.0));
+        let same = run(Drive {
+            throttle: 30.0,
+            judged_at: Some(30.0),
+        });
+        let other = run(Drive {
+            throttle: 30.0,
+            judged_at: Some(50.0),
+        });
+        for k in 0..3 {
+            assert_eq!(plain.cycles[k].indicators, same.cycles[k].indicators, "{k}");
+            // Judged elsewhere: other indicators, the same offsets (the judging shift writes
+            // nothing back).
+            assert_ne!(
+                plain.cycles[k].indicators, other.cycles[k].indicators,
+                "{k}"
+            );
+            assert_eq!(plain.cycles[k].learned, other.cycles[k].learned, "{k}");
+        }
+        assert_ne!(plain.cycles[2].learned, Learned::ZERO);
     }
 }
