@@ -429,8 +429,9 @@ calibration_table! {
 
     /// Adaptation per upshift: whether its shifts teach, and what the monitor's readings mean
     /// for its on-coming element (the output's answer to a torque step differs by gear and
-    /// element, so each upshift's thresholds are calibrated on its own population). Off for an
-    /// upshift whose thresholds have not been calibrated: its offsets stay zero.
+    /// element, so each upshift's thresholds are calibrated on its own population). Off, an
+    /// upshift learns nothing and its fill-time offsets stay zero; the kiss point and torque gain
+    /// are its elements', and follow what the upshifts that share them learn.
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
         /// This upshift teaches (1) or not (0). Off where learning leaves a unit worse on a
         /// goal it met: D1D2 (its thresholds uncalibrated) and D5D6 (weak-spring units in hot

@@ -1096,6 +1096,21 @@ mod tests {
         // A late fill seen in the torque phase's dip, without a flare, is the on-coming's alone.
         let l = learned(|o| o.tp_dip_rpm_s = 600.0);
         assert_eq!(*og.pick(&l.kiss_bar), 0.0);
+        // Bounded like every offset: an off-going at its limit stays there.
+        let mut o = clean();
+        o.upshift = Some(Upshift::D4D5);
+        o.flare_rpm = 60.0;
+        let lim = cal.adapt().kiss_limit_bar;
+        let mut l = zero();
+        *og.pick_mut(&mut l.kiss_bar) = lim;
+        learn(&mut l, &o, &cal);
+        assert_eq!(*og.pick(&l.kiss_bar), lim);
+        // A kiss point stepped down (a drag that shows with the flare) leaves the off-going.
+        o.kiss_dip_rpm_s = 200.0;
+        let mut l = zero();
+        let s = learn(&mut l, &o, &cal);
+        assert!(s.kiss_bar < 0.0, "{s:?}");
+        assert_eq!(*og.pick(&l.kiss_bar), 0.0);
     }
 
     #[test]

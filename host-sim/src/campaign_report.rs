@@ -83,6 +83,14 @@ fn params(v: &Value) -> Vec<(String, f64)> {
         .unwrap_or_default()
 }
 
+/// A design's or an optimiser's record (tagged so), whatever the number of parameters it sets.
+fn is_design(v: &Value) -> bool {
+    matches!(
+        v.get("stage").and_then(Value::as_str),
+        Some("design" | "search")
+    )
+}
+
 /// A runs file of `robust`: every record a plant variant's run with no parameter set.
 fn is_robustness_file(records: &[Record], file: &str) -> bool {
     let mine = || records.iter().filter(|r| r.file == file);
@@ -281,12 +289,12 @@ pub fn html(records: &[Record], sources: &[String]) -> Result<String, String> {
                     .or_default()
                     .push(i);
             }
-        } else if ps.len() == 1 {
+        } else if ps.len() == 1 && !is_design(v) {
             sweeps
                 .entry((shift, format!("{thr}"), ps[0].0.clone()))
                 .or_default()
                 .push((ps[0].1, indicators(v)));
-        } else if ps.len() > 1 {
+        } else if !ps.is_empty() {
             multi.entry((shift, format!("{thr}"))).or_default().push(r);
         }
     }

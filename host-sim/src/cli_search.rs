@@ -524,7 +524,13 @@ pub fn robust_cmd(
             return Err("--learned-at needs --adapted K (learning shifts)".into());
         }
     }
-    let runs = runs_path(common, format!("robust-{}-{throttle}.jsonl", u.name()));
+    let runs = runs_path(
+        common,
+        match learned_at {
+            Some(t) => format!("robust-{}-{throttle}-learned-at-{t}.jsonl", u.name()),
+            None => format!("robust-{}-{throttle}.jsonl", u.name()),
+        },
+    );
     let mut out = search_outputs(common, &runs, &[values], &[])?;
     let cal = load_values(values)?;
     let vars = variations(samples, seed);
@@ -556,6 +562,9 @@ pub fn robust_cmd(
             x["throttle_pct"] = json!(throttle);
             x["plant"] = json!(v);
             x["adapted_shifts"] = json!(adapted);
+            if let Some(t) = learned_at {
+                x["learned_at_pct"] = json!(t);
+            }
             text.push_str(&x.to_string());
             text.push('\n');
         }
@@ -594,14 +603,17 @@ pub fn robust_cmd(
                 x
             })
             .collect();
-        let v = json!({"shift": u.name(), "throttle_pct": throttle, "summary": s, "samples": per, "runs_file": runs.display().to_string()});
+        let v = json!({"shift": u.name(), "throttle_pct": throttle, "learned_at_pct": learned_at, "summary": s, "samples": per, "runs_file": runs.display().to_string()});
         return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
     }
     let mut t = format!(
         "{} at {throttle} % throttle over {samples} plant samples (mu ±20 %, spring ±0.2 bar, fill volume ±15 %, torque estimate ±10 %, oil 20–100 °C){}\n",
         u.name(),
         if adapted > 0 {
-            format!(", each after {adapted} learning shifts")
+            format!(
+                ", each after {adapted} learning shifts{}",
+                learned_at.map_or(String::new(), |t| format!(" at {t} %"))
+            )
         } else {
             String::new()
         }
@@ -939,8 +951,11 @@ pub fn plan_all(
     if spec.throttles.is_empty() {
         return Err("--throttles: at least one".into());
     }
-    for t in &spec.throttles {
+    for (k, t) in spec.throttles.iter().enumerate() {
         check_throttle(*t)?;
+        if spec.throttles[..k].contains(t) {
+            return Err(format!("--throttles: {t} given twice"));
+        }
     }
     at_most("--points", spec.points, crate::plan::MAX_CASES, "points")?;
     check_samples(spec.samples.max(1))?;
@@ -1011,7 +1026,7 @@ pub fn merge(parts: &[PathBuf], out_path: &Path, best: Option<(&Path, &Path)>) -
             &plan_path.display().to_string(),
             &crate::limits::read_campaign_file(plan_path)?,
         )?;
-        let (cal, chosen) = crate::plan::best(&plan, &merged)?;
+        let (cal, chosen, dropped) = crate::plan::best(&plan, &merged)?;
         let which = chosen
             .iter()
             .map(|b| {
@@ -1038,6 +1053,9 @@ pub fn merge(parts: &[PathBuf], out_path: &Path, best: Option<(&Path, &Path)>) -
             "wrote {} (the best: {which})\n",
             values_path.display()
         ));
+        if !dropped.is_empty() {
+            said.push_str(&format!("not in it: {}\n", dropped.join(", ")));
+        }
     }
     out.stage(out_path, merged);
     out.commit()?;

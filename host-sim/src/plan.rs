@@ -230,7 +230,17 @@ impl Plan {
             };
             let tag = match v.get("tag") {
                 None => None,
-                Some(t) if t.is_object() => Some(t.clone()),
+                Some(Value::Object(m)) => {
+                    // A tag labels a record (its stage, a design's box); it may not stand in for
+                    // what the run measured.
+                    if let Some(k) = m.keys().find(|k| !TAG_KEYS.contains(&k.as_str())) {
+                        return Err(at(format!(
+                            "tag: {k} is not a tag (allowed: {})",
+                            TAG_KEYS.join(", ")
+                        )));
+                    }
+                    Some(Value::Object(m.clone()))
+                }
                 Some(_) => return Err(at("tag: not an object".into())),
             };
             cases.push(Case {
@@ -261,6 +271,9 @@ impl Plan {
         Ok(plan)
     }
 }
+
+/// The fields a case's tag may add to its record.
+pub const TAG_KEYS: [&str; 2] = ["stage", "box"];
 
 /// Most cases in one plan.
 pub const MAX_CASES: usize = 1_000_000;
@@ -660,7 +673,9 @@ pub struct Best {
 /// throttle the plan holds for it (an optimiser start's optimum, a sweep's or a design's point),
 /// the one of lowest mean objective — as `optimize --all` aggregates its throttles — put on the
 /// plan's base; the earliest wins a tie. Returns the calibration and each upshift's choice.
-pub fn best(plan: &Plan, merged: &str) -> Result<(Calibration, Vec<Best>), String> {
+/// Upshifts left out (none of their parameter sets ran at every throttle) are named in the
+/// third part.
+pub fn best(plan: &Plan, merged: &str) -> Result<(Calibration, Vec<Best>, Vec<String>), String> {
     // Per upshift: the throttles the plan runs it at, and per parameter set (in order of first
     // appearance) its records' objectives by throttle.
     type Set = (String, Vec<(String, f64)>, Value);
@@ -675,8 +690,16 @@ pub fn best(plan: &Plan, merged: &str) -> Result<(Calibration, Vec<Best>), Strin
         }
     }
     let mut sets: BTreeMap<String, Vec<Set>> = BTreeMap::new();
-    for line in merged.lines() {
+    for (k, line) in merged.lines().enumerate() {
         let v: Value = serde_json::from_str(line).map_err(|e| format!("merged runs: {e}"))?;
+        if v["plan"].as_str() != Some(plan.id.as_str()) {
+            return Err(format!(
+                "merged runs:{}: a record of plan {}, not of the plan given ({})",
+                k + 1,
+                v["plan"],
+                plan.id
+            ));
+        }
         let Some(m) = v["params"].as_object().filter(|m| !m.is_empty()) else {
             continue;
         };
@@ -692,6 +715,7 @@ pub fn best(plan: &Plan, merged: &str) -> Result<(Calibration, Vec<Best>), Strin
     }
     let mut values = Vec::new();
     let mut chosen = Vec::new();
+    let mut dropped = Vec::new();
     for (shift, list) in &sets {
         let want = throttles.get(shift).map_or(1, Vec::len);
         let mut best: Option<(f64, &Value)> = None;
@@ -707,7 +731,12 @@ pub fn best(plan: &Plan, merged: &str) -> Result<(Calibration, Vec<Best>), Strin
                 best = Some((mean, v));
             }
         }
-        let Some((mean, v)) = best else { continue };
+        let Some((mean, v)) = best else {
+            dropped.push(format!(
+                "{shift} (no parameter set run at all {want} throttles)"
+            ));
+            continue;
+        };
         for (name, x) in v["params"].as_object().into_iter().flatten() {
             let p = calibration_map::find(name).ok_or(format!("unknown parameter {name}"))?;
             values.push((p, x.as_f64().unwrap_or(f64::NAN) as f32));
@@ -719,10 +748,17 @@ pub fn best(plan: &Plan, merged: &str) -> Result<(Calibration, Vec<Best>), Strin
         });
     }
     if chosen.is_empty() {
-        return Err("no record of the merged runs sets a parameter".into());
+        return Err(format!(
+            "no record of the merged runs sets a parameter{}",
+            if dropped.is_empty() {
+                String::new()
+            } else {
+                format!(" at every throttle: {}", dropped.join(", "))
+            }
+        ));
     }
     let cal = crate::search::apply(&plan.base, &values)?;
-    Ok((cal, chosen))
+    Ok((cal, chosen, dropped))
 }
 
 /// Case ids for a message: at most 20 of them.

@@ -228,6 +228,26 @@ fn a_sharded_design_is_the_optimisers_own_design_and_gives_its_sensitivity() {
     let merged = records_without(&String::from_utf8(one).unwrap(), &["run", "plan", "case"]);
     assert_eq!(merged.len(), 60);
     assert_eq!(merged, single);
+    // A tag labels a record; one that would stand in for a measured field is refused.
+    let plan = fs::read_to_string(d.join("d.plan")).unwrap();
+    fs::write(
+        d.join("forged.plan"),
+        plan.replacen("\"stage\":\"design\"", "\"objective\":0", 1),
+    )
+    .unwrap();
+    let e = refused_line("exec forged.plan --shard 1/1", &d);
+    assert!(e.contains("tag: objective is not a tag"), "{e}");
+    // The best of merged runs is taken only against their own plan.
+    ok_line(
+        "plan design --shift D2D3 --points 60 --seed 4 --out other.plan",
+        &d,
+    );
+    let e = refused_line(
+        "merge d.plan-1-of-3.jsonl d.plan-2-of-3.jsonl d.plan-3-of-3.jsonl --out m2.jsonl --plan other.plan --best b.toml",
+        &d,
+    );
+    assert!(e.contains("not of the plan given"), "{e}");
+    assert!(!d.join("b.toml").exists() && !d.join("m2.jsonl").exists());
     // The report fits the sensitivity on the merged design: the points and R² optimize printed.
     ok_line("report d.plan-merged-3.jsonl --out r.html", &d);
     let page = fs::read_to_string(d.join("r.html")).unwrap();
@@ -254,6 +274,8 @@ fn the_whole_campaign_in_one_plan_holds_each_upshifts_design_variants_and_sweeps
     let merged = String::from_utf8(one).unwrap();
     let recs = records_without(&merged, &[]);
     assert!(said.contains(&format!("{} cases", recs.len())), "{said}");
+    // 5 upshifts × 2 throttles × (4 points + 3 variants + each Table 2 parameter's grid).
+    assert_eq!(recs.len(), 718, "{said}");
     let count = |shift: &str, thr: f64, stage: &str| {
         recs.iter()
             .filter(|v| v["shift"] == shift && v["throttle_pct"] == thr && v["stage"] == stage)
@@ -302,6 +324,15 @@ fn the_whole_campaign_in_one_plan_holds_each_upshifts_design_variants_and_sweeps
         assert!(said.contains(&format!("{u} case")), "{said}");
     }
     assert!(said.contains("mean objective over 2 throttles"), "{said}");
+    // One values file with every upshift's chosen point (a design's or a sweep's).
+    let best = fs::read_to_string(d.join("best.toml")).unwrap();
+    for u in ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
+        assert!(
+            best.lines()
+                .any(|l| l.starts_with("scmwf_") && l.contains(&format!("_{u}"))),
+            "{u}: {best}"
+        );
+    }
     ok_line("report m.jsonl --out r.html", &d);
     let page = fs::read_to_string(d.join("r.html")).unwrap();
     for id in ["sweeps", "optimum", "sensitivity", "robustness"] {
