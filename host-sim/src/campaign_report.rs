@@ -379,22 +379,17 @@ pub fn html(records: &[Record], sources: &[String]) -> Result<String, String> {
 
     // Optimum and sensitivity, for each shift and throttle.
     if !multi.is_empty() {
-        let heading = |body: &mut String, (shift, thr): &(String, String)| {
-            if multi.len() > 1 {
-                let _ = writeln!(body, "<h3>{} at {} %</h3>", esc(shift), esc(thr));
-            }
-        };
         toc.push(("optimum", "The optimum against Table 5"));
         body.push_str("<section id=\"optimum\"><h2>The optimum against Table 5</h2>\n");
         for (key, recs) in &multi {
-            heading(&mut body, key);
+            group_heading(&mut body, multi.len(), key);
             optimum(&mut body, recs);
         }
         body.push_str("</section>\n");
         toc.push(("sensitivity", "Sensitivity"));
         body.push_str("<section id=\"sensitivity\"><h2>Sensitivity</h2>\n");
         for (key, recs) in &multi {
-            heading(&mut body, key);
+            group_heading(&mut body, multi.len(), key);
             // The design points, tagged with the box they were drawn in.
             let design: Vec<&Record> = recs
                 .iter()
@@ -410,10 +405,8 @@ pub fn html(records: &[Record], sources: &[String]) -> Result<String, String> {
     if !variants.is_empty() {
         toc.push(("robustness", "Robustness over plant variants"));
         body.push_str("<section id=\"robustness\"><h2>Robustness over plant variants</h2>\n");
-        for ((shift, thr), vs) in &variants {
-            if variants.len() > 1 {
-                let _ = writeln!(body, "<h3>{} at {} %</h3>", esc(shift), esc(thr));
-            }
+        for (key, vs) in &variants {
+            group_heading(&mut body, variants.len(), key);
             robustness(&mut body, vs);
         }
         body.push_str("</section>\n");
@@ -442,6 +435,13 @@ pub fn html(records: &[Record], sources: &[String]) -> Result<String, String> {
     page.push_str(&body);
     page.push_str("</body>\n</html>\n");
     Ok(page)
+}
+
+/// A shift-and-throttle group's heading, when a section holds more than one group.
+fn group_heading(body: &mut String, groups: usize, (shift, thr): &(String, String)) {
+    if groups > 1 {
+        let _ = writeln!(body, "<h3>{} at {} %</h3>", esc(shift), esc(thr));
+    }
 }
 
 /// The lowest objective of an optimisation's (or a design's) records, against Table 5.

@@ -34,16 +34,24 @@ fn sharded(plan: &str, n: usize, d: &Path) -> Vec<u8> {
     fs::read(d.join(&out)).unwrap()
 }
 
+/// Runs `plan` whole and in each of `shards`, asserting every merge is the single-process run;
+/// returns its bytes.
+fn sharded_alike(plan: &str, shards: &[usize], d: &Path) -> Vec<u8> {
+    let one = sharded(plan, 1, d);
+    for n in shards {
+        assert_eq!(one, sharded(plan, *n, d), "{plan}: {n} shards");
+    }
+    one
+}
+
 #[test]
 fn merging_1_2_and_7_shards_gives_the_single_process_runs_byte_for_byte() {
     let d = scratch("plan-merge");
     ok_line("plan sweep --shift D2D3 --param FP --out fp.plan", &d);
     ok_line("plan robust --shift D2D3 --samples 16 --out rob.plan", &d);
     for plan in ["fp.plan", "rob.plan"] {
-        let one = sharded(plan, 1, &d);
+        let one = sharded_alike(plan, &[2, 7], &d);
         assert!(!one.is_empty());
-        assert_eq!(one, sharded(plan, 2, &d), "{plan}: 2 shards");
-        assert_eq!(one, sharded(plan, 7, &d), "{plan}: 7 shards");
     }
     // Re-running a shard writes the same bytes.
     let a = fs::read(d.join("fp.plan-3-of-7.jsonl")).unwrap();
@@ -56,19 +64,10 @@ fn merging_1_2_and_7_shards_gives_the_single_process_runs_byte_for_byte() {
     );
     let merged = fs::read_to_string(d.join("rob.plan-merged-7.jsonl")).unwrap();
     let single = fs::read_to_string(d.join("rob.jsonl")).unwrap();
-    let strip = |l: &str| {
-        let mut v: serde_json::Value = serde_json::from_str(l).unwrap();
-        let m = v.as_object_mut().unwrap();
-        m.remove("plan");
-        m.remove("case");
-        v
-    };
-    let merged: Vec<_> = merged.lines().map(strip).collect();
-    let single: Vec<serde_json::Value> = single
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    assert_eq!(merged, single);
+    assert_eq!(
+        records_without(&merged, &["plan", "case"]),
+        records_without(&single, &[])
+    );
     // And the analyses read the merged runs as they read a command's.
     ok_line("report fp.plan-merged-7.jsonl --out r.html", &d);
     assert!(fs::read_to_string(d.join("r.html"))
@@ -153,8 +152,7 @@ fn a_multi_start_search_in_shards_takes_the_best_start_as_optimize_finds_it() {
         "plan optimize --shift D2D3 --budget 30 --starts 3 --seed 5 --out o.plan",
         &d,
     );
-    let one = sharded("o.plan", 1, &d);
-    assert_eq!(one, sharded("o.plan", 3, &d), "3 shards");
+    sharded_alike("o.plan", &[3], &d);
     ok_line(
         "merge o.plan-1-of-3.jsonl o.plan-2-of-3.jsonl o.plan-3-of-3.jsonl --out m.jsonl --plan o.plan --best best.toml",
         &d,
@@ -212,8 +210,7 @@ fn a_sharded_design_is_the_optimisers_own_design_and_gives_its_sensitivity() {
         "plan design --shift D2D3 --points 60 --seed 3 --out d.plan",
         &d,
     );
-    let one = sharded("d.plan", 1, &d);
-    assert_eq!(one, sharded("d.plan", 3, &d), "3 shards");
+    let one = sharded_alike("d.plan", &[3], &d);
     // `optimize --budget 120` starts from a design of 60 points: the same points, the same
     // records (stage and box included), but for where each was run.
     let opt = ok_line(
@@ -269,8 +266,7 @@ fn the_whole_campaign_in_one_plan_holds_each_upshifts_design_variants_and_sweeps
         "plan all --throttles 15,30 --points 4 --samples 3 --sweeps --seed 2 --out all.plan",
         &d,
     );
-    let one = sharded("all.plan", 1, &d);
-    assert_eq!(one, sharded("all.plan", 5, &d), "5 shards");
+    let one = sharded_alike("all.plan", &[5], &d);
     let merged = String::from_utf8(one).unwrap();
     let recs = records_without(&merged, &[]);
     assert!(said.contains(&format!("{} cases", recs.len())), "{said}");
