@@ -131,6 +131,11 @@ macro_rules! calibration_table {
 const SCHED_AXIS: Kind = Kind::Curve {
     axis: "scmwf_pct_SchedThrAxis",
 };
+/// Per load cell of the adaptation (one value per point of AdptLoadAxis, taken at the nearest
+/// point, not interpolated: a cell's thresholds are those of the shifts it learns from).
+const LOAD_CURVE: Kind = Kind::Curve {
+    axis: "scmwf_pct_AdptLoadAxis",
+};
 
 calibration_table! {
     /// Power-on upshift parameters of the paper's Table 2, one set per upshift. The on-coming
@@ -420,9 +425,16 @@ calibration_table! {
         /// of the plates, the fill time grows by this toward the touch (0: no probing).
         fill_probe_ms: f32 => Ms "AdptFtProbe", Kind::Value, range [0.0, 50.0], default [3.75];
         /// Throttle window in which a shift may teach (%): the one its upshift's thresholds
-        /// (AdptShift group) were calibrated in; the learned offsets are used at every throttle.
+        /// (AdptShift group) were calibrated in.
         throttle_window_pct: [f32; 2] => Pct "AdptThrWin", Kind::Axis,
-            range [0.0, 100.0], default [[10.0, 40.0]];
+            range [0.0, 100.0], default [[10.0, 60.0]];
+        /// Load cells of the learned offsets (throttle, %): a shift learns in, and runs on,
+        /// the cell whose point is nearest its throttle (below 40 % the first, above it the
+        /// second). Each cell keeps its own fill times, kiss points and gains: what a unit
+        /// learns at 30 % leaves units of low friction slower at 50 % (D4D5: 12 of 64 worse
+        /// on t_sp), learnt at 50 % itself none.
+        load_axis_pct: [f32; 2] => Pct "AdptLoadAxis", Kind::Axis,
+            range [0.0, 100.0], default [[25.0, 55.0]];
         /// A trim further than this from the reference teaches the torque gain (%).
         sp_tol_pct: f32 => Pct "AdptSpTrimTol", Kind::Value, range [0.0, 100.0], default [4.0];
     }
@@ -433,11 +445,13 @@ calibration_table! {
     /// upshift learns nothing and its fill-time offsets stay zero; the kiss point and torque gain
     /// are its elements', and follow what the upshifts that share them learn.
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
-        /// This upshift teaches (1) or not (0). Off where learning leaves a unit worse on a
-        /// goal it met: D1D2 (its thresholds uncalibrated) and D5D6 (weak-spring units in hot
-        /// oil, whose tie-up no reading of this upshift shows, end with a long t_sp).
-        enabled: f32 => Factor "AdptShiftOn", Kind::Value, range [0.0, 1.0],
-            default [0.0, 1.0, 1.0, 1.0, 0.0];
+        /// This upshift teaches (1) or not (0), per load cell. Off where learning leaves a unit
+        /// worse on a goal it met: D1D2 (its thresholds uncalibrated), D5D6 (weak-spring units
+        /// in hot oil, whose tie-up no reading of this upshift shows, end with a long t_sp) and
+        /// D2D3 at high load (its nominal unit's shift at 50 % needs the calibration, TPTm, not
+        /// an offset: no threshold reads it).
+        enabled: [f32; 2] => Factor "AdptShiftOn", LOAD_CURVE, range [0.0, 1.0],
+            default [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [1.0, 1.0], [0.0, 0.0]];
         /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
         /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
@@ -447,9 +461,10 @@ calibration_table! {
         /// level that says the kiss pressure presses the plates, above the return spring (rpm/s).
         /// On D4D5 and D5D6 the reading jumps for the whole population with the fast-fill time
         /// (a few ms of FT: D4D5 3 ↔ 25 rpm/s, D5D6 9 ↔ 44) and hardly with the spring (|r| ≤
-        /// 0.3), so their tolerance sits above that alias.
-        kiss_dip_tol_rpm_s: f32 => RpmPerS "AdptKissDipTol", Kind::Value, range [1.0, 2000.0],
-            default [15.0, 15.0, 15.0, 60.0, 100.0];
+        /// 0.3), so their tolerance sits above that alias; so does D3D4's at high load (15–20
+        /// rpm/s at 50 % on every unit, whatever its spring).
+        kiss_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptKissDipTol", LOAD_CURVE, range [1.0, 2000.0],
+            default [[15.0, 15.0], [15.0, 15.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
         /// The same fall from which the piston is at the plates when the kiss stage ends
         /// (rpm/s): the fill is complete, and the fill time is not probed further — a fast
         /// fill probed closer to the touch only lets the on-coming drag sooner against the
@@ -468,11 +483,12 @@ calibration_table! {
         flare_tol_rpm: f32 => Rpm "AdptFlareTol", Kind::Value, range [1.0, 500.0],
             default [15.0, 15.0, 15.0, 15.0, 20.0];
         /// The speed phase's mean closed-loop trim as a share of its feed-forward pressure on
-        /// the units the calibration was made for (%; the median over the population at 30 %
-        /// throttle): the loop's own steady share (the DP8 ramp and the inertia estimate leave
-        /// it, and it differs by gear), against which a unit's trim tells its gain.
-        sp_trim_ref_pct: f32 => Pct "AdptSpTrimRef", Kind::Value, range [-50.0, 50.0],
-            default [-2.0, 10.0, 4.0, 31.0, -1.0];
+        /// the units the calibration was made for (%; the population's median at 30 and 50 %
+        /// throttle, per load cell): the loop's own steady share (the DP8 ramp and the inertia
+        /// estimate leave it, and it differs by gear and load), against which a unit's trim
+        /// tells its gain.
+        sp_trim_ref_pct: [f32; 2] => Pct "AdptSpTrimRef", LOAD_CURVE, range [-50.0, 50.0],
+            default [[-2.0, -2.0], [10.0, 8.5], [4.0, 3.0], [31.0, 21.0], [-1.0, 2.5]];
     }
 }
 

@@ -13,15 +13,18 @@
 //! - the **flare**: the turbine above the old gear's speed — the off-going let go first;
 //! - the **speed phase**: its length against T5 and the closed loop's trim — the torque gain.
 //!
-//! [`learn`] turns one [`Observation`] into bounded steps of the [`Learned`] offsets: fill
-//! time per upshift and oil-temperature band, kiss point and torque gain per element (a
+//! [`learn`] turns one [`Observation`] into bounded steps of the [`Learned`] offsets, kept
+//! per load cell (AdptLoadAxis: a shift learns in the cell whose throttle is nearest its own):
+//! fill time per upshift and oil-temperature band, kiss point and torque gain per element (a
 //! spring and a friction coefficient belong to the element, a fill's speed to the upshift's
-//! oil path and viscosity). Only a shift fit to teach does: adaptation and its upshift on, no
-//! fault, throttle steady and within its window, oil within its window, the shift finished; a
-//! shift that ran into a limit, or was taken back on a flare, teaches only a conservative step.
+//! oil path and viscosity). Only a shift fit to teach does: adaptation and its upshift on in
+//! its load cell, no fault, throttle steady and within its window, oil within its window, the
+//! shift finished; a shift that ran into a limit, or was taken back on a flare, teaches only a
+//! conservative step.
 //!
 //! The offsets reach the shifts through [`Learned::apply_to`], on the controller's own copy of
-//! the flashed calibration, taken over only between shifts. The flashed calibration itself is
+//! the flashed calibration, taken over only between shifts (with the oil band and load cell of
+//! the moment). The flashed calibration itself is
 //! never written; the offsets live in their own flash region ([`encode_region`],
 //! [`decode_region`]). docs/adaptation.md has the readings' calibration and the figures.
 
@@ -36,6 +39,9 @@ use crate::math::{abs, clamp};
 /// edge, between, above the second).
 pub const BANDS: usize = 3;
 pub const BAND_NAMES: [&str; BANDS] = ["Cold", "Warm", "Hot"];
+/// Load cells of the learned offsets (AdptLoadAxis's points), and their names.
+pub const LOADS: usize = 2;
+pub const LOAD_NAMES: [&str; LOADS] = ["PartLoad", "HighLoad"];
 /// The first part of the fill over which the output slope's pre-shift level is taken (ms): the
 /// piston is still stroking, nothing in the driveline has changed yet.
 const LEVEL_WINDOW_MS: u32 = 60;
@@ -93,8 +99,9 @@ const SP_SLOW_SHARE: f32 = 0.9;
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Observation {
     pub upshift: Option<Upshift>,
-    /// The oil-temperature band the shift ran in.
+    /// The oil-temperature band and load cell the shift ran in (whose offsets it ran on).
     pub band: usize,
+    pub load: usize,
     pub oil_temp_degc: f32,
     /// Throttle when the shift began, and its range over the shift (largest minus smallest, %).
     pub throttle_pct: f32,
@@ -141,9 +148,15 @@ impl Observation {
     }
 }
 
-/// The learned offsets, as they are kept in the adaptation region.
+/// The learned offsets, as they are kept in the adaptation region: one [`Cell`] per load cell.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Learned {
+    pub cell: [Cell; LOADS],
+}
+
+/// One load cell's learned offsets.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cell {
     /// Fill-time offset on FT per upshift and oil band (ms).
     pub fill_time_ms: [[f32; BANDS]; 5],
     /// Kiss-point offset per element (bar): on the fill's KP and on the element's KissP.
@@ -161,6 +174,35 @@ pub struct Learned {
 
 impl Learned {
     pub const ZERO: Learned = Learned {
+        cell: [Cell::ZERO; LOADS],
+    };
+
+    /// Every offset finite and within the calibration's limits.
+    pub fn within(&self, a: &AdaptCal) -> bool {
+        self.cell.iter().all(|c| c.within(a))
+    }
+
+    /// The offsets of load cell `load` (the first for an index beyond the cells).
+    pub fn at(&self, load: usize) -> &Cell {
+        self.cell.get(load).unwrap_or(&self.cell[0])
+    }
+
+    /// The calibration a shift in oil band `band` and load cell `load` runs on: `base` with
+    /// that cell's offsets added, each result kept inside its parameter's declared range.
+    pub fn apply(&self, base: &Calibration, band: usize, load: usize) -> Calibration {
+        let mut c = *base;
+        self.apply_to(&mut c, band, load);
+        c
+    }
+
+    /// [`Learned::apply`] in place: `c` holds the flashed calibration and gets the offsets.
+    pub fn apply_to(&self, c: &mut Calibration, band: usize, load: usize) {
+        self.at(load).apply_to(c, band);
+    }
+}
+
+impl Cell {
+    pub const ZERO: Cell = Cell {
         fill_time_ms: [[0.0; BANDS]; 5],
         kiss_bar: [0.0; 5],
         gain_pct: [0.0; 5],
@@ -180,16 +222,8 @@ impl Learned {
             && self.memory.iter().flatten().all(|x| ok(*x, 1.0))
     }
 
-    /// The calibration a shift in oil band `band` runs on: `base` with the offsets added,
-    /// each result kept inside its parameter's declared range.
-    pub fn apply(&self, base: &Calibration, band: usize) -> Calibration {
-        let mut c = *base;
-        self.apply_to(&mut c, band);
-        c
-    }
-
-    /// [`Learned::apply`] in place: `c` holds the flashed calibration and gets the offsets.
-    pub fn apply_to(&self, c: &mut Calibration, band: usize) {
+    /// [`Learned::apply_to`] for this cell.
+    fn apply_to(&self, c: &mut Calibration, band: usize) {
         if c.adapt().enabled < 0.5 {
             return;
         }
@@ -274,11 +308,32 @@ pub fn band(a: &AdaptCal, t_degc: f32) -> usize {
     }
 }
 
+/// The load cell of throttle `throttle_pct`: the AdptLoadAxis point nearest it (the first for
+/// a reading that is not a number).
+pub fn load(a: &AdaptCal, throttle_pct: f32) -> usize {
+    let mut best = 0;
+    let mut best_d = f32::INFINITY;
+    for (k, p) in a.load_axis_pct.iter().enumerate() {
+        let d = abs(throttle_pct - *p);
+        if d < best_d {
+            best = k;
+            best_d = d;
+        }
+    }
+    best
+}
+
+/// A per-load-cell value of a curve over AdptLoadAxis (the first point's beyond the cells).
+fn in_cell(v: &[f32; LOADS], load: usize) -> f32 {
+    v.get(load).copied().unwrap_or(v[0])
+}
+
 /// What one shift taught.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Step {
     pub upshift: Option<Upshift>,
     pub band: usize,
+    pub load: usize,
     pub fill_time_ms: f32,
     pub kiss_bar: f32,
     pub gain_pct: f32,
@@ -323,15 +378,18 @@ fn step_of(error_tols: f32, max: f32) -> f32 {
     clamp(-error_tols * GAIN_PER_TOL * max, -max, max)
 }
 
-/// Learns from one shift: returns the step taken (zero and the reason if none).
-/// Only a shift fit to teach does: adaptation and the upshift's own on, no fault, throttle
-/// steady and within the window the thresholds were calibrated in, oil within its window, the
-/// shift run to its end (or taken back on a flare: a conservative step).
+/// Learns from one shift, in the load cell it ran in: returns the step taken (zero and the
+/// reason if none). Only a shift fit to teach does: adaptation and the upshift's own on in
+/// that cell, no fault, throttle steady and within the window the thresholds were calibrated
+/// in, oil within its window, the shift run to its end (or taken back on a flare: a
+/// conservative step).
 pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let a = cal.adapt();
+    let load = if o.load < LOADS { o.load } else { 0 };
     let mut s = Step {
         upshift: o.upshift,
         band: o.band,
+        load,
         ..Step::default()
     };
     let Some(u) = o.upshift else {
@@ -339,11 +397,16 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         return s;
     };
     let us = cal.adapt_shift(u);
+    let kiss_dip_tol = in_cell(&us.kiss_dip_tol_rpm_s, load);
+    let trim_ref = in_cell(&us.sp_trim_ref_pct, load);
+    let Some(l) = l.cell.get_mut(load) else {
+        return s;
+    };
     let [oil_lo, oil_hi] = a.oil_window_degc;
     let [thr_lo, thr_hi] = a.throttle_window_pct;
     let skip = if a.enabled < 0.5 {
         Some(Skip::Disabled)
-    } else if us.enabled < 0.5 {
+    } else if in_cell(&us.enabled, load) < 0.5 {
         Some(Skip::UpshiftOff)
     } else if o.fault {
         Some(Skip::Fault)
@@ -367,13 +430,32 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // its sign is unambiguous (the on-coming could not take the torque: its fill or kiss point
     // is short), and the step it asks for, bounded per shift, is toward more capacity.
     let flare = excess(o.flare_rpm, us.flare_tol_rpm.max(1.0));
+    // A speed phase that ran to its limit, or near it: the element carries less per bar than
+    // believed.
+    let slow = o.sp_ms > 0
+        && o.sp_target_ms > 0.0
+        && (o.timeout || o.sp_ms as f32 > SP_SLOW_SHARE * o.sp_hold_ms.max(o.sp_target_ms));
     if o.flared_out {
+        // Taken back on a flare after a slow speed phase, with none in the fill and torque
+        // phase: the hand-over was on time, the on-coming could not carry the speed phase's
+        // torque (units of low friction at high load: D3D4 at 50 %, μ −15…−20 %) — a gain step,
+        // and nothing on the fill, which was not short.
+        if flare <= 0.0 && slow {
+            let dg = -a.gain_step_pct * GAIN_PER_TOL;
+            return apply_step(l, o, a, u, [0.0, 0.0, dg], false, s);
+        }
         // Taken back on a flare: the fill was far too short. The flare's own step up of the
-        // kiss point and fill time, at least the conservative one after a phase limit.
+        // kiss point and fill time, at least the conservative one after a phase limit; and
+        // the gain's step too if the speed phase was slow as well.
         let least = TIMEOUT_STEP_SHARE * GAIN_PER_TOL;
         let dkp = step_of(-flare, a.kiss_step_bar).max(least * a.kiss_step_bar);
         let dft = (0.25 * step_of(-flare, a.fill_step_ms)).max(least * a.fill_step_ms);
-        return apply_step(l, o, a, u, [dft, dkp, 0.0], true, s);
+        let dg = if slow {
+            -a.gain_step_pct * GAIN_PER_TOL
+        } else {
+            0.0
+        };
+        return apply_step(l, o, a, u, [dft, dkp, dg], true, s);
     }
     // What a well-filled shift looks like to the controller: the fast fill stops short of the
     // plates (no dip), the kiss pressure finishes the stroke without pressing them (no drag at
@@ -383,7 +465,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let [touch, overfill] = us.fast_dip_rpm_s;
     let overfilled = excess(o.fast_dip_rpm_s, overfill.max(1.0));
     // The kiss pressure presses the plates: above the return spring by more than the seals.
-    let pressing = excess(o.kiss_dip_rpm_s, us.kiss_dip_tol_rpm_s.max(1.0));
+    let pressing = excess(o.kiss_dip_rpm_s, kiss_dip_tol.max(1.0));
     // The piston still stroking when the torque phase began: it bites with the pressure past
     // its kiss point, and the driveline answers the step deeper than a ramp — read only on a
     // fill that showed no early sign (an on-coming already gripping deepens the torque phase's
@@ -430,21 +512,14 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // (the element carries less per bar than believed) or much faster than planned.
     let mut dg = 0.0;
     if o.sp_ms > 0 && o.sp_target_ms > 0.0 {
-        let t5 = o.sp_hold_ms.max(o.sp_target_ms);
-        let trim_pct = o.sp_trim_pct().unwrap_or(us.sp_trim_ref_pct);
+        let trim_pct = o.sp_trim_pct().unwrap_or(trim_ref);
         let tol = a.sp_tol_pct.max(0.5);
-        if o.timeout || o.sp_ms as f32 > SP_SLOW_SHARE * t5 {
+        if slow {
             dg = -a.gain_step_pct * GAIN_PER_TOL;
-        } else if trim_pct > us.sp_trim_ref_pct + tol {
-            dg = step_of(
-                excess(trim_pct - us.sp_trim_ref_pct, tol).max(0.5),
-                a.gain_step_pct,
-            );
-        } else if trim_pct < us.sp_trim_ref_pct - tol {
-            dg = step_of(
-                -excess(us.sp_trim_ref_pct - trim_pct, tol).max(0.5),
-                a.gain_step_pct,
-            );
+        } else if trim_pct > trim_ref + tol {
+            dg = step_of(excess(trim_pct - trim_ref, tol).max(0.5), a.gain_step_pct);
+        } else if trim_pct < trim_ref - tol {
+            dg = step_of(-excess(trim_ref - trim_pct, tol).max(0.5), a.gain_step_pct);
         }
     }
     if o.timeout && flare <= 0.0 {
@@ -466,7 +541,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
 /// D4D5: t_sp 254–276 ms with the controller's own speed phase at 183–197 ms). An element that
 /// is no upshift's on-coming (C1) learns its kiss point only this way.
 fn apply_step(
-    l: &mut Learned,
+    l: &mut Cell,
     o: &Observation,
     a: &AdaptCal,
     u: Upshift,
@@ -556,6 +631,9 @@ pub struct Seen {
     pub output_rpm: f32,
     pub throttle_pct: f32,
     pub oil_temp_degc: f32,
+    /// The oil band and load cell the shifts' calibration was built for this tick.
+    pub band: usize,
+    pub load: usize,
     /// A signal or gear check pending or qualified, or a fallback active (other than a
     /// shift taken back on a flare).
     pub fault: bool,
@@ -638,12 +716,12 @@ impl Monitor {
         let fill_ms = upshift.map_or(0, |u| {
             fast_ms.saturating_add(crate::shift::ms(cal.upshift(u).fill_kiss_time_ms))
         });
-        let a = cal.adapt();
         let mut act = Active {
             info,
             o: Observation {
                 upshift,
-                band: band(a, s.oil_temp_degc),
+                band: s.band,
+                load: s.load,
                 oil_temp_degc: s.oil_temp_degc,
                 throttle_pct: s.throttle_pct,
                 sp_target_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_target_time_ms),
@@ -758,38 +836,43 @@ impl Active {
 /// over header and payload.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"SADP");
 pub const HEADER_LEN: usize = 20;
-/// Payload: fill times (5 × 3), kiss points (5), gains (5), step memory (5 × 3) as f32,
-/// shift counts (5) as u32.
-pub const PAYLOAD_LEN: usize = 4 * (5 * BANDS + 5 + 5 + 5 * 3 + 5);
+/// Payload: per load cell, fill times (5 × 3), kiss points (5), gains (5), step memory (5 × 3)
+/// as f32 and shift counts (5) as u32.
+const CELL_WORDS: usize = 5 * BANDS + 5 + 5 + 5 * 3 + 5;
+pub const PAYLOAD_LEN: usize = 4 * LOADS * CELL_WORDS;
 pub const IMAGE_LEN: usize = HEADER_LEN + PAYLOAD_LEN;
 /// Layout id: CRC-32 of the payload's description, so that a region written by another
 /// layout is recognised as foreign.
 pub const LAYOUT_ID: u32 = crc32::update(
     crc32::INIT,
-    b"fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct[5] f32; memory[5][3] f32; shifts[5] u32",
+    b"cell[2] { fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct[5] f32; memory[5][3] f32; shifts[5] u32 }",
 );
 const _: () = assert!(IMAGE_LEN <= ADAPT_REGION_SIZE);
 
 /// Byte offsets in the region (for the A2L and tools): the write counter, and each learned
-/// value by upshift, oil band and element index.
+/// value by load cell, upshift, oil band and element index.
 pub const WRITES_OFFSET: usize = 12;
-/// Byte offset of payload word `word`.
-const fn word_offset(word: usize) -> usize {
-    HEADER_LEN.saturating_add(word.saturating_mul(4))
+/// Byte offset of word `word` of load cell `load`'s payload.
+const fn word_offset(load: usize, word: usize) -> usize {
+    HEADER_LEN.saturating_add(
+        load.saturating_mul(CELL_WORDS)
+            .saturating_add(word)
+            .saturating_mul(4),
+    )
 }
-pub const fn fill_time_offset(upshift: usize, band: usize) -> usize {
-    word_offset(upshift.saturating_mul(BANDS).saturating_add(band))
+pub const fn fill_time_offset(load: usize, upshift: usize, band: usize) -> usize {
+    word_offset(load, upshift.saturating_mul(BANDS).saturating_add(band))
 }
-pub const fn kiss_offset(element: usize) -> usize {
-    word_offset((5 * BANDS).saturating_add(element))
+pub const fn kiss_offset(load: usize, element: usize) -> usize {
+    word_offset(load, (5 * BANDS).saturating_add(element))
 }
-pub const fn gain_offset(element: usize) -> usize {
-    word_offset((5 * BANDS + 5).saturating_add(element))
+pub const fn gain_offset(load: usize, element: usize) -> usize {
+    word_offset(load, (5 * BANDS + 5).saturating_add(element))
 }
-pub const fn shifts_offset(upshift: usize) -> usize {
-    word_offset((5 * BANDS + 5 + 5 + 5 * 3).saturating_add(upshift))
+pub const fn shifts_offset(load: usize, upshift: usize) -> usize {
+    word_offset(load, (5 * BANDS + 5 + 5 + 5 * 3).saturating_add(upshift))
 }
-const _: () = assert!(shifts_offset(4) + 4 == IMAGE_LEN);
+const _: () = assert!(shifts_offset(LOADS - 1, 4) + 4 == IMAGE_LEN);
 
 /// Why the region was not taken: offsets start from zero.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -850,16 +933,17 @@ fn get(b: &[u8], at: usize) -> u32 {
 
 fn words(l: &Learned) -> [u32; PAYLOAD_LEN / 4] {
     let mut w = [0u32; PAYLOAD_LEN / 4];
-    let floats = l
-        .fill_time_ms
-        .iter()
-        .flatten()
-        .chain(l.kiss_bar.iter())
-        .chain(l.gain_pct.iter())
-        .chain(l.memory.iter().flatten())
-        .map(|x| x.to_bits())
-        .chain(l.shifts.iter().copied());
-    for (slot, v) in w.iter_mut().zip(floats) {
+    let all = l.cell.iter().flat_map(|c| {
+        c.fill_time_ms
+            .iter()
+            .flatten()
+            .chain(c.kiss_bar.iter())
+            .chain(c.gain_pct.iter())
+            .chain(c.memory.iter().flatten())
+            .map(|x| x.to_bits())
+            .chain(c.shifts.iter().copied())
+    });
+    for (slot, v) in w.iter_mut().zip(all) {
         *slot = v;
     }
     w
@@ -868,19 +952,20 @@ fn words(l: &Learned) -> [u32; PAYLOAD_LEN / 4] {
 fn from_words(w: &[u32; PAYLOAD_LEN / 4]) -> Learned {
     let mut l = Learned::ZERO;
     let mut it = w.iter().copied();
-    for x in l.fill_time_ms.iter_mut().flatten() {
-        *x = f32::from_bits(it.next().unwrap_or(0));
-    }
-    for x in l
-        .kiss_bar
-        .iter_mut()
-        .chain(l.gain_pct.iter_mut())
-        .chain(l.memory.iter_mut().flatten())
-    {
-        *x = f32::from_bits(it.next().unwrap_or(0));
-    }
-    for x in l.shifts.iter_mut() {
-        *x = it.next().unwrap_or(0);
+    for c in l.cell.iter_mut() {
+        for x in c
+            .fill_time_ms
+            .iter_mut()
+            .flatten()
+            .chain(c.kiss_bar.iter_mut())
+            .chain(c.gain_pct.iter_mut())
+            .chain(c.memory.iter_mut().flatten())
+        {
+            *x = f32::from_bits(it.next().unwrap_or(0));
+        }
+        for x in c.shifts.iter_mut() {
+            *x = it.next().unwrap_or(0);
+        }
     }
     l
 }
@@ -983,7 +1068,7 @@ mod tests {
         let s = learn(&mut l, &clean(), &cal());
         assert_eq!(s.skipped, None);
         assert_eq!((s.fill_time_ms, s.kiss_bar, s.gain_pct), (0.0, 0.0, 0.0));
-        assert_eq!(l.shifts[1], 1);
+        assert_eq!(l.cell[0].shifts[1], 1);
     }
 
     #[test]
@@ -1092,25 +1177,25 @@ mod tests {
             l
         };
         let l = learned(|o| o.flare_rpm = 60.0);
-        assert_eq!(*og.pick(&l.kiss_bar), *oc.pick(&l.kiss_bar));
+        assert_eq!(*og.pick(&l.cell[0].kiss_bar), *oc.pick(&l.cell[0].kiss_bar));
         // A late fill seen in the torque phase's dip, without a flare, is the on-coming's alone.
         let l = learned(|o| o.tp_dip_rpm_s = 600.0);
-        assert_eq!(*og.pick(&l.kiss_bar), 0.0);
+        assert_eq!(*og.pick(&l.cell[0].kiss_bar), 0.0);
         // Bounded like every offset: an off-going at its limit stays there.
         let mut o = clean();
         o.upshift = Some(Upshift::D4D5);
         o.flare_rpm = 60.0;
         let lim = cal.adapt().kiss_limit_bar;
         let mut l = zero();
-        *og.pick_mut(&mut l.kiss_bar) = lim;
+        *og.pick_mut(&mut l.cell[0].kiss_bar) = lim;
         learn(&mut l, &o, &cal);
-        assert_eq!(*og.pick(&l.kiss_bar), lim);
+        assert_eq!(*og.pick(&l.cell[0].kiss_bar), lim);
         // A kiss point stepped down (a drag that shows with the flare) leaves the off-going.
         o.kiss_dip_rpm_s = 200.0;
         let mut l = zero();
         let s = learn(&mut l, &o, &cal);
         assert!(s.kiss_bar < 0.0, "{s:?}");
-        assert_eq!(*og.pick(&l.kiss_bar), 0.0);
+        assert_eq!(*og.pick(&l.cell[0].kiss_bar), 0.0);
     }
 
     #[test]
@@ -1155,27 +1240,32 @@ mod tests {
             learn(&mut l, &o, &c);
         }
         assert!(l.within(&a));
-        assert_eq!(l.kiss_bar[Element::C3.index()], a.kiss_limit_bar);
+        assert_eq!(l.cell[0].kiss_bar[Element::C3.index()], a.kiss_limit_bar);
     }
 
     #[test]
     fn the_region_round_trips_and_anything_else_gives_zero_and_the_reason() {
         let a = *cal().adapt();
         let mut l = Learned::ZERO;
-        l.fill_time_ms[1] = [-20.0, 12.5, 3.0];
-        l.kiss_bar[2] = 0.05;
-        l.gain_pct[2] = -4.0;
-        l.memory[1] = [0.5, -1.0, 0.25];
-        l.shifts[1] = 17;
+        for (k, c) in l.cell.iter_mut().enumerate() {
+            let k = k as f32;
+            c.fill_time_ms[1] = [-20.0, 12.5 + k, 3.0];
+            c.kiss_bar[2] = 0.05 + 0.01 * k;
+            c.gain_pct[2] = -4.0 - k;
+            c.memory[1] = [0.5, -1.0, 0.25];
+            c.shifts[1] = 17 + k as u32;
+        }
         let r = encode_region(&l, 3);
         assert_eq!(decode_region(&r, &a), (l, AdaptSource::Flash { writes: 3 }));
-        // The offsets the A2L describes are where the codec puts the values.
+        // The offsets the A2L describes are where the codec puts the values, cell by cell.
         let f32_at = |o: usize| f32::from_le_bytes([r[o], r[o + 1], r[o + 2], r[o + 3]]);
         let u32_at = |o: usize| u32::from_le_bytes([r[o], r[o + 1], r[o + 2], r[o + 3]]);
-        assert_eq!(f32_at(fill_time_offset(1, 1)), 12.5);
-        assert_eq!(f32_at(kiss_offset(2)), 0.05);
-        assert_eq!(f32_at(gain_offset(2)), -4.0);
-        assert_eq!(u32_at(shifts_offset(1)), 17);
+        for (k, c) in l.cell.iter().enumerate() {
+            assert_eq!(f32_at(fill_time_offset(k, 1, 1)), c.fill_time_ms[1][1]);
+            assert_eq!(f32_at(kiss_offset(k, 2)), c.kiss_bar[2]);
+            assert_eq!(f32_at(gain_offset(k, 2)), c.gain_pct[2]);
+            assert_eq!(u32_at(shifts_offset(k, 1)), c.shifts[1]);
+        }
         assert_eq!(u32_at(WRITES_OFFSET), 3);
         let zero = |x| (Learned::ZERO, AdaptSource::Zero(x));
         assert_eq!(
@@ -1197,13 +1287,13 @@ mod tests {
         assert_eq!(decode_region(&bad, &a), zero(AdaptReset::BadMagic));
         // Sound bytes, but an offset the limits of this calibration forbid.
         let mut far = l;
-        far.kiss_bar[2] = 0.9;
+        far.cell[0].kiss_bar[2] = 0.9;
         assert_eq!(
             decode_region(&encode_region(&far, 1), &a),
             zero(AdaptReset::OutOfRange)
         );
         let mut nan = l;
-        nan.gain_pct[0] = f32::NAN;
+        nan.cell[1].gain_pct[0] = f32::NAN;
         assert_eq!(
             decode_region(&encode_region(&nan, 1), &a),
             zero(AdaptReset::OutOfRange)
@@ -1222,15 +1312,99 @@ mod tests {
     fn applied_offsets_stay_inside_every_parameter_range() {
         let base = cal();
         let mut l = Learned::ZERO;
-        l.fill_time_ms = [[-500.0; BANDS]; 5];
-        l.kiss_bar = [1.0; 5];
-        l.gain_pct = [50.0; 5];
-        let c = l.apply(&base, 0);
+        l.cell[1].fill_time_ms = [[-500.0; BANDS]; 5];
+        l.cell[1].kiss_bar = [1.0; 5];
+        l.cell[1].gain_pct = [50.0; 5];
+        let c = l.apply(&base, 0, 1);
         let region = calibration_map::encode_region(&c);
         assert!(calibration_map::validate_region(&region).is_ok());
-        assert_eq!(Learned::ZERO.apply(&base, 2), base);
+        // Each load cell runs on its own offsets.
+        assert_eq!(l.apply(&base, 0, 0), base);
+        assert_eq!(Learned::ZERO.apply(&base, 2, 1), base);
         let mut off = base;
         off.adapt[0].enabled = 0.0;
-        assert_eq!(l.apply(&off, 0), off);
+        assert_eq!(l.apply(&off, 0, 1), off);
+    }
+
+    #[test]
+    fn a_shift_learns_in_the_load_cell_nearest_its_throttle_and_leaves_the_other() {
+        let c = cal();
+        let a = *c.adapt();
+        // AdptLoadAxis 25 / 55 %: the cells meet at 40 %.
+        assert_eq!(load(&a, 15.0), 0);
+        assert_eq!(load(&a, 39.9), 0);
+        assert_eq!(load(&a, 40.1), 1);
+        assert_eq!(load(&a, 100.0), 1);
+        assert_eq!(load(&a, f32::NAN), 0);
+        let mut o = clean();
+        o.upshift = Some(Upshift::D3D4);
+        o.throttle_pct = 50.0;
+        o.load = 1;
+        o.fast_dip_rpm_s = 400.0;
+        let mut l = zero();
+        let s = learn(&mut l, &o, &c);
+        assert_eq!(s.load, 1);
+        assert!(s.fill_time_ms < 0.0, "{s:?}");
+        assert!(*Upshift::D3D4.pick(&l.cell[1].fill_time_ms) != [0.0; BANDS]);
+        assert_eq!(l.cell[0], Cell::ZERO);
+    }
+
+    #[test]
+    fn each_load_cell_has_its_own_thresholds() {
+        let c = cal();
+        // D3D4's kiss dip at high load reads 15-20 rpm/s on every unit: 30 rpm/s presses the
+        // plates at part load, not at high load.
+        let mut o = clean();
+        o.upshift = Some(Upshift::D3D4);
+        o.kiss_dip_rpm_s = 30.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.kiss_bar < 0.0, "{s:?}");
+        o.load = 1;
+        o.throttle_pct = 50.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!(s.kiss_bar, 0.0, "{s:?}");
+        // D2D3 learns at part load only.
+        let mut o = clean();
+        o.load = 1;
+        o.throttle_pct = 50.0;
+        o.fast_dip_rpm_s = 400.0;
+        assert_eq!(learn(&mut zero(), &o, &c).skipped, Some(Skip::UpshiftOff));
+        // A load index beyond the cells is the first cell's.
+        o.load = 7;
+        o.throttle_pct = 30.0;
+        assert_eq!(learn(&mut zero(), &o, &c).load, 0);
+    }
+
+    #[test]
+    fn a_flare_after_a_slow_speed_phase_with_none_before_teaches_the_gain_alone() {
+        // The controller took the shift back on a flare, but the monitor saw none in the fill
+        // and torque phase and the speed phase ran to T5: the on-coming lacked capacity, not
+        // fill.
+        let c = cal();
+        let a = *c.adapt();
+        let mut o = clean();
+        o.flared_out = true;
+        o.timeout = true;
+        o.sp_ms = 251;
+        o.flare_rpm = 3.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!((s.fill_time_ms, s.kiss_bar), (0.0, 0.0), "{s:?}");
+        assert_eq!(s.gain_pct, -a.gain_step_pct * GAIN_PER_TOL, "{s:?}");
+        // A flare in the hand-over as well: the fill's step too, with the gain's.
+        o.flare_rpm = 60.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(
+            s.fill_time_ms > 0.0 && s.kiss_bar > 0.0 && s.gain_pct < 0.0,
+            "{s:?}"
+        );
+        // Taken back before the speed phase: the conservative fill step, no gain.
+        o.flare_rpm = 3.0;
+        o.sp_ms = 0;
+        o.timeout = false;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(
+            s.fill_time_ms > 0.0 && s.kiss_bar > 0.0 && s.gain_pct == 0.0,
+            "{s:?}"
+        );
     }
 }

@@ -56,7 +56,7 @@ pub struct Controller {
     /// The flashed calibration: never written.
     cal: Calibration,
     /// The calibration the shifts run on: `cal` with the learned offsets for the present oil
-    /// band, taken over only while no shift is under way.
+    /// band and load cell, taken over only while no shift is under way.
     eff: Calibration,
     source: CalSource,
     st: State,
@@ -69,8 +69,9 @@ struct Adaptation {
     learned: Learned,
     source: AdaptSource,
     monitor: Monitor,
-    /// Oil band `eff` was built for.
+    /// Oil band and load cell `eff` was built for.
     band: usize,
+    load: usize,
     /// `eff` is behind `learned`.
     stale: bool,
     /// `learned` differs from the region: written at the end of the drive cycle.
@@ -162,15 +163,17 @@ impl Controller {
         let filter = LowPass::new(cal.plausibility().speed_filter_ms, period_ms);
         let learned = Learned::ZERO;
         let band = adaptation::band(cal.adapt(), OIL_TEMP_SUBSTITUTE_DEGC);
+        let load = adaptation::load(cal.adapt(), 0.0);
         Controller {
             cal,
-            eff: learned.apply(&cal, band),
+            eff: learned.apply(&cal, band, load),
             source,
             ad: Adaptation {
                 learned,
                 source: AdaptSource::Zero(AdaptReset::Erased),
                 monitor: Monitor::default(),
                 band,
+                load,
                 stale: false,
                 dirty: false,
                 writes: 0,
@@ -282,7 +285,11 @@ impl Controller {
             return false;
         }
         self.cal = cal;
-        self.refresh_effective(true, self.st.last_clean.oil_temp_degc);
+        self.refresh_effective(
+            true,
+            self.st.last_clean.oil_temp_degc,
+            self.st.last_clean.throttle_pct,
+        );
         true
     }
 
@@ -302,7 +309,11 @@ impl Controller {
             AdaptSource::Zero(_) => 0,
         };
         self.ad.dirty = false;
-        self.refresh_effective(true, self.st.last_clean.oil_temp_degc);
+        self.refresh_effective(
+            true,
+            self.st.last_clean.oil_temp_degc,
+            self.st.last_clean.throttle_pct,
+        );
         if let AdaptSource::Zero(r) = src {
             crate::log::adaptation_reset(r);
         }
@@ -317,7 +328,11 @@ impl Controller {
         self.ad.dirty = true;
         self.ad.stale = true;
         if self.st.shift.is_none() {
-            self.refresh_effective(true, self.st.last_clean.oil_temp_degc);
+            self.refresh_effective(
+                true,
+                self.st.last_clean.oil_temp_degc,
+                self.st.last_clean.throttle_pct,
+            );
         }
     }
 
@@ -357,21 +372,29 @@ impl Controller {
         true
     }
 
-    /// Rebuilds the shifts' calibration if the offsets or the oil band changed. The band is
-    /// read from this tick's oil reading if it is within the sensor's range (a controller
-    /// started just before a shift has no checked reading yet), else the last checked one.
-    fn refresh_effective(&mut self, force: bool, oil_reading_degc: f32) {
+    /// Rebuilds the shifts' calibration if the offsets, the oil band or the load cell changed.
+    /// Band and cell are read from this tick's oil and throttle readings if they are within the
+    /// sensors' ranges (a controller started just before a shift has no checked reading yet),
+    /// else from the last checked ones.
+    fn refresh_effective(&mut self, force: bool, oil_reading_degc: f32, throttle_reading_pct: f32) {
         let (lo, hi) = OIL_TEMP_RANGE_DEGC;
         let oil = if oil_reading_degc >= lo && oil_reading_degc <= hi {
             oil_reading_degc
         } else {
             self.st.last_clean.oil_temp_degc
         };
+        let throttle = if (0.0..=100.0).contains(&throttle_reading_pct) {
+            throttle_reading_pct
+        } else {
+            self.st.last_clean.throttle_pct
+        };
         let b = adaptation::band(self.cal.adapt(), oil);
-        if force || self.ad.stale || b != self.ad.band {
+        let k = adaptation::load(self.cal.adapt(), throttle);
+        if force || self.ad.stale || b != self.ad.band || k != self.ad.load {
             self.eff = self.cal;
-            self.ad.learned.apply_to(&mut self.eff, b);
+            self.ad.learned.apply_to(&mut self.eff, b, k);
             self.ad.band = b;
+            self.ad.load = k;
             self.ad.stale = false;
         }
     }
@@ -380,7 +403,7 @@ impl Controller {
     pub fn step(&mut self, inputs: &Inputs) -> Outputs {
         // A safe point: the offsets and the oil band change only between shifts.
         if self.st.shift.is_none() {
-            self.refresh_effective(false, inputs.oil_temp_degc);
+            self.refresh_effective(false, inputs.oil_temp_degc, inputs.throttle_pct);
         }
         let out = self.st.step(&self.eff, inputs);
         let c = self.st.last_clean;
@@ -391,6 +414,8 @@ impl Controller {
             output_rpm: c.output_rpm,
             throttle_pct: c.throttle_pct,
             oil_temp_degc: c.oil_temp_degc,
+            band: self.ad.band,
+            load: self.ad.load,
             fault: !self.st.signals_ok
                 || !matches!(
                     out.fallback,

@@ -435,7 +435,7 @@ fn a_reset_clears_the_learned_offsets_and_the_next_write_carries_the_zeros() {
     use crate::adaptation::{encode_region, AdaptReset, AdaptSource, Learned};
     use calibration_map::image::ADAPT_REGION_SIZE;
     let mut l = Learned::ZERO;
-    l.kiss_bar[2] = 0.1;
+    l.cell[0].kiss_bar[2] = 0.1;
     let mut c = controller(1);
     assert_eq!(
         c.load_adaptation(&encode_region(&l, 7)),
@@ -455,4 +455,29 @@ fn a_reset_clears_the_learned_offsets_and_the_next_write_carries_the_zeros() {
     assert!(c.write_adaptation(&mut out));
     assert_eq!(out, encode_region(&Learned::ZERO, 8));
     assert!(!c.write_adaptation(&mut out), "written once per change");
+}
+
+#[test]
+fn between_shifts_the_shifts_run_on_the_load_cell_of_the_throttle() {
+    use crate::adaptation::{encode_region, AdaptSource, Learned};
+    let mut l = Learned::ZERO;
+    l.cell[1].kiss_bar[2] = 0.1;
+    let mut c = controller(1);
+    assert_eq!(
+        c.load_adaptation(&encode_region(&l, 1)),
+        AdaptSource::Flash { writes: 1 }
+    );
+    // Rolling in second at light throttle, clear of the shift lines: the part-load cell,
+    // which learned nothing.
+    c.assume_engaged(Gear::D2);
+    let d2 = 2.996295;
+    c.step(&rolling(400.0, 400.0 * d2, 10.0));
+    assert_eq!(c.effective_calibration(), c.calibration());
+    // At 50 %: the high-load cell's kiss point.
+    c.step(&rolling(400.0, 400.0 * d2, 50.0));
+    assert_eq!(
+        *c.effective_calibration(),
+        l.apply(c.calibration(), 0, 1),
+        "the high-load cell"
+    );
 }

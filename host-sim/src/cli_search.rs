@@ -538,8 +538,8 @@ pub fn robust_cmd(
         let pool = thread_pool(common.threads)?;
         let drive = match learned_at {
             Some(t) => Drive {
-                throttle: t,
                 judged_at: Some(throttle),
+                ..Drive::at(t)
             },
             None => Drive::at(throttle),
         };
@@ -656,13 +656,14 @@ pub fn adapt_cmd(
     seed: u64,
     wear_pct: f64,
     judged_at: Option<f64>,
+    also_at: Option<f64>,
     plot_path: Option<&Path>,
     common: &Common,
 ) -> Result<String> {
     let u = parse_upshift(shift)?;
     check_throttle(throttle)?;
-    if let Some(t) = judged_at {
-        check_throttle(t)?;
+    for t in judged_at.iter().chain(also_at.iter()) {
+        check_throttle(*t)?;
     }
     check_samples(samples)?;
     if shifts == 0 {
@@ -689,6 +690,7 @@ pub fn adapt_cmd(
     let drive = Drive {
         throttle,
         judged_at,
+        also_at,
     };
     let seqs = population(u, drive, &cal, &vars, shifts, wear, &pool);
     let s = summarise_adapt(u, &seqs, &cal);
@@ -758,12 +760,13 @@ pub fn adapt_cmd(
                 })
             })
             .collect();
-        let v = json!({"shift": u.name(), "throttle_pct": throttle, "judged_at_pct": judged_at, "wear_pct": wear_pct, "summary": s, "samples": per});
+        let v = json!({"shift": u.name(), "throttle_pct": throttle, "judged_at_pct": judged_at, "also_at_pct": also_at, "wear_pct": wear_pct, "summary": s, "samples": per});
         return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
     }
     let mut t = format!(
-        "{} at {throttle} % throttle{}: {samples} plant samples (mu ±20 %, spring ±0.2 bar, fill volume ±15 %, torque estimate ±10 %, oil 20–100 °C) × {shifts} shifts, wear {wear_pct} % (mu down, fill volume up) over the sequence\n",
+        "{} at {throttle} % throttle{}{}: {samples} plant samples (mu ±20 %, spring ±0.2 bar, fill volume ±15 %, torque estimate ±10 %, oil 20–100 °C) × {shifts} shifts, wear {wear_pct} % (mu down, fill volume up) over the sequence\n",
         u.name(),
+        also_at.map_or(String::new(), |t| format!(", learning at {t} % too in every cycle")),
         judged_at.map_or(String::new(), |t| format!(", each shift judged at {t} % on the offsets learned so far"))
     );
     t.push_str("  every goal (Table 5's, the fill's, no phase limit) met, by shift:\n   ");
@@ -816,13 +819,15 @@ pub fn adapt_cmd(
 
 fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
     let e = u.on_coming();
-    let l = &c.learned;
+    let load = c.step.map_or(0, |s| s.load);
+    let l = c.learned.at(load);
     json!({
         "fill_time_ms": u.pick(&l.fill_time_ms),
         "kiss_bar": e.pick(&l.kiss_bar),
         "off_going_kiss_bar": u.off_going().map(|g| *g.pick(&l.kiss_bar)),
         "gain_pct": e.pick(&l.gain_pct),
         "band": c.step.map(|s| s.band),
+        "load": c.step.map(|s| s.load),
         "skipped": c.step.and_then(|s| s.skipped).map(|s| s.name()),
         "observed": c.observation.map(|o| json!({
             "level_rpm_s": o.level_rpm_s, "fast_dip_rpm_s": o.fast_dip_rpm_s,

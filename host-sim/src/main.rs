@@ -173,10 +173,14 @@ enum Command {
         /// Wear over the sequence (%): friction down and fill volume up by this much.
         #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
         wear: f64,
-        /// Judge each shift at this throttle (%) instead, on the offsets learned so far at
-        /// --throttle (a shift that writes nothing back).
+        /// Judge each shift at this throttle (%) instead, on the offsets learned so far (a
+        /// shift that writes nothing back).
         #[arg(long, allow_negative_numbers = true)]
         judged_at: Option<f64>,
+        /// Each drive cycle drives the upshift at this throttle (%) too, first, and learns
+        /// from it: a unit driven at two loads (its indicators are --throttle's).
+        #[arg(long, allow_negative_numbers = true)]
+        also_at: Option<f64>,
         /// Convergence plot (SVG): goals met and indicators against shift number.
         #[arg(long)]
         plot: Option<PathBuf>,
@@ -529,6 +533,7 @@ fn main() -> ExitCode {
             seed,
             wear,
             judged_at,
+            also_at,
             plot,
             common,
         } => host_sim::cli_search::adapt_cmd(
@@ -540,6 +545,7 @@ fn main() -> ExitCode {
             seed,
             wear,
             judged_at,
+            also_at,
             plot.as_deref(),
             &common.common(),
         ),

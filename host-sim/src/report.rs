@@ -309,33 +309,43 @@ fn adapt_source(s: firmware::adaptation::AdaptSource) -> String {
     }
 }
 
-/// The non-zero learned offsets, by name.
+/// A load cell's name in text.
+pub fn load_name(k: usize) -> &'static str {
+    if k == 0 {
+        "part load"
+    } else {
+        "high load"
+    }
+}
+
+/// The non-zero learned offsets, by name (the load cell in the name: part or high load).
 pub fn learned_offsets(l: &firmware::adaptation::Learned) -> Vec<(String, f32, &'static str)> {
     use calibration_map::{Element, Upshift};
+    use firmware::adaptation::{BAND_NAMES, LOADS};
     let mut v = Vec::new();
-    for u in Upshift::ALL {
-        let bands = firmware::adaptation::BAND_NAMES;
-        for (x, band) in u.pick(&l.fill_time_ms).iter().zip(bands) {
-            if *x != 0.0 {
-                let band = band.to_lowercase();
-                v.push((format!("{} fill time ({band} oil)", u.name()), *x, "ms"));
+    for (k, cell) in l.cell.iter().enumerate().take(LOADS) {
+        let load = load_name(k);
+        for u in Upshift::ALL {
+            for (x, band) in u.pick(&cell.fill_time_ms).iter().zip(BAND_NAMES) {
+                if *x != 0.0 {
+                    let band = band.to_lowercase();
+                    v.push((
+                        format!("{} fill time ({band} oil, {load})", u.name()),
+                        *x,
+                        "ms",
+                    ));
+                }
             }
         }
-    }
-    for e in Element::ALL {
-        if *e.pick(&l.kiss_bar) != 0.0 {
-            v.push((
-                format!("{} kiss point", e.name()),
-                *e.pick(&l.kiss_bar),
-                "bar",
-            ));
-        }
-        if *e.pick(&l.gain_pct) != 0.0 {
-            v.push((
-                format!("{} torque gain", e.name()),
-                *e.pick(&l.gain_pct),
-                "%",
-            ));
+        for e in Element::ALL {
+            for (x, what, unit) in [
+                (*e.pick(&cell.kiss_bar), "kiss point", "bar"),
+                (*e.pick(&cell.gain_pct), "torque gain", "%"),
+            ] {
+                if x != 0.0 {
+                    v.push((format!("{} {what} ({load})", e.name()), x, unit));
+                }
+            }
         }
     }
     v
@@ -357,9 +367,10 @@ pub fn adaptation(a: &crate::mil::Adaptation) -> String {
                 why.name()
             )),
             None => s.push_str(&format!(
-                "  {} ending {t:.3} s (oil {:.0} °C): fill time {:+.1} ms, kiss point {:+.3} bar, torque gain {:+.1} %; {seen}\n",
+                "  {} ending {t:.3} s (oil {:.0} °C, {}): fill time {:+.1} ms, kiss point {:+.3} bar, torque gain {:+.1} %; {seen}\n",
                 u.name(),
                 o.oil_temp_degc,
+                load_name(st.load),
                 st.fill_time_ms,
                 st.kiss_bar,
                 st.gain_pct
@@ -388,6 +399,7 @@ pub fn adaptation_json(a: &crate::mil::Adaptation) -> serde_json::Value {
             "t_s": t,
             "shift": st.upshift.map(|u| u.name()),
             "skipped": st.skipped.map(|w| w.name()),
+            "band": st.band, "load": st.load,
             "fill_time_ms": st.fill_time_ms, "kiss_bar": st.kiss_bar, "gain_pct": st.gain_pct,
             "observed": {
                 "oil_temp_degc": o.oil_temp_degc, "fast_dip_rpm_s": o.fast_dip_rpm_s,

@@ -24,8 +24,9 @@ fn unit(fill_volume_scale: f64) -> PlantVariation {
     }
 }
 
+/// D2D3's learned fill time in oil band `band` at part load (30 %, where these tests drive).
 fn fill_time(l: &Learned, band: usize) -> f32 {
-    U.pick(&l.fill_time_ms)[band]
+    U.pick(&l.cell[0].fill_time_ms)[band]
 }
 
 #[test]
@@ -83,7 +84,7 @@ fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
     for c in &s.cycles {
         assert!(c.all_goals(), "{:?}", c.indicators);
     }
-    let l = s.cycles.last().unwrap().learned;
+    let l = s.cycles.last().unwrap().learned.cell[0];
     assert!(l
         .fill_time_ms
         .iter()
@@ -165,8 +166,8 @@ fn a_kickdown_or_a_sensor_fault_during_the_shift_teaches_nothing() {
 fn a_corrupted_adaptation_region_gives_zero_offsets_the_reason_and_the_flashed_calibration() {
     let cal = Calibration::default();
     let mut l = Learned::ZERO;
-    *U.pick_mut(&mut l.fill_time_ms) = [40.0; 3];
-    l.kiss_bar[Element::C3.index()] = 0.2;
+    *U.pick_mut(&mut l.cell[0].fill_time_ms) = [40.0; 3];
+    l.cell[0].kiss_bar[Element::C3.index()] = 0.2;
     let good = encode_region(&l, 5);
     let mut bad = good;
     bad[30] ^= 0x01;
@@ -200,7 +201,7 @@ fn the_region_a_drive_cycle_writes_is_where_the_next_one_starts() {
     let second = run(&s, Some(&first.adaptation.region));
     assert_eq!(second.adaptation.source, AdaptSource::Flash { writes: 1 });
     assert_eq!(
-        U.pick(&second.adaptation.learned.shifts),
+        U.pick(&second.adaptation.learned.cell[0].shifts),
         &2,
         "both cycles' shifts counted"
     );
@@ -253,7 +254,7 @@ fn d4d5_learns_with_its_own_kiss_dip_tolerance_and_unlearns_with_d2d3s_ci_size()
         summarise(u, &seqs, &cal)
     };
     let own = share("");
-    let borrowed = share("scmwf_rpmps_D4D5AdptKissDipTol = 15\n");
+    let borrowed = share("scmwf_rpmps_D4D5AdptKissDipTol = [15, 15]\n");
     assert!(own.table5[9] >= 14.0 / 16.0, "{:?}", own.table5);
     assert!(own.all_goals[9] >= 10.0 / 16.0, "{:?}", own.all_goals);
     assert!(own.regressions.is_empty(), "{:?}", own.regressions);
@@ -267,6 +268,32 @@ fn d4d5_learns_with_its_own_kiss_dip_tolerance_and_unlearns_with_d2d3s_ci_size()
         "{:?}",
         borrowed.regressions
     );
+}
+
+#[test]
+fn at_high_load_d3d4_and_d4d5_learn_in_their_own_cell_ci_size() {
+    // At 50 % throttle (the high-load cell) the built-in calibration meets Table 5 on about half
+    // of the units; each upshift learns there with its high-load thresholds (D3D4's kiss dip reads
+    // 15-20 rpm/s on every unit at 50 %: tolerance 60), and low-friction units whose speed phase
+    // runs to T5 and is taken back on a flare learn the gain. Measured (16 samples, 10 cycles):
+    // D3D4 Table 5 8 → 16 of 16, every goal 5 → 13; D4D5 7 → 15, every goal 4 → 15; none worse.
+    // With D3D4's learning off at high load its shifts stay where they were (8 of 16).
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let plants = variations(16, 1);
+    let run = |u: Upshift, values: &str| {
+        let cal = calibration_map::values::parse("test", values).unwrap();
+        let seqs = population(u, Drive::at(50.0), &cal, &plants, 10, Wear::NONE, &pool);
+        summarise(u, &seqs, &cal)
+    };
+    for (u, table5, every) in [(Upshift::D3D4, 16.0, 12.0), (Upshift::D4D5, 14.0, 14.0)] {
+        let s = run(u, "");
+        assert!(s.table5[0] <= 8.0 / 16.0, "{u:?} {:?}", s.table5);
+        assert!(s.table5[9] >= table5 / 16.0, "{u:?} {:?}", s.table5);
+        assert!(s.all_goals[9] >= every / 16.0, "{u:?} {:?}", s.all_goals);
+        assert!(s.regressions.is_empty(), "{u:?} {:?}", s.regressions);
+    }
+    let off = run(Upshift::D3D4, "scmwf_fac_D3D4AdptShiftOn = [1, 0]\n");
+    assert_eq!(off.table5[9], off.table5[0], "{:?}", off.table5);
 }
 
 mod props {
@@ -295,12 +322,14 @@ mod props {
                 any::<bool>(),
                 0usize..3,
             ),
+            0usize..3,
         )
             .prop_map(
-                |((fd, kd, td, fl, thr), (trim, ff, oil, span), (sp, to, ab, fo, band))| {
+                |((fd, kd, td, fl, thr), (trim, ff, oil, span), (sp, to, ab, fo, band), load)| {
                     Observation {
                         upshift: Some(U),
                         band,
+                        load,
                         oil_temp_degc: oil,
                         throttle_pct: thr,
                         throttle_span_pct: span,
@@ -330,6 +359,10 @@ mod props {
         fn offsets_stay_within_their_limits(obs in proptest::collection::vec(observation(), 1..60)) {
             let mut cal = Calibration::default();
             cal.adapt[0].throttle_window_pct = [0.0, 100.0];
+            // Every upshift learning in both load cells (and a load index beyond them).
+            for s in cal.adapt_shift.iter_mut() {
+                s.enabled = [1.0; 2];
+            }
             let a = *cal.adapt();
             let mut l = Learned::ZERO;
             for o in &obs {

@@ -109,54 +109,58 @@ pub fn adaptation_entries() -> Vec<AdaptEntry> {
         max: 4294967295.0,
     }];
     let ft = limit("fill_limit_ms");
-    for (k, u) in Upshift::ALL.iter().enumerate() {
-        for (b, band) in adaptation::BAND_NAMES.iter().enumerate() {
+    let (kp, g) = (limit("kiss_limit_bar"), limit("gain_limit_pct"));
+    for (l, load) in adaptation::LOAD_NAMES.iter().enumerate() {
+        // "PartLoad" → "part load".
+        let in_words = load.replace("Load", " load").to_lowercase();
+        for (k, u) in Upshift::ALL.iter().enumerate() {
+            for (b, band) in adaptation::BAND_NAMES.iter().enumerate() {
+                v.push(AdaptEntry {
+                    name: format!("scmwf_ms_{}AdptFt{band}{load}", u.name()),
+                    description: format!(
+                        "Learned fill-time offset on {} FillOC1FT, {} oil, {in_words} (ms)",
+                        u.name(),
+                        band.to_lowercase()
+                    ),
+                    address: at(adaptation::fill_time_offset(l, k, b)),
+                    unit: Some(Unit::Ms),
+                    min: -ft,
+                    max: ft,
+                });
+            }
             v.push(AdaptEntry {
-                name: format!("scmwf_ms_{}AdptFt{band}", u.name()),
-                description: format!(
-                    "Learned fill-time offset on {} FillOC1FT, {} oil (ms)",
-                    u.name(),
-                    band.to_lowercase()
-                ),
-                address: at(adaptation::fill_time_offset(k, b)),
-                unit: Some(Unit::Ms),
-                min: -ft,
-                max: ft,
+                name: format!("scmwf_cnt_{}AdptShifts{load}", u.name()),
+                description: format!("{} shifts learned from at {in_words}", u.name()),
+                address: at(adaptation::shifts_offset(l, k)),
+                unit: None,
+                min: 0.0,
+                max: 4294967295.0,
             });
         }
-        v.push(AdaptEntry {
-            name: format!("scmwf_cnt_{}AdptShifts", u.name()),
-            description: format!("{} shifts learned from", u.name()),
-            address: at(adaptation::shifts_offset(k)),
-            unit: None,
-            min: 0.0,
-            max: 4294967295.0,
-        });
-    }
-    let (kp, g) = (limit("kiss_limit_bar"), limit("gain_limit_pct"));
-    for e in Element::ALL {
-        v.push(AdaptEntry {
-            name: format!("scmwf_bar_{}AdptKp", e.name()),
-            description: format!(
-                "Learned kiss-point offset of {} (on its KissP and the fills' KP, bar)",
-                e.name()
-            ),
-            address: at(adaptation::kiss_offset(e.index())),
-            unit: Some(Unit::Bar),
-            min: -kp,
-            max: kp,
-        });
-        v.push(AdaptEntry {
-            name: format!("scmwf_pct_{}AdptGain", e.name()),
-            description: format!(
-                "Learned torque-gain correction of {} (% of TrqGain)",
-                e.name()
-            ),
-            address: at(adaptation::gain_offset(e.index())),
-            unit: Some(Unit::Pct),
-            min: -g,
-            max: g,
-        });
+        for e in Element::ALL {
+            v.push(AdaptEntry {
+                name: format!("scmwf_bar_{}AdptKp{load}", e.name()),
+                description: format!(
+                    "Learned kiss-point offset of {} at {in_words} (on its KissP and the fills' KP, bar)",
+                    e.name()
+                ),
+                address: at(adaptation::kiss_offset(l, e.index())),
+                unit: Some(Unit::Bar),
+                min: -kp,
+                max: kp,
+            });
+            v.push(AdaptEntry {
+                name: format!("scmwf_pct_{}AdptGain{load}", e.name()),
+                description: format!(
+                    "Learned torque-gain correction of {} at {in_words} (% of TrqGain)",
+                    e.name()
+                ),
+                address: at(adaptation::gain_offset(l, e.index())),
+                unit: Some(Unit::Pct),
+                min: -g,
+                max: g,
+            });
+        }
     }
     v
 }
@@ -514,9 +518,10 @@ mod tests {
     #[test]
     fn the_learned_values_lie_in_the_adaptation_region_where_the_codec_puts_them() {
         let mut l = adaptation::Learned::ZERO;
-        l.fill_time_ms[3][2] = 7.5;
-        l.kiss_bar[4] = -0.25;
-        l.shifts[0] = 9;
+        l.cell[1].fill_time_ms[3][2] = 7.5;
+        l.cell[0].kiss_bar[4] = -0.25;
+        l.cell[1].kiss_bar[4] = 0.125;
+        l.cell[0].shifts[0] = 9;
         let region = adaptation::encode_region(&l, 4);
         let at = |name: &str| {
             let e = adaptation_entries()
@@ -527,9 +532,20 @@ mod tests {
             assert!(o + 4 <= ADAPT_REGION_SIZE);
             [region[o], region[o + 1], region[o + 2], region[o + 3]]
         };
-        assert_eq!(f32::from_le_bytes(at("scmwf_ms_D4D5AdptFtHot")), 7.5);
-        assert_eq!(f32::from_le_bytes(at("scmwf_bar_B2AdptKp")), -0.25);
-        assert_eq!(u32::from_le_bytes(at("scmwf_cnt_D1D2AdptShifts")), 9);
+        assert_eq!(
+            f32::from_le_bytes(at("scmwf_ms_D4D5AdptFtHotHighLoad")),
+            7.5
+        );
+        assert_eq!(
+            f32::from_le_bytes(at("scmwf_ms_D4D5AdptFtHotPartLoad")),
+            0.0
+        );
+        assert_eq!(f32::from_le_bytes(at("scmwf_bar_B2AdptKpPartLoad")), -0.25);
+        assert_eq!(f32::from_le_bytes(at("scmwf_bar_B2AdptKpHighLoad")), 0.125);
+        assert_eq!(
+            u32::from_le_bytes(at("scmwf_cnt_D1D2AdptShiftsPartLoad")),
+            9
+        );
         assert_eq!(u32::from_le_bytes(at("scmwf_cnt_AdptWrites")), 4);
     }
 

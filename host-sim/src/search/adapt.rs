@@ -82,13 +82,14 @@ pub struct Sequence {
 }
 
 /// Where a sequence drives and where it is judged: each drive cycle's upshift at `throttle`
-/// (the one it learns from), and, with `judged_at`, each cycle's indicators from a shift at that
-/// throttle on the same offsets instead — the unit learns where it mostly drives and is judged
-/// where it is driven too (the offsets are used at every throttle).
+/// (the one it learns from); with `also_at`, an upshift at that throttle first in every cycle,
+/// which teaches too (a unit driven at two loads); with `judged_at`, each cycle's indicators
+/// from a shift at that throttle on the offsets the cycle ends with, which writes nothing back.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Drive {
     pub throttle: f64,
     pub judged_at: Option<f64>,
+    pub also_at: Option<f64>,
 }
 
 impl Drive {
@@ -97,6 +98,7 @@ impl Drive {
         Drive {
             throttle,
             judged_at: None,
+            also_at: None,
         }
     }
 }
@@ -122,6 +124,12 @@ pub fn sequence(
                 *cal,
             )
         };
+        // The other load's upshift of the same drive cycle, learning (its controller writes
+        // the region as the cycle's shift will start on it).
+        if let Some(t) = drive.also_at {
+            let (_, mut l) = at(t).trace_adapted(cal, Some(&region));
+            l.controller.write_adaptation(&mut region);
+        }
         // The judging shift runs on the offsets this cycle starts on and writes nothing back.
         let judged = drive.judged_at.map(|t| {
             let p = at(t);
@@ -190,17 +198,15 @@ pub struct Summary {
 }
 
 /// The offsets a sequence's upshift moves: fill time in the shift's band, kiss point and gain
-/// of its on-coming element.
+/// of its on-coming element, in the shift's load cell.
 fn offsets(u: Upshift, c: &Cycle) -> [f32; 3] {
     let e = u.on_coming();
     let band = c.step.map_or(0, |s| s.band);
+    let l = c.learned.at(c.step.map_or(0, |s| s.load));
     [
-        u.pick(&c.learned.fill_time_ms)
-            .get(band)
-            .copied()
-            .unwrap_or(0.0),
-        *e.pick(&c.learned.kiss_bar),
-        *e.pick(&c.learned.gain_pct),
+        u.pick(&l.fill_time_ms).get(band).copied().unwrap_or(0.0),
+        *e.pick(&l.kiss_bar),
+        *e.pick(&l.gain_pct),
     ]
 }
 
@@ -351,15 +357,19 @@ mod tests {
         let run = |d: Drive| sequence(Upshift::D2D3, d, &cal, &p, 3, Wear::NONE);
         let plain = run(Drive::at(30.0));
         let same = run(Drive {
-            throttle: 30.0,
             judged_at: Some(30.0),
+            ..Drive::at(30.0)
         });
         let other = run(Drive {
-            throttle: 30.0,
             judged_at: Some(50.0),
+            ..Drive::at(30.0)
         });
+        // Judged at 50 %, the high-load cell: the offsets learned at 30 % do not reach it, each
+        // cycle's shift there is the unadapted one.
+        let unadapted = at_50_unadapted(&cal, &p);
         for k in 0..3 {
             assert_eq!(plain.cycles[k].indicators, same.cycles[k].indicators, "{k}");
+            assert_eq!(other.cycles[k].indicators, unadapted, "{k}");
             // Judged elsewhere: other indicators, the same offsets (the judging shift writes
             // nothing back).
             assert_ne!(
@@ -369,5 +379,55 @@ mod tests {
             assert_eq!(plain.cycles[k].learned, other.cycles[k].learned, "{k}");
         }
         assert_ne!(plain.cycles[2].learned, Learned::ZERO);
+    }
+
+    /// D2D3 at 50 % on erased adaptation memory.
+    fn at_50_unadapted(cal: &Calibration, p: &PlantVariation) -> Result<Indicators, String> {
+        let prepared = Prepared::new(
+            ShiftCase {
+                plant: p.clone(),
+                ..ShiftCase::new(Upshift::D2D3, 50.0)
+            },
+            *cal,
+        );
+        let (log, _) = prepared.trace_adapted(cal, None);
+        prepared.evaluate(&log, cal)
+    }
+
+    #[test]
+    fn what_a_unit_learns_at_one_load_leaves_its_shifts_at_the_other_as_they_were() {
+        // D3D4 learns in both load cells; a unit of low friction and a strong spring learns in
+        // every cycle at both loads.
+        let p = PlantVariation {
+            mu_scale: Some(0.85),
+            spring_offset_bar: Some(0.15),
+            fill_volume_scale: Some(1.1),
+            ..PlantVariation::default()
+        };
+        let cal = Calibration::default();
+        let run = |d: Drive| sequence(Upshift::D3D4, d, &cal, &p, 4, Wear::NONE);
+        for (main, other) in [(30.0, 50.0), (50.0, 30.0)] {
+            let alone = run(Drive::at(main));
+            let mixed = run(Drive {
+                also_at: Some(other),
+                ..Drive::at(main)
+            });
+            let load = |s: &Sequence| s.cycles[3].step.unwrap().load;
+            assert_ne!(
+                load(&alone),
+                firmware::adaptation::load(cal.adapt(), other as f32)
+            );
+            for k in 0..4 {
+                assert_eq!(
+                    alone.cycles[k].indicators, mixed.cycles[k].indicators,
+                    "{main} {k}"
+                );
+            }
+            // The other load learned in its own cell.
+            let l = mixed.cycles[3].learned;
+            assert_ne!(l.cell[0], firmware::adaptation::Cell::ZERO, "{main}");
+            assert_ne!(l.cell[1], firmware::adaptation::Cell::ZERO, "{main}");
+            assert_eq!(alone.cycles[3].learned.at(load(&alone)), l.at(load(&alone)));
+        }
     }
 }
