@@ -446,12 +446,12 @@ calibration_table! {
     /// are its elements', and follow what the upshifts that share them learn.
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
         /// This upshift teaches (1) or not (0), per load cell. Off where learning leaves a unit
-        /// worse on a goal it met: D1D2 (its thresholds uncalibrated), D5D6 (weak-spring units
-        /// in hot oil, whose tie-up no reading of this upshift shows, end with a long t_sp) and
-        /// D2D3 at high load (its nominal unit's shift at 50 % needs the calibration, TPTm, not
-        /// an offset: no threshold reads it).
+        /// worse on a goal it met: D1D2 (its thresholds uncalibrated) and D5D6 (weak-spring units
+        /// in hot oil, whose tie-up no reading of this upshift shows, end with a long t_sp). On
+        /// for D2D3 at high load although two of 64 units end 0.5-1 rpm past Δω_Turb-OG's limit
+        /// there: off, 14 of 64 units flare out of every D2→D3 at 50 % into limp-home.
         enabled: [f32; 2] => Factor "AdptShiftOn", LOAD_CURVE, range [0.0, 1.0],
-            default [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [1.0, 1.0], [0.0, 0.0]];
+            default [[0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [0.0, 0.0]];
         /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
         /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
@@ -461,10 +461,11 @@ calibration_table! {
         /// level that says the kiss pressure presses the plates, above the return spring (rpm/s).
         /// On D4D5 and D5D6 the reading jumps for the whole population with the fast-fill time
         /// (a few ms of FT: D4D5 3 ↔ 25 rpm/s, D5D6 9 ↔ 44) and hardly with the spring (|r| ≤
-        /// 0.3), so their tolerance sits above that alias; so does D3D4's at high load (15–20
-        /// rpm/s at 50 % on every unit, whatever its spring).
+        /// 0.3), so their tolerance sits above that alias; so do D2D3's and D3D4's at high load
+        /// (D3D4: 15–20 rpm/s at 50 % on every unit, whatever its spring; D2D3 with 15 steps its
+        /// kiss point down on 13 units that end worse).
         kiss_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptKissDipTol", LOAD_CURVE, range [1.0, 2000.0],
-            default [[15.0, 15.0], [15.0, 15.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
+            default [[15.0, 15.0], [15.0, 60.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
         /// The same fall from which the piston is at the plates when the kiss stage ends
         /// (rpm/s): the fill is complete, and the fill time is not probed further — a fast
         /// fill probed closer to the touch only lets the on-coming drag sooner against the

@@ -1363,12 +1363,17 @@ mod tests {
         o.throttle_pct = 50.0;
         let s = learn(&mut zero(), &o, &c);
         assert_eq!(s.kiss_bar, 0.0, "{s:?}");
-        // D2D3 learns at part load only.
+        // An upshift off in one cell only learns in the other.
+        let mut c1 = c;
+        c1.adapt_shift[1].enabled = [1.0, 0.0];
         let mut o = clean();
         o.load = 1;
         o.throttle_pct = 50.0;
         o.fast_dip_rpm_s = 400.0;
-        assert_eq!(learn(&mut zero(), &o, &c).skipped, Some(Skip::UpshiftOff));
+        assert_eq!(learn(&mut zero(), &o, &c1).skipped, Some(Skip::UpshiftOff));
+        o.load = 0;
+        o.throttle_pct = 30.0;
+        assert_eq!(learn(&mut zero(), &o, &c1).skipped, None);
         // A load index beyond the cells is the first cell's.
         o.load = 7;
         o.throttle_pct = 30.0;

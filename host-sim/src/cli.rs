@@ -36,10 +36,15 @@ pub fn load_values(path: Option<&Path>) -> Result<Calibration> {
 
 /// Checks a throttle argument.
 pub fn check_throttle(t: f64) -> Result<()> {
+    check_throttle_of("--throttle", t)
+}
+
+/// [`check_throttle`] for a throttle given by another flag (named in the refusal).
+pub fn check_throttle_of(flag: &str, t: f64) -> Result<()> {
     if t.is_finite() && (0.0..=100.0).contains(&t) {
         Ok(())
     } else {
-        Err(format!("--throttle {t}: must be a number within 0..=100 %"))
+        Err(format!("{flag} {t}: must be a number within 0..=100 %"))
     }
 }
 

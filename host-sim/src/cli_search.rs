@@ -6,11 +6,13 @@ use calibration_map::Upshift;
 use serde_json::{json, Value};
 
 use crate::batch::ShiftCase;
-use crate::cli::{check_throttle, load_values, parse_upshift, Result};
+use crate::cli::{check_throttle, check_throttle_of, load_values, parse_upshift, Result};
 use crate::evaluate::Indicators;
 use crate::limits::{at_most, read_input, MAX_BUDGET, MAX_SAMPLES, MAX_SWEEP_POINTS};
 use crate::outfile::Outputs;
-use crate::search::adapt::{population, summarise as summarise_adapt, Drive, Wear};
+use crate::search::adapt::{
+    drive_population, population, summarise as summarise_adapt, Drive, Wear,
+};
 use crate::search::campaign::Campaign;
 use crate::search::optimize::{optimize_in, Aggregate, Optimum};
 use crate::search::robust::{summarise, variations};
@@ -519,7 +521,7 @@ pub fn robust_cmd(
     check_samples(samples)?;
     at_most("--adapted", adapted, MAX_ADAPT_SHIFTS, "learning shifts")?;
     if let Some(t) = learned_at {
-        check_throttle(t)?;
+        check_throttle_of("--learned-at", t)?;
         if adapted == 0 {
             return Err("--learned-at needs --adapted K (learning shifts)".into());
         }
@@ -662,8 +664,10 @@ pub fn adapt_cmd(
 ) -> Result<String> {
     let u = parse_upshift(shift)?;
     check_throttle(throttle)?;
-    for t in judged_at.iter().chain(also_at.iter()) {
-        check_throttle(*t)?;
+    for (flag, t) in [("--judged-at", judged_at), ("--also-at", also_at)] {
+        if let Some(t) = t {
+            check_throttle_of(flag, t)?;
+        }
     }
     check_samples(samples)?;
     if shifts == 0 {
@@ -817,6 +821,135 @@ pub fn adapt_cmd(
     Ok(t)
 }
 
+/// `adapt-drive`: per plant sample, whole drives (NP→D, up through D6 on the schedule at one
+/// throttle), every power-on upshift teaching, the region carried from drive to drive.
+#[allow(clippy::too_many_arguments)]
+pub fn adapt_drive_cmd(
+    throttle: f64,
+    values: Option<&Path>,
+    samples: usize,
+    cycles: usize,
+    seed: u64,
+    wear_pct: f64,
+    common: &Common,
+) -> Result<String> {
+    check_throttle(throttle)?;
+    check_samples(samples)?;
+    if cycles == 0 {
+        return Err("--cycles 0: at least one drive is needed".into());
+    }
+    at_most("--cycles", cycles, MAX_ADAPT_SHIFTS, "drives per sample")?;
+    finite("--wear", wear_pct)?;
+    if !(0.0..=50.0).contains(&wear_pct) {
+        return Err(format!("--wear {wear_pct}: must be within 0..=50 %"));
+    }
+    at_most(
+        "--samples × --cycles × 5 upshifts",
+        samples
+            .saturating_mul(cycles)
+            .saturating_mul(Upshift::ALL.len()),
+        crate::limits::MAX_BUDGET,
+        "shift runs",
+    )?;
+    let mut out = Outputs::new();
+    out.input(values);
+    out.check()?;
+    let cal = load_values(values)?;
+    let vars = variations(samples, seed);
+    let pool = thread_pool(common.threads)?;
+    let per = drive_population(
+        &cal,
+        &vars,
+        throttle,
+        cycles,
+        Wear::of(wear_pct / 100.0),
+        &pool,
+    );
+    let sums: Vec<_> = Upshift::ALL
+        .iter()
+        .zip(&per)
+        .map(|(u, seqs)| (*u, summarise_adapt(*u, seqs, &cal), seqs))
+        .collect();
+    let table5_lost = |s: &crate::search::adapt::Summary| -> Vec<(usize, Vec<&'static str>)> {
+        s.regressions
+            .iter()
+            .filter_map(|(k, g)| {
+                let t5: Vec<&'static str> = g
+                    .iter()
+                    .copied()
+                    .filter(|n| crate::evaluate::GOAL_NAMES[..4].contains(n))
+                    .collect();
+                (!t5.is_empty()).then_some((*k, t5))
+            })
+            .collect()
+    };
+    let unjudged = |seqs: &[crate::search::adapt::Sequence], k: usize| {
+        seqs.iter()
+            .filter(|q| q.cycles.get(k).is_some_and(|c| c.indicators.is_err()))
+            .count()
+    };
+    if common.json {
+        let ups: Vec<Value> = sums
+            .iter()
+            .map(|(u, s, seqs)| {
+                json!({
+                    "shift": u.name(),
+                    "learns": cal.adapt_shift(*u).enabled,
+                    "summary": s,
+                    "worse_on_table5": table5_lost(s),
+                    "unjudged_first": unjudged(seqs, 0),
+                    "unjudged_last": unjudged(seqs, cycles - 1),
+                })
+            })
+            .collect();
+        let v = json!({"throttle_pct": throttle, "wear_pct": wear_pct, "samples": samples, "drives": cycles, "upshifts": ups});
+        return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
+    }
+    let mut t = format!(
+        "whole drives at {throttle} % throttle (NP→D, D1..D6 on the schedule, every power-on upshift teaching): {samples} plant samples × {cycles} drives, wear {wear_pct} % over the sequence\n"
+    );
+    for (u, s, seqs) in &sums {
+        let by = |v: &[f64]| {
+            v.iter()
+                .enumerate()
+                .map(|(k, f)| format!(" {}:{:.0}%", k + 1, f * 100.0))
+                .collect::<String>()
+        };
+        let lost = table5_lost(s);
+        let on = cal
+            .adapt_shift(*u)
+            .enabled
+            .map(|x| if x >= 0.5 { "on" } else { "off" });
+        t.push_str(&format!(
+            "  {} (learns: part load {}, high load {})\n    Table 5's four met, by drive:{}\n    every goal met, by drive:{}\n",
+            u.name(),
+            on[0],
+            on[1],
+            by(&s.table5),
+            by(&s.all_goals)
+        ));
+        t.push_str(&format!(
+            "    worse at the last drive on a Table 5 goal met at the first: {} of {samples}{}; not judged (not reached, or no speed phase): {} at the first drive, {} at the last; offsets settled: {} of {samples}\n",
+            lost.len(),
+            if lost.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " ({})",
+                    lost.iter()
+                        .map(|(k, g)| format!("#{k}: {}", g.join(", ")))
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                )
+            },
+            unjudged(seqs, 0),
+            unjudged(seqs, cycles - 1),
+            s.settled
+        ));
+    }
+    Ok(t)
+}
+
 fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
     let e = u.on_coming();
     let load = c.step.map_or(0, |s| s.load);
@@ -957,7 +1090,7 @@ pub fn plan_all(
         return Err("--throttles: at least one".into());
     }
     for (k, t) in spec.throttles.iter().enumerate() {
-        check_throttle(*t)?;
+        check_throttle_of("--throttles", *t)?;
         if spec.throttles[..k].contains(t) {
             return Err(format!("--throttles: {t} given twice"));
         }

@@ -147,8 +147,8 @@ enum Command {
         /// Judge each sample on its shift after this many learning shifts (0: unadapted).
         #[arg(long, default_value_t = 0)]
         adapted: usize,
-        /// With --adapted: learn at this throttle (%), judged at --throttle (the offsets are
-        /// used at every throttle).
+        /// With --adapted: learn at this throttle (%), judged at --throttle (on the offsets of
+        /// --throttle's load cell: in another cell, nothing learned reaches it).
         #[arg(long, allow_negative_numbers = true)]
         learned_at: Option<f64>,
         #[command(flatten)]
@@ -184,6 +184,27 @@ enum Command {
         /// Convergence plot (SVG): goals met and indicators against shift number.
         #[arg(long)]
         plot: Option<PathBuf>,
+        #[command(flatten)]
+        common: CommonArgs,
+    },
+    /// Adaptation in whole drives: per plant sample, drives NP→D and up through D6 on the
+    /// schedule at one throttle, every power-on upshift teaching, the region carried from drive
+    /// to drive; per upshift, the share meeting every goal by drive
+    AdaptDrive {
+        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+        throttle: f64,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        #[arg(long, default_value_t = 64)]
+        samples: usize,
+        /// Drives per sample.
+        #[arg(long, default_value_t = 10)]
+        cycles: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Wear over the sequence (%): friction down and fill volume up by this much.
+        #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+        wear: f64,
         #[command(flatten)]
         common: CommonArgs,
     },
@@ -547,6 +568,23 @@ fn main() -> ExitCode {
             judged_at,
             also_at,
             plot.as_deref(),
+            &common.common(),
+        ),
+        Command::AdaptDrive {
+            throttle,
+            values,
+            samples,
+            cycles,
+            seed,
+            wear,
+            common,
+        } => host_sim::cli_search::adapt_drive_cmd(
+            throttle,
+            values.as_deref(),
+            samples,
+            cycles,
+            seed,
+            wear,
             &common.common(),
         ),
         Command::Faults { json, threads } => cli::faults(json, threads),

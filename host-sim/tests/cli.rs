@@ -266,7 +266,7 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
     let d = scratch("search-bad");
     fs::write(d.join("box.toml"), "DP8 = [-0.5, 0.0]\n").unwrap();
     fs::write(d.join("flat.toml"), "FP = 2.4\n").unwrap();
-    let cases: [(&[&str], &str); 10] = [
+    let cases: [(&[&str], &str); 14] = [
         (
             &["sweep", "--shift", "D2D3", "--param", "XY"],
             "unknown parameter \"XY\"",
@@ -309,6 +309,19 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
         (
             &["robust", "--shift", "D2D3", "--samples", "0"],
             "--samples 0",
+        ),
+        (
+            &["adapt", "--shift", "D2D3", "--also-at", "150"],
+            "--also-at 150: must be a number within 0..=100 %",
+        ),
+        (
+            &["adapt", "--shift", "D2D3", "--judged-at", "-5"],
+            "--judged-at -5: must be a number within 0..=100 %",
+        ),
+        (&["adapt-drive", "--cycles", "0"], "--cycles 0"),
+        (
+            &["adapt-drive", "--throttle", "NaN"],
+            "--throttle NaN: must be a number",
         ),
     ];
     for (args, want) in cases {

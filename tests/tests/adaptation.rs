@@ -12,7 +12,7 @@ use host_sim::faults::FaultSpec;
 use host_sim::mil;
 use host_sim::plant::params::PlantParams;
 use host_sim::scenario::{Event, PlantVariation, Scenario};
-use host_sim::search::adapt::{population, sequence, summarise, Drive, Wear};
+use host_sim::search::adapt::{drive_population, population, sequence, summarise, Drive, Wear};
 use host_sim::search::robust::variations;
 
 const U: Upshift = Upshift::D2D3;
@@ -294,6 +294,75 @@ fn at_high_load_d3d4_and_d4d5_learn_in_their_own_cell_ci_size() {
     }
     let off = run(Upshift::D3D4, "scmwf_fac_D3D4AdptShiftOn = [1, 0]\n");
     assert_eq!(off.table5[9], off.table5[0], "{:?}", off.table5);
+}
+
+/// Whole drives (NP→D, up through D6 on the schedule), 16 units × 6 drives: per upshift, the
+/// units meeting Table 5's four at each drive, and those worse at the last drive on a Table 5
+/// goal they met at the first.
+fn drives(throttle: f64) -> Vec<(Upshift, Vec<usize>, usize)> {
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let cal = Calibration::default();
+    let per = drive_population(&cal, &variations(16, 1), throttle, 6, Wear::NONE, &pool);
+    Upshift::ALL
+        .into_iter()
+        .zip(&per)
+        .map(|(u, seqs)| {
+            let s = summarise(u, seqs, &cal);
+            let met = s
+                .table5
+                .iter()
+                .map(|x| (x * 16.0).round() as usize)
+                .collect();
+            let worse = s
+                .regressions
+                .iter()
+                .filter(|(_, g)| {
+                    g.iter()
+                        .any(|n| host_sim::evaluate::GOAL_NAMES[..4].contains(n))
+                })
+                .count();
+            (u, met, worse)
+        })
+        .collect()
+}
+
+#[test]
+fn in_whole_drives_at_part_load_every_learning_upshift_lifts_its_share_ci_size() {
+    // The upshifts share their elements (C3: D2D3's and D4D5's on-coming, D3D4's and D5D6's
+    // off-going), and each drive's later upshifts run on what its earlier ones taught. Measured
+    // (16 units, 6 drives at 30 %), Table 5's four: D2D3 1 → 13, D3D4 10 → 15, D4D5 7 → 12;
+    // worse on a Table 5 goal: D4D5 one unit (t_sp), D5D6 (not learning, its C3 moved by the
+    // others) one (Δω_Turb-OG).
+    let d = drives(30.0);
+    for (u, at_least) in [
+        (Upshift::D2D3, 12),
+        (Upshift::D3D4, 14),
+        (Upshift::D4D5, 11),
+    ] {
+        let (_, met, worse) = d.iter().find(|x| x.0 == u).unwrap();
+        assert!(met[0] + 3 <= met[5] && met[5] >= at_least, "{u:?} {met:?}");
+        assert!(*worse <= 1, "{u:?}: {worse} worse");
+    }
+    let worse: usize = d.iter().map(|x| x.2).sum();
+    assert!(worse <= 3, "{d:?}");
+}
+
+#[test]
+fn in_whole_drives_at_high_load_the_units_leave_limp_home_and_learn_ci_size() {
+    // At 50 % some units flare out of D2→D3 into limp-home (P0780) on their first drive: the
+    // drive never reaches D3D4. D2D3's learning in the high-load cell takes them out of it, and
+    // D3D4 and D4D5 learn there. Measured (16 units, 6 drives): Table 5's four D3D4 9 → 15, D4D5
+    // 7 → 15 (2 and 3 units not reaching them at the first drive, none at the last); D2D3 stays
+    // at 0-1 of 16, two units worse on Δω_Turb-OG (units near its limit whose gain is learned
+    // down from a slow speed phase).
+    let d = drives(50.0);
+    for u in [Upshift::D3D4, Upshift::D4D5] {
+        let (_, met, worse) = d.iter().find(|x| x.0 == u).unwrap();
+        assert!(met[0] <= 10 && met[5] >= 14, "{u:?} {met:?}");
+        assert_eq!(*worse, 0, "{u:?}");
+    }
+    let (_, _, worse) = d.iter().find(|x| x.0 == Upshift::D2D3).unwrap();
+    assert!(*worse <= 2, "{d:?}");
 }
 
 mod props {

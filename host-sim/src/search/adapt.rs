@@ -13,7 +13,8 @@ use serde::Serialize;
 
 use crate::batch::{Prepared, ShiftCase};
 use crate::evaluate::{Indicators, GOAL_NAMES};
-use crate::scenario::PlantVariation;
+use crate::plant::params::PlantParams;
+use crate::scenario::{PlantVariation, Scenario};
 
 /// Wear over a sequence: the friction coefficient falls and the fill volume grows by this
 /// share from the first shift to the last (plates and their lining wear thinner, so the piston
@@ -171,6 +172,90 @@ pub fn population(
             .map(|p| sequence(u, drive, cal, p, shifts, wear))
             .collect()
     })
+}
+
+/// A whole drive's length (s): NP→D from standstill at constant throttle, up through D6 on
+/// the schedule (at 50 % the car reaches D6 after about 25 s).
+pub const DRIVE_S: f64 = 40.0;
+
+/// Runs `cycles` whole drives on one plant sample — NP→D and up through D6 on the schedule at
+/// `throttle`, every power-on upshift teaching, the region carried from one drive to the next —
+/// and returns, per upshift (D1D2 … D5D6), the sequence of its shifts in those drives. Unlike
+/// [`sequence`]'s one forced upshift per cycle, the upshifts share their elements' kiss points
+/// and gains within a drive (C3: D2D3's and D4D5's on-coming, D3D4's and D5D6's off-going). An
+/// upshift a drive did not reach, or that had no speed phase, is an error in its cycle.
+pub fn drive_sequences(
+    cal: &Calibration,
+    plant: &PlantVariation,
+    throttle: f64,
+    cycles: usize,
+    wear: Wear,
+) -> Vec<Sequence> {
+    let mut region = vec![ERASED; ADAPT_REGION_SIZE];
+    let mut per: Vec<Vec<Cycle>> = Upshift::ALL.iter().map(|_| Vec::new()).collect();
+    for k in 0..cycles {
+        let mut sc = Scenario::launch(throttle, DRIVE_S);
+        sc.plant = wear.at(plant, k, cycles);
+        let run = crate::mil::run_adapted(
+            &sc,
+            *cal,
+            firmware::CalSource::Flash,
+            &PlantParams::default(),
+            Some(&region),
+        );
+        let spans = crate::evaluate::shifts(&run.samples);
+        for (u, cycles) in Upshift::ALL.into_iter().zip(per.iter_mut()) {
+            let span = spans.iter().find(|s| {
+                s.info.kind == firmware::ShiftKind::PowerOnUpshift
+                    && s.info.from == u.from_gear()
+                    && s.info.to == u.to_gear()
+            });
+            let indicators = match span {
+                Some(s) => crate::evaluate::evaluate(&run.samples, s, cal)
+                    .ok_or_else(|| format!("{}: the shift has no speed phase", u.name())),
+                None => Err(format!("{}: the drive did not reach it", u.name())),
+            };
+            let taught = run
+                .adaptation
+                .steps
+                .iter()
+                .find(|(_, _, st)| st.upshift == Some(u));
+            cycles.push(Cycle {
+                indicators,
+                observation: taught.map(|x| x.1),
+                step: taught.map(|x| x.2),
+                learned: run.adaptation.learned,
+            });
+        }
+        region = run.adaptation.region;
+    }
+    per.into_iter()
+        .map(|cycles| Sequence {
+            plant: plant.clone(),
+            cycles,
+        })
+        .collect()
+}
+
+/// Every sample's whole-drive sequences, in parallel; per upshift (D1D2 … D5D6), the samples'
+/// sequences in sample order.
+pub fn drive_population(
+    cal: &Calibration,
+    plants: &[PlantVariation],
+    throttle: f64,
+    cycles: usize,
+    wear: Wear,
+    pool: &rayon::ThreadPool,
+) -> Vec<Vec<Sequence>> {
+    let per_unit: Vec<Vec<Sequence>> = pool.install(|| {
+        plants
+            .par_iter()
+            .map(|p| drive_sequences(cal, p, throttle, cycles, wear))
+            .collect()
+    });
+    (0..Upshift::ALL.len())
+        .map(|k| per_unit.iter().map(|seqs| seqs[k].clone()).collect())
+        .collect()
 }
 
 /// Summary over the population.
