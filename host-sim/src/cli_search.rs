@@ -684,9 +684,8 @@ pub fn adapt_cmd(
         crate::limits::MAX_BUDGET,
         "shift runs",
     )?;
-    let mut out = Outputs::new();
-    out.input(values).output(plot_path);
-    out.check()?;
+    let runs = runs_path(common, format!("adapt-{}-{throttle}.jsonl", u.name()));
+    let mut out = search_outputs(common, &runs, &[values], &[plot_path])?;
     let cal = load_values(values)?;
     let vars = variations(samples, seed);
     let wear = Wear::of(wear_pct / 100.0);
@@ -698,6 +697,14 @@ pub fn adapt_cmd(
     };
     let seqs = population(u, drive, &cal, &vars, shifts, wear, &pool);
     let s = summarise_adapt(u, &seqs, &cal);
+    let mut tag = json!({"throttle_pct": throttle, "wear_pct": wear_pct});
+    if let Some(t) = judged_at {
+        tag["judged_at_pct"] = json!(t);
+    }
+    if let Some(t) = also_at {
+        tag["also_at_pct"] = json!(t);
+    }
+    out.stage(&runs, adapt_runs(u, &seqs, &tag));
     if let Some(p) = plot_path {
         let xs: Vec<f64> = (1..=shifts).map(|k| k as f64).collect();
         let median = |f: &dyn Fn(&Indicators) -> f64| -> Vec<f64> {
@@ -851,9 +858,8 @@ pub fn adapt_drive_cmd(
         crate::limits::MAX_BUDGET,
         "shift runs",
     )?;
-    let mut out = Outputs::new();
-    out.input(values);
-    out.check()?;
+    let runs = runs_path(common, format!("adapt-drive-{throttle}.jsonl"));
+    let mut out = search_outputs(common, &runs, &[values], &[])?;
     let cal = load_values(values)?;
     let vars = variations(samples, seed);
     let pool = thread_pool(common.threads)?;
@@ -865,6 +871,16 @@ pub fn adapt_drive_cmd(
         Wear::of(wear_pct / 100.0),
         &pool,
     );
+    let tag = json!({"throttle_pct": throttle, "wear_pct": wear_pct, "whole_drive": true});
+    out.stage(
+        &runs,
+        Upshift::ALL
+            .iter()
+            .zip(&per)
+            .map(|(u, seqs)| adapt_runs(*u, seqs, &tag))
+            .collect::<String>(),
+    );
+    out.commit()?;
     let sums: Vec<_> = Upshift::ALL
         .iter()
         .zip(&per)
@@ -948,6 +964,31 @@ pub fn adapt_drive_cmd(
         ));
     }
     Ok(t)
+}
+
+/// Every shift of a population's sequences as JSON lines: the sample (`run`), the cycle, the
+/// shift, `tag`'s fields, the plant, its indicators (or error) and what it taught.
+fn adapt_runs(u: Upshift, seqs: &[crate::search::adapt::Sequence], tag: &Value) -> String {
+    let mut text = String::new();
+    for (k, q) in seqs.iter().enumerate() {
+        for (c, cycle) in q.cycles.iter().enumerate() {
+            let mut x = cycle
+                .indicators
+                .as_ref()
+                .map_or_else(|e| json!({"error": e}), indicator_fields);
+            x["run"] = json!(k);
+            x["cycle"] = json!(c + 1);
+            x["shift"] = json!(u.name());
+            if let (Some(obj), Some(t)) = (x.as_object_mut(), tag.as_object()) {
+                obj.extend(t.clone());
+            }
+            x["plant"] = json!(q.plant);
+            x["learned"] = learned_json(u, cycle);
+            text.push_str(&x.to_string());
+            text.push('\n');
+        }
+    }
+    text
 }
 
 fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {

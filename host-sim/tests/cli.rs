@@ -338,6 +338,61 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
 }
 
 #[test]
+fn adapt_and_adapt_drive_save_every_shift_they_ran() {
+    // 2 units × 3 cycles of one upshift; 2 units × 1 whole drive of five upshifts.
+    let d = scratch("adapt-runs");
+    let o = host_sim(
+        &[
+            "adapt",
+            "--shift",
+            "D3D4",
+            "--throttle",
+            "50",
+            "--samples",
+            "2",
+            "--shifts",
+            "3",
+            "--runs",
+            "a.jsonl",
+            "--quiet",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    let lines: Vec<serde_json::Value> = fs::read_to_string(d.join("a.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 6);
+    assert_eq!(lines[5]["run"], 1);
+    assert_eq!(lines[5]["cycle"], 3);
+    assert_eq!(lines[5]["throttle_pct"], 50.0);
+    assert_eq!(lines[5]["learned"]["load"], 1, "50 % is the high-load cell");
+    let o = host_sim(
+        &[
+            "adapt-drive",
+            "--samples",
+            "2",
+            "--cycles",
+            "1",
+            "--runs",
+            "d.jsonl",
+            "--quiet",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    for u in ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
+        assert!(out.contains(&format!("  {u} (learns:")), "{out}");
+    }
+    let text = fs::read_to_string(d.join("d.jsonl")).unwrap();
+    assert_eq!(text.lines().count(), 10, "{text}");
+    assert!(text.contains("\"whole_drive\":true"));
+}
+
+#[test]
 fn every_shipped_scenario_runs_and_reports_its_shifts() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
     let mut n = 0;
