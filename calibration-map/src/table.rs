@@ -484,8 +484,8 @@ calibration_table! {
         flare_tol_rpm: f32 => Rpm "AdptFlareTol", Kind::Value, range [1.0, 500.0],
             default [15.0, 15.0, 15.0, 15.0, 20.0];
         /// The speed phase's mean closed-loop trim as a share of its feed-forward pressure on
-        /// the units the calibration was made for (%; the population's median at 30 and 50 %
-        /// throttle, per load cell): the loop's own steady share (the DP8 ramp and the inertia
+        /// the units the calibration was made for (%; near the population's median at 30 and
+        /// 50 % throttle, per load cell): the loop's own steady share (the DP8 ramp and the inertia
         /// estimate leave it, and it differs by gear and load), against which a unit's trim
         /// tells its gain.
         sp_trim_ref_pct: [f32; 2] => Pct "AdptSpTrimRef", LOAD_CURVE, range [-50.0, 50.0],

@@ -19,8 +19,8 @@
 //! spring and a friction coefficient belong to the element, a fill's speed to the upshift's
 //! oil path and viscosity). Only a shift fit to teach does: adaptation and its upshift on in
 //! its load cell, no fault, throttle steady and within its window, oil within its window, the
-//! shift finished; a shift that ran into a limit, or was taken back on a flare, teaches only a
-//! conservative step.
+//! shift finished; a shift that ran into a limit teaches only a conservative step, one taken
+//! back on a flare a bounded step of the flare's (and of the gain after a speed phase run to T5).
 //!
 //! The offsets reach the shifts through [`Learned::apply_to`], on the controller's own copy of
 //! the flashed calibration, taken over only between shifts (with the oil band and load cell of
@@ -42,6 +42,8 @@ pub const BAND_NAMES: [&str; BANDS] = ["Cold", "Warm", "Hot"];
 /// Load cells of the learned offsets (AdptLoadAxis's points), and their names.
 pub const LOADS: usize = 2;
 pub const LOAD_NAMES: [&str; LOADS] = ["PartLoad", "HighLoad"];
+/// The same in words, for text.
+pub const LOAD_WORDS: [&str; LOADS] = ["part load", "high load"];
 /// The first part of the fill over which the output slope's pre-shift level is taken (ms): the
 /// piston is still stroking, nothing in the driveline has changed yet.
 const LEVEL_WINDOW_MS: u32 = 60;
@@ -109,11 +111,12 @@ pub struct Observation {
     /// A signal or gear fault was pending or active during the shift (other than the flare
     /// below).
     pub fault: bool,
-    /// The shift was taken back because the turbine flared (FlareTol): the fill was far too
-    /// short — the one fault a shift still teaches from, by a conservative step.
+    /// The shift was taken back on the shift flare check (FlareTol, or a speed phase that
+    /// could not synchronise) — the one fault a shift still teaches from, by a bounded step.
     pub flared_out: bool,
-    /// A phase limit fired.
+    /// A phase limit fired, and whether it was the speed phase's T5.
     pub timeout: bool,
+    pub sp_timeout: bool,
     /// The shift did not run to its end (dropped, taken back, the selector moved).
     pub aborted: bool,
     /// Output acceleration at the fill's start (rpm/s).
@@ -381,8 +384,8 @@ fn step_of(error_tols: f32, max: f32) -> f32 {
 /// Learns from one shift, in the load cell it ran in: returns the step taken (zero and the
 /// reason if none). Only a shift fit to teach does: adaptation and the upshift's own on in
 /// that cell, no fault, throttle steady and within the window the thresholds were calibrated
-/// in, oil within its window, the shift run to its end (or taken back on a flare: a
-/// conservative step).
+/// in, oil within its window, the shift run to its end (or taken back on a flare: the flare's
+/// bounded step).
 pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let a = cal.adapt();
     let load = if o.load < LOADS { o.load } else { 0 };
@@ -430,19 +433,19 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // its sign is unambiguous (the on-coming could not take the torque: its fill or kiss point
     // is short), and the step it asks for, bounded per shift, is toward more capacity.
     let flare = excess(o.flare_rpm, us.flare_tol_rpm.max(1.0));
-    // A speed phase that ran to its limit, or near it: the element carries less per bar than
-    // believed.
+    // A speed phase that ran to T5, or near it: the element carries less per bar than
+    // believed; one gain step down.
     let slow = o.sp_ms > 0
         && o.sp_target_ms > 0.0
-        && (o.timeout || o.sp_ms as f32 > SP_SLOW_SHARE * o.sp_hold_ms.max(o.sp_target_ms));
+        && (o.sp_timeout || o.sp_ms as f32 > SP_SLOW_SHARE * o.sp_hold_ms.max(o.sp_target_ms));
+    let slow_step = -a.gain_step_pct * GAIN_PER_TOL;
     if o.flared_out {
         // Taken back on a flare after a slow speed phase, with none in the fill and torque
         // phase: the hand-over was on time, the on-coming could not carry the speed phase's
         // torque (units of low friction at high load: D3D4 at 50 %, μ −15…−20 %) — a gain step,
         // and nothing on the fill, which was not short.
         if flare <= 0.0 && slow {
-            let dg = -a.gain_step_pct * GAIN_PER_TOL;
-            return apply_step(l, o, a, u, [0.0, 0.0, dg], false, s);
+            return apply_step(l, o, a, u, [0.0, 0.0, slow_step], false, s);
         }
         // Taken back on a flare: the fill was far too short. The flare's own step up of the
         // kiss point and fill time, at least the conservative one after a phase limit; and
@@ -450,11 +453,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         let least = TIMEOUT_STEP_SHARE * GAIN_PER_TOL;
         let dkp = step_of(-flare, a.kiss_step_bar).max(least * a.kiss_step_bar);
         let dft = (0.25 * step_of(-flare, a.fill_step_ms)).max(least * a.fill_step_ms);
-        let dg = if slow {
-            -a.gain_step_pct * GAIN_PER_TOL
-        } else {
-            0.0
-        };
+        let dg = if slow { slow_step } else { 0.0 };
         return apply_step(l, o, a, u, [dft, dkp, dg], true, s);
     }
     // What a well-filled shift looks like to the controller: the fast fill stops short of the
@@ -515,7 +514,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         let trim_pct = o.sp_trim_pct().unwrap_or(trim_ref);
         let tol = a.sp_tol_pct.max(0.5);
         if slow {
-            dg = -a.gain_step_pct * GAIN_PER_TOL;
+            dg = slow_step;
         } else if trim_pct > trim_ref + tol {
             dg = step_of(excess(trim_pct - trim_ref, tol).max(0.5), a.gain_step_pct);
         } else if trim_pct < trim_ref - tol {
@@ -639,7 +638,9 @@ pub struct Seen {
     pub fault: bool,
     /// The shift flare check took the shift back (and no signal was at fault).
     pub flare_out: bool,
+    /// A phase limit fired, and whether it was the speed phase's T5.
     pub timeout: bool,
+    pub sp_timeout: bool,
     /// The speed phase's trim and the feed-forward above the kiss point (bar).
     pub sp_trim_bar: f32,
     pub sp_ff_bar: f32,
@@ -765,6 +766,7 @@ impl Active {
         o.fault |= s.fault;
         o.flared_out |= s.flare_out;
         o.timeout |= s.timeout;
+        o.sp_timeout |= s.sp_timeout;
         if s.phase != self.phase {
             let lasted = self.t_ms.saturating_sub(self.phase_start_ms);
             if self.phase == Phase::Speed {
@@ -821,6 +823,10 @@ impl Active {
 
     fn finish(self) -> Observation {
         let mut o = self.o;
+        // Ended inside the speed phase (taken back there): its length so far.
+        if self.phase == Phase::Speed && o.sp_ms == 0 {
+            o.sp_ms = self.t_ms.saturating_sub(self.phase_start_ms);
+        }
         o.throttle_span_pct = self.throttle_max - self.throttle_min;
         o.aborted = !self.reached_end;
         let nan_free = |x: f32| if x.is_finite() { x } else { 0.0 };
@@ -848,6 +854,8 @@ pub const LAYOUT_ID: u32 = crc32::update(
     b"cell[2] { fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct[5] f32; memory[5][3] f32; shifts[5] u32 }",
 );
 const _: () = assert!(IMAGE_LEN <= ADAPT_REGION_SIZE);
+// The layout id's text names two cells.
+const _: () = assert!(LOADS == 2);
 
 /// Byte offsets in the region (for the A2L and tools): the write counter, and each learned
 /// value by load cell, upshift, oil band and element index.
@@ -1103,6 +1111,7 @@ mod tests {
         // A speed phase that ran into T5: the gain down.
         let mut o = clean();
         o.timeout = true;
+        o.sp_timeout = true;
         o.sp_ms = 251;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.gain_pct < 0.0, "{s:?}");
@@ -1377,7 +1386,10 @@ mod tests {
         // A load index beyond the cells is the first cell's.
         o.load = 7;
         o.throttle_pct = 30.0;
-        assert_eq!(learn(&mut zero(), &o, &c).load, 0);
+        let mut l = zero();
+        assert_eq!(learn(&mut l, &o, &c).load, 0);
+        assert_ne!(l.cell[0], Cell::ZERO);
+        assert_eq!(l.cell[1], Cell::ZERO);
     }
 
     #[test]
@@ -1390,6 +1402,7 @@ mod tests {
         let mut o = clean();
         o.flared_out = true;
         o.timeout = true;
+        o.sp_timeout = true;
         o.sp_ms = 251;
         o.flare_rpm = 3.0;
         let s = learn(&mut zero(), &o, &c);
@@ -1402,8 +1415,17 @@ mod tests {
             s.fill_time_ms > 0.0 && s.kiss_bar > 0.0 && s.gain_pct < 0.0,
             "{s:?}"
         );
-        // Taken back before the speed phase: the conservative fill step, no gain.
+        // After a torque-phase limit and a speed phase on time: not slow — the conservative
+        // fill step, no gain.
         o.flare_rpm = 3.0;
+        o.sp_timeout = false;
+        o.sp_ms = 150;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(
+            s.fill_time_ms > 0.0 && s.kiss_bar > 0.0 && s.gain_pct == 0.0,
+            "{s:?}"
+        );
+        // Taken back before the speed phase: the conservative fill step, no gain.
         o.sp_ms = 0;
         o.timeout = false;
         let s = learn(&mut zero(), &o, &c);
@@ -1411,5 +1433,50 @@ mod tests {
             s.fill_time_ms > 0.0 && s.kiss_bar > 0.0 && s.gain_pct == 0.0,
             "{s:?}"
         );
+    }
+
+    #[test]
+    fn a_shift_taken_back_in_its_speed_phase_reports_how_long_that_phase_ran() {
+        // The controller drops the shift on the tick its take-back qualifies: the monitor
+        // sees the shift end while still in the speed phase.
+        use calibration_map::Gear;
+        let c = cal();
+        let info = ShiftInfo {
+            kind: ShiftKind::PowerOnUpshift,
+            from: Gear::D3,
+            to: Gear::D4,
+            off_going: Some(Element::B1),
+            on_coming: Some(Element::C3),
+        };
+        let seen = |phase: Phase, shift: Option<ShiftInfo>| Seen {
+            shift,
+            phase,
+            turbine_rpm: 2000.0,
+            output_rpm: 1000.0,
+            throttle_pct: 50.0,
+            oil_temp_degc: 60.0,
+            band: 1,
+            load: 1,
+            fault: false,
+            flare_out: shift.is_none(),
+            timeout: false,
+            sp_timeout: false,
+            sp_trim_bar: 0.0,
+            sp_ff_bar: 1.0,
+            dt_ms: 1,
+        };
+        let mut m = Monitor::default();
+        let mut phases = [Phase::Fill; 600];
+        phases[500..560].fill(Phase::Torque);
+        phases[560..].fill(Phase::Speed);
+        for p in phases {
+            assert_eq!(m.tick(&c, &seen(p, Some(info))), None);
+        }
+        let o = m.tick(&c, &seen(Phase::Speed, None)).unwrap();
+        assert!(o.flared_out && o.aborted, "{o:?}");
+        assert_eq!((o.band, o.load), (1, 1));
+        // 40 ticks in the speed phase, timed from its first tick to its last (as a phase that
+        // ends by itself is).
+        assert_eq!(o.sp_ms, 39, "{o:?}");
     }
 }

@@ -401,7 +401,7 @@ impl Controller {
 
     /// One task tick.
     pub fn step(&mut self, inputs: &Inputs) -> Outputs {
-        // A safe point: the offsets and the oil band change only between shifts.
+        // A safe point: the offsets, the oil band and the load cell change only between shifts.
         if self.st.shift.is_none() {
             self.refresh_effective(false, inputs.oil_temp_degc, inputs.throttle_pct);
         }
@@ -423,6 +423,7 @@ impl Controller {
                 ),
             flare_out: self.st.signals_ok && out.fallback == Fallback::LimpHome(Fault::ShiftFlare),
             timeout: out.timeout.is_some(),
+            sp_timeout: out.timeout == Some(Timeout::SpeedPhase),
             sp_trim_bar: self.st.shift.map_or(0.0, |s| s.speed_trim_bar().0),
             sp_ff_bar: self.st.shift.map_or(0.0, |s| s.speed_trim_bar().1),
             dt_ms: self.st.period_ms,

@@ -461,23 +461,24 @@ fn a_reset_clears_the_learned_offsets_and_the_next_write_carries_the_zeros() {
 fn between_shifts_the_shifts_run_on_the_load_cell_of_the_throttle() {
     use crate::adaptation::{encode_region, AdaptSource, Learned};
     let mut l = Learned::ZERO;
+    l.cell[0].kiss_bar[2] = 0.05;
     l.cell[1].kiss_bar[2] = 0.1;
     let mut c = controller(1);
     assert_eq!(
         c.load_adaptation(&encode_region(&l, 1)),
         AdaptSource::Flash { writes: 1 }
     );
-    // Rolling in second at light throttle, clear of the shift lines: the part-load cell,
-    // which learned nothing.
+    // Rolling in second at light throttle, clear of the shift lines: the part-load cell.
     c.assume_engaged(Gear::D2);
     let d2 = 2.996295;
+    let part = l.apply(c.calibration(), 0, 0);
+    let high = l.apply(c.calibration(), 0, 1);
+    assert_ne!(part, high);
     c.step(&rolling(400.0, 400.0 * d2, 10.0));
-    assert_eq!(c.effective_calibration(), c.calibration());
-    // At 50 %: the high-load cell's kiss point.
+    assert_eq!(*c.effective_calibration(), part, "the part-load cell");
+    // At 50 %: the high-load cell's kiss point; back at 10 %, the part-load one.
     c.step(&rolling(400.0, 400.0 * d2, 50.0));
-    assert_eq!(
-        *c.effective_calibration(),
-        l.apply(c.calibration(), 0, 1),
-        "the high-load cell"
-    );
+    assert_eq!(*c.effective_calibration(), high, "the high-load cell");
+    c.step(&rolling(400.0, 400.0 * d2, 10.0));
+    assert_eq!(*c.effective_calibration(), part, "the part-load cell again");
 }

@@ -67,6 +67,15 @@ fn search_outputs(
     Ok(out)
 }
 
+/// `--wear` (%): finite, 0..=50 %.
+fn check_wear(wear_pct: f64) -> Result<Wear> {
+    finite("--wear", wear_pct)?;
+    if !(0.0..=50.0).contains(&wear_pct) {
+        return Err(format!("--wear {wear_pct}: must be within 0..=50 %"));
+    }
+    Ok(Wear::of(wear_pct / 100.0))
+}
+
 /// `--samples`: at least one plant sample, at most [`MAX_SAMPLES`].
 fn check_samples(samples: usize) -> Result<()> {
     if samples == 0 {
@@ -674,21 +683,25 @@ pub fn adapt_cmd(
         return Err("--shifts 0: at least one shift is needed".into());
     }
     at_most("--shifts", shifts, MAX_ADAPT_SHIFTS, "shifts per sample")?;
-    finite("--wear", wear_pct)?;
-    if !(0.0..=50.0).contains(&wear_pct) {
-        return Err(format!("--wear {wear_pct}: must be within 0..=50 %"));
-    }
+    let wear = check_wear(wear_pct)?;
     at_most(
         "--samples × --shifts",
         samples.saturating_mul(shifts),
         crate::limits::MAX_BUDGET,
         "shift runs",
     )?;
-    let runs = runs_path(common, format!("adapt-{}-{throttle}.jsonl", u.name()));
+    let runs = runs_path(
+        common,
+        format!(
+            "adapt-{}-{throttle}{}{}.jsonl",
+            u.name(),
+            also_at.map_or(String::new(), |t| format!("-also-at-{t}")),
+            judged_at.map_or(String::new(), |t| format!("-judged-at-{t}"))
+        ),
+    );
     let mut out = search_outputs(common, &runs, &[values], &[plot_path])?;
     let cal = load_values(values)?;
     let vars = variations(samples, seed);
-    let wear = Wear::of(wear_pct / 100.0);
     let pool = thread_pool(common.threads)?;
     let drive = Drive {
         throttle,
@@ -846,10 +859,7 @@ pub fn adapt_drive_cmd(
         return Err("--cycles 0: at least one drive is needed".into());
     }
     at_most("--cycles", cycles, MAX_ADAPT_SHIFTS, "drives per sample")?;
-    finite("--wear", wear_pct)?;
-    if !(0.0..=50.0).contains(&wear_pct) {
-        return Err(format!("--wear {wear_pct}: must be within 0..=50 %"));
-    }
+    let wear = check_wear(wear_pct)?;
     at_most(
         "--samples × --cycles × 5 upshifts",
         samples
@@ -863,14 +873,7 @@ pub fn adapt_drive_cmd(
     let cal = load_values(values)?;
     let vars = variations(samples, seed);
     let pool = thread_pool(common.threads)?;
-    let per = drive_population(
-        &cal,
-        &vars,
-        throttle,
-        cycles,
-        Wear::of(wear_pct / 100.0),
-        &pool,
-    );
+    let per = drive_population(&cal, &vars, throttle, cycles, wear, &pool);
     let tag = json!({"throttle_pct": throttle, "wear_pct": wear_pct, "whole_drive": true});
     out.stage(
         &runs,
@@ -886,19 +889,6 @@ pub fn adapt_drive_cmd(
         .zip(&per)
         .map(|(u, seqs)| (*u, summarise_adapt(*u, seqs, &cal), seqs))
         .collect();
-    let table5_lost = |s: &crate::search::adapt::Summary| -> Vec<(usize, Vec<&'static str>)> {
-        s.regressions
-            .iter()
-            .filter_map(|(k, g)| {
-                let t5: Vec<&'static str> = g
-                    .iter()
-                    .copied()
-                    .filter(|n| crate::evaluate::GOAL_NAMES[..4].contains(n))
-                    .collect();
-                (!t5.is_empty()).then_some((*k, t5))
-            })
-            .collect()
-    };
     let unjudged = |seqs: &[crate::search::adapt::Sequence], k: usize| {
         seqs.iter()
             .filter(|q| q.cycles.get(k).is_some_and(|c| c.indicators.is_err()))
@@ -912,7 +902,7 @@ pub fn adapt_drive_cmd(
                     "shift": u.name(),
                     "learns": cal.adapt_shift(*u).enabled,
                     "summary": s,
-                    "worse_on_table5": table5_lost(s),
+                    "worse_on_table5": s.table5_regressions(),
                     "unjudged_first": unjudged(seqs, 0),
                     "unjudged_last": unjudged(seqs, cycles - 1),
                 })
@@ -931,7 +921,7 @@ pub fn adapt_drive_cmd(
                 .map(|(k, f)| format!(" {}:{:.0}%", k + 1, f * 100.0))
                 .collect::<String>()
         };
-        let lost = table5_lost(s);
+        let lost = s.table5_regressions();
         let on = cal
             .adapt_shift(*u)
             .enabled
@@ -993,15 +983,14 @@ fn adapt_runs(u: Upshift, seqs: &[crate::search::adapt::Sequence], tag: &Value) 
 
 fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
     let e = u.on_coming();
-    let load = c.step.map_or(0, |s| s.load);
-    let l = c.learned.at(load);
+    let l = c.learned.at(c.load);
     json!({
         "fill_time_ms": u.pick(&l.fill_time_ms),
         "kiss_bar": e.pick(&l.kiss_bar),
         "off_going_kiss_bar": u.off_going().map(|g| *g.pick(&l.kiss_bar)),
         "gain_pct": e.pick(&l.gain_pct),
         "band": c.step.map(|s| s.band),
-        "load": c.step.map(|s| s.load),
+        "load": c.load,
         "skipped": c.step.and_then(|s| s.skipped).map(|s| s.name()),
         "observed": c.observation.map(|o| json!({
             "level_rpm_s": o.level_rpm_s, "fast_dip_rpm_s": o.fast_dip_rpm_s,

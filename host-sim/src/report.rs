@@ -309,22 +309,12 @@ fn adapt_source(s: firmware::adaptation::AdaptSource) -> String {
     }
 }
 
-/// A load cell's name in text.
-pub fn load_name(k: usize) -> &'static str {
-    if k == 0 {
-        "part load"
-    } else {
-        "high load"
-    }
-}
-
 /// The non-zero learned offsets, by name (the load cell in the name: part or high load).
 pub fn learned_offsets(l: &firmware::adaptation::Learned) -> Vec<(String, f32, &'static str)> {
     use calibration_map::{Element, Upshift};
-    use firmware::adaptation::{BAND_NAMES, LOADS};
+    use firmware::adaptation::{BAND_NAMES, LOAD_WORDS};
     let mut v = Vec::new();
-    for (k, cell) in l.cell.iter().enumerate().take(LOADS) {
-        let load = load_name(k);
+    for (cell, load) in l.cell.iter().zip(LOAD_WORDS) {
         for u in Upshift::ALL {
             for (x, band) in u.pick(&cell.fill_time_ms).iter().zip(BAND_NAMES) {
                 if *x != 0.0 {
@@ -370,7 +360,10 @@ pub fn adaptation(a: &crate::mil::Adaptation) -> String {
                 "  {} ending {t:.3} s (oil {:.0} °C, {}): fill time {:+.1} ms, kiss point {:+.3} bar, torque gain {:+.1} %; {seen}\n",
                 u.name(),
                 o.oil_temp_degc,
-                load_name(st.load),
+                firmware::adaptation::LOAD_WORDS
+                    .get(st.load)
+                    .copied()
+                    .unwrap_or("?"),
                 st.fill_time_ms,
                 st.kiss_bar,
                 st.gain_pct

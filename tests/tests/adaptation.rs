@@ -224,16 +224,11 @@ fn over_a_population_adaptation_lifts_the_share_meeting_every_goal_ci_size() {
     assert!(s.all_goals[9] >= 12.0 / 16.0, "{:?}", s.all_goals);
     // No sample is worse on a Table 5 goal it met unadapted (the fill's completeness, which
     // no speed shows, may be).
-    let table5_regressions: Vec<_> = s
-        .regressions
-        .iter()
-        .filter(|(_, goals)| {
-            goals
-                .iter()
-                .any(|g| *g != "fill_complete" && *g != "no_timeout")
-        })
-        .collect();
-    assert!(table5_regressions.is_empty(), "{table5_regressions:?}");
+    assert!(
+        s.table5_regressions().is_empty(),
+        "{:?}",
+        s.table5_regressions()
+    );
     assert!(s.settled >= 14, "{}", s.settled);
 }
 
@@ -292,7 +287,26 @@ fn at_high_load_d3d4_and_d4d5_learn_in_their_own_cell_ci_size() {
         assert!(s.all_goals[9] >= every / 16.0, "{u:?} {:?}", s.all_goals);
         assert!(s.regressions.is_empty(), "{u:?} {:?}", s.regressions);
     }
-    let off = run(Upshift::D3D4, "scmwf_fac_D3D4AdptShiftOn = [1, 0]\n");
+    let cal =
+        calibration_map::values::parse("test", "scmwf_fac_D3D4AdptShiftOn = [1, 0]\n").unwrap();
+    let off = population(
+        Upshift::D3D4,
+        Drive::at(50.0),
+        &cal,
+        &plants,
+        10,
+        Wear::NONE,
+        &pool,
+    );
+    for c in off.iter().flat_map(|s| &s.cycles) {
+        assert_eq!(
+            c.step.and_then(|s| s.skipped),
+            Some(Skip::UpshiftOff),
+            "{:?}",
+            c.step
+        );
+    }
+    let off = summarise(Upshift::D3D4, &off, &cal);
     assert_eq!(off.table5[9], off.table5[0], "{:?}", off.table5);
 }
 
@@ -313,14 +327,7 @@ fn drives(throttle: f64) -> Vec<(Upshift, Vec<usize>, usize)> {
                 .iter()
                 .map(|x| (x * 16.0).round() as usize)
                 .collect();
-            let worse = s
-                .regressions
-                .iter()
-                .filter(|(_, g)| {
-                    g.iter()
-                        .any(|n| host_sim::evaluate::GOAL_NAMES[..4].contains(n))
-                })
-                .count();
+            let worse = s.table5_regressions().len();
             (u, met, worse)
         })
         .collect()

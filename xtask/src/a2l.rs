@@ -110,9 +110,11 @@ pub fn adaptation_entries() -> Vec<AdaptEntry> {
     }];
     let ft = limit("fill_limit_ms");
     let (kp, g) = (limit("kiss_limit_bar"), limit("gain_limit_pct"));
-    for (l, load) in adaptation::LOAD_NAMES.iter().enumerate() {
-        // "PartLoad" → "part load".
-        let in_words = load.replace("Load", " load").to_lowercase();
+    for (l, (load, in_words)) in adaptation::LOAD_NAMES
+        .iter()
+        .zip(adaptation::LOAD_WORDS)
+        .enumerate()
+    {
         for (k, u) in Upshift::ALL.iter().enumerate() {
             for (b, band) in adaptation::BAND_NAMES.iter().enumerate() {
                 v.push(AdaptEntry {

@@ -60,8 +60,10 @@ pub struct Cycle {
     /// What the controller measured and learned in this cycle's shift.
     pub observation: Option<Observation>,
     pub step: Option<Step>,
-    /// The offsets at the end of the cycle.
+    /// The offsets at the end of the cycle, and the load cell of the cycle's shift (its
+    /// throttle's: known whether or not the shift taught).
     pub learned: Learned,
+    pub load: usize,
 }
 
 impl Cycle {
@@ -85,7 +87,8 @@ pub struct Sequence {
 /// Where a sequence drives and where it is judged: each drive cycle's upshift at `throttle`
 /// (the one it learns from); with `also_at`, an upshift at that throttle first in every cycle,
 /// which teaches too (a unit driven at two loads); with `judged_at`, each cycle's indicators
-/// from a shift at that throttle on the offsets the cycle ends with, which writes nothing back.
+/// from a shift at that throttle on the offsets the cycle's own shift starts on (`also_at`'s
+/// already learned), which writes nothing back.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Drive {
     pub throttle: f64,
@@ -148,6 +151,7 @@ pub fn sequence(
             observation: last.map(|x| x.0),
             step: last.map(|x| x.1),
             learned: *l.controller.learned(),
+            load: firmware::adaptation::load(cal.adapt(), drive.throttle as f32),
         });
     }
     Sequence {
@@ -225,6 +229,7 @@ pub fn drive_sequences(
                 observation: taught.map(|x| x.1),
                 step: taught.map(|x| x.2),
                 learned: run.adaptation.learned,
+                load: firmware::adaptation::load(cal.adapt(), throttle as f32),
             });
         }
         region = run.adaptation.region;
@@ -283,16 +288,17 @@ pub struct Summary {
 }
 
 /// The offsets a sequence's upshift moves: fill time in the shift's band, kiss point and gain
-/// of its on-coming element, in the shift's load cell.
-fn offsets(u: Upshift, c: &Cycle) -> [f32; 3] {
+/// of its on-coming element, in the shift's load cell; `None` for a cycle whose shift the
+/// monitor did not see (a drive that did not reach it: no band to read the fill time in).
+fn offsets(u: Upshift, c: &Cycle) -> Option<[f32; 3]> {
     let e = u.on_coming();
-    let band = c.step.map_or(0, |s| s.band);
-    let l = c.learned.at(c.step.map_or(0, |s| s.load));
-    [
+    let band = c.step?.band;
+    let l = c.learned.at(c.load);
+    Some([
         u.pick(&l.fill_time_ms).get(band).copied().unwrap_or(0.0),
         *e.pick(&l.kiss_bar),
         *e.pick(&l.gain_pct),
-    ]
+    ])
 }
 
 /// Whether every offset settled over the last five cycles.
@@ -303,7 +309,11 @@ pub fn settled(u: Upshift, s: &Sequence, cal: &Calibration) -> bool {
     }
     let a = cal.adapt();
     let steps = [a.fill_step_ms, a.kiss_step_bar, a.gain_step_pct];
-    let tail: Vec<[f32; 3]> = s.cycles[n - 6..].iter().map(|c| offsets(u, c)).collect();
+    // Over the last six cycles whose shift the monitor saw.
+    let tail: Vec<[f32; 3]> = s.cycles[n - 6..]
+        .iter()
+        .filter_map(|c| offsets(u, c))
+        .collect();
     (0..3).all(|q| {
         let v: Vec<f32> = tail.iter().map(|o| o[q]).collect();
         let (lo, hi) = v
@@ -316,6 +326,24 @@ pub fn settled(u: Upshift, s: &Sequence, cal: &Calibration) -> bool {
         let shrinking = d.windows(2).all(|w| w[1] <= w[0] + 1e-6);
         within || shrinking
     })
+}
+
+impl Summary {
+    /// The samples worse at the last shift on one of Table 5's four goals they met at the
+    /// first, with those goals.
+    pub fn table5_regressions(&self) -> Vec<(usize, Vec<&'static str>)> {
+        self.regressions
+            .iter()
+            .filter_map(|(k, g)| {
+                let t5: Vec<&'static str> = g
+                    .iter()
+                    .copied()
+                    .filter(|n| GOAL_NAMES[..4].contains(n))
+                    .collect();
+                (!t5.is_empty()).then_some((*k, t5))
+            })
+            .collect()
+    }
 }
 
 /// Summarises a population's sequences.
@@ -383,7 +411,7 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
         .collect();
     let range = |q: usize| {
         seqs.iter()
-            .filter_map(|s| s.cycles.last().map(|c| offsets(u, c)[q]))
+            .filter_map(|s| s.cycles.last().and_then(|c| offsets(u, c)).map(|o| o[q]))
             .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), x| {
                 (a.min(x), b.max(x))
             })
