@@ -190,6 +190,16 @@ impl Learned {
         self.cell.get(load).unwrap_or(&self.cell[0])
     }
 
+    /// [`Learned::at`], to change.
+    fn at_mut(&mut self, load: usize) -> &mut Cell {
+        let [part, high] = &mut self.cell;
+        if load == 1 {
+            high
+        } else {
+            part
+        }
+    }
+
     /// The calibration a shift in oil band `band` and load cell `load` runs on: `base` with
     /// that cell's offsets added, each result kept inside its parameter's declared range.
     pub fn apply(&self, base: &Calibration, band: usize, load: usize) -> Calibration {
@@ -402,9 +412,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let us = cal.adapt_shift(u);
     let kiss_dip_tol = in_cell(&us.kiss_dip_tol_rpm_s, load);
     let trim_ref = in_cell(&us.sp_trim_ref_pct, load);
-    let Some(l) = l.cell.get_mut(load) else {
-        return s;
-    };
+    let l = l.at_mut(load);
     let [oil_lo, oil_hi] = a.oil_window_degc;
     let [thr_lo, thr_hi] = a.throttle_window_pct;
     let skip = if a.enabled < 0.5 {

@@ -285,11 +285,7 @@ impl Controller {
             return false;
         }
         self.cal = cal;
-        self.refresh_effective(
-            true,
-            self.st.last_clean.oil_temp_degc,
-            self.st.last_clean.throttle_pct,
-        );
+        self.refresh_now();
         true
     }
 
@@ -309,11 +305,7 @@ impl Controller {
             AdaptSource::Zero(_) => 0,
         };
         self.ad.dirty = false;
-        self.refresh_effective(
-            true,
-            self.st.last_clean.oil_temp_degc,
-            self.st.last_clean.throttle_pct,
-        );
+        self.refresh_now();
         if let AdaptSource::Zero(r) = src {
             crate::log::adaptation_reset(r);
         }
@@ -328,11 +320,7 @@ impl Controller {
         self.ad.dirty = true;
         self.ad.stale = true;
         if self.st.shift.is_none() {
-            self.refresh_effective(
-                true,
-                self.st.last_clean.oil_temp_degc,
-                self.st.last_clean.throttle_pct,
-            );
+            self.refresh_now();
         }
     }
 
@@ -370,6 +358,12 @@ impl Controller {
         *out = adaptation::encode_region(&self.ad.learned, self.ad.writes);
         self.ad.dirty = false;
         true
+    }
+
+    /// Rebuilds the shifts' calibration now, for the last checked oil and throttle readings.
+    fn refresh_now(&mut self) {
+        let c = self.st.last_clean;
+        self.refresh_effective(true, c.oil_temp_degc, c.throttle_pct);
     }
 
     /// Rebuilds the shifts' calibration if the offsets, the oil band or the load cell changed.

@@ -67,6 +67,33 @@ fn search_outputs(
     Ok(out)
 }
 
+/// The plant population a robustness or adaptation command runs on: the throttle, the base
+/// calibration, how many plant samples and their seed.
+#[derive(Clone, Copy, Debug)]
+pub struct Population<'a> {
+    pub throttle: f64,
+    pub values: Option<&'a Path>,
+    pub samples: usize,
+    pub seed: u64,
+}
+
+impl Population<'_> {
+    /// Throttle and sample count checked.
+    fn check(&self) -> Result<()> {
+        check_throttle(self.throttle)?;
+        check_samples(self.samples)
+    }
+}
+
+/// A count of drive cycles per sample under `flag`: at least one, at most
+/// [`MAX_ADAPT_SHIFTS`].
+fn check_cycles(flag: &str, n: usize, what: &str) -> Result<()> {
+    if n == 0 {
+        return Err(format!("{flag} 0: at least one {what} is needed"));
+    }
+    at_most(flag, n, MAX_ADAPT_SHIFTS, &format!("{what}s per sample"))
+}
+
 /// `--wear` (%): finite, 0..=50 %.
 fn check_wear(wear_pct: f64) -> Result<Wear> {
     finite("--wear", wear_pct)?;
@@ -514,20 +541,21 @@ fn shifts_name(shift: Option<&str>) -> String {
 
 /// `host-sim robust`; with `adapted` > 0 each sample is judged on its shift after that many
 /// learning shifts (one per drive cycle, the adaptation region carried over).
-#[allow(clippy::too_many_arguments)]
 pub fn robust_cmd(
     shift: &str,
-    throttle: f64,
-    values: Option<&Path>,
-    samples: usize,
-    seed: u64,
+    pop: &Population<'_>,
     adapted: usize,
     learned_at: Option<f64>,
     common: &Common,
 ) -> Result<String> {
+    let Population {
+        throttle,
+        values,
+        samples,
+        seed,
+    } = *pop;
     let u = parse_upshift(shift)?;
-    check_throttle(throttle)?;
-    check_samples(samples)?;
+    pop.check()?;
     at_most("--adapted", adapted, MAX_ADAPT_SHIFTS, "learning shifts")?;
     if let Some(t) = learned_at {
         check_throttle_of("--learned-at", t)?;
@@ -660,29 +688,28 @@ fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
 #[allow(clippy::too_many_arguments)]
 pub fn adapt_cmd(
     shift: &str,
-    throttle: f64,
-    values: Option<&Path>,
-    samples: usize,
+    pop: &Population<'_>,
     shifts: usize,
-    seed: u64,
     wear_pct: f64,
     judged_at: Option<f64>,
     also_at: Option<f64>,
     plot_path: Option<&Path>,
     common: &Common,
 ) -> Result<String> {
+    let Population {
+        throttle,
+        values,
+        samples,
+        seed,
+    } = *pop;
     let u = parse_upshift(shift)?;
-    check_throttle(throttle)?;
+    pop.check()?;
     for (flag, t) in [("--judged-at", judged_at), ("--also-at", also_at)] {
         if let Some(t) = t {
             check_throttle_of(flag, t)?;
         }
     }
-    check_samples(samples)?;
-    if shifts == 0 {
-        return Err("--shifts 0: at least one shift is needed".into());
-    }
-    at_most("--shifts", shifts, MAX_ADAPT_SHIFTS, "shifts per sample")?;
+    check_cycles("--shifts", shifts, "shift")?;
     let wear = check_wear(wear_pct)?;
     at_most(
         "--samples × --shifts",
@@ -843,22 +870,20 @@ pub fn adapt_cmd(
 
 /// `adapt-drive`: per plant sample, whole drives (NP→D, up through D6 on the schedule at one
 /// throttle), every power-on upshift teaching, the region carried from drive to drive.
-#[allow(clippy::too_many_arguments)]
 pub fn adapt_drive_cmd(
-    throttle: f64,
-    values: Option<&Path>,
-    samples: usize,
+    pop: &Population<'_>,
     cycles: usize,
-    seed: u64,
     wear_pct: f64,
     common: &Common,
 ) -> Result<String> {
-    check_throttle(throttle)?;
-    check_samples(samples)?;
-    if cycles == 0 {
-        return Err("--cycles 0: at least one drive is needed".into());
-    }
-    at_most("--cycles", cycles, MAX_ADAPT_SHIFTS, "drives per sample")?;
+    let Population {
+        throttle,
+        values,
+        samples,
+        seed,
+    } = *pop;
+    pop.check()?;
+    check_cycles("--cycles", cycles, "drive")?;
     let wear = check_wear(wear_pct)?;
     at_most(
         "--samples × --cycles × 5 upshifts",

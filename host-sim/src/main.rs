@@ -136,14 +136,8 @@ enum Command {
     Robust {
         #[arg(long)]
         shift: String,
-        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
-        throttle: f64,
-        #[arg(long)]
-        values: Option<PathBuf>,
-        #[arg(long, default_value_t = 64)]
-        samples: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
+        #[command(flatten)]
+        pop: PopulationArgs,
         /// Judge each sample on its shift after this many learning shifts (0: unadapted).
         #[arg(long, default_value_t = 0)]
         adapted: usize,
@@ -159,17 +153,11 @@ enum Command {
     Adapt {
         #[arg(long)]
         shift: String,
-        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
-        throttle: f64,
-        #[arg(long)]
-        values: Option<PathBuf>,
-        #[arg(long, default_value_t = 64)]
-        samples: usize,
+        #[command(flatten)]
+        pop: PopulationArgs,
         /// Drive cycles (one upshift each) per sample.
         #[arg(long, default_value_t = 20)]
         shifts: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
         /// Wear over the sequence (%): friction down and fill volume up by this much.
         #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
         wear: f64,
@@ -191,17 +179,11 @@ enum Command {
     /// schedule at one throttle, every power-on upshift teaching, the region carried from drive
     /// to drive; per upshift, the share meeting every goal by drive
     AdaptDrive {
-        #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
-        throttle: f64,
-        #[arg(long)]
-        values: Option<PathBuf>,
-        #[arg(long, default_value_t = 64)]
-        samples: usize,
+        #[command(flatten)]
+        pop: PopulationArgs,
         /// Drives per sample.
         #[arg(long, default_value_t = 10)]
         cycles: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
         /// Wear over the sequence (%): friction down and fill volume up by this much.
         #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
         wear: f64,
@@ -419,6 +401,30 @@ impl PlanBox {
     }
 }
 
+/// The plant population of `robust`, `adapt` and `adapt-drive`.
+#[derive(clap::Args)]
+struct PopulationArgs {
+    #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
+    throttle: f64,
+    #[arg(long)]
+    values: Option<PathBuf>,
+    #[arg(long, default_value_t = 64)]
+    samples: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+impl PopulationArgs {
+    fn population(&self) -> host_sim::cli_search::Population<'_> {
+        host_sim::cli_search::Population {
+            throttle: self.throttle,
+            values: self.values.as_deref(),
+            samples: self.samples,
+            seed: self.seed,
+        }
+    }
+}
+
 #[derive(clap::Args)]
 struct CommonArgs {
     /// Worker threads (0: every core).
@@ -528,30 +534,21 @@ fn main() -> ExitCode {
         ),
         Command::Robust {
             shift,
-            throttle,
-            values,
-            samples,
-            seed,
+            pop,
             adapted,
             learned_at,
             common,
         } => host_sim::cli_search::robust_cmd(
             &shift,
-            throttle,
-            values.as_deref(),
-            samples,
-            seed,
+            &pop.population(),
             adapted,
             learned_at,
             &common.common(),
         ),
         Command::Adapt {
             shift,
-            throttle,
-            values,
-            samples,
+            pop,
             shifts,
-            seed,
             wear,
             judged_at,
             also_at,
@@ -559,11 +556,8 @@ fn main() -> ExitCode {
             common,
         } => host_sim::cli_search::adapt_cmd(
             &shift,
-            throttle,
-            values.as_deref(),
-            samples,
+            &pop.population(),
             shifts,
-            seed,
             wear,
             judged_at,
             also_at,
@@ -571,22 +565,13 @@ fn main() -> ExitCode {
             &common.common(),
         ),
         Command::AdaptDrive {
-            throttle,
-            values,
-            samples,
+            pop,
             cycles,
-            seed,
             wear,
             common,
-        } => host_sim::cli_search::adapt_drive_cmd(
-            throttle,
-            values.as_deref(),
-            samples,
-            cycles,
-            seed,
-            wear,
-            &common.common(),
-        ),
+        } => {
+            host_sim::cli_search::adapt_drive_cmd(&pop.population(), cycles, wear, &common.common())
+        }
         Command::Faults { json, threads } => cli::faults(json, threads),
         Command::Serve {
             xcp,

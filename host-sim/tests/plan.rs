@@ -135,13 +135,12 @@ fn a_missing_duplicated_truncated_or_foreign_part_is_refused_naming_the_cases() 
     // A shard out of range, and an edited plan.
     let e = refused_line("exec a.plan --shard 4/3", &d);
     assert!(e.contains("--shard 4/3"), "{e}");
-    let plan = fs::read_to_string(d.join("a.plan")).unwrap();
-    fs::write(
-        d.join("edited.plan"),
-        plan.replacen("\"throttle_pct\":30.0", "\"throttle_pct\":31.0", 1),
-    )
-    .unwrap();
-    let e = refused_line("exec edited.plan --shard 1/1", &d);
+    let e = exec_edited(
+        "a.plan",
+        "\"throttle_pct\":30.0",
+        "\"throttle_pct\":31.0",
+        &d,
+    );
     assert!(e.contains("do not hash to the plan id"), "{e}");
 }
 
@@ -190,6 +189,13 @@ fn a_multi_start_search_in_shards_takes_the_best_start_as_optimize_finds_it() {
 }
 
 /// A runs file's records as JSON, without the fields that say where a record was run.
+/// `exec` of `plan` with its first `from` edited to `to` (a hand-edited plan): its refusal.
+fn exec_edited(plan: &str, from: &str, to: &str, d: &Path) -> String {
+    let text = fs::read_to_string(d.join(plan)).unwrap();
+    fs::write(d.join("edited.plan"), text.replacen(from, to, 1)).unwrap();
+    refused_line("exec edited.plan --shard 1/1", d)
+}
+
 fn records_without(text: &str, fields: &[&str]) -> Vec<serde_json::Value> {
     text.lines()
         .map(|l| {
@@ -226,13 +232,7 @@ fn a_sharded_design_is_the_optimisers_own_design_and_gives_its_sensitivity() {
     assert_eq!(merged.len(), 60);
     assert_eq!(merged, single);
     // A tag labels a record; one that would stand in for a measured field is refused.
-    let plan = fs::read_to_string(d.join("d.plan")).unwrap();
-    fs::write(
-        d.join("forged.plan"),
-        plan.replacen("\"stage\":\"design\"", "\"objective\":0", 1),
-    )
-    .unwrap();
-    let e = refused_line("exec forged.plan --shard 1/1", &d);
+    let e = exec_edited("d.plan", "\"stage\":\"design\"", "\"objective\":0", &d);
     assert!(e.contains("tag: objective is not a tag"), "{e}");
     // The best of merged runs is taken only against their own plan.
     ok_line(

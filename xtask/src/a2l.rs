@@ -140,28 +140,32 @@ pub fn adaptation_entries() -> Vec<AdaptEntry> {
             });
         }
         for e in Element::ALL {
-            v.push(AdaptEntry {
-                name: format!("scmwf_bar_{}AdptKp{load}", e.name()),
-                description: format!(
-                    "Learned kiss-point offset of {} at {in_words} (on its KissP and the fills' KP, bar)",
-                    e.name()
+            let n = e.name();
+            for (name, description, offset, unit, lim) in [
+                (
+                    format!("scmwf_bar_{n}AdptKp{load}"),
+                    format!("Learned kiss-point offset of {n} at {in_words} (on its KissP and the fills' KP, bar)"),
+                    adaptation::kiss_offset(l, e.index()),
+                    Unit::Bar,
+                    kp,
                 ),
-                address: at(adaptation::kiss_offset(l, e.index())),
-                unit: Some(Unit::Bar),
-                min: -kp,
-                max: kp,
-            });
-            v.push(AdaptEntry {
-                name: format!("scmwf_pct_{}AdptGain{load}", e.name()),
-                description: format!(
-                    "Learned torque-gain correction of {} at {in_words} (% of TrqGain)",
-                    e.name()
+                (
+                    format!("scmwf_pct_{n}AdptGain{load}"),
+                    format!("Learned torque-gain correction of {n} at {in_words} (% of TrqGain)"),
+                    adaptation::gain_offset(l, e.index()),
+                    Unit::Pct,
+                    g,
                 ),
-                address: at(adaptation::gain_offset(l, e.index())),
-                unit: Some(Unit::Pct),
-                min: -g,
-                max: g,
-            });
+            ] {
+                v.push(AdaptEntry {
+                    name,
+                    description,
+                    address: at(offset),
+                    unit: Some(unit),
+                    min: -lim,
+                    max: lim,
+                });
+            }
         }
     }
     v
