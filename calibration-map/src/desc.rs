@@ -14,6 +14,7 @@ pub enum Unit {
     Ms,
     BarPerMs,
     NmPerBar,
+    NmPerMs,
     BarPerRpm,
     BarPerRpmS,
     Rpm,
@@ -27,11 +28,12 @@ pub enum Unit {
 
 impl Unit {
     /// Every unit, for generating COMPU_METHODs.
-    pub const ALL: [Unit; 13] = [
+    pub const ALL: [Unit; 14] = [
         Unit::Bar,
         Unit::Ms,
         Unit::BarPerMs,
         Unit::NmPerBar,
+        Unit::NmPerMs,
         Unit::BarPerRpm,
         Unit::BarPerRpmS,
         Unit::Rpm,
@@ -50,6 +52,7 @@ impl Unit {
             Unit::Ms => "ms",
             Unit::BarPerMs => "bardt",
             Unit::NmPerBar => "nmpbar",
+            Unit::NmPerMs => "nmpms",
             Unit::BarPerRpm => "barprpm",
             Unit::BarPerRpmS => "barprpms",
             Unit::Rpm => "rpm",
@@ -69,6 +72,7 @@ impl Unit {
             Unit::Ms => "ms",
             Unit::BarPerMs => "bar/ms",
             Unit::NmPerBar => "Nm/bar",
+            Unit::NmPerMs => "Nm/ms",
             Unit::BarPerRpm => "bar/rpm",
             Unit::BarPerRpmS => "bar/(rpm*s)",
             Unit::Rpm => "rpm",

@@ -191,6 +191,17 @@ calibration_table! {
         /// the one-way clutch lets go by itself, it is the whole of the torque phase.
         tp_time_ms: f32 => Ms "TPTm", Kind::Value,
             range [20.0, 1000.0], default [150.0, 200.0, 200.0, 200.0, 200.0];
+        /// Torque-phase rate (N·m/ms of output torque; 0: TPTm alone): the power-on torque
+        /// phase lasts at least the output-torque step it makes (the input torque estimate ×
+        /// the ratio step) over this rate, up to 3/4 of TPMaxTm. Why: the half-shaft unwinds as
+        /// the output torque falls, so the turbine dips against the car's speed by the old
+        /// ratio × this rate over the driveline's stiffness, whatever the clutches do. At high
+        /// load TPTm's hand-over unwinds past Δω_Turb-OG's goal on the nominal unit (D2D3 at
+        /// 50 %: −35 rpm in 213 ms, −28 in 256, −23 in 304; the step ≈ 200 N·m). D2D3's 0.7
+        /// leaves 30 % (≈ 125 N·m) on TPTm; the other upshifts' steps stay below their TPTm at
+        /// 50 %, and D1D2's (≈ 190 N·m at 30 % through ratio 5.8) would need 540 ms.
+        tp_rate_nm_per_ms: f32 => NmPerMs "TPTrqRate", Kind::Value,
+            range [0.0, 20.0], default [0.0, 0.85, 0.0, 0.0, 0.0];
     }
 
     /// Characteristics of each shift element as the controller believes them: torque-to-pressure

@@ -38,6 +38,9 @@ const GENERIC_KISS_MS: u32 = 100;
 /// to full torque would jolt the driveline.
 const TORQUE_REDUCTION_RAMP_OUT_MS: f32 = 100.0;
 
+/// Share of TPMaxTm a torque phase stretched by TPTrqRate may last: the rest is the limit's.
+const TP_STRETCH_OF_LIMIT: f32 = 0.75;
+
 /// What the shift logic needs from the present tick.
 #[derive(Clone, Copy, Debug)]
 pub struct Tick<'a> {
@@ -109,6 +112,8 @@ pub struct Shift {
     og_hold_bar: f32,
     og_mid_bar: f32,
     og_rate1: f32,
+    /// This torque phase's length (ms): TPTm, or longer at high load ([`Shift::torque_phase_ms`]).
+    tp_ms: f32,
     /// Speed-phase integrator (bar).
     pi_bar: f32,
     /// Turbine speed minus the new gear's speed when the speed phase began (rpm): the
@@ -212,6 +217,7 @@ impl Shift {
             og_hold_bar: og_bar,
             og_mid_bar: og_bar,
             og_rate1: 0.0,
+            tp_ms: t.cal.upshift(table).tp_time_ms,
             pi_bar: 0.0,
             sp_dev0_rpm: 0.0,
             eng_dev0_rpm: 0.0,
@@ -417,12 +423,12 @@ impl Shift {
                         }
                     }
                     // The one-way clutch lets go by itself: the on-coming ramps up over TPTm.
-                    None => clamp(self.t_phase_ms as f32 / u.tp_time_ms, 0.0, 1.0),
+                    None => clamp(self.t_phase_ms as f32 / self.tp_ms, 0.0, 1.0),
                 };
                 // The on-coming takes the torque over the fixed torque-phase time TPTm (paper
-                // §4), whatever the off-going's ramps do: ramps that let go sooner flare, ramps
-                // that hold on longer make the two elements fight.
-                let share = clamp(self.t_phase_ms as f32 / u.tp_time_ms, 0.0, 1.0);
+                // §4; longer at high load, TPTrqRate), whatever the off-going's ramps do: ramps
+                // that let go sooner flare, ramps that hold on longer make the two elements fight.
+                let share = clamp(self.t_phase_ms as f32 / self.tp_ms, 0.0, 1.0);
                 if let Some(oc) = self.info.on_coming {
                     let torque = if power_on {
                         share * (t.factor(self.info.to, oc) * t.input_torque_nm).max(0.0)
@@ -505,6 +511,7 @@ impl Shift {
 
     fn start_torque_phase(&mut self, t: &Tick<'_>) {
         self.enter(Phase::Torque);
+        self.tp_ms = self.torque_phase_ms(t);
         if let Some(og) = self.info.off_going {
             let u = t.cal.upshift(self.table);
             let kiss = t.kiss(og);
@@ -518,9 +525,24 @@ impl Shift {
                 // take-over — half the span in half of TPTm. Ramp 2 (DP5) then decides the
                 // release: steeper than that lets go before the on-coming has the torque (flare),
                 // shallower holds on after it has (the two elements fight).
-                (self.og_hold_bar - self.og_mid_bar) / (0.5 * u.tp_time_ms).max(t.dt())
+                (self.og_hold_bar - self.og_mid_bar) / (0.5 * self.tp_ms).max(t.dt())
             };
         }
+    }
+
+    /// The power-on torque phase's length (ms): TPTm, or the output-torque step the hand-over
+    /// makes (input torque × ratio step) over TPTrqRate if that is longer — the half-shaft
+    /// unwinds at the rate the output torque falls — but at most 3/4 of TPMaxTm, so that the
+    /// limit stays a limit.
+    fn torque_phase_ms(&self, t: &Tick<'_>) -> f32 {
+        let u = t.cal.upshift(self.table);
+        let rate = u.tp_rate_nm_per_ms;
+        if self.info.kind != ShiftKind::PowerOnUpshift || rate <= 0.0 {
+            return u.tp_time_ms;
+        }
+        let step_nm = abs(t.ratio(self.info.from) - t.ratio(self.info.to)) * t.input_torque_nm;
+        let cap_ms = TP_STRETCH_OF_LIMIT * t.cal.shift_ctl().tp_max_ms;
+        clamp(step_nm / rate, u.tp_time_ms, cap_ms.max(u.tp_time_ms))
     }
 
     fn start_speed_phase(&mut self, t: &Tick<'_>) {
@@ -883,5 +905,54 @@ mod tests {
         assert_eq!(engine_equilibrium_rpm(&cal, 1200.0, 5000.0, 2000.0), 2000.0);
         let n = engine_equilibrium_rpm(&cal, 1200.0, 100.0, f32::INFINITY);
         assert_eq!(n, 1200.0);
+    }
+
+    fn tick(cal: &Calibration, input_torque_nm: f32) -> Tick<'_> {
+        Tick {
+            cal,
+            dt_ms: 1,
+            engine_rpm: 2500.0,
+            turbine_rpm: 2400.0,
+            output_rpm: 800.0,
+            input_torque_nm,
+            turbine_torque_nm: input_torque_nm,
+            engine_torque_nm: input_torque_nm,
+        }
+    }
+
+    #[test]
+    fn the_torque_phase_lasts_tptm_or_the_output_torque_step_over_its_rate() {
+        let cal = Calibration::DEFAULT;
+        let u = cal.upshift(Upshift::D2D3);
+        let (tptm, rate) = (u.tp_time_ms, u.tp_rate_nm_per_ms);
+        let step_per_nm = cal.gear(Gear::D2).map_or(0.0, |g| g.ratio)
+            - cal.gear(Gear::D3).map_or(0.0, |g| g.ratio);
+        let length = |kind, torque_nm| {
+            let t = tick(&cal, torque_nm);
+            Shift::start(kind, Gear::D2, Gear::D3, &t).torque_phase_ms(&t)
+        };
+        let on = ShiftKind::PowerOnUpshift;
+        // Part load: the step (≈ 125 N·m at 30 %) over the rate is shorter than TPTm.
+        assert_eq!(length(on, 90.0), tptm);
+        // High load: the output torque may fall no faster than the rate.
+        let torque_nm = 1.5 * tptm * rate / step_per_nm;
+        let stretched = length(on, torque_nm);
+        assert!((stretched - 1.5 * tptm).abs() < 1e-3, "{stretched} ms");
+        // Never into the torque phase's own limit.
+        let cap_ms = TP_STRETCH_OF_LIMIT * cal.shift_ctl().tp_max_ms;
+        assert_eq!(length(on, 1e6), cap_ms);
+        // No torque to hand over, a torque that is not a number, a power-off upshift: TPTm.
+        for torque_nm in [-50.0, 0.0, f32::NAN] {
+            assert_eq!(length(on, torque_nm), tptm, "{torque_nm}");
+        }
+        assert_eq!(length(ShiftKind::PowerOffUpshift, torque_nm), tptm);
+        // The rate off (0) gives the paper's fixed TPTm at any load.
+        let mut off = cal;
+        if let Some(u) = off.upshift.get_mut(1) {
+            u.tp_rate_nm_per_ms = 0.0;
+        }
+        let t = tick(&off, 1e6);
+        let shift = Shift::start(on, Gear::D2, Gear::D3, &t);
+        assert_eq!(shift.torque_phase_ms(&t), tptm);
     }
 }

@@ -310,6 +310,39 @@ fn at_high_load_d3d4_and_d4d5_learn_in_their_own_cell_ci_size() {
     assert_eq!(off.table5[9], off.table5[0], "{:?}", off.table5);
 }
 
+#[test]
+fn at_high_load_d2d3_learns_once_its_torque_phase_follows_the_driveline_ci_size() {
+    // At 50 % D2D3's hand-over in TPTm's 200 ms unwinds the half-shaft past Δω_Turb-OG's goal on
+    // the nominal unit already (−35 rpm), and what the units learn cannot undo it: measured (16
+    // samples, 10 cycles) Table 5's four 2 → 0 of 16, two units worse on Δω_Turb-OG. With the
+    // torque phase stretched to the output-torque rate the driveline takes (TPTrqRate 0.85
+    // N·m/ms, ≈ 290 ms there): 3 → 9 of 16, none worse.
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let plants = variations(16, 1);
+    let run = |values: &str| {
+        let cal = calibration_map::values::parse("test", values).unwrap();
+        let seqs = population(
+            Upshift::D2D3,
+            Drive::at(50.0),
+            &cal,
+            &plants,
+            10,
+            Wear::NONE,
+            &pool,
+        );
+        summarise(Upshift::D2D3, &seqs, &cal)
+    };
+    let on = run("");
+    assert!(
+        on.table5[9] >= 8.0 / 16.0 && on.table5[9] >= on.table5[0] + 4.0 / 16.0,
+        "{:?}",
+        on.table5
+    );
+    assert!(on.regressions.is_empty(), "{:?}", on.regressions);
+    let off = run("scmwf_nmpms_D2D3TPTrqRate = 0\n");
+    assert!(off.table5[9] <= 1.0 / 16.0, "{:?}", off.table5);
+}
+
 /// Whole drives (NP→D, up through D6 on the schedule), 16 units × 6 drives: per upshift, the
 /// units meeting Table 5's four at each drive, and those worse at the last drive on a Table 5
 /// goal they met at the first.
@@ -359,17 +392,18 @@ fn in_whole_drives_at_high_load_the_units_leave_limp_home_and_learn_ci_size() {
     // At 50 % some units flare out of D2→D3 into limp-home (P0780) on their first drive: the
     // drive never reaches D3D4. D2D3's learning in the high-load cell takes them out of it, and
     // D3D4 and D4D5 learn there. Measured (16 units, 6 drives): Table 5's four D3D4 9 → 15, D4D5
-    // 7 → 15 (2 and 3 units not reaching them at the first drive, none at the last); D2D3 stays
-    // at 0-1 of 16, two units worse on Δω_Turb-OG (units near its limit whose gain is learned
-    // down from a slow speed phase).
+    // 7 → 15 (2 and 3 units not reaching them at the first drive, none at the last); D2D3, its
+    // torque phase stretched to the driveline's rate (TPTrqRate), 2 → 7 of 16, none worse (with
+    // TPTm alone it stayed at 0-1 and two units ended worse on Δω_Turb-OG).
     let d = drives(50.0);
     for u in [Upshift::D3D4, Upshift::D4D5] {
         let (_, met, worse) = d.iter().find(|x| x.0 == u).unwrap();
         assert!(met[0] <= 10 && met[5] >= 14, "{u:?} {met:?}");
         assert_eq!(*worse, 0, "{u:?}");
     }
-    let (_, _, worse) = d.iter().find(|x| x.0 == Upshift::D2D3).unwrap();
-    assert!(*worse <= 2, "{d:?}");
+    let (_, met, worse) = d.iter().find(|x| x.0 == Upshift::D2D3).unwrap();
+    assert!(met[5] >= met[0] + 3, "{met:?}");
+    assert!(*worse <= 1, "{d:?}");
 }
 
 mod props {

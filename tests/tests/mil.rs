@@ -337,3 +337,48 @@ fn the_controller_sees_the_plant_through_tone_wheels_and_can() {
         "the engine controller reads {mean}, its error alone gives {want}"
     );
 }
+
+/// At 50 % throttle the off-going B1 holds through D2D3's torque phase, so Δω_Turb-OG there is
+/// the half-shaft unwinding as the output torque falls — the turbine, locked to the output,
+/// against the car — and only a slower hand-over makes it smaller (TPTrqRate). Checked a second
+/// way: the old ratio × the output's lag behind the wheels over the same window.
+#[test]
+fn at_high_load_the_torque_phase_follows_the_output_torque_rate_the_driveline_takes() {
+    let rate_off = |cal: &Calibration| {
+        let mut c = *cal;
+        if let Some(u) = c.upshift.get_mut(Upshift::D2D3 as usize) {
+            u.tp_rate_nm_per_ms = 0.0;
+        }
+        c
+    };
+    let ratio = Calibration::DEFAULT.gear(Gear::D2).unwrap().ratio as f64;
+    // The largest lag of the output behind the wheels (turbine-referred) while B1 is locked.
+    let unwinding = |run: &mil::Run| {
+        run.samples
+            .iter()
+            .filter(|s| s.shift.is_some() && s.slip_rpm[3].abs() < 1.0)
+            .map(|s| ratio * (s.output_rpm - s.wheel_output_rpm))
+            .fold(0.0_f64, f64::min)
+    };
+    // Measured: TPTm alone −34.9 rpm in a 213 ms hand-over; at 0.85 N·m/ms 292 ms and −24.1 rpm.
+    let (run_off, off) =
+        run_shift(Upshift::D2D3, 50.0, rate_off(&Calibration::DEFAULT), 1).unwrap();
+    let (run_on, on) = run_shift(Upshift::D2D3, 50.0, Calibration::DEFAULT, 1).unwrap();
+    assert!(
+        off.turbine_og_rpm < -30.0 && on.turbine_og_rpm > -30.0,
+        "{off:?}\n{on:?}"
+    );
+    assert!(on.torque_phase_ms > off.torque_phase_ms + 50.0, "{on:?}");
+    for (run, ind) in [(&run_off, &off), (&run_on, &on)] {
+        let lag = unwinding(run);
+        assert!(
+            (lag - ind.turbine_og_rpm).abs() < 1.0,
+            "the shaft's {lag} rpm against Δω_Turb-OG {}",
+            ind.turbine_og_rpm
+        );
+    }
+    // At 30 % the step over the rate is shorter than TPTm: the same shift, sample for sample.
+    let (part_off, _) = run_shift(Upshift::D2D3, 30.0, rate_off(&Calibration::DEFAULT), 1).unwrap();
+    let (part_on, _) = run_shift(Upshift::D2D3, 30.0, Calibration::DEFAULT, 1).unwrap();
+    assert_eq!(part_off.samples, part_on.samples);
+}

@@ -24,10 +24,10 @@ use crate::evaluate::{
 /// The eight Table 2 parameters by their short names.
 pub const SHORT_NAMES: [&str; 8] = ["FP", "FT", "KP", "KT", "DP5", "DP6", "DP8", "T5"];
 
-/// Every short name a sweep accepts: Table 2's, the torque-phase time TPTm and the planned
-/// speed-phase time TrgTm.
-pub const ALL_SHORT_NAMES: [&str; 10] = [
-    "FP", "FT", "KP", "KT", "DP5", "DP6", "DP8", "T5", "TPTm", "TrgTm",
+/// Every short name a sweep accepts: Table 2's, the torque-phase time TPTm, its rate TPRate
+/// (the torque phase's length at high load) and the planned speed-phase time TrgTm.
+pub const ALL_SHORT_NAMES: [&str; 11] = [
+    "FP", "FT", "KP", "KT", "DP5", "DP6", "DP8", "T5", "TPTm", "TPRate", "TrgTm",
 ];
 
 /// The parameters the joint search varies for an upshift: Table 2's eight, except for D1D2,
@@ -53,6 +53,7 @@ fn suffix(short: &str) -> Option<&'static str> {
         "DP8" => "SPOC1Ramp",
         "T5" => "SPOC1HoldTm",
         "TPTm" => "TPTm",
+        "TPRate" => "TPTrqRate",
         "TrgTm" => "SPOC1TrgTm",
         _ => return None,
     })
@@ -118,6 +119,8 @@ pub fn knob(u: Upshift, name: &str) -> Result<Knob, String> {
         "DP8" => (-0.002, 0.002, 0.0005, PhaseOf::Speed),
         // Below the default TPMaxTm of 600 ms, which would end the torque phase first.
         "TPTm" => (100.0, 500.0, 50.0, PhaseOf::Torque),
+        // N·m/ms of output torque: from a 0.4 s hand-over of D2D3's 50 % step to none.
+        "TPRate" => (0.5, 2.0, 0.1, PhaseOf::Torque),
         "TrgTm" => (150.0, 250.0, 10.0, PhaseOf::Speed),
         _ => (150.0, 250.0, 25.0, PhaseOf::Speed),
     };
