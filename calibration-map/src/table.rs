@@ -131,8 +131,8 @@ macro_rules! calibration_table {
 const SCHED_AXIS: Kind = Kind::Curve {
     axis: "scmwf_pct_SchedThrAxis",
 };
-/// Per load cell of the adaptation (one value per point of AdptLoadAxis, taken at the nearest
-/// point, not interpolated: a cell's thresholds are those of the shifts it learns from).
+/// Per load cell of the adaptation (one value per point of AdptLoadAxis, interpolated between
+/// the points by throttle and the nearest point's beyond them, as the offsets are).
 const LOAD_CURVE: Kind = Kind::Curve {
     axis: "scmwf_pct_AdptLoadAxis",
 };
@@ -167,7 +167,8 @@ calibration_table! {
             range [0.0005, 0.05], default [0.0075, 0.0075, 0.0075, 0.0075, 0.0075];
         /// Ramp 1 (DP6) of the off-going element (bar/ms): the slope of the upper half of its
         /// torque-phase ramp. 0 means "compensate" (Table 6): the slope that keeps the off-going
-        /// on the on-coming's planned take-over, half its span in half of TPTm. Accepts the
+        /// on the on-coming's planned take-over, half its span in half of the torque phase (TPTm,
+        /// or longer at high load: TPTrqRate). Accepts the
         /// paper's final 7.5e-3.
         tp_og_ramp1_bar_per_ms: f32 => BarPerMs "TPOG1P1Ramp", Kind::Value,
             range [0.0, 0.5], default [0.0, 0.0, 0.0, 0.0, 0.0];
@@ -187,8 +188,9 @@ calibration_table! {
         sp_target_time_ms: f32 => Ms "SPOC1TrgTm", Kind::Value,
             range [50.0, 2000.0], default [200.0, 200.0, 200.0, 200.0, 200.0];
         /// Torque-phase time (ms): the on-coming takes the torque over it (paper §4: "the torque
-        /// phase time is used as a fixed time"), and Ramp 1 compensates to it. For D1D2, where
-        /// the one-way clutch lets go by itself, it is the whole of the torque phase.
+        /// phase time is used as a fixed time"), and Ramp 1 compensates to it; at high load
+        /// TPTrqRate may lengthen it. For D1D2, where the one-way clutch lets go by itself, it
+        /// is the whole of the torque phase.
         tp_time_ms: f32 => Ms "TPTm", Kind::Value,
             range [20.0, 1000.0], default [150.0, 200.0, 200.0, 200.0, 200.0];
         /// Torque-phase rate (N·m/ms of output torque; 0: TPTm alone): the power-on torque
@@ -197,9 +199,9 @@ calibration_table! {
         /// the output torque falls, so the turbine dips against the car's speed by the old
         /// ratio × this rate over the driveline's stiffness, whatever the clutches do. At high
         /// load TPTm's hand-over unwinds past Δω_Turb-OG's goal on the nominal unit (D2D3 at
-        /// 50 %: −35 rpm in 213 ms, −28 in 256, −23 in 304; the step ≈ 200 N·m). D2D3's 0.7
-        /// leaves 30 % (≈ 125 N·m) on TPTm; the other upshifts' steps stay below their TPTm at
-        /// 50 %, and D1D2's (≈ 190 N·m at 30 % through ratio 5.8) would need 540 ms.
+        /// 50 %: −35 rpm in 213 ms, −28 in 256, −23 in 304). D2D3's 0.85 leaves 15 and 30 % on
+        /// TPTm (a step of ≈ 145 N·m by the controller's estimate at 30 %) and stretches 50 %
+        /// (≈ 250 N·m) to 292 ms; the other upshifts' steps stay inside their TPTm at 50 %.
         tp_rate_nm_per_ms: f32 => NmPerMs "TPTrqRate", Kind::Value,
             range [0.0, 20.0], default [0.0, 0.85, 0.0, 0.0, 0.0];
     }
@@ -439,13 +441,15 @@ calibration_table! {
         /// (AdptShift group) were calibrated in.
         throttle_window_pct: [f32; 2] => Pct "AdptThrWin", Kind::Axis,
             range [0.0, 100.0], default [[10.0, 60.0]];
-        /// Load cells of the learned offsets (throttle, %): a shift learns in, and runs on,
-        /// the cell whose point is nearest its throttle (below 40 % the first, above it the
-        /// second). Each cell keeps its own fill times, kiss points and gains: what a unit
-        /// learns at 30 % leaves units of low friction slower at 50 % (D4D5: 12 of 64 worse
-        /// on t_sp), learnt at 50 % itself none.
+        /// Load cells of the learned offsets (throttle, %): at or below the first point a
+        /// shift runs on, and learns in, the part-load cell alone, at or above the second the
+        /// high-load cell; between them on the two cells' offsets interpolated by throttle
+        /// (in 1/16 steps), each cell learning its weight's share of the step. Each cell keeps
+        /// its own fill times, kiss points and gains: what a unit learns at 30 % leaves units
+        /// of low friction slower at 50 % (D4D5: 12 of 64 worse on t_sp), learnt at 50 %
+        /// itself none. The points are where the cells' thresholds were measured.
         load_axis_pct: [f32; 2] => Pct "AdptLoadAxis", Kind::Axis,
-            range [0.0, 100.0], default [[25.0, 55.0]];
+            range [0.0, 100.0], default [[30.0, 50.0]];
         /// A trim further than this from the reference teaches the torque gain (%).
         sp_tol_pct: f32 => Pct "AdptSpTrimTol", Kind::Value, range [0.0, 100.0], default [4.0];
     }

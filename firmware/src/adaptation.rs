@@ -14,7 +14,8 @@
 //! - the **speed phase**: its length against T5 and the closed loop's trim — the torque gain.
 //!
 //! [`learn`] turns one [`Observation`] into bounded steps of the [`Learned`] offsets, kept
-//! per load cell (AdptLoadAxis: a shift learns in the cell whose throttle is nearest its own):
+//! per load cell (the points of AdptLoadAxis; between them a shift runs on the cells'
+//! offsets interpolated by its throttle, and teaches each cell its share of the step):
 //! fill time per upshift and oil-temperature band, kiss point and torque gain per element (a
 //! spring and a friction coefficient belong to the element, a fill's speed to the upshift's
 //! oil path and viscosity). Only a shift fit to teach does: adaptation and its upshift on in
@@ -101,9 +102,10 @@ const SP_SLOW_SHARE: f32 = 0.9;
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Observation {
     pub upshift: Option<Upshift>,
-    /// The oil-temperature band and load cell the shift ran in (whose offsets it ran on).
+    /// The oil-temperature band and the high-load cell's share (0 at AdptLoadAxis's part-load
+    /// point and below, 1 at its high-load point and above: [`load_share`]) the shift ran on.
     pub band: usize,
-    pub load: usize,
+    pub load: f32,
     pub oil_temp_degc: f32,
     /// Throttle when the shift began, and its range over the shift (largest minus smallest, %).
     pub throttle_pct: f32,
@@ -200,17 +202,42 @@ impl Learned {
         }
     }
 
-    /// The calibration a shift in oil band `band` and load cell `load` runs on: `base` with
-    /// that cell's offsets added, each result kept inside its parameter's declared range.
-    pub fn apply(&self, base: &Calibration, band: usize, load: usize) -> Calibration {
+    /// The calibration a shift in oil band `band` at high-load share `load` runs on: `base`
+    /// with the cells' offsets interpolated by that share ([`load_share`]) added, each result
+    /// kept inside its parameter's declared range. At an axis point, that cell's alone.
+    pub fn apply(&self, base: &Calibration, band: usize, load: f32) -> Calibration {
         let mut c = *base;
         self.apply_to(&mut c, band, load);
         c
     }
 
     /// [`Learned::apply`] in place: `c` holds the flashed calibration and gets the offsets.
-    pub fn apply_to(&self, c: &mut Calibration, band: usize, load: usize) {
-        self.at(load).apply_to(c, band);
+    pub fn apply_to(&self, c: &mut Calibration, band: usize, load: f32) {
+        self.mixed(load).apply_to(c, band);
+    }
+
+    /// The offsets at high-load share `load`: each cell's weighted by [`weights`] (the step
+    /// memory and shift counts are the nearest cell's: they are not applied).
+    pub fn mixed(&self, load: f32) -> Cell {
+        let [w0, w1] = weights(load);
+        let [c0, c1] = &self.cell;
+        let mut m = *self.at(nearest(load));
+        let mix = |out: &mut [f32], x: &[f32], y: &[f32]| {
+            for ((v, a), b) in out.iter_mut().zip(x).zip(y) {
+                *v = w0 * a + w1 * b;
+            }
+        };
+        for ((row, x), y) in m
+            .fill_time_ms
+            .iter_mut()
+            .zip(&c0.fill_time_ms)
+            .zip(&c1.fill_time_ms)
+        {
+            mix(row, x, y);
+        }
+        mix(&mut m.kiss_bar, &c0.kiss_bar, &c1.kiss_bar);
+        mix(&mut m.gain_pct, &c0.gain_pct, &c1.gain_pct);
+        m
     }
 }
 
@@ -321,24 +348,48 @@ pub fn band(a: &AdaptCal, t_degc: f32) -> usize {
     }
 }
 
-/// The load cell of throttle `throttle_pct`: the AdptLoadAxis point nearest it (the first for
-/// a reading that is not a number).
-pub fn load(a: &AdaptCal, throttle_pct: f32) -> usize {
-    let mut best = 0;
-    let mut best_d = f32::INFINITY;
-    for (k, p) in a.load_axis_pct.iter().enumerate() {
-        let d = abs(throttle_pct - *p);
-        if d < best_d {
-            best = k;
-            best_d = d;
-        }
-    }
-    best
+/// Steps of the high-load share per unit: the share is rounded to them, so that a throttle
+/// held steady between shifts keeps the shifts' calibration, and one that wanders rebuilds it
+/// at most this many times across the axis.
+const LOAD_SHARE_STEPS: f32 = 16.0;
+
+/// The high-load cell's share at throttle `throttle_pct`: 0 at or below AdptLoadAxis's
+/// part-load point, 1 at or above its high-load point, linear between (rounded to 1/16); 0 for
+/// a reading that is not a number.
+pub fn load_share(a: &AdaptCal, throttle_pct: f32) -> f32 {
+    let [lo, hi] = a.load_axis_pct;
+    let span = hi - lo;
+    let x = if span > 0.0 {
+        clamp((throttle_pct - lo) / span, 0.0, 1.0)
+    } else {
+        0.0
+    };
+    // x ≥ 0, so the cast rounds to nearest; casts saturate.
+    ((x * LOAD_SHARE_STEPS + 0.5) as u32) as f32 / LOAD_SHARE_STEPS
 }
 
-/// A per-load-cell value of a curve over AdptLoadAxis (the first point's beyond the cells).
-fn in_cell(v: &[f32; LOADS], load: usize) -> f32 {
-    v.get(load).copied().unwrap_or(v[0])
+/// The cell a high-load share is nearest (part load at an even share): where a shift is filed
+/// for the host's per-cell figures and its step reported.
+pub fn load(a: &AdaptCal, throttle_pct: f32) -> usize {
+    nearest(load_share(a, throttle_pct))
+}
+
+/// [`load`] of a share.
+pub fn nearest(load: f32) -> usize {
+    usize::from(load > 0.5)
+}
+
+/// Each cell's weight at high-load share `load` (clamped to 0…1; not a number: part load).
+pub fn weights(load: f32) -> [f32; LOADS] {
+    let h = clamp(load, 0.0, 1.0);
+    [1.0 - h, h]
+}
+
+/// A curve over AdptLoadAxis at high-load share `load`: its points interpolated.
+fn on_axis(v: &[f32; LOADS], load: f32) -> f32 {
+    let [w0, w1] = weights(load);
+    let [v0, v1] = *v;
+    w0 * v0 + w1 * v1
 }
 
 /// What one shift taught.
@@ -398,11 +449,15 @@ fn step_of(error_tols: f32, max: f32) -> f32 {
 /// bounded step).
 pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let a = cal.adapt();
-    let load = if o.load < LOADS { o.load } else { 0 };
+    let load = if o.load.is_finite() {
+        clamp(o.load, 0.0, 1.0)
+    } else {
+        0.0
+    };
     let mut s = Step {
         upshift: o.upshift,
         band: o.band,
-        load,
+        load: nearest(load),
         ..Step::default()
     };
     let Some(u) = o.upshift else {
@@ -410,14 +465,33 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         return s;
     };
     let us = cal.adapt_shift(u);
-    let kiss_dip_tol = in_cell(&us.kiss_dip_tol_rpm_s, load);
-    let trim_ref = in_cell(&us.sp_trim_ref_pct, load);
-    let l = l.at_mut(load);
+    // Between the axis points the thresholds are the curves' interpolation, and each cell in
+    // which the upshift learns takes a share of the step: its weight over the sum of squared
+    // weights (at least 1/2), so that the offsets the shift runs on (the cells' weighted sum)
+    // move by the whole step when both cells learn — halfway between the points each takes the
+    // step — but never more than the step in any cell, and a cell that does not learn keeps its
+    // offsets (the other then moves them by its weight's part only).
+    let kiss_dip_tol = on_axis(&us.kiss_dip_tol_rpm_s, load);
+    let trim_ref = on_axis(&us.sp_trim_ref_pct, load);
+    let mut taught = weights(load);
+    let norm: f32 = taught.iter().map(|w| w * w).sum();
+    for (w, on) in taught.iter_mut().zip(us.enabled) {
+        *w = if on >= 0.5 && norm > 0.0 {
+            (*w / norm).min(1.0)
+        } else {
+            0.0
+        };
+    }
+    let mut l = Teach {
+        learned: l,
+        weights: taught,
+        report: s.load,
+    };
     let [oil_lo, oil_hi] = a.oil_window_degc;
     let [thr_lo, thr_hi] = a.throttle_window_pct;
     let skip = if a.enabled < 0.5 {
         Some(Skip::Disabled)
-    } else if in_cell(&us.enabled, load) < 0.5 {
+    } else if taught.iter().all(|w| *w <= 0.0) {
         Some(Skip::UpshiftOff)
     } else if o.fault {
         Some(Skip::Fault)
@@ -453,7 +527,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         // torque (units of low friction at high load: D3D4 at 50 %, μ −15…−20 %) — a gain step,
         // and nothing on the fill, which was not short.
         if flare <= 0.0 && slow {
-            return apply_step(l, o, a, u, [0.0, 0.0, slow_step], false, s);
+            return l.apply(o, a, u, [0.0, 0.0, slow_step], false, s);
         }
         // Taken back on a flare: the fill was far too short. The flare's own step up of the
         // kiss point and fill time, at least the conservative one after a phase limit; and
@@ -462,7 +536,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         let dkp = step_of(-flare, a.kiss_step_bar).max(least * a.kiss_step_bar);
         let dft = (0.25 * step_of(-flare, a.fill_step_ms)).max(least * a.fill_step_ms);
         let dg = if slow { slow_step } else { 0.0 };
-        return apply_step(l, o, a, u, [dft, dkp, dg], true, s);
+        return l.apply(o, a, u, [dft, dkp, dg], true, s);
     }
     // What a well-filled shift looks like to the controller: the fast fill stops short of the
     // plates (no dip), the kiss pressure finishes the stroke without pressing them (no drag at
@@ -503,7 +577,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     } else if o.fast_dip_rpm_s < touch
         && pressing <= 0.0
         && o.kiss_dip_rpm_s < us.kiss_touch_rpm_s
-        && u.pick(&l.memory)[0] >= 0.0
+        && u.pick(&l.learned.at(l.report).memory)[0] >= 0.0
     {
         // Nothing wrong, the fast fill stopped clear of the plates, and the kiss stage did not
         // end at them: probe toward the touch, so that the fast fill takes up as much of the
@@ -535,7 +609,44 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         dft = sign_or_zero(dft) * TIMEOUT_STEP_SHARE * a.fill_step_ms * GAIN_PER_TOL;
         dkp = sign_or_zero(dkp) * TIMEOUT_STEP_SHARE * a.kiss_step_bar * GAIN_PER_TOL;
     }
-    apply_step(l, o, a, u, [dft, dkp, dg], flare > 0.0, s)
+    l.apply(o, a, u, [dft, dkp, dg], flare > 0.0, s)
+}
+
+/// The cells a shift teaches, with their shares of its step (0 for a cell it does not teach),
+/// and the cell whose applied step it reports (the nearest).
+struct Teach<'a> {
+    learned: &'a mut Learned,
+    weights: [f32; LOADS],
+    report: usize,
+}
+
+impl Teach<'_> {
+    /// [`apply_step`] in each cell that learns, its step scaled by the cell's share; returns
+    /// the reported cell's (the other's if the reported cell does not learn).
+    fn apply(
+        &mut self,
+        o: &Observation,
+        a: &AdaptCal,
+        u: Upshift,
+        step: [f32; 3],
+        flared: bool,
+        s: Step,
+    ) -> Step {
+        let mut out = s;
+        let mut got = false;
+        for (k, w) in self.weights.into_iter().enumerate() {
+            if w <= 0.0 {
+                continue;
+            }
+            let scaled = step.map(|x| x * w);
+            let r = apply_step(self.learned.at_mut(k), o, a, u, scaled, flared, s);
+            if k == self.report || !got {
+                out = r;
+                got = true;
+            }
+        }
+        out
+    }
 }
 
 /// Adds one step (fill time, kiss point, gain) to the offsets, each kept within its limit;
@@ -638,9 +749,9 @@ pub struct Seen {
     pub output_rpm: f32,
     pub throttle_pct: f32,
     pub oil_temp_degc: f32,
-    /// The oil band and load cell the shifts' calibration was built for this tick.
+    /// The oil band and high-load share the shifts' calibration was built for this tick.
     pub band: usize,
-    pub load: usize,
+    pub load: f32,
     /// A signal or gear check pending or qualified, or a fallback active (other than a
     /// shift taken back on a flare).
     pub fault: bool,
@@ -1332,31 +1443,43 @@ mod tests {
         l.cell[1].fill_time_ms = [[-500.0; BANDS]; 5];
         l.cell[1].kiss_bar = [1.0; 5];
         l.cell[1].gain_pct = [50.0; 5];
-        let c = l.apply(&base, 0, 1);
+        let c = l.apply(&base, 0, 1.0);
         let region = calibration_map::encode_region(&c);
         assert!(calibration_map::validate_region(&region).is_ok());
         // Each load cell runs on its own offsets.
-        assert_eq!(l.apply(&base, 0, 0), base);
-        assert_eq!(Learned::ZERO.apply(&base, 2, 1), base);
+        assert_eq!(l.apply(&base, 0, 0.0), base);
+        assert_eq!(Learned::ZERO.apply(&base, 2, 1.0), base);
         let mut off = base;
         off.adapt[0].enabled = 0.0;
-        assert_eq!(l.apply(&off, 0, 1), off);
+        assert_eq!(l.apply(&off, 0, 1.0), off);
     }
 
     #[test]
-    fn a_shift_learns_in_the_load_cell_nearest_its_throttle_and_leaves_the_other() {
+    fn a_shift_at_an_axis_point_learns_in_its_cell_and_leaves_the_other() {
         let c = cal();
         let a = *c.adapt();
-        // AdptLoadAxis 25 / 55 %: the cells meet at 40 %.
-        assert_eq!(load(&a, 15.0), 0);
-        assert_eq!(load(&a, 39.9), 0);
-        assert_eq!(load(&a, 40.1), 1);
-        assert_eq!(load(&a, 100.0), 1);
-        assert_eq!(load(&a, f32::NAN), 0);
+        // AdptLoadAxis 30 / 50 %: the part-load cell alone at and below 30 %, the high-load
+        // one at and above 50 %, both between (1/16 steps); nearest at 40 %: part load.
+        for (thr, share) in [
+            (15.0, 0.0),
+            (30.0, 0.0),
+            (35.0, 0.25),
+            (40.0, 0.5),
+            (41.0, 0.5625),
+            (50.0, 1.0),
+            (100.0, 1.0),
+            (f32::NAN, 0.0),
+            (f32::INFINITY, 1.0),
+        ] {
+            assert_eq!(load_share(&a, thr), share, "{thr} %");
+        }
+        assert_eq!((load(&a, 40.0), load(&a, 41.0)), (0, 1));
+        assert_eq!(weights(0.25), [0.75, 0.25]);
+        assert_eq!(weights(f32::NAN), [1.0, 0.0]);
         let mut o = clean();
         o.upshift = Some(Upshift::D3D4);
         o.throttle_pct = 50.0;
-        o.load = 1;
+        o.load = 1.0;
         o.fast_dip_rpm_s = 400.0;
         let mut l = zero();
         let s = learn(&mut l, &o, &c);
@@ -1376,7 +1499,7 @@ mod tests {
         o.kiss_dip_rpm_s = 30.0;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar < 0.0, "{s:?}");
-        o.load = 1;
+        o.load = 1.0;
         o.throttle_pct = 50.0;
         let s = learn(&mut zero(), &o, &c);
         assert_eq!(s.kiss_bar, 0.0, "{s:?}");
@@ -1384,20 +1507,88 @@ mod tests {
         let mut c1 = c;
         c1.adapt_shift[1].enabled = [1.0, 0.0];
         let mut o = clean();
-        o.load = 1;
+        o.load = 1.0;
         o.throttle_pct = 50.0;
         o.fast_dip_rpm_s = 400.0;
         assert_eq!(learn(&mut zero(), &o, &c1).skipped, Some(Skip::UpshiftOff));
-        o.load = 0;
+        o.load = 0.0;
         o.throttle_pct = 30.0;
         assert_eq!(learn(&mut zero(), &o, &c1).skipped, None);
-        // A load index beyond the cells is the first cell's.
-        o.load = 7;
+        // Between the points only the cell that learns takes its share.
+        o.load = 0.75;
+        o.throttle_pct = 45.0;
+        let mut l = zero();
+        let s = learn(&mut l, &o, &c1);
+        assert_eq!((s.skipped, s.load), (None, 1), "{s:?}");
+        assert_ne!(l.cell[0], Cell::ZERO);
+        assert_eq!(l.cell[1], Cell::ZERO);
+        // A share that is not a number is part load's; one beyond the cells, the last's.
+        o.load = f32::NAN;
         o.throttle_pct = 30.0;
         let mut l = zero();
         assert_eq!(learn(&mut l, &o, &c).load, 0);
         assert_ne!(l.cell[0], Cell::ZERO);
         assert_eq!(l.cell[1], Cell::ZERO);
+        o.load = 7.0;
+        let mut l = zero();
+        assert_eq!(learn(&mut l, &o, &c).load, 1);
+        assert_eq!(l.cell[0], Cell::ZERO);
+    }
+
+    #[test]
+    fn between_the_axis_points_a_shift_runs_on_the_cells_interpolated_and_teaches_each_its_share() {
+        let c = cal();
+        // Two cells that learned differently.
+        let mut l = zero();
+        l.cell[0].kiss_bar = [0.1; 5];
+        l.cell[1].kiss_bar = [-0.1; 5];
+        l.cell[0].gain_pct = [4.0; 5];
+        l.cell[1].gain_pct = [8.0; 5];
+        *Upshift::D2D3.pick_mut(&mut l.cell[1].fill_time_ms) = [-20.0; BANDS];
+        // At the points, each cell's offsets alone (bit for bit); between, the interpolation,
+        // so that throttles either side of the middle run on nearly the same kiss point.
+        let alone = |cell: &Cell| {
+            let mut x = c;
+            cell.apply_to(&mut x, 1);
+            x
+        };
+        assert_eq!(l.apply(&c, 1, 0.0), alone(&l.cell[0]));
+        assert_eq!(l.apply(&c, 1, 1.0), alone(&l.cell[1]));
+        let m = l.mixed(0.25);
+        assert!(
+            (m.kiss_bar[0] - 0.05).abs() < 1e-6 && (m.gain_pct[2] - 5.0).abs() < 1e-6,
+            "{m:?}"
+        );
+        assert!(
+            (Upshift::D2D3.pick(&m.fill_time_ms)[1] + 5.0).abs() < 1e-6,
+            "{m:?}"
+        );
+        let kiss = |share: f32| l.apply(&c, 1, share).element[2].kiss_pressure_bar;
+        assert!((kiss(0.5) - kiss(0.5625)).abs() <= 0.2 / 16.0 + 1e-6);
+        // A shift teaches each cell its weight over the sum of squared weights of its step, at
+        // most the whole step (each from a fresh step memory): halfway, both cells the whole
+        // step, so the offsets it runs on move by the step; a quarter of the way, the part-load
+        // cell the whole step (0.75 / 0.625 capped at 1) and the high-load one 0.4 of it.
+        let mut o = clean();
+        o.fast_dip_rpm_s = 400.0;
+        o.throttle_pct = 35.0;
+        let full = learn(&mut zero(), &o, &c);
+        assert!(full.fill_time_ms < 0.0, "{full:?}");
+        for (share, parts) in [(0.5, [1.0, 1.0]), (0.25, [1.0, 0.4])] {
+            o.load = share;
+            let mut l = zero();
+            let s = learn(&mut l, &o, &c);
+            assert_eq!(s.load, 0, "{s:?}");
+            let ft = |k: usize| Upshift::D2D3.pick(&l.cell[k].fill_time_ms)[1];
+            for (k, part) in parts.into_iter().enumerate() {
+                assert!(
+                    (ft(k) - part * full.fill_time_ms).abs() < 1e-4,
+                    "{share}: {}",
+                    ft(k)
+                );
+            }
+            assert_eq!(s.fill_time_ms, ft(0));
+        }
     }
 
     #[test]
@@ -1464,7 +1655,7 @@ mod tests {
             throttle_pct: 50.0,
             oil_temp_degc: 60.0,
             band: 1,
-            load: 1,
+            load: 1.0,
             fault: false,
             flare_out: shift.is_none(),
             timeout: false,
@@ -1482,7 +1673,7 @@ mod tests {
         }
         let o = m.tick(&c, &seen(Phase::Speed, None)).unwrap();
         assert!(o.flared_out && o.aborted, "{o:?}");
-        assert_eq!((o.band, o.load), (1, 1));
+        assert_eq!((o.band, o.load), (1, 1.0));
         // 40 ticks in the speed phase, timed from its first tick to its last (as a phase that
         // ends by itself is).
         assert_eq!(o.sp_ms, 39, "{o:?}");

@@ -69,9 +69,9 @@ struct Adaptation {
     learned: Learned,
     source: AdaptSource,
     monitor: Monitor,
-    /// Oil band and load cell `eff` was built for.
+    /// Oil band and high-load share `eff` was built for.
     band: usize,
-    load: usize,
+    load: f32,
     /// `eff` is behind `learned`.
     stale: bool,
     /// `learned` differs from the region: written at the end of the drive cycle.
@@ -163,7 +163,7 @@ impl Controller {
         let filter = LowPass::new(cal.plausibility().speed_filter_ms, period_ms);
         let learned = Learned::ZERO;
         let band = adaptation::band(cal.adapt(), OIL_TEMP_SUBSTITUTE_DEGC);
-        let load = adaptation::load(cal.adapt(), 0.0);
+        let load = adaptation::load_share(cal.adapt(), 0.0);
         Controller {
             cal,
             eff: learned.apply(&cal, band, load),
@@ -366,7 +366,8 @@ impl Controller {
         self.refresh_effective(true, c.oil_temp_degc, c.throttle_pct);
     }
 
-    /// Rebuilds the shifts' calibration if the offsets, the oil band or the load cell changed.
+    /// Rebuilds the shifts' calibration if the offsets, the oil band or the high-load share
+    /// changed.
     /// Band and cell are read from this tick's oil and throttle readings if they are within the
     /// sensors' ranges (a controller started just before a shift has no checked reading yet),
     /// else from the last checked ones.
@@ -383,7 +384,7 @@ impl Controller {
             self.st.last_clean.throttle_pct
         };
         let b = adaptation::band(self.cal.adapt(), oil);
-        let k = adaptation::load(self.cal.adapt(), throttle);
+        let k = adaptation::load_share(self.cal.adapt(), throttle);
         if force || self.ad.stale || b != self.ad.band || k != self.ad.load {
             self.eff = self.cal;
             self.ad.learned.apply_to(&mut self.eff, b, k);

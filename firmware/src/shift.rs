@@ -422,7 +422,8 @@ impl Shift {
                             1.0
                         }
                     }
-                    // The one-way clutch lets go by itself: the on-coming ramps up over TPTm.
+                    // The one-way clutch lets go by itself: the on-coming ramps up over the
+                    // torque phase.
                     None => clamp(self.t_phase_ms as f32 / self.tp_ms, 0.0, 1.0),
                 };
                 // The on-coming takes the torque over the fixed torque-phase time TPTm (paper
@@ -522,7 +523,7 @@ impl Shift {
                 u.tp_og_ramp1_bar_per_ms
             } else {
                 // Compensate: Ramp 1 keeps the off-going's capacity on the on-coming's planned
-                // take-over — half the span in half of TPTm. Ramp 2 (DP5) then decides the
+                // take-over — half the span in half the torque phase. Ramp 2 (DP5) then decides the
                 // release: steeper than that lets go before the on-coming has the torque (flare),
                 // shallower holds on after it has (the two elements fight).
                 (self.og_hold_bar - self.og_mid_bar) / (0.5 * self.tp_ms).max(t.dt())
@@ -932,7 +933,8 @@ mod tests {
             Shift::start(kind, Gear::D2, Gear::D3, &t).torque_phase_ms(&t)
         };
         let on = ShiftKind::PowerOnUpshift;
-        // Part load: the step (≈ 125 N·m at 30 %) over the rate is shorter than TPTm.
+        // Part load: the step (≈ 125 N·m here, ≈ 145 at 30 % on the nominal unit) over the rate
+        // is shorter than TPTm.
         assert_eq!(length(on, 90.0), tptm);
         // High load: the output torque may fall no faster than the rate.
         let torque_nm = 1.5 * tptm * rate / step_per_nm;

@@ -458,7 +458,7 @@ fn a_reset_clears_the_learned_offsets_and_the_next_write_carries_the_zeros() {
 }
 
 #[test]
-fn between_shifts_the_shifts_run_on_the_load_cell_of_the_throttle() {
+fn between_shifts_the_shifts_run_on_the_load_cells_of_the_throttle() {
     use crate::adaptation::{encode_region, AdaptSource, Learned};
     let mut l = Learned::ZERO;
     l.cell[0].kiss_bar[2] = 0.05;
@@ -471,14 +471,19 @@ fn between_shifts_the_shifts_run_on_the_load_cell_of_the_throttle() {
     // Rolling in second at light throttle, clear of the shift lines: the part-load cell.
     c.assume_engaged(Gear::D2);
     let d2 = 2.996295;
-    let part = l.apply(c.calibration(), 0, 0);
-    let high = l.apply(c.calibration(), 0, 1);
+    let part = l.apply(c.calibration(), 0, 0.0);
+    let high = l.apply(c.calibration(), 0, 1.0);
     assert_ne!(part, high);
     c.step(&rolling(400.0, 400.0 * d2, 10.0));
     assert_eq!(*c.effective_calibration(), part, "the part-load cell");
-    // At 50 %: the high-load cell's kiss point; back at 10 %, the part-load one.
+    // At 50 %: the high-load cell's kiss point; at 40 % halfway between (AdptLoadAxis 30 /
+    // 50 %); back at 10 %, the part-load one.
     c.step(&rolling(400.0, 400.0 * d2, 50.0));
     assert_eq!(*c.effective_calibration(), high, "the high-load cell");
+    c.step(&rolling(400.0, 400.0 * d2, 40.0));
+    let kiss = c.effective_calibration().element[2].kiss_pressure_bar;
+    let base = c.calibration().element[2].kiss_pressure_bar;
+    assert!((kiss - base - 0.075).abs() < 1e-6, "{kiss} bar");
     c.step(&rolling(400.0, 400.0 * d2, 10.0));
     assert_eq!(*c.effective_calibration(), part, "the part-load cell again");
 }

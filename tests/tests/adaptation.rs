@@ -432,7 +432,8 @@ mod props {
                 any::<bool>(),
                 0usize..3,
             ),
-            0usize..3,
+            // The high-load share: the axis points, between them, beyond them, not a number.
+            prop_oneof![Just(0.0f32), Just(1.0f32), 0.0f32..1.0, reading()],
         )
             .prop_map(
                 |((fd, kd, td, fl, thr), (trim, ff, oil, span), (sp, to, ab, fo, band), load)| {
@@ -469,7 +470,7 @@ mod props {
         fn offsets_stay_within_their_limits(obs in proptest::collection::vec(observation(), 1..60)) {
             let mut cal = Calibration::default();
             cal.adapt[0].throttle_window_pct = [0.0, 100.0];
-            // Every upshift learning in both load cells (and a load index beyond them).
+            // Every upshift learning in both load cells (at any share, and beyond them).
             for s in cal.adapt_shift.iter_mut() {
                 s.enabled = [1.0; 2];
             }
@@ -484,6 +485,11 @@ mod props {
             }
             let r = encode_region(&l, 1);
             prop_assert_eq!(decode_region(&r, &a), (l, AdaptSource::Flash { writes: 1 }));
+            // Applied at any share, between the cells too, every parameter stays in its range.
+            for share in [0.0, 0.3, 0.5, 1.0, f32::NAN] {
+                let c = l.apply(&cal, 1, share);
+                prop_assert!(calibration_map::validate_region(&calibration_map::encode_region(&c)).is_ok());
+            }
         }
     }
 }

@@ -341,7 +341,8 @@ fn the_controller_sees_the_plant_through_tone_wheels_and_can() {
 /// At 50 % throttle the off-going B1 holds through D2D3's torque phase, so Δω_Turb-OG there is
 /// the half-shaft unwinding as the output torque falls — the turbine, locked to the output,
 /// against the car — and only a slower hand-over makes it smaller (TPTrqRate). Checked a second
-/// way: the old ratio × the output's lag behind the wheels over the same window.
+/// way, from the torque instead of the speeds: the shafts unwind at their torque's rate of
+/// change over their stiffness, i_old × fd² × dT_out/dt / k at the turbine.
 #[test]
 fn at_high_load_the_torque_phase_follows_the_output_torque_rate_the_driveline_takes() {
     let rate_off = |cal: &Calibration| {
@@ -352,13 +353,33 @@ fn at_high_load_the_torque_phase_follows_the_output_torque_rate_the_driveline_ta
         c
     };
     let ratio = Calibration::DEFAULT.gear(Gear::D2).unwrap().ratio as f64;
-    // The largest lag of the output behind the wheels (turbine-referred) while B1 is locked.
-    let unwinding = |run: &mil::Run| {
-        run.samples
+    let d = PlantParams::default().driveline;
+    // Over the shift while B1 is locked: the largest turbine speed off the output × the old
+    // ratio (clutch slip), and the fastest unwinding the output torque's rate asks for (its
+    // change over ±5 ms, one sample a millisecond).
+    let decompose = |run: &mil::Run| {
+        let locked: Vec<usize> = (5..run.samples.len().saturating_sub(5))
+            .filter(|&i| {
+                let s = &run.samples[i];
+                s.shift.is_some() && s.slip_rpm[3].abs() < 1.0
+            })
+            .collect();
+        let slip = locked
             .iter()
-            .filter(|s| s.shift.is_some() && s.slip_rpm[3].abs() < 1.0)
-            .map(|s| ratio * (s.output_rpm - s.wheel_output_rpm))
-            .fold(0.0_f64, f64::min)
+            .map(|&i| (run.samples[i].turbine_rpm - ratio * run.samples[i].output_rpm).abs())
+            .fold(0.0_f64, f64::max);
+        let unwinding = locked
+            .iter()
+            .map(|&i| {
+                let rate = (run.samples[i + 5].output_torque_nm
+                    - run.samples[i - 5].output_torque_nm)
+                    / 0.010;
+                ratio * d.final_drive * d.final_drive * rate / d.halfshaft_stiffness_nm_per_rad
+                    * 60.0
+                    / (2.0 * std::f64::consts::PI)
+            })
+            .fold(0.0_f64, f64::min);
+        (slip, unwinding)
     };
     // Measured: TPTm alone −34.9 rpm in a 213 ms hand-over; at 0.85 N·m/ms 292 ms and −24.1 rpm.
     let (run_off, off) =
@@ -370,10 +391,11 @@ fn at_high_load_the_torque_phase_follows_the_output_torque_rate_the_driveline_ta
     );
     assert!(on.torque_phase_ms > off.torque_phase_ms + 50.0, "{on:?}");
     for (run, ind) in [(&run_off, &off), (&run_on, &on)] {
-        let lag = unwinding(run);
+        let (slip, unwinding) = decompose(run);
+        assert!(slip < 1.0, "B1 slipped {slip} rpm");
         assert!(
-            (lag - ind.turbine_og_rpm).abs() < 1.0,
-            "the shaft's {lag} rpm against Δω_Turb-OG {}",
+            (unwinding - ind.turbine_og_rpm).abs() < 0.1 * ind.turbine_og_rpm.abs(),
+            "the shafts' {unwinding} rpm against Δω_Turb-OG {}",
             ind.turbine_og_rpm
         );
     }

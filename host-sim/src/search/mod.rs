@@ -108,7 +108,7 @@ pub fn knob(u: Upshift, name: &str) -> Result<Knob, String> {
         })
         .ok_or_else(|| format!("{short}: not in the table"))?;
     // Table 6 intervals and the paper's steps; KT, DP6 and T5 have only bounds there, and
-    // TPTm and TrgTm are not the paper's.
+    // TPTm, TPRate and TrgTm are not the paper's.
     let (lo, hi, step, phase) = match short {
         "FP" => (1.8, 3.0, 0.2, PhaseOf::Fill),
         "FT" => (160.0, 250.0, 10.0, PhaseOf::Fill),
