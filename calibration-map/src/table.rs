@@ -131,8 +131,9 @@ macro_rules! calibration_table {
 const SCHED_AXIS: Kind = Kind::Curve {
     axis: "scmwf_pct_SchedThrAxis",
 };
-/// Per load cell of the adaptation (one value per point of AdptLoadAxis, interpolated between
-/// the points by throttle and the nearest point's beyond them, as the offsets are).
+/// Per load cell of the adaptation (one value per point of AdptLoadAxis): interpolated between
+/// the points by throttle, as the offsets are, and the points' own beyond them (a switch is on
+/// where it reads at least 1/2).
 const LOAD_CURVE: Kind = Kind::Curve {
     axis: "scmwf_pct_AdptLoadAxis",
 };
@@ -461,12 +462,13 @@ calibration_table! {
     /// are its elements', and follow what the upshifts that share them learn.
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
         /// This upshift teaches (1) or not (0), per load cell. Off where learning leaves a unit
-        /// worse on a goal it met: D1D2 (its thresholds uncalibrated) and D5D6 (weak-spring units
-        /// in hot oil, whose tie-up no reading of this upshift shows, end with a long t_sp). On
-        /// for D2D3 at high load although two of 64 units end 0.5-1 rpm past Δω_Turb-OG's limit
-        /// there: off, 14 of 64 units flare out of every D2→D3 at 50 % into limp-home.
+        /// worse on a goal it met: D1D2 (its thresholds uncalibrated) and D5D6 at part load
+        /// (weak-spring units in hot oil, whose tie-up no reading of this upshift shows, end
+        /// with a long t_sp); D5D6 at high load learns (Table 5 on 59 → 100 % of 64 units at
+        /// 50 %, none worse). On for D2D3 at high load, where off 14 of 64 units flare out of
+        /// every D2→D3 at 50 % into limp-home.
         enabled: [f32; 2] => Factor "AdptShiftOn", LOAD_CURVE, range [0.0, 1.0],
-            default [[0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [0.0, 0.0]];
+            default [[0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [0.0, 1.0]];
         /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
         /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.

@@ -19,13 +19,13 @@
 //! fill time per upshift and oil-temperature band, kiss point and torque gain per element (a
 //! spring and a friction coefficient belong to the element, a fill's speed to the upshift's
 //! oil path and viscosity). Only a shift fit to teach does: adaptation and its upshift on in
-//! its load cell, no fault, throttle steady and within its window, oil within its window, the
+//! a load cell it runs on, no fault, throttle steady and within its window, oil within its window, the
 //! shift finished; a shift that ran into a limit teaches only a conservative step, one taken
 //! back on a flare a bounded step of the flare's (and of the gain after a speed phase run to T5).
 //!
 //! The offsets reach the shifts through [`Learned::apply_to`], on the controller's own copy of
-//! the flashed calibration, taken over only between shifts (with the oil band and load cell of
-//! the moment). The flashed calibration itself is
+//! the flashed calibration, taken over only between shifts (with the oil band and high-load
+//! share of the moment). The flashed calibration itself is
 //! never written; the offsets live in their own flash region ([`encode_region`],
 //! [`decode_region`]). docs/adaptation.md has the readings' calibration and the figures.
 
@@ -442,18 +442,15 @@ fn step_of(error_tols: f32, max: f32) -> f32 {
     clamp(-error_tols * GAIN_PER_TOL * max, -max, max)
 }
 
-/// Learns from one shift, in the load cell it ran in: returns the step taken (zero and the
-/// reason if none). Only a shift fit to teach does: adaptation and the upshift's own on in
-/// that cell, no fault, throttle steady and within the window the thresholds were calibrated
+/// Learns from one shift, in the load cells it ran on (each its share): returns the step taken
+/// in the nearest (zero and the reason if none). Only a shift fit to teach does: adaptation and
+/// the upshift's own on in a cell it ran on, no fault, throttle steady and within the window the thresholds were calibrated
 /// in, oil within its window, the shift run to its end (or taken back on a flare: the flare's
 /// bounded step).
 pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let a = cal.adapt();
-    let load = if o.load.is_finite() {
-        clamp(o.load, 0.0, 1.0)
-    } else {
-        0.0
-    };
+    // Not a number: part load (clamp's low end), as `weights` has it.
+    let load = clamp(o.load, 0.0, 1.0);
     let mut s = Step {
         upshift: o.upshift,
         band: o.band,
@@ -467,10 +464,10 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let us = cal.adapt_shift(u);
     // Between the axis points the thresholds are the curves' interpolation, and each cell in
     // which the upshift learns takes a share of the step: its weight over the sum of squared
-    // weights (at least 1/2), so that the offsets the shift runs on (the cells' weighted sum)
-    // move by the whole step when both cells learn — halfway between the points each takes the
-    // step — but never more than the step in any cell, and a cell that does not learn keeps its
-    // offsets (the other then moves them by its weight's part only).
+    // weights (at least 1/2), at most the whole step. The offsets the shift runs on (the cells'
+    // weighted sum) then move by 0.85-1 of the step when both cells learn (the whole step at
+    // the points and halfway, where each cell takes it); a cell that does not learn keeps its
+    // offsets, and the other moves them by its weight's part only.
     let kiss_dip_tol = on_axis(&us.kiss_dip_tol_rpm_s, load);
     let trim_ref = on_axis(&us.sp_trim_ref_pct, load);
     let mut taught = weights(load);
@@ -486,12 +483,15 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         learned: l,
         weights: taught,
         report: s.load,
+        probe: false,
     };
     let [oil_lo, oil_hi] = a.oil_window_degc;
     let [thr_lo, thr_hi] = a.throttle_window_pct;
+    // The switch is a curve too: on where it reads at least 1/2 (an upshift on in one cell
+    // only learns from halfway towards it on, and there in that cell alone).
     let skip = if a.enabled < 0.5 {
         Some(Skip::Disabled)
-    } else if taught.iter().all(|w| *w <= 0.0) {
+    } else if on_axis(&us.enabled, load) < 0.5 || taught.iter().all(|w| *w <= 0.0) {
         Some(Skip::UpshiftOff)
     } else if o.fault {
         Some(Skip::Fault)
@@ -574,17 +574,16 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         step_of(overfilled.max(0.5), a.fill_step_ms)
     } else if late > 0.0 && pressing <= 0.0 {
         0.25 * step_of(-late.max(0.5), a.fill_step_ms)
-    } else if o.fast_dip_rpm_s < touch
-        && pressing <= 0.0
-        && o.kiss_dip_rpm_s < us.kiss_touch_rpm_s
-        && u.pick(&l.learned.at(l.report).memory)[0] >= 0.0
+    } else if o.fast_dip_rpm_s < touch && pressing <= 0.0 && o.kiss_dip_rpm_s < us.kiss_touch_rpm_s
     {
         // Nothing wrong, the fast fill stopped clear of the plates, and the kiss stage did not
         // end at them: probe toward the touch, so that the fast fill takes up as much of the
         // clearance as it can (what is left the kiss stage must fill, at its low pressure,
-        // slowly). Not after a step down (the last fill-time step was an overfill's): the touch
-        // once found is not sought again — each return to it costs a shift with a tie-up —
-        // until a reading moves the fill time up again.
+        // slowly). Not after a step down (the last fill-time step was an overfill's; each cell
+        // by its own memory, in `Teach::apply`): the touch once found is not sought again —
+        // each return to it costs a shift with a tie-up — until a reading moves the fill time
+        // up again.
+        l.probe = true;
         a.fill_probe_ms
     } else {
         0.0
@@ -618,6 +617,9 @@ struct Teach<'a> {
     learned: &'a mut Learned,
     weights: [f32; LOADS],
     report: usize,
+    /// The fill-time step is a probe toward the touch: not taken in a cell whose last
+    /// fill-time step was down.
+    probe: bool,
 }
 
 impl Teach<'_> {
@@ -638,8 +640,12 @@ impl Teach<'_> {
             if w <= 0.0 {
                 continue;
             }
-            let scaled = step.map(|x| x * w);
-            let r = apply_step(self.learned.at_mut(k), o, a, u, scaled, flared, s);
+            let cell = self.learned.at_mut(k);
+            let mut scaled = step.map(|x| x * w);
+            if self.probe && u.pick(&cell.memory)[0] < 0.0 {
+                scaled[0] = 0.0;
+            }
+            let r = apply_step(cell, o, a, u, scaled, flared, s);
             if k == self.report || !got {
                 out = r;
                 got = true;
@@ -1514,12 +1520,16 @@ mod tests {
         o.load = 0.0;
         o.throttle_pct = 30.0;
         assert_eq!(learn(&mut zero(), &o, &c1).skipped, None);
-        // Between the points only the cell that learns takes its share.
+        // Between the points the switch reads as a curve: on from halfway towards the cell
+        // that learns, and then only that cell takes its share.
         o.load = 0.75;
         o.throttle_pct = 45.0;
+        assert_eq!(learn(&mut zero(), &o, &c1).skipped, Some(Skip::UpshiftOff));
+        o.load = 0.25;
+        o.throttle_pct = 35.0;
         let mut l = zero();
         let s = learn(&mut l, &o, &c1);
-        assert_eq!((s.skipped, s.load), (None, 1), "{s:?}");
+        assert_eq!((s.skipped, s.load), (None, 0), "{s:?}");
         assert_ne!(l.cell[0], Cell::ZERO);
         assert_eq!(l.cell[1], Cell::ZERO);
         // A share that is not a number is part load's; one beyond the cells, the last's.
@@ -1529,10 +1539,12 @@ mod tests {
         assert_eq!(learn(&mut l, &o, &c).load, 0);
         assert_ne!(l.cell[0], Cell::ZERO);
         assert_eq!(l.cell[1], Cell::ZERO);
-        o.load = 7.0;
-        let mut l = zero();
-        assert_eq!(learn(&mut l, &o, &c).load, 1);
-        assert_eq!(l.cell[0], Cell::ZERO);
+        for beyond in [7.0, f32::INFINITY] {
+            o.load = beyond;
+            let mut l = zero();
+            assert_eq!(learn(&mut l, &o, &c).load, 1);
+            assert_eq!(l.cell[0], Cell::ZERO);
+        }
     }
 
     #[test]

@@ -368,7 +368,7 @@ impl Controller {
 
     /// Rebuilds the shifts' calibration if the offsets, the oil band or the high-load share
     /// changed.
-    /// Band and cell are read from this tick's oil and throttle readings if they are within the
+    /// Band and share are read from this tick's oil and throttle readings if they are within the
     /// sensors' ranges (a controller started just before a shift has no checked reading yet),
     /// else from the last checked ones.
     fn refresh_effective(&mut self, force: bool, oil_reading_degc: f32, throttle_reading_pct: f32) {
@@ -396,7 +396,7 @@ impl Controller {
 
     /// One task tick.
     pub fn step(&mut self, inputs: &Inputs) -> Outputs {
-        // A safe point: the offsets, the oil band and the load cell change only between shifts.
+        // A safe point: the offsets, the oil band and the load share change only between shifts.
         if self.st.shift.is_none() {
             self.refresh_effective(false, inputs.oil_temp_degc, inputs.throttle_pct);
         }

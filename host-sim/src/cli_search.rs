@@ -1008,14 +1008,15 @@ fn adapt_runs(u: Upshift, seqs: &[crate::search::adapt::Sequence], tag: &Value) 
 
 fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
     let e = u.on_coming();
-    let l = c.learned.at(c.load);
+    let l = c.learned.mixed(c.share);
     json!({
         "fill_time_ms": u.pick(&l.fill_time_ms),
         "kiss_bar": e.pick(&l.kiss_bar),
         "off_going_kiss_bar": u.off_going().map(|g| *g.pick(&l.kiss_bar)),
         "gain_pct": e.pick(&l.gain_pct),
         "band": c.step.map(|s| s.band),
-        "load": c.load,
+        "load": firmware::adaptation::nearest(c.share),
+        "load_share": c.share,
         "skipped": c.step.and_then(|s| s.skipped).map(|s| s.name()),
         "observed": c.observation.map(|o| json!({
             "level_rpm_s": o.level_rpm_s, "fast_dip_rpm_s": o.fast_dip_rpm_s,

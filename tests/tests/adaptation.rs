@@ -266,13 +266,15 @@ fn d4d5_learns_with_its_own_kiss_dip_tolerance_and_unlearns_with_d2d3s_ci_size()
 }
 
 #[test]
-fn at_high_load_d3d4_and_d4d5_learn_in_their_own_cell_ci_size() {
+fn at_high_load_d3d4_d4d5_and_d5d6_learn_in_their_own_cell_ci_size() {
     // At 50 % throttle (the high-load cell) the built-in calibration meets Table 5 on about half
     // of the units; each upshift learns there with its high-load thresholds (D3D4's kiss dip reads
     // 15-20 rpm/s on every unit at 50 %: tolerance 60), and low-friction units whose speed phase
     // runs to T5 and is taken back on a flare learn the gain. Measured (16 samples, 10 cycles):
     // D3D4 Table 5 8 → 16 of 16, every goal 5 → 13; D4D5 7 → 15, every goal 4 → 15; none worse.
-    // With D3D4's learning off at high load its shifts stay where they were (8 of 16).
+    // D5D6, which does not learn at part load, does here: 11 → 16 of 16, none worse on a Table 5
+    // goal (one on the fill's completeness). With D3D4's learning off at high load its shifts
+    // stay where they were (8 of 16).
     let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
     let plants = variations(16, 1);
     let run = |u: Upshift, values: &str| {
@@ -287,6 +289,13 @@ fn at_high_load_d3d4_and_d4d5_learn_in_their_own_cell_ci_size() {
         assert!(s.all_goals[9] >= every / 16.0, "{u:?} {:?}", s.all_goals);
         assert!(s.regressions.is_empty(), "{u:?} {:?}", s.regressions);
     }
+    let s = run(Upshift::D5D6, "");
+    assert!(
+        s.table5[0] <= 12.0 / 16.0 && s.table5[9] >= 15.0 / 16.0,
+        "{:?}",
+        s.table5
+    );
+    assert!(s.table5_regressions().is_empty(), "{:?}", s.regressions);
     let cal =
         calibration_map::values::parse("test", "scmwf_fac_D3D4AdptShiftOn = [1, 0]\n").unwrap();
     let off = population(
@@ -343,6 +352,28 @@ fn at_high_load_d2d3_learns_once_its_torque_phase_follows_the_driveline_ci_size(
     assert!(off.table5[9] <= 1.0 / 16.0, "{:?}", off.table5);
 }
 
+#[test]
+fn halfway_between_the_load_cells_a_shift_learns_on_interpolated_thresholds_ci_size() {
+    // At 40 % (halfway along AdptLoadAxis 30 / 50 %) the shifts run on both cells' offsets,
+    // half each, on thresholds halfway too (D3D4's kiss-dip tolerance 37.5 rpm/s): measured (16
+    // samples, 10 cycles) Table 5's four D3D4 10 → 16 of 16, D2D3 3 → 9, none worse. On the
+    // nearest cell's (part load at 40 %: its tolerance of 15 below what D3D4's kiss dip reads
+    // there) D3D4 fell 10 → 8 with 5 units worse and D2D3 had 3 worse.
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let plants = variations(16, 1);
+    let cal = Calibration::default();
+    for (u, at_least) in [(Upshift::D3D4, 15.0), (Upshift::D2D3, 8.0)] {
+        let seqs = population(u, Drive::at(40.0), &cal, &plants, 10, Wear::NONE, &pool);
+        let s = summarise(u, &seqs, &cal);
+        assert!(s.table5[9] >= at_least / 16.0, "{u:?} {:?}", s.table5);
+        assert!(
+            s.table5_regressions().is_empty(),
+            "{u:?} {:?}",
+            s.regressions
+        );
+    }
+}
+
 /// Whole drives (NP→D, up through D6 on the schedule), 16 units × 6 drives: per upshift, the
 /// units meeting Table 5's four at each drive, and those worse at the last drive on a Table 5
 /// goal they met at the first.
@@ -394,13 +425,17 @@ fn in_whole_drives_at_high_load_the_units_leave_limp_home_and_learn_ci_size() {
     // D3D4 and D4D5 learn there. Measured (16 units, 6 drives): Table 5's four D3D4 9 → 15, D4D5
     // 7 → 15 (2 and 3 units not reaching them at the first drive, none at the last); D2D3, its
     // torque phase stretched to the driveline's rate (TPTrqRate), 2 → 7 of 16, none worse (with
-    // TPTm alone it stayed at 0-1 and two units ended worse on Δω_Turb-OG).
+    // TPTm alone it stayed at 0-1 and two units ended worse on Δω_Turb-OG); D5D6, learning at
+    // high load, 12 → 15. What D5D6 teaches B1, D1D2's on-coming too, moves one unit's D1D2
+    // lock-up past Δω_Turb-SP's limit (a D1D2 meeting Table 5 on no unit at 50 %).
     let d = drives(50.0);
-    for u in [Upshift::D3D4, Upshift::D4D5] {
+    for u in [Upshift::D3D4, Upshift::D4D5, Upshift::D5D6] {
         let (_, met, worse) = d.iter().find(|x| x.0 == u).unwrap();
-        assert!(met[0] <= 10 && met[5] >= 14, "{u:?} {met:?}");
+        assert!(met[0] <= 12 && met[5] >= 14, "{u:?} {met:?}");
         assert_eq!(*worse, 0, "{u:?}");
     }
+    let (_, _, worse) = d.iter().find(|x| x.0 == Upshift::D1D2).unwrap();
+    assert!(*worse <= 1, "{d:?}");
     let (_, met, worse) = d.iter().find(|x| x.0 == Upshift::D2D3).unwrap();
     assert!(met[5] >= met[0] + 3, "{met:?}");
     assert!(*worse <= 1, "{d:?}");
@@ -477,11 +512,21 @@ mod props {
             let a = *cal.adapt();
             let mut l = Learned::ZERO;
             for o in &obs {
+                let before = l;
                 let step = learn(&mut l, o, &cal);
                 prop_assert!(step.fill_time_ms.abs() <= a.fill_step_ms);
                 prop_assert!(step.kiss_bar.abs() <= a.kiss_step_bar);
                 prop_assert!(step.gain_pct.abs() <= a.gain_step_pct);
                 prop_assert!(l.within(&a), "{l:?}");
+                // Every cell, the one the step reports and the other, moves by at most a step.
+                for (new, old) in l.cell.iter().zip(&before.cell) {
+                    let moved = |x: &[f32], y: &[f32]| {
+                        x.iter().zip(y).map(|(p, q)| (p - q).abs()).fold(0.0f32, f32::max)
+                    };
+                    prop_assert!(moved(new.fill_time_ms.as_flattened(), old.fill_time_ms.as_flattened()) <= a.fill_step_ms * 1.0001);
+                    prop_assert!(moved(&new.kiss_bar, &old.kiss_bar) <= a.kiss_step_bar * 1.0001);
+                    prop_assert!(moved(&new.gain_pct, &old.gain_pct) <= a.gain_step_pct * 1.0001);
+                }
             }
             let r = encode_region(&l, 1);
             prop_assert_eq!(decode_region(&r, &a), (l, AdaptSource::Flash { writes: 1 }));

@@ -60,10 +60,10 @@ pub struct Cycle {
     /// What the controller measured and learned in this cycle's shift.
     pub observation: Option<Observation>,
     pub step: Option<Step>,
-    /// The offsets at the end of the cycle, and the load cell of the cycle's shift (its
-    /// throttle's: known whether or not the shift taught).
+    /// The offsets at the end of the cycle, and the high-load share of the cycle's shift (its
+    /// throttle's, [`firmware::adaptation::load_share`]: known whether or not the shift taught).
     pub learned: Learned,
-    pub load: usize,
+    pub share: f32,
 }
 
 impl Cycle {
@@ -151,7 +151,7 @@ pub fn sequence(
             observation: last.map(|x| x.0),
             step: last.map(|x| x.1),
             learned: *l.controller.learned(),
-            load: firmware::adaptation::load(cal.adapt(), drive.throttle as f32),
+            share: firmware::adaptation::load_share(cal.adapt(), drive.throttle as f32),
         });
     }
     Sequence {
@@ -229,7 +229,7 @@ pub fn drive_sequences(
                 observation: taught.map(|x| x.1),
                 step: taught.map(|x| x.2),
                 learned: run.adaptation.learned,
-                load: firmware::adaptation::load(cal.adapt(), throttle as f32),
+                share: firmware::adaptation::load_share(cal.adapt(), throttle as f32),
             });
         }
         region = run.adaptation.region;
@@ -288,12 +288,13 @@ pub struct Summary {
 }
 
 /// The offsets a sequence's upshift moves: fill time in the shift's band, kiss point and gain
-/// of its on-coming element, in the shift's load cell; `None` for a cycle whose shift the
-/// monitor did not see (a drive that did not reach it: no band to read the fill time in).
+/// of its on-coming element, as its shifts run on them (the cells interpolated at the shift's
+/// throttle); `None` for a cycle whose shift the monitor did not see (a drive that did not
+/// reach it: no band to read the fill time in).
 fn offsets(u: Upshift, c: &Cycle) -> Option<[f32; 3]> {
     let e = u.on_coming();
     let band = c.step?.band;
-    let l = c.learned.at(c.load);
+    let l = c.learned.mixed(c.share);
     Some([
         u.pick(&l.fill_time_ms).get(band).copied().unwrap_or(0.0),
         *e.pick(&l.kiss_bar),
