@@ -12,7 +12,9 @@ use host_sim::faults::FaultSpec;
 use host_sim::mil;
 use host_sim::plant::params::PlantParams;
 use host_sim::scenario::{Event, PlantVariation, Scenario};
-use host_sim::search::adapt::{drive_population, population, sequence, summarise, Drive, Wear};
+use host_sim::search::adapt::{
+    drive_population, population, sequence, summarise, Drive, Sequence, Summary, Wear,
+};
 use host_sim::search::robust::variations;
 
 const U: Upshift = Upshift::D2D3;
@@ -213,11 +215,7 @@ fn over_a_population_adaptation_lifts_the_share_meeting_every_goal_ci_size() {
     // full figures). Measured: Table 5's four goals 6 % (1 sample) at shift 1 → 100 % (16) at
     // shift 10; every goal (the fill complete too) 6 % → 88 % (14); the bounds leave one
     // sample's room on Table 5 and two on every goal.
-    let cal = Calibration::default();
-    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
-    let plants = variations(16, 1);
-    let seqs = population(U, Drive::at(30.0), &cal, &plants, 10, Wear::NONE, &pool);
-    let s = summarise(U, &seqs, &cal);
+    let s = ci_population(U, 30.0, "");
     assert!(s.table5[0] <= 0.2, "{:?}", s.table5);
     assert!(s.table5[9] >= 15.0 / 16.0, "{:?}", s.table5);
     assert!(s.all_goals[0] <= 0.2, "{:?}", s.all_goals);
@@ -240,14 +238,7 @@ fn d4d5_learns_with_its_own_kiss_dip_tolerance_and_unlearns_with_d2d3s_ci_size()
     // until the fill is late and the shift flares. Its own (60) sits above that alias.
     // Measured (16 samples, 10 cycles): Table 5's four 7 → 15 of 16 and every goal 6 → 11
     // with no sample worse on anything; with 15: Table 5 7 → 5, every goal 6 → 2, 11 worse.
-    let u = Upshift::D4D5;
-    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
-    let plants = variations(16, 1);
-    let share = |values: &str| {
-        let cal = calibration_map::values::parse("test", values).unwrap();
-        let seqs = population(u, Drive::at(30.0), &cal, &plants, 10, Wear::NONE, &pool);
-        summarise(u, &seqs, &cal)
-    };
+    let share = |values: &str| ci_population(Upshift::D4D5, 30.0, values);
     let own = share("");
     let borrowed = share("scmwf_rpmps_D4D5AdptKissDipTol = [15, 15]\n");
     assert!(own.table5[9] >= 14.0 / 16.0, "{:?}", own.table5);
@@ -265,6 +256,22 @@ fn d4d5_learns_with_its_own_kiss_dip_tolerance_and_unlearns_with_d2d3s_ci_size()
     );
 }
 
+/// CI size: `u` forced at `throttle` on 16 units (seed 1) × 10 cycles, no wear, on the defaults
+/// with `values` on top: the units' sequences and the calibration.
+fn ci_sequences(u: Upshift, throttle: f64, values: &str) -> (Vec<Sequence>, Calibration) {
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let cal = calibration_map::values::parse("test", values).unwrap();
+    let plants = variations(16, 1);
+    let seqs = population(u, Drive::at(throttle), &cal, &plants, 10, Wear::NONE, &pool);
+    (seqs, cal)
+}
+
+/// [`ci_sequences`], summarised.
+fn ci_population(u: Upshift, throttle: f64, values: &str) -> Summary {
+    let (seqs, cal) = ci_sequences(u, throttle, values);
+    summarise(u, &seqs, &cal)
+}
+
 #[test]
 fn at_high_load_d3d4_d4d5_and_d5d6_learn_in_their_own_cell_ci_size() {
     // At 50 % throttle (the high-load cell) the built-in calibration meets Table 5 on about half
@@ -275,13 +282,7 @@ fn at_high_load_d3d4_d4d5_and_d5d6_learn_in_their_own_cell_ci_size() {
     // D5D6, which does not learn at part load, does here: 11 → 16 of 16, none worse on a Table 5
     // goal (one on the fill's completeness). With D3D4's learning off at high load its shifts
     // stay where they were (8 of 16).
-    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
-    let plants = variations(16, 1);
-    let run = |u: Upshift, values: &str| {
-        let cal = calibration_map::values::parse("test", values).unwrap();
-        let seqs = population(u, Drive::at(50.0), &cal, &plants, 10, Wear::NONE, &pool);
-        summarise(u, &seqs, &cal)
-    };
+    let run = |u: Upshift, values: &str| ci_population(u, 50.0, values);
     for (u, table5, every) in [(Upshift::D3D4, 16.0, 12.0), (Upshift::D4D5, 14.0, 14.0)] {
         let s = run(u, "");
         assert!(s.table5[0] <= 8.0 / 16.0, "{u:?} {:?}", s.table5);
@@ -296,17 +297,7 @@ fn at_high_load_d3d4_d4d5_and_d5d6_learn_in_their_own_cell_ci_size() {
         s.table5
     );
     assert!(s.table5_regressions().is_empty(), "{:?}", s.regressions);
-    let cal =
-        calibration_map::values::parse("test", "scmwf_fac_D3D4AdptShiftOn = [1, 0]\n").unwrap();
-    let off = population(
-        Upshift::D3D4,
-        Drive::at(50.0),
-        &cal,
-        &plants,
-        10,
-        Wear::NONE,
-        &pool,
-    );
+    let (off, cal) = ci_sequences(Upshift::D3D4, 50.0, "scmwf_fac_D3D4AdptShiftOn = [1, 0]\n");
     for c in off.iter().flat_map(|s| &s.cycles) {
         assert_eq!(
             c.step.and_then(|s| s.skipped),
@@ -326,21 +317,7 @@ fn at_high_load_d2d3_learns_once_its_torque_phase_follows_the_driveline_ci_size(
     // samples, 10 cycles) Table 5's four 2 → 0 of 16, two units worse on Δω_Turb-OG. With the
     // torque phase stretched to the output-torque rate the driveline takes (TPTrqRate 0.85
     // N·m/ms, ≈ 290 ms there): 3 → 9 of 16, none worse.
-    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
-    let plants = variations(16, 1);
-    let run = |values: &str| {
-        let cal = calibration_map::values::parse("test", values).unwrap();
-        let seqs = population(
-            Upshift::D2D3,
-            Drive::at(50.0),
-            &cal,
-            &plants,
-            10,
-            Wear::NONE,
-            &pool,
-        );
-        summarise(Upshift::D2D3, &seqs, &cal)
-    };
+    let run = |values: &str| ci_population(Upshift::D2D3, 50.0, values);
     let on = run("");
     assert!(
         on.table5[9] >= 8.0 / 16.0 && on.table5[9] >= on.table5[0] + 4.0 / 16.0,
@@ -359,12 +336,8 @@ fn halfway_between_the_load_cells_a_shift_learns_on_interpolated_thresholds_ci_s
     // samples, 10 cycles) Table 5's four D3D4 10 → 16 of 16, D2D3 3 → 9, none worse. On the
     // nearest cell's (part load at 40 %: its tolerance of 15 below what D3D4's kiss dip reads
     // there) D3D4 fell 10 → 8 with 5 units worse and D2D3 had 3 worse.
-    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
-    let plants = variations(16, 1);
-    let cal = Calibration::default();
     for (u, at_least) in [(Upshift::D3D4, 15.0), (Upshift::D2D3, 8.0)] {
-        let seqs = population(u, Drive::at(40.0), &cal, &plants, 10, Wear::NONE, &pool);
-        let s = summarise(u, &seqs, &cal);
+        let s = ci_population(u, 40.0, "");
         assert!(s.table5[9] >= at_least / 16.0, "{u:?} {:?}", s.table5);
         assert!(
             s.table5_regressions().is_empty(),
