@@ -19,8 +19,8 @@
 //! fill time per upshift and oil-temperature band, kiss point and torque gain per element (a
 //! spring and a friction coefficient belong to the element, a fill's speed to the upshift's
 //! oil path and viscosity). Only a shift fit to teach does: adaptation and its upshift on in
-//! a load cell it runs on, no fault, throttle steady and within its window, oil within its window, the
-//! shift finished; a shift that ran into a limit teaches only a conservative step, one taken
+//! a load cell it runs on, no fault, throttle steady and within its window, oil within its
+//! window, the shift finished; a shift that ran into a limit teaches only a conservative step, one taken
 //! back on a flare a bounded step of the flare's (and of the gain after a speed phase run to T5).
 //!
 //! The offsets reach the shifts through [`Learned::apply_to`], on the controller's own copy of
@@ -219,12 +219,11 @@ impl Learned {
     /// The offsets at high-load share `load`: each cell's weighted by [`weights`] (the step
     /// memory and shift counts are the nearest cell's: they are not applied).
     pub fn mixed(&self, load: f32) -> Cell {
-        let [w0, w1] = weights(load);
         let [c0, c1] = &self.cell;
         let mut m = *self.at(nearest(load));
         let mix = |out: &mut [f32], x: &[f32], y: &[f32]| {
             for ((v, a), b) in out.iter_mut().zip(x).zip(y) {
-                *v = w0 * a + w1 * b;
+                *v = on_axis(&[*a, *b], load);
             }
         };
         for ((row, x), y) in m
@@ -444,8 +443,8 @@ fn step_of(error_tols: f32, max: f32) -> f32 {
 
 /// Learns from one shift, in the load cells it ran on (each its share): returns the step taken
 /// in the nearest (zero and the reason if none). Only a shift fit to teach does: adaptation and
-/// the upshift's own on in a cell it ran on, no fault, throttle steady and within the window the thresholds were calibrated
-/// in, oil within its window, the shift run to its end (or taken back on a flare: the flare's
+/// the upshift's own on in a cell it ran on, no fault, throttle steady and within the window
+/// the thresholds were calibrated in, oil within its window, the shift run to its end (or taken back on a flare: the flare's
 /// bounded step).
 pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let a = cal.adapt();

@@ -368,7 +368,7 @@ impl Controller {
 
     /// Rebuilds the shifts' calibration if the offsets, the oil band or the high-load share
     /// changed.
-    /// Band and share are read from this tick's oil and throttle readings if they are within the
+    /// Band and share are read from this tick's oil and throttle readings if within the
     /// sensors' ranges (a controller started just before a shift has no checked reading yet),
     /// else from the last checked ones.
     fn refresh_effective(&mut self, force: bool, oil_reading_degc: f32, throttle_reading_pct: f32) {

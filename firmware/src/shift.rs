@@ -523,9 +523,9 @@ impl Shift {
                 u.tp_og_ramp1_bar_per_ms
             } else {
                 // Compensate: Ramp 1 keeps the off-going's capacity on the on-coming's planned
-                // take-over — half the span in half the torque phase. Ramp 2 (DP5) then decides the
-                // release: steeper than that lets go before the on-coming has the torque (flare),
-                // shallower holds on after it has (the two elements fight).
+                // take-over — half the span in half the torque phase. Ramp 2 (DP5) then decides
+                // the release: steeper than that lets go before the on-coming has the torque
+                // (flare), shallower holds on after it has (the two elements fight).
                 (self.og_hold_bar - self.og_mid_bar) / (0.5 * self.tp_ms).max(t.dt())
             };
         }

@@ -496,7 +496,11 @@ mod props {
                     let moved = |x: &[f32], y: &[f32]| {
                         x.iter().zip(y).map(|(p, q)| (p - q).abs()).fold(0.0f32, f32::max)
                     };
-                    prop_assert!(moved(new.fill_time_ms.as_flattened(), old.fill_time_ms.as_flattened()) <= a.fill_step_ms * 1.0001);
+                    let fill = moved(
+                        new.fill_time_ms.as_flattened(),
+                        old.fill_time_ms.as_flattened(),
+                    );
+                    prop_assert!(fill <= a.fill_step_ms * 1.0001);
                     prop_assert!(moved(&new.kiss_bar, &old.kiss_bar) <= a.kiss_step_bar * 1.0001);
                     prop_assert!(moved(&new.gain_pct, &old.gain_pct) <= a.gain_step_pct * 1.0001);
                 }
@@ -506,7 +510,8 @@ mod props {
             // Applied at any share, between the cells too, every parameter stays in its range.
             for share in [0.0, 0.3, 0.5, 1.0, f32::NAN] {
                 let c = l.apply(&cal, 1, share);
-                prop_assert!(calibration_map::validate_region(&calibration_map::encode_region(&c)).is_ok());
+                let region = calibration_map::encode_region(&c);
+                prop_assert!(calibration_map::validate_region(&region).is_ok());
             }
         }
     }
