@@ -42,16 +42,8 @@ fn text(s: &str) -> String {
         match c {
             '"' => out.push('\''),
             '\\' => out.push('/'),
-            '·' => out.push('*'),
-            '²' => out.push_str("^2"),
-            '→' => out.push_str("->"),
-            '—' | '–' => out.push('-'),
-            '°' => out.push_str("deg"),
-            'μ' | 'µ' => out.push_str("mu"),
-            'ω' => out.push('w'),
-            'Δ' => out.push('d'),
             c if c.is_ascii() && !c.is_ascii_control() => out.push(c),
-            _ => out.push('?'),
+            c => out.push_str(crate::desc::ascii_spelling(c).unwrap_or("?")),
         }
     }
     out

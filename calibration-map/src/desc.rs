@@ -6,6 +6,29 @@
 
 use core::fmt;
 
+/// A close ASCII spelling of a character the table's descriptions use outside ASCII, for the
+/// file formats whose strings are ASCII or Latin-1 in practice (A2L, DCM); `None` for any other.
+pub fn ascii_spelling(c: char) -> Option<&'static str> {
+    Some(match c {
+        '·' => "*",
+        '²' => "^2",
+        '→' => "->",
+        '↔' => "<->",
+        '—' | '–' | '−' => "-",
+        '≈' => "~",
+        '≤' => "<=",
+        '≥' => ">=",
+        '×' => "x",
+        '±' => "+/-",
+        '°' => "deg",
+        'μ' | 'µ' => "mu",
+        'ω' => "w",
+        'Δ' => "d",
+        '§' => "sec. ",
+        _ => return None,
+    })
+}
+
 /// Physical unit of a parameter. The tag is the `<unit>` part of the name, the A2L string is
 /// what calibration tools display.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]

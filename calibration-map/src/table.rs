@@ -186,8 +186,12 @@ calibration_table! {
             range [50.0, 2000.0], default [250.0, 250.0, 250.0, 250.0, 250.0];
         /// Planned speed-phase time (ms): the deceleration the feed-forward asks for and the
         /// closed loop's reference take the turbine to the new gear's speed in this time.
+        /// D5D6 plans 170: t_sp runs from the off-going's release to the lock, and D5D6 at part
+        /// load spends 10–110 ms of it outside the planned phase (C3 lets go before the torque
+        /// phase ends on units of stiffer springs; the lock follows synchronism), so 200 left
+        /// 45 / 20 % of 64 adapted units past 250 ms at 15 / 30 % (170: none).
         sp_target_time_ms: f32 => Ms "SPOC1TrgTm", Kind::Value,
-            range [50.0, 2000.0], default [200.0, 200.0, 200.0, 200.0, 200.0];
+            range [50.0, 2000.0], default [200.0, 200.0, 200.0, 200.0, 170.0];
         /// Torque-phase time (ms): the on-coming takes the torque over it (paper §4: "the torque
         /// phase time is used as a fixed time"), and Ramp 1 compensates to it; at high load
         /// TPTrqRate may lengthen it. For D1D2, where the one-way clutch lets go by itself, it
@@ -462,13 +466,13 @@ calibration_table! {
     /// are its elements', and follow what the upshifts that share them learn.
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
         /// This upshift teaches (1) or not (0), per load cell. Off where learning leaves a unit
-        /// worse on a goal it met: D1D2 (its thresholds uncalibrated) and D5D6 at part load
-        /// (weak-spring units in hot oil, whose tie-up no reading of this upshift shows, end
-        /// with a long t_sp); D5D6 at high load learns (Table 5 on 59 → 100 % of 64 units at
-        /// 50 %, none worse). On for D2D3 at high load, where off 14 of 64 units flare out of
-        /// every D2→D3 at 50 % into limp-home.
+        /// worse on a goal it met: D1D2 (its thresholds uncalibrated). D5D6 learns in both
+        /// cells since its fast-fill sag is read (AdptSagTol; Table 5 on 64 units at 15 / 30 /
+        /// 50 %: 14 → 95, 34 → 100, 59 → 100 % by shift 10, none worse on a Table 5 goal).
+        /// On for D2D3 at high load, where off 14 of 64 units flare out of every D2→D3 at 50 %
+        /// into limp-home.
         enabled: [f32; 2] => Factor "AdptShiftOn", LOAD_CURVE, range [0.0, 1.0],
-            default [[0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [0.0, 1.0]];
+            default [[0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0]];
         /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
         /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
@@ -500,13 +504,22 @@ calibration_table! {
         /// meet every goal reach 15 rpm.
         flare_tol_rpm: f32 => Rpm "AdptFlareTol", Kind::Value, range [1.0, 500.0],
             default [15.0, 15.0, 15.0, 15.0, 20.0];
+        /// Turbine below the old gear's speed in the fast fill, before the kiss stage's last
+        /// 80 ms, that says the fast fill gripped at FP and the off-going slipped under it (rpm):
+        /// the fill is too long. The tie-up it starts is Δω_Turb-OG's almost one for one (D5D6
+        /// at 15 %: 290 rpm ↔ −300 rpm), where the output hardly shows it at light load; units
+        /// meeting Δω_Turb-OG's goal read the sensors' 1–2 rpm, those near its limit up to 27
+        /// (a step down moves them away from it).
+        sag_tol_rpm: f32 => Rpm "AdptSagTol", Kind::Value, range [1.0, 500.0],
+            default [15.0, 15.0, 15.0, 15.0, 20.0];
         /// The speed phase's mean closed-loop trim as a share of its feed-forward pressure on
         /// the units the calibration was made for (%; near the population's median at 30 and
         /// 50 % throttle, per load cell): the loop's own steady share (the DP8 ramp and the inertia
         /// estimate leave it, and it differs by gear and load), against which a unit's trim
-        /// tells its gain.
+        /// tells its gain. It follows the plan: D5D6's on its 170 ms speed phase (on 200 ms it
+        /// was −1.25 / 2.35 %).
         sp_trim_ref_pct: [f32; 2] => Pct "AdptSpTrimRef", LOAD_CURVE, range [-50.0, 50.0],
-            default [[-2.0, -2.0], [10.0, 8.5], [4.0, 3.0], [31.0, 21.0], [-1.0, 2.5]];
+            default [[-2.0, -2.0], [10.0, 8.5], [4.0, 3.0], [31.0, 21.0], [5.75, 8.0]];
     }
 }
 

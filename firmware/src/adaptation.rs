@@ -11,6 +11,8 @@
 //! - the **torque-phase dip**: its deepest fall in the torque phase — a piston still stroking
 //!   when the torque phase began bites with a step (the fill was short);
 //! - the **flare**: the turbine above the old gear's speed — the off-going let go first;
+//! - the **fast-fill sag**: the turbine below the old gear's speed in the fast fill and the
+//!   kiss stage's start — the on-coming gripped at FP and the off-going slipped (too long);
 //! - the **speed phase**: its length against T5 and the closed loop's trim — the torque gain.
 //!
 //! [`learn`] turns one [`Observation`] into bounded steps of the [`Learned`] offsets, kept
@@ -129,6 +131,10 @@ pub struct Observation {
     pub kiss_dip_rpm_s: f32,
     /// Largest turbine speed above the old gear's during the fill and torque phase (rpm).
     pub flare_rpm: f32,
+    /// Largest turbine speed below the old gear's during the fill up to the kiss stage's last
+    /// [`HOLD_WINDOW_MS`] (rpm): the fast fill grips and the off-going slips under it —
+    /// shaft-referred, so the half-shafts' wind-up is not in it.
+    pub fast_sag_rpm: f32,
     /// Largest fall of the output's slope in the torque phase below its slope at the kiss
     /// stage's end (rpm/s): the driveline's answer to the on-coming taking torque — a ramp
     /// from a filled piston, a step from one that reaches the plates with the pressure already
@@ -516,16 +522,24 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let flare = excess(o.flare_rpm, us.flare_tol_rpm.max(1.0));
     // A speed phase that ran to T5, or near it: the element carries less per bar than
     // believed; one gain step down.
-    let slow = o.sp_ms > 0
+    let long = o.sp_ms > 0
         && o.sp_target_ms > 0.0
         && (o.sp_timeout || o.sp_ms as f32 > SP_SLOW_SHARE * o.sp_hold_ms.max(o.sp_target_ms));
+    // For the torque gain, a phase that came near T5 is not slow while the loop took pressure
+    // off all along (a trim far below the reference): the element carried more per bar than
+    // believed, and the feed-forward the loop fought is what stretched the phase (D5D6 at 30 %
+    // on a 200 ms plan: μ +14 %, trim −27 %, t_sp 262 ms with the gain held by this rule
+    // against the trim's, 229 ms on a unit whose gain could follow). One that ran to T5 is.
+    let tol = a.sp_tol_pct.max(0.5);
+    let trim_pct = o.sp_trim_pct().unwrap_or(trim_ref);
+    let slow = long && (o.sp_timeout || trim_pct >= trim_ref - tol);
     let slow_step = -a.gain_step_pct * GAIN_PER_TOL;
     if o.flared_out {
         // Taken back on a flare after a slow speed phase, with none in the fill and torque
         // phase: the hand-over was on time, the on-coming could not carry the speed phase's
         // torque (units of low friction at high load: D3D4 at 50 %, μ −15…−20 %) — a gain step,
         // and nothing on the fill, which was not short.
-        if flare <= 0.0 && slow {
+        if flare <= 0.0 && long {
             return l.apply(o, a, u, [0.0, 0.0, slow_step], false, s);
         }
         // Taken back on a flare: the fill was far too short. The flare's own step up of the
@@ -534,7 +548,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         let least = TIMEOUT_STEP_SHARE * GAIN_PER_TOL;
         let dkp = step_of(-flare, a.kiss_step_bar).max(least * a.kiss_step_bar);
         let dft = (0.25 * step_of(-flare, a.fill_step_ms)).max(least * a.fill_step_ms);
-        let dg = if slow { slow_step } else { 0.0 };
+        let dg = if long { slow_step } else { 0.0 };
         return l.apply(o, a, u, [dft, dkp, dg], true, s);
     }
     // What a well-filled shift looks like to the controller: the fast fill stops short of the
@@ -543,7 +557,10 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // begins. Each error below is in tolerances, > 0 when it shows.
     // The fast fill reached the plates (touch), or pressed them at FP: too long.
     let [touch, overfill] = us.fast_dip_rpm_s;
-    let overfilled = excess(o.fast_dip_rpm_s, overfill.max(1.0));
+    // Or the turbine fell below the old gear in the fast fill: the on-coming gripped at FP
+    // and the off-going slipped under it (at light load the output hardly shows it).
+    let overfilled = excess(o.fast_dip_rpm_s, overfill.max(1.0))
+        .max(excess(o.fast_sag_rpm, us.sag_tol_rpm.max(1.0)));
     // The kiss pressure presses the plates: above the return spring by more than the seals.
     let pressing = excess(o.kiss_dip_rpm_s, kiss_dip_tol.max(1.0));
     // The piston still stroking when the torque phase began: it bites with the pressure past
@@ -591,8 +608,6 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // (the element carries less per bar than believed) or much faster than planned.
     let mut dg = 0.0;
     if o.sp_ms > 0 && o.sp_target_ms > 0.0 {
-        let trim_pct = o.sp_trim_pct().unwrap_or(trim_ref);
-        let tol = a.sp_tol_pct.max(0.5);
         if slow {
             dg = slow_step;
         } else if trim_pct > trim_ref + tol {
@@ -904,6 +919,18 @@ impl Active {
         if matches!(s.phase, Phase::Fill | Phase::Torque) {
             o.flare_rpm = o.flare_rpm.max(s.turbine_rpm - old_rpm);
         }
+        // Before the kiss stage's last window (and at least as long as the fast-fill dip is
+        // read): a fast fill that grips pulls the turbine down and lets it recover while the
+        // kiss pressure holds (measured: the sag is back at the sensors' 1-2 rpm by the window
+        // on every unit of D4D5 and D5D6 at 15 and 30 %; a kiss pressure that drags shows in
+        // the window's kiss dip, not here).
+        let sag_until = self
+            .fill_ms
+            .saturating_sub(HOLD_WINDOW_MS)
+            .max(self.fast_ms.saturating_add(FAST_DIP_TAIL_MS));
+        if s.phase == Phase::Fill && self.t_ms <= sag_until {
+            o.fast_sag_rpm = o.fast_sag_rpm.max(old_rpm - s.turbine_rpm);
+        }
         // The output's slopes come from speed differences over windows: they need no filter
         // to settle and average the tone wheel's pitch errors.
         let slope20 = self.window.tick(self.t_ms, s.output_rpm);
@@ -957,6 +984,7 @@ impl Active {
         o.fast_dip_rpm_s = nan_free(o.fast_dip_rpm_s);
         o.kiss_dip_rpm_s = nan_free(o.kiss_dip_rpm_s);
         o.flare_rpm = nan_free(o.flare_rpm);
+        o.fast_sag_rpm = nan_free(o.fast_sag_rpm);
         o.tp_dip_rpm_s = nan_free(o.tp_dip_rpm_s);
         o
     }
@@ -1194,6 +1222,34 @@ mod tests {
         }
     }
 
+    /// One tick of `shift` in `phase` as the monitor reads it, nothing at fault: the output
+    /// at 1000 rpm, the oil at 60 °C.
+    fn seen(
+        shift: Option<ShiftInfo>,
+        phase: Phase,
+        turbine_rpm: f32,
+        throttle_pct: f32,
+        load: f32,
+    ) -> Seen {
+        Seen {
+            shift,
+            phase,
+            turbine_rpm,
+            output_rpm: 1000.0,
+            throttle_pct,
+            oil_temp_degc: 60.0,
+            band: 1,
+            load,
+            fault: false,
+            flare_out: false,
+            timeout: false,
+            sp_timeout: false,
+            sp_trim_bar: 0.0,
+            sp_ff_bar: 1.0,
+            dt_ms: 1,
+        }
+    }
+
     #[test]
     fn a_shift_with_nothing_wrong_teaches_nothing() {
         let mut l = Learned::ZERO;
@@ -1232,6 +1288,16 @@ mod tests {
         o.fast_dip_rpm_s = 40.0;
         let s = learn(&mut zero(), &o, &c);
         assert_eq!(s.fill_time_ms, a.fill_probe_ms);
+        // The same output, but the turbine sagged below the old gear in the fast fill: it
+        // gripped at FP and the off-going slipped under it — shorter, the kiss point left.
+        let sag_tol = c.adapt_shift(Upshift::D2D3).sag_tol_rpm;
+        o.fast_sag_rpm = 3.0 * sag_tol;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.fill_time_ms < 0.0 && s.kiss_bar == 0.0, "{s:?}");
+        // A sag inside the tolerance (the sensors' noise) is no sign: probed as before.
+        o.fast_sag_rpm = 0.9 * sag_tol;
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!(s.fill_time_ms, a.fill_probe_ms);
         // A speed phase that ran into T5: the gain down.
         let mut o = clean();
         o.timeout = true;
@@ -1239,6 +1305,72 @@ mod tests {
         o.sp_ms = 251;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.gain_pct < 0.0, "{s:?}");
+    }
+
+    #[test]
+    fn a_slow_speed_phase_the_loop_took_pressure_off_in_teaches_the_gain_up_not_down() {
+        // The feed-forward was too much all along (trim far below the reference): the element
+        // carries more per bar than believed, whatever made the phase long.
+        let c = cal();
+        let us = *c.adapt_shift(Upshift::D2D3);
+        let a = *c.adapt();
+        let mut o = clean();
+        o.sp_ms = 240;
+        o.sp_trim_bar = (us.sp_trim_ref_pct[0] - 3.0 * a.sp_tol_pct) / 100.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.gain_pct > 0.0, "{s:?}");
+        // With a trim at the reference the same phase is slow: the gain down.
+        o.sp_trim_bar = us.sp_trim_ref_pct[0] / 100.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.gain_pct < 0.0, "{s:?}");
+        // One that ran into T5 is slow whatever the trim: the gain down.
+        o.sp_trim_bar = (us.sp_trim_ref_pct[0] - 3.0 * a.sp_tol_pct) / 100.0;
+        o.sp_ms = 251;
+        o.sp_timeout = true;
+        o.timeout = true;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.gain_pct < 0.0, "{s:?}");
+    }
+
+    #[test]
+    fn the_fast_fill_sag_is_read_before_the_kiss_stage_s_last_window_only() {
+        use calibration_map::Gear;
+        let c = cal();
+        let u = c.upshift(Upshift::D2D3);
+        let fill_ms = crate::shift::ms(u.fill_fast_time_ms + u.fill_kiss_time_ms);
+        let info = ShiftInfo {
+            kind: ShiftKind::PowerOnUpshift,
+            from: Upshift::D2D3.from_gear(),
+            to: Upshift::D2D3.to_gear(),
+            off_going: Upshift::D2D3.off_going(),
+            on_coming: Some(Upshift::D2D3.on_coming()),
+        };
+        let old_rpm = c.gear(Gear::D2).map_or(0.0, |g| g.ratio) * 1000.0;
+        let seen = |phase: Phase, below_rpm: f32, shift: Option<ShiftInfo>| {
+            seen(shift, phase, old_rpm - below_rpm, 30.0, 0.0)
+        };
+        let mut m = Monitor::default();
+        for t in 1..=fill_ms + 100 {
+            // 40 rpm below in the fast fill, 90 in the kiss stage's last window (the window's
+            // own reading), 200 in the torque phase (the hand-over's, not the fill's).
+            let (phase, below) = if t + HOLD_WINDOW_MS <= fill_ms {
+                (Phase::Fill, if t == 150 { 40.0 } else { 1.0 })
+            } else if t <= fill_ms {
+                (Phase::Fill, 90.0)
+            } else {
+                (Phase::Torque, 200.0)
+            };
+            assert_eq!(m.tick(&c, &seen(phase, below, Some(info))), None);
+        }
+        let o = m.tick(&c, &seen(Phase::Idle, 0.0, None)).unwrap();
+        assert!((o.fast_sag_rpm - 40.0).abs() < 0.01, "{o:?}");
+        // A turbine reading of −∞ (NaN never wins `max`) leaves a finite figure.
+        let mut m = Monitor::default();
+        let mut bad = seen(Phase::Fill, 0.0, Some(info));
+        bad.turbine_rpm = f32::NEG_INFINITY;
+        assert_eq!(m.tick(&c, &bad), None);
+        let o = m.tick(&c, &seen(Phase::Idle, 0.0, None)).unwrap();
+        assert!(o.fast_sag_rpm.is_finite(), "{o:?}");
     }
 
     #[test]
@@ -1253,7 +1385,7 @@ mod tests {
             (|o| o.oil_temp_degc = -20.0, Skip::OilTemperature),
             (|o| o.oil_temp_degc = f32::NAN, Skip::OilTemperature),
             (|o| o.aborted = true, Skip::Aborted),
-            (|o| o.upshift = Some(Upshift::D5D6), Skip::UpshiftOff),
+            (|o| o.upshift = Some(Upshift::D1D2), Skip::UpshiftOff),
         ];
         for (spoil, why) in cases {
             let mut o = clean();
@@ -1618,6 +1750,12 @@ mod tests {
         let s = learn(&mut zero(), &o, &c);
         assert_eq!((s.fill_time_ms, s.kiss_bar), (0.0, 0.0), "{s:?}");
         assert_eq!(s.gain_pct, -a.gain_step_pct * GAIN_PER_TOL, "{s:?}");
+        // The same after a phase near T5 that did not reach it, whatever the trim said: a
+        // take-back is read by the phase's length alone.
+        let mut low = o;
+        (low.timeout, low.sp_timeout, low.sp_ms) = (false, false, 240);
+        low.sp_trim_bar = -0.5;
+        assert_eq!(learn(&mut zero(), &low, &c), s);
         // A flare in the hand-over as well: the fill's step too, with the gain's.
         o.flare_rpm = 60.0;
         let s = learn(&mut zero(), &o, &c);
@@ -1659,21 +1797,8 @@ mod tests {
             on_coming: Some(Element::C3),
         };
         let seen = |phase: Phase, shift: Option<ShiftInfo>| Seen {
-            shift,
-            phase,
-            turbine_rpm: 2000.0,
-            output_rpm: 1000.0,
-            throttle_pct: 50.0,
-            oil_temp_degc: 60.0,
-            band: 1,
-            load: 1.0,
-            fault: false,
             flare_out: shift.is_none(),
-            timeout: false,
-            sp_timeout: false,
-            sp_trim_bar: 0.0,
-            sp_ff_bar: 1.0,
-            dt_ms: 1,
+            ..seen(shift, phase, 2000.0, 50.0, 1.0)
         };
         let mut m = Monitor::default();
         let mut phases = [Phase::Fill; 600];

@@ -347,8 +347,9 @@ pub fn adaptation(a: &crate::mil::Adaptation) -> String {
     for (t, o, st) in &a.steps {
         let Some(u) = st.upshift else { continue };
         let seen = format!(
-            "fast-fill dip {:.0}, kiss dip {:.0}, torque-phase dip {:.0} rpm/s, flare {:.0} rpm",
-            o.fast_dip_rpm_s, o.kiss_dip_rpm_s, o.tp_dip_rpm_s, o.flare_rpm
+            "fast-fill dip {:.0}, kiss dip {:.0}, torque-phase dip {:.0} rpm/s, flare {:.0}, \
+             fast-fill sag {:.0} rpm",
+            o.fast_dip_rpm_s, o.kiss_dip_rpm_s, o.tp_dip_rpm_s, o.flare_rpm, o.fast_sag_rpm
         );
         match st.skipped {
             Some(why) => s.push_str(&format!(
@@ -397,8 +398,9 @@ pub fn adaptation_json(a: &crate::mil::Adaptation) -> serde_json::Value {
             "observed": {
                 "oil_temp_degc": o.oil_temp_degc, "fast_dip_rpm_s": o.fast_dip_rpm_s,
                 "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "tp_dip_rpm_s": o.tp_dip_rpm_s,
-                "flare_rpm": o.flare_rpm, "sp_ms": o.sp_ms, "sp_target_ms": o.sp_target_ms,
-            "sp_trim_pct": o.sp_trim_pct(), "timeout": o.timeout,
+                "flare_rpm": o.flare_rpm, "fast_sag_rpm": o.fast_sag_rpm, "sp_ms": o.sp_ms,
+                "sp_target_ms": o.sp_target_ms, "sp_trim_pct": o.sp_trim_pct(),
+                "timeout": o.timeout,
             },
         })).collect::<Vec<_>>(),
         "learned": learned_offsets(&a.learned).into_iter().map(|(n, x, u)| serde_json::json!({"name": n, "value": x, "unit": u})).collect::<Vec<_>>(),

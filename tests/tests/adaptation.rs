@@ -71,6 +71,40 @@ fn a_smaller_fill_volume_teaches_a_shorter_fill_until_the_tie_up_is_gone() {
 }
 
 #[test]
+fn in_hot_oil_the_turbine_s_sag_teaches_d5d6_the_shorter_fill_the_output_does_not_show() {
+    // At 15 % throttle in oil at 83 °C D5D6's fast fill grips at FP and C3 slips under it: the
+    // turbine falls ≈ 300 rpm below the old gear, a Δω_Turb-OG of −300 rpm, while the output's
+    // slope falls by less than AdptFastDip says "pressed" once the fill is 60 ms shorter (76
+    // rpm/s) — the tie-up stays at −113 rpm. The sag reading (AdptSagTol) takes it to −9.
+    // Unit 35 of `variations(64, 1)`.
+    let hot = PlantVariation {
+        oil_temp_degc: Some(82.6),
+        mu_scale: Some(1.079),
+        spring_offset_bar: Some(-0.028),
+        fill_volume_scale: Some(1.037),
+        torque_estimate_error: Some(-0.0001),
+        ..PlantVariation::default()
+    };
+    let at = |values: &str| {
+        let cal = calibration_map::values::parse("test", values).unwrap();
+        sequence(Upshift::D5D6, Drive::at(15.0), &cal, &hot, 6, Wear::NONE)
+    };
+    let og = |s: &Sequence, k: usize| s.cycles[k].indicators.as_ref().unwrap().turbine_og_rpm;
+    let read = at("");
+    assert!(og(&read, 0) < -250.0, "{}", og(&read, 0));
+    let last = read.cycles.last().unwrap();
+    assert!(
+        og(&read, 5).abs() < 30.0 && last.all_goals(),
+        "{:?}",
+        last.indicators
+    );
+    let band = read.cycles[0].step.unwrap().band;
+    assert!(Upshift::D5D6.pick(&last.learned.cell[0].fill_time_ms)[band] <= -50.0);
+    let unread = at("scmwf_rpm_D5D6AdptSagTol = 500\n");
+    assert!(og(&unread, 5) < -60.0, "{}", og(&unread, 5));
+}
+
+#[test]
 fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
     // Nothing to learn but a first settling step: the offsets stay within one step and every
     // shift meets every goal.
@@ -279,8 +313,8 @@ fn at_high_load_d3d4_d4d5_and_d5d6_learn_in_their_own_cell_ci_size() {
     // 15-20 rpm/s on every unit at 50 %: tolerance 60), and low-friction units whose speed phase
     // runs to T5 and is taken back on a flare learn the gain. Measured (16 samples, 10 cycles):
     // D3D4 Table 5 8 → 16 of 16, every goal 5 → 13; D4D5 7 → 15, every goal 4 → 15; none worse.
-    // D5D6, which does not learn at part load, does here: 11 → 16 of 16, none worse on a Table 5
-    // goal (one on the fill's completeness). With D3D4's learning off at high load its shifts
+    // D5D6 learns here too: 11 → 16 of 16, none worse on a Table 5 goal (one on the fill's
+    // completeness). With D3D4's learning off at high load its shifts
     // stay where they were (8 of 16).
     let run = |u: Upshift, values: &str| ci_population(u, 50.0, values);
     for (u, table5, every) in [(Upshift::D3D4, 16.0, 12.0), (Upshift::D4D5, 14.0, 14.0)] {
@@ -308,6 +342,27 @@ fn at_high_load_d3d4_d4d5_and_d5d6_learn_in_their_own_cell_ci_size() {
     }
     let off = summarise(Upshift::D3D4, &off, &cal);
     assert_eq!(off.table5[9], off.table5[0], "{:?}", off.table5);
+}
+
+#[test]
+fn d5d6_learns_at_part_load_on_a_speed_phase_planned_with_room_for_its_release_ci_size() {
+    // D5D6's t_sp runs from C3's release to B1's lock: at part load 10–110 ms of it lie outside
+    // the planned speed phase (C3 lets go before the torque phase ends on units of stiffer
+    // springs). Measured (16 samples, 10 cycles), Table 5's four at shift 1 → 10: SPOC1TrgTm 170
+    // ms, 15 %: 4 → 16 of 16, 30 %: 10 → 16, none worse; with 200 ms 2 → 6 and 7 → 13 (one worse
+    // on t_sp each), the adapted units' speed phases ending past 250 ms.
+    for throttle in [15.0, 30.0] {
+        let s = ci_population(Upshift::D5D6, throttle, "");
+        assert!(s.table5[0] <= 10.0 / 16.0, "{throttle} {:?}", s.table5);
+        assert!(s.table5[9] >= 15.0 / 16.0, "{throttle} {:?}", s.table5);
+        assert!(s.table5_regressions().is_empty(), "{:?}", s.regressions);
+        let planned_200 = ci_population(Upshift::D5D6, throttle, "scmwf_ms_D5D6SPOC1TrgTm = 200\n");
+        assert!(
+            planned_200.table5[9] <= 13.0 / 16.0,
+            "{throttle} {:?}",
+            planned_200.table5
+        );
+    }
 }
 
 #[test]
@@ -374,21 +429,23 @@ fn drives(throttle: f64) -> Vec<(Upshift, Vec<usize>, usize)> {
 fn in_whole_drives_at_part_load_every_learning_upshift_lifts_its_share_ci_size() {
     // The upshifts share their elements (C3: D2D3's and D4D5's on-coming, D3D4's and D5D6's
     // off-going), and each drive's later upshifts run on what its earlier ones taught. Measured
-    // (16 units, 6 drives at 30 %), Table 5's four: D2D3 1 → 13, D3D4 10 → 15, D4D5 7 → 12;
-    // worse on a Table 5 goal: D4D5 one unit (t_sp), D5D6 (not learning, its C3 moved by the
-    // others) one (Δω_Turb-OG).
+    // (16 units, 6 drives at 30 %), Table 5's four: D2D3 1 → 14, D3D4 10 → 15, D4D5 7 → 14,
+    // D5D6 9 → 15; none worse on a Table 5 goal (on the earlier defaults, D5D6 planning 200 ms
+    // and not learning at part load: D2D3 1 → 13, D4D5 7 → 12 with one unit worse on t_sp, D5D6
+    // 7 → 11 with one worse on Δω_Turb-OG).
     let d = drives(30.0);
     for (u, at_least) in [
-        (Upshift::D2D3, 12),
+        (Upshift::D2D3, 13),
         (Upshift::D3D4, 14),
-        (Upshift::D4D5, 11),
+        (Upshift::D4D5, 13),
+        (Upshift::D5D6, 14),
     ] {
         let (_, met, worse) = d.iter().find(|x| x.0 == u).unwrap();
         assert!(met[0] + 3 <= met[5] && met[5] >= at_least, "{u:?} {met:?}");
         assert!(*worse <= 1, "{u:?}: {worse} worse");
     }
     let worse: usize = d.iter().map(|x| x.2).sum();
-    assert!(worse <= 3, "{d:?}");
+    assert!(worse <= 1, "{d:?}");
 }
 
 #[test]
@@ -432,7 +489,7 @@ mod props {
     fn observation() -> impl Strategy<Value = Observation> {
         (
             (reading(), reading(), reading(), reading(), reading()),
-            (reading(), reading(), reading(), reading()),
+            (reading(), reading(), reading(), reading(), reading()),
             (
                 0u32..2000,
                 any::<bool>(),
@@ -444,7 +501,12 @@ mod props {
             prop_oneof![Just(0.0f32), Just(1.0f32), 0.0f32..1.0, reading()],
         )
             .prop_map(
-                |((fd, kd, td, fl, thr), (trim, ff, oil, span), (sp, to, ab, fo, band), load)| {
+                |(
+                    (fd, kd, td, fl, thr),
+                    (trim, ff, oil, span, sag),
+                    (sp, to, ab, fo, band),
+                    load,
+                )| {
                     Observation {
                         upshift: Some(U),
                         band,
@@ -456,6 +518,7 @@ mod props {
                         kiss_dip_rpm_s: kd,
                         tp_dip_rpm_s: td,
                         flare_rpm: fl,
+                        fast_sag_rpm: sag,
                         sp_ms: sp,
                         sp_target_ms: 200.0,
                         sp_hold_ms: 250.0,

@@ -29,15 +29,11 @@ fn ascii(s: &str) -> String {
     let mut out = String::new();
     for c in s.trim().chars() {
         match c {
-            '·' => out.push('*'),
-            '²' => out.push_str("^2"),
-            '→' => out.push_str("->"),
-            '—' | '–' => out.push('-'),
             '"' => out.push('\''),
             '\\' => out.push('/'),
             c if c.is_ascii() && !c.is_ascii_control() => out.push(c),
             c if c.is_whitespace() => out.push(' '),
-            _ => out.push('?'),
+            c => out.push_str(calibration_map::desc::ascii_spelling(c).unwrap_or("?")),
         }
     }
     // One line, bounded: calibration tools show it as a tooltip.
