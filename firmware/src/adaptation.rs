@@ -1334,7 +1334,6 @@ mod tests {
 
     #[test]
     fn the_fast_fill_sag_is_read_before_the_kiss_stage_s_last_window_only() {
-        use calibration_map::Gear;
         let c = cal();
         let u = c.upshift(Upshift::D2D3);
         let fill_ms = crate::shift::ms(u.fill_fast_time_ms + u.fill_kiss_time_ms);
@@ -1345,7 +1344,7 @@ mod tests {
             off_going: Upshift::D2D3.off_going(),
             on_coming: Some(Upshift::D2D3.on_coming()),
         };
-        let old_rpm = c.gear(Gear::D2).map_or(0.0, |g| g.ratio) * 1000.0;
+        let old_rpm = c.gear(info.from).map_or(0.0, |g| g.ratio) * 1000.0;
         let seen = |phase: Phase, below_rpm: f32, shift: Option<ShiftInfo>| {
             seen(shift, phase, old_rpm - below_rpm, 30.0, 0.0)
         };
