@@ -92,6 +92,83 @@ fn slope(from_rpm: f32, to_rpm: f32, span_ms: u32) -> f32 {
     }
 }
 
+/// Output-speed readings kept for slopes over whole revolutions (ticks): one revolution of
+/// the output shaft down to 235 rpm at a 1 ms task.
+const HISTORY_TICKS: usize = 256;
+
+/// The last output-speed readings, one per tick. A tone wheel's teeth are not evenly spaced,
+/// and the error a reading carries depends on the teeth its span covers: it repeats every
+/// revolution of the shaft. Two readings a whole revolution apart carry the same error, and a
+/// slope between them none of it; a slope over a fixed time carries the difference of two
+/// errors, which changes with the angle the shift began at (measured on D2D3's 64 units at
+/// 30 %: the 80 ms kiss-stage slope off the truth by −19 … +20 rpm/s from one angle to the
+/// next, against a tolerance of 15).
+#[derive(Clone, Debug, PartialEq)]
+struct History {
+    rpm: [f32; HISTORY_TICKS],
+    /// Where the next reading goes, and how many are kept.
+    next: usize,
+    len: usize,
+}
+
+impl Default for History {
+    fn default() -> History {
+        History {
+            rpm: [0.0; HISTORY_TICKS],
+            next: 0,
+            len: 0,
+        }
+    }
+}
+
+impl History {
+    fn push(&mut self, rpm: f32) {
+        if let Some(x) = self.rpm.get_mut(self.next) {
+            *x = rpm;
+        }
+        self.next = self.next.wrapping_add(1) % HISTORY_TICKS;
+        self.len = self.len.saturating_add(1).min(HISTORY_TICKS);
+    }
+
+    /// The reading `k` ticks before the latest.
+    fn ago(&self, k: usize) -> Option<f32> {
+        if k >= self.len {
+            return None;
+        }
+        // k < len ≤ HISTORY_TICKS and next < HISTORY_TICKS: no wrap below zero.
+        let i = self
+            .next
+            .wrapping_add(HISTORY_TICKS)
+            .wrapping_sub(1)
+            .wrapping_sub(k)
+            % HISTORY_TICKS;
+        self.rpm.get(i).copied()
+    }
+
+    /// The output's slope (rpm/s) over the whole revolutions nearest `want_ms` (at least one)
+    /// up to the latest reading, if they are kept and span at most `most_ms`; the revolution's
+    /// length from the latest reading, `dt_ms` a tick.
+    fn whole_turns_slope(&self, dt_ms: u32, want_ms: u32, most_ms: u32) -> Option<f32> {
+        let now = self.ago(0)?;
+        if now.is_nan() || now <= 1.0 {
+            return None;
+        }
+        let turn_ms = 60_000.0 / now;
+        let turns = (want_ms as f32 / turn_ms + 0.5).max(1.0) as u32;
+        let span_ms = turns as f32 * turn_ms;
+        if span_ms > most_ms as f32 {
+            return None;
+        }
+        let ticks = (span_ms / dt_ms.max(1) as f32 + 0.5) as usize;
+        let from = self.ago(ticks)?;
+        Some(slope(
+            from,
+            now,
+            (ticks as u32).saturating_mul(dt_ms.max(1)),
+        ))
+    }
+}
+
 /// Learning steps: the share of the per-shift step size taken per tolerance of error.
 const GAIN_PER_TOL: f32 = 0.5;
 /// A shift that ran into a phase limit steps the fill back by this share of the step size.
@@ -790,6 +867,7 @@ pub struct Seen {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Monitor {
     active: Option<Active>,
+    history: History,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -815,14 +893,18 @@ struct Active {
     phase: Phase,
     phase_start_ms: u32,
     reached_end: bool,
+    /// The output's slope over the whole revolutions before the shift began (None: not yet
+    /// kept, or the shaft too slow): the level, free of the tone wheel's pitch errors.
+    level_turns: Option<f32>,
 }
 
 impl Monitor {
     /// One tick; returns the observation of a shift that has just ended.
     pub fn tick(&mut self, cal: &Calibration, s: &Seen) -> Option<Observation> {
+        self.history.push(s.output_rpm);
         match (self.active.as_mut(), s.shift) {
             (Some(a), Some(info)) if a.info == info => {
-                a.update(cal, s);
+                a.update(cal, s, &self.history);
                 None
             }
             (Some(a), _) => {
@@ -886,14 +968,19 @@ impl Monitor {
             phase: s.phase,
             phase_start_ms: 0,
             reached_end: false,
+            level_turns: self.history.whole_turns_slope(
+                s.dt_ms,
+                LEVEL_WINDOW_MS,
+                (HISTORY_TICKS as u32).saturating_mul(s.dt_ms.max(1)),
+            ),
         };
-        act.update(cal, s);
+        act.update(cal, s, &self.history);
         self.active = Some(act);
     }
 }
 
 impl Active {
-    fn update(&mut self, cal: &Calibration, s: &Seen) {
+    fn update(&mut self, cal: &Calibration, s: &Seen, history: &History) {
         self.t_ms = self.t_ms.saturating_add(s.dt_ms);
         let o = &mut self.o;
         if s.throttle_pct.is_finite() {
@@ -936,11 +1023,13 @@ impl Active {
         let slope20 = self.window.tick(self.t_ms, s.output_rpm);
         if s.phase == Phase::Fill {
             if self.t_ms <= LEVEL_WINDOW_MS {
-                o.level_rpm_s = slope(
-                    self.level_from_rpm,
-                    s.output_rpm,
-                    self.t_ms.saturating_sub(self.period_ms),
-                );
+                o.level_rpm_s = self.level_turns.unwrap_or_else(|| {
+                    slope(
+                        self.level_from_rpm,
+                        s.output_rpm,
+                        self.t_ms.saturating_sub(self.period_ms),
+                    )
+                });
             } else if let Some(x) = slope20 {
                 if self.t_ms <= self.fast_ms.saturating_add(FAST_DIP_TAIL_MS) {
                     o.fast_dip_rpm_s = o.fast_dip_rpm_s.max(o.level_rpm_s - x);
@@ -951,8 +1040,15 @@ impl Active {
                 self.hold_from_rpm = s.output_rpm;
                 self.hold_from_ms = self.t_ms;
             } else {
+                // Over whole revolutions where they fit after the fast fill's dip has been
+                // read (its overshoot must not reach the kiss stage's slope), else over time.
+                let clear_ms = self
+                    .t_ms
+                    .saturating_sub(self.fast_ms.saturating_add(FAST_DIP_TAIL_MS));
                 let span = self.t_ms.saturating_sub(self.hold_from_ms);
-                self.kiss_rate_rpm_s = slope(self.hold_from_rpm, s.output_rpm, span);
+                self.kiss_rate_rpm_s = history
+                    .whole_turns_slope(s.dt_ms, HOLD_WINDOW_MS, clear_ms)
+                    .unwrap_or_else(|| slope(self.hold_from_rpm, s.output_rpm, span));
                 o.kiss_dip_rpm_s = o.level_rpm_s - self.kiss_rate_rpm_s;
             }
         }
@@ -1812,5 +1908,40 @@ mod tests {
         // 40 ticks in the speed phase, timed from its first tick to its last (as a phase that
         // ends by itself is).
         assert_eq!(o.sp_ms, 39, "{o:?}");
+    }
+
+    /// A reading whose error repeats every revolution of the shaft, as a tone wheel's pitch
+    /// errors do: rpm at tick `k` (1 ms) of a shaft at 600 rpm gaining 150 rpm/s.
+    fn with_runout(k: u32) -> f32 {
+        let t_s = k as f32 / 1000.0;
+        let turns = 10.0 * t_s + 1.25 * t_s * t_s;
+        let angle = 2.0 * core::f32::consts::PI * turns;
+        600.0 + 150.0 * t_s + 3.0 * micromath::F32Ext::sin(2.0 * angle)
+    }
+
+    #[test]
+    fn a_slope_over_whole_revolutions_cancels_an_error_that_repeats_with_the_shaft() {
+        let mut h = History::default();
+        for k in 0..300 {
+            h.push(with_runout(k));
+        }
+        // One revolution at ≈ 645 rpm is 93 ms: the whole revolutions nearest 80 ms.
+        let whole = h.whole_turns_slope(1, 80, 1000).unwrap();
+        assert!((whole - 150.0).abs() < 2.0, "{whole}");
+        // The same readings 80 ms apart carry two different errors.
+        let fixed = slope(h.ago(80).unwrap(), h.ago(0).unwrap(), 80);
+        assert!((fixed - 150.0).abs() > 20.0, "{fixed}");
+        // Not kept far enough back, or reaching past `most_ms`: no slope (the caller falls
+        // back to its fixed window).
+        assert_eq!(h.whole_turns_slope(1, 80, 50), None);
+        let mut short = History::default();
+        for k in 0..50 {
+            short.push(with_runout(k));
+        }
+        assert_eq!(short.whole_turns_slope(1, 80, 1000), None);
+        // A stopped shaft has no revolution.
+        let mut stopped = History::default();
+        stopped.push(0.0);
+        assert_eq!(stopped.whole_turns_slope(1, 80, 1000), None);
     }
 }

@@ -78,6 +78,10 @@ pub struct PlantVariation {
     pub torque_estimate_error: Option<f64>,
     /// Road grade (rise over run).
     pub grade: Option<f64>,
+    /// Where the tone wheels stand at the start, as a fraction of a revolution (0–1): the
+    /// pitch pattern a speed reading carries at a given moment follows from it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tone_wheel_turns: Option<f64>,
 }
 
 /// A whole scenario.
@@ -326,6 +330,7 @@ impl Scenario {
                 0.5,
             ),
             ("plant.grade", v.grade, -0.3, 0.3),
+            ("plant.tone_wheel_turns", v.tone_wheel_turns, 0.0, 1.0),
         ] {
             if let Some(x) = x {
                 within(name, x, lo, hi, "")?;
@@ -393,6 +398,9 @@ impl Scenario {
         }
         if let Some(x) = v.torque_estimate_error {
             p.sensors.torque_estimate_gain_error += x;
+        }
+        if let Some(x) = v.tone_wheel_turns {
+            p.sensors.start_turns = x;
         }
         p
     }

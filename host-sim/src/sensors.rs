@@ -35,14 +35,16 @@ struct ToneWheel {
     teeth: u32,
     /// Where each tooth's edge really is, in pitches from its nominal place.
     error: Vec<f64>,
-    /// Angle turned since the start, in pitches (magnitude: the sensor sees no direction).
+    /// Angle turned, in pitches from tooth 0 (magnitude: the sensor sees no direction).
     turned: f64,
+    /// Where the wheel stood at the start, in pitches from tooth 0.
+    start: f64,
     /// Edges captured (time, index of the tooth since the start).
     edges: VecDeque<(f64, u64)>,
 }
 
 impl ToneWheel {
-    fn new(teeth: u32, pitch_error: f64, seed: u64) -> ToneWheel {
+    fn new(teeth: u32, pitch_error: f64, seed: u64, start_turns: f64) -> ToneWheel {
         // A fixed pattern: a two-lobed runout plus a small tooth-to-tooth scatter.
         let n = teeth.max(1);
         let error = (0..n)
@@ -55,10 +57,12 @@ impl ToneWheel {
                 pitch_error * (0.7 * (2.0 * phase + seed as f64).sin() + 0.6 * scatter)
             })
             .collect();
+        let start = start_turns.rem_euclid(1.0) * f64::from(n);
         ToneWheel {
             teeth: n,
             error,
-            turned: 0.0,
+            turned: start,
+            start,
             edges: VecDeque::with_capacity(EDGES_KEPT),
         }
     }
@@ -78,13 +82,17 @@ impl ToneWheel {
     fn steady(&mut self, t_s: f64, rad_s: f64, resolution_s: f64) {
         let pitches_per_s = rad_s.abs() / self.pitch_rad();
         self.edges.clear();
-        self.turned = 0.0;
+        self.turned = self.start;
         if pitches_per_s <= 0.0 {
             return;
         }
+        // Between two edges: halfway at angle 0, elsewhere the start's place within its pitch
+        // (clear of the edges' displacements).
         let span = EDGES_KEPT as u64;
-        self.turned = span as f64 + 0.5;
-        for i in 1..=span {
+        let first = self.start.floor() as u64;
+        let within = (0.5 + self.start.fract()).fract().clamp(0.01, 0.99);
+        self.turned = (first + span) as f64 + within;
+        for i in first + 1..=first + span {
             let t = t_s - (self.turned - self.edge_at(i)) / pitches_per_s;
             self.edges.push_back((quantise(t, resolution_s), i));
         }
@@ -98,7 +106,7 @@ impl ToneWheel {
         if rate <= 0.0 {
             return;
         }
-        let mut i = self.edges.back().map_or(0, |e| e.1) + 1;
+        let mut i = self.edges.back().map_or(before.floor() as u64, |e| e.1) + 1;
         while self.edge_at(i) <= self.turned {
             let at = self.edge_at(i);
             if at > before {
@@ -250,8 +258,8 @@ impl Sensors {
     pub fn new(p: SensorParams, plant: &Plant) -> Sensors {
         let t = plant.time_s();
         let (wt, wo) = speeds(plant);
-        let mut turbine = ToneWheel::new(p.turbine_teeth, p.pitch_error, 1);
-        let mut output = ToneWheel::new(p.output_teeth, p.pitch_error, 2);
+        let mut turbine = ToneWheel::new(p.turbine_teeth, p.pitch_error, 1, p.start_turns);
+        let mut output = ToneWheel::new(p.output_teeth, p.pitch_error, 2, p.start_turns);
         turbine.steady(t, wt, p.timer_resolution_s);
         output.steady(t, wo, p.timer_resolution_s);
         let engine = Frame::new(engine_frame(&p, plant), t, p.can_period_s);
@@ -337,7 +345,7 @@ mod tests {
 
     fn wheel_at(rpm: f64, seconds: f64, h: f64) -> (ToneWheel, SensorParams) {
         let p = PlantParams::default().sensors;
-        let mut w = ToneWheel::new(24, p.pitch_error, 2);
+        let mut w = ToneWheel::new(24, p.pitch_error, 2, 0.0);
         let rad = rpm / RPM_PER_RAD_S;
         w.steady(0.0, rad, p.timer_resolution_s);
         let mut t = 0.0;

@@ -224,6 +224,11 @@ pub struct SensorParams {
     /// offset (N·m).
     pub torque_estimate_gain_error: f64,
     pub torque_estimate_offset_nm: f64,
+    /// Where the tone wheels stand when the run starts, as a fraction of a revolution (0–1):
+    /// a car parks, and a shift begins, at any angle, and which teeth a speed reading spans —
+    /// hence the pitch error it carries — follows from it.
+    #[serde(default)]
+    pub start_turns: f64,
 }
 
 /// How one built unit differs from the drawing, element by element (C1, C2, C3, B1, B2), each
@@ -497,6 +502,7 @@ impl PlantParams {
                 can_torque_res_nm: 0.5,
                 torque_estimate_gain_error: 0.0,
                 torque_estimate_offset_nm: 0.0,
+                start_turns: 0.0,
             },
         }
     }

@@ -53,6 +53,30 @@ impl Wear {
     }
 }
 
+/// The plant of drive cycle `k` (0-based) of `n`: worn by its share, and its tone wheels
+/// standing where that cycle's start leaves them. A car parks at any angle, so the teeth a
+/// shift's speed readings span — the pitch error its readings carry — differ from one drive
+/// to the next; kept at one angle, every shift of a unit would carry the same error and the
+/// controller would learn it as if it were the unit's. Deterministic: a hash of the unit's
+/// own angle (none: 0) and the cycle, uniform over the revolution (a fixed step per cycle
+/// would fall into step with the wheel's two-lobed runout).
+pub fn cycle_plant(p: &PlantVariation, wear: Wear, k: usize, n: usize) -> PlantVariation {
+    let mut v = wear.at(p, k, n);
+    let base = p.tone_wheel_turns.unwrap_or(0.0);
+    v.tone_wheel_turns = Some(if k == 0 { base } else { turns_of(base, k) });
+    v
+}
+
+/// A uniform fraction of a revolution from a unit's angle and a cycle number (SplitMix64's
+/// finaliser over both).
+fn turns_of(base: f64, k: usize) -> f64 {
+    let mut z = base.to_bits() ^ (k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
 /// One drive cycle of a sequence.
 #[derive(Clone, Debug)]
 pub struct Cycle {
@@ -122,7 +146,7 @@ pub fn sequence(
         let at = |throttle: f64| {
             Prepared::new(
                 ShiftCase {
-                    plant: wear.at(plant, k, shifts),
+                    plant: cycle_plant(plant, wear, k, shifts),
                     ..ShiftCase::new(u, throttle)
                 },
                 *cal,
@@ -199,7 +223,7 @@ pub fn drive_sequences(
     let mut per: Vec<Vec<Cycle>> = Upshift::ALL.iter().map(|_| Vec::new()).collect();
     for k in 0..cycles {
         let mut sc = Scenario::launch(throttle, DRIVE_S);
-        sc.plant = wear.at(plant, k, cycles);
+        sc.plant = cycle_plant(plant, wear, k, cycles);
         let run = crate::mil::run_adapted(
             &sc,
             *cal,
@@ -479,9 +503,9 @@ mod tests {
             ..Drive::at(30.0)
         });
         // Judged at 50 %, the high-load cell: the offsets learned at 30 % do not reach it, each
-        // cycle's shift there is the unadapted one.
-        let unadapted = at_50_unadapted(&cal, &p);
+        // cycle's shift there is the unadapted one (its tone wheels at that cycle's angle).
         for k in 0..3 {
+            let unadapted = at_50_unadapted(&cal, &cycle_plant(&p, Wear::NONE, k, 3));
             assert_eq!(plain.cycles[k].indicators, same.cycles[k].indicators, "{k}");
             assert_eq!(other.cycles[k].indicators, unadapted, "{k}");
             // Judged elsewhere: other indicators, the same offsets (the judging shift writes

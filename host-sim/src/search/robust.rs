@@ -20,15 +20,20 @@ pub const OIL_TEMP_DEGC: (f64, f64) = (20.0, 100.0);
 /// `n` plant variations.
 pub fn variations(n: usize, seed: u64) -> Vec<PlantVariation> {
     let at = |(lo, hi): (f64, f64), u: f64| lo + (hi - lo) * u;
+    // Each unit's tone wheels at their own angle (the golden ratio's fraction apart): a
+    // unit's speed readings carry its own share of the pitch error.
+    const GOLDEN_TURNS: f64 = 0.618_033_988_749_894_8;
     latin_hypercube(n, 5, seed)
         .into_iter()
-        .map(|u| PlantVariation {
+        .enumerate()
+        .map(|(i, u)| PlantVariation {
             mu_scale: Some(at(MU_SCALE, u[0])),
             spring_offset_bar: Some(at(SPRING_OFFSET_BAR, u[1])),
             fill_volume_scale: Some(at(FILL_VOLUME_SCALE, u[2])),
             torque_estimate_error: Some(at(TORQUE_ESTIMATE_ERROR, u[3])),
             oil_temp_degc: Some(at(OIL_TEMP_DEGC, u[4])),
             grade: None,
+            tone_wheel_turns: Some((GOLDEN_TURNS * i as f64).rem_euclid(1.0)),
         })
         .collect()
 }
