@@ -145,29 +145,54 @@ impl History {
         self.rpm.get(i).copied()
     }
 
+    /// The mean of the `n` readings ending `k` ticks before the latest.
+    fn mean_ago(&self, k: usize, n: usize) -> Option<f32> {
+        let mut sum = 0.0;
+        for j in 0..n {
+            sum += self.ago(k.saturating_add(j))?;
+        }
+        Some(sum / n.max(1) as f32)
+    }
+
     /// The output's slope (rpm/s) over the whole revolutions nearest `want_ms` (at least one)
-    /// up to the latest reading, if they are kept and span at most `most_ms`; the revolution's
-    /// length from the latest reading, `dt_ms` a tick.
+    /// up to the latest reading, if they are kept and span at most `most_ms` (`dt_ms` a tick).
+    /// Each end is the mean of
+    /// [`TURN_END_TICKS`] readings: a revolution in whole ticks misses the shaft's by up to half
+    /// a tick, and a reading held between edges jumps at each edge (measured on D3D4 at 30 %,
+    /// 1 117 rpm: single readings one revolution apart −21 … +2 rpm/s off the true slope).
     fn whole_turns_slope(&self, dt_ms: u32, want_ms: u32, most_ms: u32) -> Option<f32> {
-        let now = self.ago(0)?;
-        if now.is_nan() || now <= 1.0 {
+        let dt = dt_ms.max(1);
+        let late = self.mean_ago(0, TURN_END_TICKS)?;
+        // The revolution at the latest speed first, then at the mean over the span: a shaft
+        // gaining speed turns less than that in the time (at 150 rpm/s from 600 rpm, 1 % of
+        // a revolution short, 3 rpm/s off on a two-lobed runout of ±3 rpm).
+        let first = turn_ticks(late, dt, want_ms)?;
+        let early = self.mean_ago(first, TURN_END_TICKS)?;
+        let ticks = turn_ticks(0.5 * (late + early), dt, want_ms).unwrap_or(first);
+        let early = self.mean_ago(ticks, TURN_END_TICKS)?;
+        let span_ms = (ticks as u32)
+            .saturating_add(TURN_END_TICKS as u32)
+            .saturating_mul(dt);
+        if span_ms > most_ms {
             return None;
         }
-        let turn_ms = 60_000.0 / now;
-        let turns = (want_ms as f32 / turn_ms + 0.5).max(1.0) as u32;
-        let span_ms = turns as f32 * turn_ms;
-        if span_ms > most_ms as f32 {
-            return None;
-        }
-        let ticks = (span_ms / dt_ms.max(1) as f32 + 0.5) as usize;
-        let from = self.ago(ticks)?;
-        Some(slope(
-            from,
-            now,
-            (ticks as u32).saturating_mul(dt_ms.max(1)),
-        ))
+        Some(slope(early, late, (ticks as u32).saturating_mul(dt)))
     }
 }
+
+/// Ticks of the whole revolutions nearest `want_ms` (at least one) at `rpm`; none for a shaft
+/// that hardly turns.
+fn turn_ticks(rpm: f32, dt_ms: u32, want_ms: u32) -> Option<usize> {
+    if rpm.is_nan() || rpm <= 1.0 {
+        return None;
+    }
+    let turn_ms = 60_000.0 / rpm;
+    let turns = (want_ms as f32 / turn_ms + 0.5).max(1.0) as u32;
+    Some((turns as f32 * turn_ms / dt_ms.max(1) as f32 + 0.5) as usize)
+}
+
+/// Readings averaged at each end of a slope over whole revolutions (ticks).
+const TURN_END_TICKS: usize = 8;
 
 /// Learning steps: the share of the per-shift step size taken per tolerance of error.
 const GAIN_PER_TOL: f32 = 0.5;
@@ -899,6 +924,11 @@ struct Active {
 }
 
 impl Monitor {
+    /// Takes over another monitor's output-speed readings (its shift, if any, stays its own).
+    pub fn carry_history(&mut self, from: &Monitor) {
+        self.history = from.history.clone();
+    }
+
     /// One tick; returns the observation of a shift that has just ended.
     pub fn tick(&mut self, cal: &Calibration, s: &Seen) -> Option<Observation> {
         self.history.push(s.output_rpm);

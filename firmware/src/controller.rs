@@ -277,6 +277,14 @@ impl Controller {
         self.st.released_last = None;
     }
 
+    /// Takes over the output-speed readings another controller kept for the shift monitor (a
+    /// controller started on a car that has been driving, e.g. a model-in-the-loop shift on a
+    /// loop settled by another controller): the monitor reads the pre-shift level over the
+    /// revolutions before the shift, as a controller that had been running would.
+    pub fn carry_speed_history(&mut self, from: &Controller) {
+        self.ad.monitor.carry_history(&from.ad.monitor);
+    }
+
     /// Takes a new calibration (a calibration tool's working page), validated by the caller,
     /// at a safe point: only while no shift is under way (returns whether it was taken). The
     /// learned offsets apply to it as to the flashed one.

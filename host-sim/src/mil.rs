@@ -201,6 +201,8 @@ impl Loop {
             l.controller.load_adaptation(r);
         }
         l.controller.assume_engaged(gear);
+        // The car has been driving: the readings the settling controller kept.
+        l.controller.carry_speed_history(&self.controller);
         l.outputs = None;
         l
     }

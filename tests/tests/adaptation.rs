@@ -107,10 +107,10 @@ fn in_hot_oil_the_turbine_s_sag_teaches_d5d6_the_shorter_fill_the_output_does_no
 #[test]
 fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
     // Nothing to learn but a first settling step: every shift meets every goal and the
-    // offsets stay near zero. Each cycle starts its tone wheels at another angle, so the
-    // readings carry what is left of the pitch error from shift to shift (the torque phase's
-    // 20 ms slopes most): measured, C3's kiss point ends 0.05 bar up after ten shifts (five
-    // of its smallest steps), the fill time within one step.
+    // offsets stay within one step. Each cycle starts its tone wheels at another angle, and the
+    // torque phase's 20 ms slopes still carry the pitch pattern: measured, torque-phase dips
+    // of 108–169 rpm/s from one shift to the next put C3's kiss point 0.03 bar up after ten
+    // shifts (three of its smallest steps), the fill time within 7.5 ms.
     let cal = Calibration::default();
     let s = sequence(
         U,
@@ -132,7 +132,7 @@ fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
     assert!(
         l.kiss_bar
             .iter()
-            .all(|x| x.abs() <= 1.5 * cal.adapt().kiss_step_bar),
+            .all(|x| x.abs() <= cal.adapt().kiss_step_bar),
         "{:?}",
         l.kiss_bar
     );
@@ -252,12 +252,12 @@ fn the_region_a_drive_cycle_writes_is_where_the_next_one_starts() {
 #[test]
 fn over_a_population_adaptation_lifts_the_share_meeting_every_goal_ci_size() {
     // CI size: 16 of the 64 samples, 10 drive cycles, no wear (docs/adaptation.md has the
-    // full figures). Measured: Table 5's four goals 6 % (1 sample) at shift 1 → 88 % (14) at
+    // full figures). Measured: Table 5's four goals 6 % (1 sample) at shift 1 → 94 % (15) at
     // shift 10; every goal (the fill complete too) 6 % → 88 % (14); the bounds leave one
     // sample's room on Table 5 and two on every goal.
     let s = ci_population(U, 30.0, "");
     assert!(s.table5[0] <= 0.2, "{:?}", s.table5);
-    assert!(s.table5[9] >= 13.0 / 16.0, "{:?}", s.table5);
+    assert!(s.table5[9] >= 14.0 / 16.0, "{:?}", s.table5);
     assert!(s.all_goals[0] <= 0.2, "{:?}", s.all_goals);
     assert!(s.all_goals[9] >= 12.0 / 16.0, "{:?}", s.all_goals);
     // No sample is worse on a Table 5 goal it met unadapted (the fill's completeness, which
@@ -271,27 +271,23 @@ fn over_a_population_adaptation_lifts_the_share_meeting_every_goal_ci_size() {
 }
 
 #[test]
-fn d4d5_learns_with_its_own_kiss_dip_tolerance_better_than_with_d2d3s_ci_size() {
-    // D4D5's kiss dip reads higher than D2D3's on units that meet every goal (its fill's
-    // touch shows at the kiss stage's end). With D2D3's tolerance (15 rpm/s) the kiss point
-    // steps down on shifts that were right. Measured (16 samples, 10 cycles): Table 5's four
-    // 7 → 16 of 16 and every goal 6 → 16 with no sample worse on anything; with 15: Table 5
-    // 7 → 16 but every goal 6 → 12, one sample worse on the fill's completeness. (Before the
-    // kiss stage's slope was taken over whole revolutions of the output, the tone wheel's
-    // pitch errors made the reading jump by 3 ↔ 25 rpm/s with a few ms of fill time for the
-    // whole population, and 15 wrecked D4D5: every goal 6 → 2, 11 samples worse.)
+fn d4d5s_kiss_dip_no_longer_jumps_with_the_fill_time_ci_size() {
+    // Read over fixed windows, D4D5's kiss dip jumped for the whole population with a few ms
+    // of fill time (3 ↔ 25 rpm/s at 30 %) and hardly with the spring: the tone wheel's pitch
+    // errors, every shift beginning at the same tooth. With D2D3's tolerance (15 rpm/s) the
+    // first fill-time step made every later shift read "pressing" and the kiss point walked
+    // down until the fill was late (every goal 6 → 2 of 16, 11 samples worse), which is why
+    // D4D5 has a tolerance of its own (60). Read over whole revolutions, with each shift at
+    // its own angle, D2D3's tolerance teaches D4D5 as its own does. Measured (16 samples, 10
+    // cycles), both: Table 5's four 7 → 16 of 16, every goal 6 → 16, no sample worse.
     let share = |values: &str| ci_population(Upshift::D4D5, 30.0, values);
     let own = share("");
     let borrowed = share("scmwf_rpmps_D4D5AdptKissDipTol = [15, 15]\n");
-    assert!(own.table5[9] >= 15.0 / 16.0, "{:?}", own.table5);
-    assert!(own.all_goals[9] >= 14.0 / 16.0, "{:?}", own.all_goals);
-    assert!(own.regressions.is_empty(), "{:?}", own.regressions);
-    assert!(
-        borrowed.all_goals[9] + 2.0 / 16.0 <= own.all_goals[9],
-        "{:?} {:?}",
-        borrowed.all_goals,
-        own.all_goals
-    );
+    for s in [&own, &borrowed] {
+        assert!(s.table5[9] >= 15.0 / 16.0, "{:?}", s.table5);
+        assert!(s.all_goals[9] >= 14.0 / 16.0, "{:?}", s.all_goals);
+        assert!(s.regressions.is_empty(), "{:?}", s.regressions);
+    }
 }
 
 /// CI size: `u` forced at `throttle` on 16 units (seed 1) × 10 cycles, no wear, on the defaults
@@ -316,12 +312,12 @@ fn at_high_load_d3d4_d4d5_and_d5d6_learn_in_their_own_cell_ci_size() {
     // of the units; each upshift learns there with its high-load thresholds (D3D4's kiss dip reads
     // 15-20 rpm/s on every unit at 50 %: tolerance 60), and low-friction units whose speed phase
     // runs to T5 and is taken back on a flare learn the gain. Measured (16 samples, 10 cycles):
-    // D3D4 Table 5 8 → 16 of 16, every goal 5 → 16; D4D5 7 → 15, every goal 4 → 13; none worse.
+    // D3D4 Table 5 8 → 16 of 16, every goal 5 → 15; D4D5 7 → 15, every goal 4 → 15; none worse.
     // D5D6 learns here too: 11 → 16 of 16, none worse on a Table 5 goal (one on the fill's
     // completeness). With D3D4's learning off at high load its shifts
     // stay where they were (8 of 16).
     let run = |u: Upshift, values: &str| ci_population(u, 50.0, values);
-    for (u, table5, every) in [(Upshift::D3D4, 15.0, 14.0), (Upshift::D4D5, 14.0, 12.0)] {
+    for (u, table5, every) in [(Upshift::D3D4, 15.0, 14.0), (Upshift::D4D5, 14.0, 14.0)] {
         let s = run(u, "");
         assert!(s.table5[0] <= 8.0 / 16.0, "{u:?} {:?}", s.table5);
         assert!(s.table5[9] >= table5 / 16.0, "{u:?} {:?}", s.table5);
