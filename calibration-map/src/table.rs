@@ -478,13 +478,14 @@ calibration_table! {
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
         fast_dip_rpm_s: [f32; 2] => RpmPerS "AdptFastDip", Kind::Axis,
             range [0.0, 5000.0], default [[95.0, 110.0], [95.0, 110.0], [95.0, 110.0], [95.0, 110.0], [95.0, 110.0]];
-        /// Fall of the output-shaft slope over the kiss stage's last 80 ms below its pre-shift
-        /// level that says the kiss pressure presses the plates, above the return spring (rpm/s).
-        /// On D4D5 and D5D6 the reading jumps for the whole population with the fast-fill time
-        /// (a few ms of FT: D4D5 3 ↔ 25 rpm/s, D5D6 9 ↔ 44) and hardly with the spring (|r| ≤
-        /// 0.3), so their tolerance sits above that alias; so do D2D3's and D3D4's at high load
-        /// (D3D4: 15–20 rpm/s at 50 % on every unit, whatever its spring; D2D3 with 15 steps its
-        /// kiss point down on 13 units that end worse).
+        /// Fall of the output-shaft slope over the kiss stage's end (whole output revolutions,
+        /// nearest 80 ms) below its pre-shift level that says the kiss pressure presses the
+        /// plates, above the return spring (rpm/s). D4D5's and D5D6's sit above an alias the
+        /// fixed-window reading had (it jumped with the fast-fill time: D4D5 3 ↔ 25 rpm/s, the
+        /// tone wheel's pitch errors); over whole revolutions D2D3's 15 teaches them as well
+        /// (measured), and they were left; so do D2D3's and D3D4's at high load (measured on the
+        /// fixed-window reading: D3D4 15–20 rpm/s at 50 % on every unit; D2D3 with 15 stepped
+        /// its kiss point down on 13 units that ended worse).
         kiss_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptKissDipTol", LOAD_CURVE, range [1.0, 2000.0],
             default [[15.0, 15.0], [15.0, 60.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
         /// The same fall from which the piston is at the plates when the kiss stage ends

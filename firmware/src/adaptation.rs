@@ -3,8 +3,9 @@
 //! A unit's return springs, fill volumes and friction differ from the drawing the calibration
 //! was made on, and its oil changes with temperature and age. Over every power-on upshift the
 //! [`Monitor`] measures, from the speeds the controller already reads (the output shaft's slope
-//! over 20 ms windows, the turbine against the old gear):
-//! - the **fast-fill dip**: the slope falling below its level at the fill's start while the
+//! over 20 ms windows, or over whole revolutions where the tone wheel's pitch errors cancel;
+//! the turbine against the old gear):
+//! - the **fast-fill dip**: the slope falling below its level before the shift while the
 //!   fast fill runs — the piston reached the plates at FP (fill time too long);
 //! - the **kiss dip**: its fall over the kiss stage's end — the kiss pressure presses the
 //!   plates (kiss point above the spring);
@@ -47,8 +48,9 @@ pub const LOADS: usize = 2;
 pub const LOAD_NAMES: [&str; LOADS] = ["PartLoad", "HighLoad"];
 /// The same in words, for text.
 pub const LOAD_WORDS: [&str; LOADS] = ["part load", "high load"];
-/// The first part of the fill over which the output slope's pre-shift level is taken (ms): the
-/// piston is still stroking, nothing in the driveline has changed yet.
+/// The output slope's pre-shift level is taken over the whole revolutions nearest this (ms)
+/// before the shift began, or over the fill's first this long where they are not kept (the
+/// piston is still stroking, nothing in the driveline has changed yet).
 const LEVEL_WINDOW_MS: u32 = 60;
 /// The fast fill's dip is taken until this long after the fast fill (ms): an overfilled piston
 /// reaches the plates at the fast-fill pressure, and the driveline answers a little later.
@@ -93,7 +95,7 @@ fn slope(from_rpm: f32, to_rpm: f32, span_ms: u32) -> f32 {
 }
 
 /// Output-speed readings kept for slopes over whole revolutions (ticks): one revolution of
-/// the output shaft down to 235 rpm at a 1 ms task.
+/// the output shaft, with its ends' [`TURN_END_TICKS`], down to 242 rpm at a 1 ms task.
 const HISTORY_TICKS: usize = 256;
 
 /// The last output-speed readings, one per tick. A tone wheel's teeth are not evenly spaced,
@@ -176,7 +178,8 @@ impl History {
         if span_ms > most_ms {
             return None;
         }
-        Some(slope(early, late, (ticks as u32).saturating_mul(dt)))
+        let x = slope(early, late, (ticks as u32).saturating_mul(dt));
+        x.is_finite().then_some(x)
     }
 }
 
@@ -225,10 +228,10 @@ pub struct Observation {
     pub sp_timeout: bool,
     /// The shift did not run to its end (dropped, taken back, the selector moved).
     pub aborted: bool,
-    /// Output acceleration at the fill's start (rpm/s).
+    /// Output acceleration before the shift (rpm/s).
     pub level_rpm_s: f32,
-    /// Largest fall below it during the fast fill (and just after), and its fall over the kiss
-    /// stage's last [`HOLD_WINDOW_MS`] (rpm/s).
+    /// Largest fall below it during the fast fill (and just after), and its fall at the kiss
+    /// stage's end (over the whole revolutions nearest [`HOLD_WINDOW_MS`], rpm/s).
     pub fast_dip_rpm_s: f32,
     pub kiss_dip_rpm_s: f32,
     /// Largest turbine speed above the old gear's during the fill and torque phase (rpm).
@@ -893,6 +896,9 @@ pub struct Seen {
 pub struct Monitor {
     active: Option<Active>,
     history: History,
+    /// Time since the last shift ended (ms, saturating): the level before a shift must not
+    /// reach back into the one before it.
+    quiet_ms: u32,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -927,11 +933,22 @@ impl Monitor {
     /// Takes over another monitor's output-speed readings (its shift, if any, stays its own).
     pub fn carry_history(&mut self, from: &Monitor) {
         self.history = from.history.clone();
+        self.quiet_ms = from.quiet_ms;
     }
 
     /// One tick; returns the observation of a shift that has just ended.
     pub fn tick(&mut self, cal: &Calibration, s: &Seen) -> Option<Observation> {
         self.history.push(s.output_rpm);
+        let out = self.track(cal, s);
+        self.quiet_ms = if s.shift.is_some() {
+            0
+        } else {
+            self.quiet_ms.saturating_add(s.dt_ms)
+        };
+        out
+    }
+
+    fn track(&mut self, cal: &Calibration, s: &Seen) -> Option<Observation> {
         match (self.active.as_mut(), s.shift) {
             (Some(a), Some(info)) if a.info == info => {
                 a.update(cal, s, &self.history);
@@ -998,10 +1015,11 @@ impl Monitor {
             phase: s.phase,
             phase_start_ms: 0,
             reached_end: false,
+            // Back to the last shift's end at most (this tick is the new shift's first).
             level_turns: self.history.whole_turns_slope(
                 s.dt_ms,
                 LEVEL_WINDOW_MS,
-                (HISTORY_TICKS as u32).saturating_mul(s.dt_ms.max(1)),
+                self.quiet_ms.saturating_add(s.dt_ms.max(1)),
             ),
         };
         act.update(cal, s, &self.history);
@@ -1971,7 +1989,22 @@ mod tests {
         assert_eq!(short.whole_turns_slope(1, 80, 1000), None);
         // A stopped shaft has no revolution.
         let mut stopped = History::default();
-        stopped.push(0.0);
+        for _ in 0..HISTORY_TICKS {
+            stopped.push(0.0);
+        }
         assert_eq!(stopped.whole_turns_slope(1, 80, 1000), None);
+        // Nor do readings that are not a number, at either end.
+        let mut bad = h.clone();
+        bad.push(f32::NAN);
+        assert_eq!(bad.whole_turns_slope(1, 80, 1000), None);
+        let mut bad = History::default();
+        for k in 0..300 {
+            bad.push(if k == 300 - 96 {
+                f32::NAN
+            } else {
+                with_runout(k)
+            });
+        }
+        assert_eq!(bad.whole_turns_slope(1, 80, 1000), None);
     }
 }

@@ -277,11 +277,14 @@ impl Controller {
         self.st.released_last = None;
     }
 
-    /// Takes over the output-speed readings another controller kept for the shift monitor (a
-    /// controller started on a car that has been driving, e.g. a model-in-the-loop shift on a
-    /// loop settled by another controller): the monitor reads the pre-shift level over the
-    /// revolutions before the shift, as a controller that had been running would.
+    /// Takes over the speeds another controller has measured — its speed filters' state and the
+    /// readings its shift monitor kept — for a controller started on a car that has been
+    /// driving (a model-in-the-loop shift on a loop settled by another controller): the
+    /// filtered speeds run on without a seam, and the monitor reads the pre-shift level over
+    /// the revolutions before the shift, as a controller that had been running would.
     pub fn carry_speed_history(&mut self, from: &Controller) {
+        self.st.turbine_filter.carry_state(&from.st.turbine_filter);
+        self.st.output_filter.carry_state(&from.st.output_filter);
         self.ad.monitor.carry_history(&from.ad.monitor);
     }
 

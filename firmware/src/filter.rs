@@ -31,6 +31,11 @@ impl LowPass {
         self.alpha
     }
 
+    /// Takes over another filter's state (its output so far), keeping this one's gain.
+    pub fn carry_state(&mut self, from: &LowPass) {
+        self.y = from.y;
+    }
+
     /// Filters one sample (finite in, finite out).
     pub fn step(&mut self, x: f32) -> f32 {
         let y = match self.y {

@@ -281,8 +281,18 @@ fn d4d5s_kiss_dip_no_longer_jumps_with_the_fill_time_ci_size() {
     // its own angle, D2D3's tolerance teaches D4D5 as its own does. Measured (16 samples, 10
     // cycles), both: Table 5's four 7 → 16 of 16, every goal 6 → 16, no sample worse.
     let share = |values: &str| ci_population(Upshift::D4D5, 30.0, values);
+    let borrow = "scmwf_rpmps_D4D5AdptKissDipTol = [15, 15]\n";
     let own = share("");
-    let borrowed = share("scmwf_rpmps_D4D5AdptKissDipTol = [15, 15]\n");
+    let borrowed = share(borrow);
+    // The values file does reach the tolerance (and the default is not it already).
+    let tol = |values: &str| {
+        calibration_map::values::parse("test", values)
+            .unwrap()
+            .adapt_shift(Upshift::D4D5)
+            .kiss_dip_tol_rpm_s
+    };
+    assert_eq!(tol(borrow), [15.0, 15.0]);
+    assert_eq!(tol(""), [60.0, 60.0]);
     for s in [&own, &borrowed] {
         assert!(s.table5[9] >= 15.0 / 16.0, "{:?}", s.table5);
         assert!(s.all_goals[9] >= 14.0 / 16.0, "{:?}", s.all_goals);
