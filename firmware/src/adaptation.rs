@@ -103,8 +103,8 @@ const HISTORY_TICKS: usize = 256;
 /// revolution of the shaft. Two readings a whole revolution apart carry the same error, and a
 /// slope between them none of it; a slope over a fixed time carries the difference of two
 /// errors, which changes with the angle the shift began at (measured on D2D3's 64 units at
-/// 30 %: the 80 ms kiss-stage slope off the truth by −19 … +20 rpm/s from one angle to the
-/// next, against a tolerance of 15).
+/// 30 % in drives, against a run without pitch error: the kiss dip over its fixed 80 ms off
+/// by −19 … +20 rpm/s from unit to unit, against a tolerance of 15).
 #[derive(Clone, Debug, PartialEq)]
 struct History {
     rpm: [f32; HISTORY_TICKS],
