@@ -455,8 +455,20 @@ calibration_table! {
         /// itself none. The points are where the cells' thresholds were measured.
         load_axis_pct: [f32; 2] => Pct "AdptLoadAxis", Kind::Axis,
             range [0.0, 100.0], default [[30.0, 50.0]];
-        /// A trim further than this from the reference teaches the torque gain (%).
+        /// A trim above the reference by more than this teaches the torque gain down, toward
+        /// more pressure per N·m (%); and a speed phase near T5 is slow for the gain unless
+        /// its trim was below the reference by more than this.
         sp_tol_pct: f32 => Pct "AdptSpTrimTol", Kind::Value, range [0.0, 100.0], default [4.0];
+        /// A trim below the reference by more than this teaches the torque gain up, toward
+        /// less pressure per N·m (%). Tighter than AdptSpTrimTol: a gain left too low makes
+        /// the on-coming take more than the new gear needs at the hand-over's end, a tie-up
+        /// the off-going carries until it slips and that no speed the controller has shows
+        /// (D2D3 at 30 %: the turbine −34 rpm against the car on units whose trim read 5–8 %
+        /// against the reference's 10), while a gain too high shows as a slow speed phase
+        /// or a flare, which step it back. 2 against 4: D2D3 Table 5 at shift 10 94 → 95 %
+        /// at 30 %, 58 → 70 % at 50 %, none worse (1: 97 and 72 %, but units worse on a
+        /// phase limit with wear on D4D5).
+        sp_tol_low_pct: f32 => Pct "AdptSpTrimTolLo", Kind::Value, range [0.0, 100.0], default [2.0];
     }
 
     /// Adaptation per upshift: whether its shifts teach, and what the monitor's readings mean

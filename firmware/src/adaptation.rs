@@ -636,6 +636,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // on a 200 ms plan: μ +14 %, trim −27 %, t_sp 262 ms with the gain held by this rule
     // against the trim's, 229 ms on a unit whose gain could follow). One that ran to T5 is.
     let tol = a.sp_tol_pct.max(0.5);
+    let tol_low = a.sp_tol_low_pct.max(0.5);
     let trim_pct = o.sp_trim_pct().unwrap_or(trim_ref);
     let slow = long && (o.sp_timeout || trim_pct >= trim_ref - tol);
     let slow_step = -a.gain_step_pct * GAIN_PER_TOL;
@@ -717,8 +718,13 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
             dg = slow_step;
         } else if trim_pct > trim_ref + tol {
             dg = step_of(excess(trim_pct - trim_ref, tol).max(0.5), a.gain_step_pct);
-        } else if trim_pct < trim_ref - tol {
-            dg = step_of(-excess(trim_ref - trim_pct, tol).max(0.5), a.gain_step_pct);
+        } else if trim_pct < trim_ref - tol_low {
+            // Toward less pressure on less evidence: a gain too low ties the hand-over's end
+            // up unseen, one too high shows (a slow speed phase, a flare) and steps back.
+            dg = step_of(
+                -excess(trim_ref - trim_pct, tol_low).max(0.5),
+                a.gain_step_pct,
+            );
         }
     }
     if o.timeout && flare <= 0.0 {
@@ -1474,6 +1480,32 @@ mod tests {
         o.timeout = true;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.gain_pct < 0.0, "{s:?}");
+    }
+
+    #[test]
+    fn the_gain_steps_toward_less_pressure_on_a_smaller_trim_error_than_toward_more() {
+        // A gain too low ties the hand-over's end up where no speed shows it; one too high
+        // shows as a slow speed phase or a flare. So a trim below the reference teaches from
+        // AdptSpTrimTolLo on, one above it only from AdptSpTrimTol.
+        let c = cal();
+        let us = *c.adapt_shift(Upshift::D2D3);
+        let a = *c.adapt();
+        assert!(a.sp_tol_low_pct < a.sp_tol_pct, "{a:?}");
+        let between = 0.5 * (a.sp_tol_low_pct + a.sp_tol_pct);
+        let mut o = clean();
+        o.sp_trim_bar = (us.sp_trim_ref_pct[0] - between) / 100.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.gain_pct > 0.0, "below by {between} %: {s:?}");
+        o.sp_trim_bar = (us.sp_trim_ref_pct[0] + between) / 100.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!(s.gain_pct, 0.0, "above by {between} %: {s:?}");
+        // Within the low tolerance nothing moves either way.
+        let within = 0.5 * a.sp_tol_low_pct;
+        for d in [-within, within] {
+            o.sp_trim_bar = (us.sp_trim_ref_pct[0] + d) / 100.0;
+            let s = learn(&mut zero(), &o, &c);
+            assert_eq!(s.gain_pct, 0.0, "off by {d} %: {s:?}");
+        }
     }
 
     #[test]

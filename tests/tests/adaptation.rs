@@ -138,6 +138,34 @@ fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
     );
 }
 
+#[test]
+fn an_on_coming_stronger_than_believed_learns_its_gain_before_the_hand_over_ties_up() {
+    // Unit #40 of the 64 (seed 1): cold oil (29 °C), μ +2 %, the torque estimate 6 % high. C3
+    // takes more than the new gear needs at the hand-over's end, B1 slips with ≈ 30 N·m the
+    // wrong way and its clamping lasts into the speed phase: Δω_Turb-OG past its goal, with
+    // the output's slope in the torque phase as on units that meet it. What the controller
+    // does see is its speed-phase trim, 6.4 % against D2D3's reference of 10 %: inside
+    // AdptSpTrimTol (4) but not inside AdptSpTrimTolLo (2), toward less pressure per N·m.
+    // Measured at shift 10: C3's gain +4.5 %, Δω_Turb-OG −27.5 rpm; with the symmetric
+    // tolerance (AdptSpTrimTolLo = 4) +2.0 % and −34.9 rpm.
+    let plant = variations(64, 1)[40].clone();
+    let at_ten = |values: &str| {
+        let cal = calibration_map::values::parse("test", values).unwrap();
+        let s = sequence(U, Drive::at(30.0), &cal, &plant, 10, Wear::NONE);
+        let c = s.cycles.last().unwrap().clone();
+        let og = c.indicators.as_ref().unwrap().turbine_og_rpm;
+        (og, *Element::C3.pick(&c.learned.cell[0].gain_pct))
+    };
+    let (og, gain) = at_ten("");
+    let (og_sym, gain_sym) = at_ten("scmwf_pct_AdptSpTrimTolLo = 4\n");
+    assert!(og.abs() < 30.0, "default: Δω_Turb-OG {og} rpm");
+    assert!(og_sym < -30.0, "symmetric: Δω_Turb-OG {og_sym} rpm");
+    assert!(
+        gain >= gain_sym + 1.0,
+        "C3 gain {gain} % against {gain_sym} %"
+    );
+}
+
 /// The forced D2D3 upshift of the batch engine, as a scenario one can add events and faults to.
 fn d2d3() -> Scenario {
     Scenario::forced_upshift(U, 30.0, &Calibration::default())
@@ -381,7 +409,8 @@ fn at_high_load_d2d3_learns_once_its_torque_phase_follows_the_driveline_ci_size(
     // the nominal unit already (−35 rpm), and what the units learn cannot undo it: measured (16
     // samples, 10 cycles) Table 5's four 2 → 0 of 16, two units worse on Δω_Turb-OG. With the
     // torque phase stretched to the output-torque rate the driveline takes (TPTrqRate 0.85
-    // N·m/ms, ≈ 290 ms there): 3 → 9 of 16, none worse.
+    // N·m/ms, ≈ 290 ms there): 2 → 10 of 16, none worse (9 with the gain learned up on the
+    // trim's wider tolerance, AdptSpTrimTolLo = 4).
     let run = |values: &str| ci_population(Upshift::D2D3, 50.0, values);
     let on = run("");
     assert!(
