@@ -460,14 +460,16 @@ calibration_table! {
         /// its trim was below the reference by more than this.
         sp_tol_pct: f32 => Pct "AdptSpTrimTol", Kind::Value, range [0.0, 100.0], default [4.0];
         /// A trim below the reference by more than this teaches the torque gain up, toward
-        /// less pressure per N·m (%). Tighter than AdptSpTrimTol: a gain left too low makes
-        /// the on-coming take more than the new gear needs at the hand-over's end, a tie-up
-        /// the off-going carries until it slips and that no speed the controller has shows
-        /// (D2D3 at 30 %: the turbine −34 rpm against the car on units whose trim read 5–8 %
-        /// against the reference's 10), while a gain too high shows as a slow speed phase
-        /// or a flare, which step it back. 2 against 4: D2D3 Table 5 at shift 10 94 → 95 %
-        /// at 30 %, 58 → 70 % at 50 %, none worse (1: 97 and 72 %, but units worse on a
-        /// phase limit with wear on D4D5).
+        /// less pressure per N·m (%; at most AdptSpTrimTol, a larger value reads as it). The
+        /// error is counted in these tolerances, so the step up grows faster too. Tighter
+        /// than AdptSpTrimTol: a gain left too low makes the on-coming take more than the new
+        /// gear needs at the hand-over's end, a tie-up the off-going carries until it slips
+        /// and that no speed the controller has shows (D2D3 at 30 %: the turbine −34 rpm
+        /// against the car on units whose trim read 5.2–7.9 % against the reference's 10),
+        /// while a gain too high shows as a slow speed phase or a flare, which step it back.
+        /// 2 against 4: D2D3 Table 5 at shift 10 94 → 95 % at 30 %, 58 → 70 % at 50 %, no
+        /// unit worse that was not before (1: 97 and 72 %, but units worse on a phase limit
+        /// with wear on D4D5).
         sp_tol_low_pct: f32 => Pct "AdptSpTrimTolLo", Kind::Value, range [0.0, 100.0], default [2.0];
     }
 

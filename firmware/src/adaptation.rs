@@ -636,7 +636,9 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // on a 200 ms plan: μ +14 %, trim −27 %, t_sp 262 ms with the gain held by this rule
     // against the trim's, 229 ms on a unit whose gain could follow). One that ran to T5 is.
     let tol = a.sp_tol_pct.max(0.5);
-    let tol_low = a.sp_tol_low_pct.max(0.5);
+    // At most the other way's: wider, a phase near T5 with its trim between the two would be
+    // neither slow nor fast and teach nothing.
+    let tol_low = a.sp_tol_low_pct.max(0.5).min(tol);
     let trim_pct = o.sp_trim_pct().unwrap_or(trim_ref);
     let slow = long && (o.sp_timeout || trim_pct >= trim_ref - tol);
     let slow_step = -a.gain_step_pct * GAIN_PER_TOL;
@@ -710,8 +712,9 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     } else {
         0.0
     };
-    // Torque gain: only from a speed phase that went far off its plan — slower than T5 allows
-    // (the element carries less per bar than believed) or much faster than planned.
+    // Torque gain: from the speed phase — one near T5 (the element carries less per bar than
+    // believed), or a trim off its reference: above it by more than AdptSpTrimTol, below it
+    // by more than AdptSpTrimTolLo, each error counted in its own tolerances.
     let mut dg = 0.0;
     if o.sp_ms > 0 && o.sp_target_ms > 0.0 {
         if slow {
@@ -1506,6 +1509,23 @@ mod tests {
             let s = learn(&mut zero(), &o, &c);
             assert_eq!(s.gain_pct, 0.0, "off by {d} %: {s:?}");
         }
+        // A phase near T5 with its trim between the two tolerances below the reference is
+        // slow (the loop did not take pressure off by more than AdptSpTrimTol): the gain down.
+        o.sp_ms = 240;
+        o.sp_trim_bar = (us.sp_trim_ref_pct[0] - between) / 100.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.gain_pct < 0.0, "near T5, below by {between} %: {s:?}");
+        // A low tolerance set wider than the other is read as the other: no band in which a
+        // phase near T5 teaches nothing.
+        let mut wide = c;
+        wide.adapt[0].sp_tol_low_pct = 2.0 * a.sp_tol_pct;
+        let gap = 1.5 * a.sp_tol_pct;
+        o.sp_trim_bar = (us.sp_trim_ref_pct[0] - gap) / 100.0;
+        let s = learn(&mut zero(), &o, &wide);
+        assert!(s.gain_pct > 0.0, "near T5, below by {gap} %: {s:?}");
+        o.sp_ms = 180;
+        let s = learn(&mut zero(), &o, &wide);
+        assert!(s.gain_pct > 0.0, "below by {gap} %: {s:?}");
     }
 
     #[test]
