@@ -511,9 +511,14 @@ calibration_table! {
         /// Largest fall of the output-shaft slope in the torque phase below its slope at the
         /// kiss stage's end (rpm/s): a filled piston takes the torque along the ramp, one still
         /// stroking when the torque phase began bites with the pressure already past its kiss
-        /// point — a step the driveline answers deeper.
-        tp_dip_tol_rpm_s: f32 => RpmPerS "AdptTpDipTol", Kind::Value, range [1.0, 5000.0],
-            default [130.0, 130.0, 130.0, 130.0, 160.0];
+        /// point — a step the driveline answers deeper. Per load cell: D2D3's high-load 150
+        /// (130 at part load). At 50 % the kiss-dip tolerance is 60, so little pulls a kiss
+        /// point back down, and with 130, 29 % of the on-time fills at shift 10 read as late (7 % above 150):
+        /// the kiss point walked up on those readings (#48: +0.09 bar over 20 shifts,
+        /// Δω_Turb-OG −27.5 → −40.8 rpm). 150: Table 5 at shift 10 / 20 70 / 66 → 73 / 72 %
+        /// (seeds 2, 3: 78 / 70 → 81 / 78, 69 / 62 → 73 / 70), units worse 1, 2, 3 → 0, 1, 2.
+        tp_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptTpDipTol", LOAD_CURVE, range [1.0, 5000.0],
+            default [[130.0, 130.0], [130.0, 150.0], [130.0, 130.0], [130.0, 130.0], [160.0, 160.0]];
         /// Turbine above the old gear's speed during the fill and torque phase that says the
         /// off-going let go before the on-coming could take the torque (rpm). D5D6's units that
         /// meet every goal reach 15 rpm.

@@ -579,6 +579,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // the points and halfway, where each cell takes it); a cell that does not learn keeps its
     // offsets, and the other moves them by its weight's part only.
     let kiss_dip_tol = on_axis(&us.kiss_dip_tol_rpm_s, load);
+    let tp_dip_tol = on_axis(&us.tp_dip_tol_rpm_s, load);
     let trim_ref = on_axis(&us.sp_trim_ref_pct, load);
     let mut taught = weights(load);
     let norm: f32 = taught.iter().map(|w| w * w).sum();
@@ -679,7 +680,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let bite = if early {
         0.0
     } else {
-        excess(o.tp_dip_rpm_s, us.tp_dip_tol_rpm_s.max(1.0))
+        excess(o.tp_dip_rpm_s, tp_dip_tol.max(1.0))
     };
     let late = bite.max(flare);
     // Kiss point: it decides whether the kiss stage finishes the stroke (too low, the spring
@@ -1665,7 +1666,7 @@ mod tests {
         let us = *c.adapt_shift(Upshift::D2D3);
         let mut o = clean();
         o.timeout = true;
-        o.tp_dip_rpm_s = 10.0 * us.tp_dip_tol_rpm_s;
+        o.tp_dip_rpm_s = 10.0 * us.tp_dip_tol_rpm_s[0].max(us.tp_dip_tol_rpm_s[1]);
         let s = learn(&mut zero(), &o, &c);
         assert_eq!(
             s.kiss_bar,
@@ -1831,6 +1832,16 @@ mod tests {
         o.kiss_dip_rpm_s = 30.0;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar < 0.0, "{s:?}");
+        o.load = 1.0;
+        o.throttle_pct = 50.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!(s.kiss_bar, 0.0, "{s:?}");
+        // D2D3's on-time fills dip deeper in the torque phase at high load (a larger output
+        // torque step): 140 rpm/s is a bite at part load, not at high load.
+        let mut o = clean();
+        o.tp_dip_rpm_s = 140.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.kiss_bar > 0.0, "{s:?}");
         o.load = 1.0;
         o.throttle_pct = 50.0;
         let s = learn(&mut zero(), &o, &c);

@@ -166,6 +166,49 @@ fn an_on_coming_stronger_than_believed_learns_its_gain_before_the_hand_over_ties
     );
 }
 
+#[test]
+fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_up() {
+    // Unit #48 of the 64 (seed 1) at 50 %: cold oil (28 °C), μ −15 %, the torque estimate 9 %
+    // high. Its first shift flares (a short fill); once the fill is on time (shift 9), its
+    // torque-phase dips read 106–148 rpm/s — the larger output-torque step at high load, not a
+    // bite. Against the part-load cell's 130 rpm/s several of them read as a late fill and step
+    // C3's kiss point up, and at 50 % the kiss-dip tolerance (60) hardly pulls it back: the
+    // on-coming drags against B1 and Δω_Turb-OG, met at shift 1 (−27.5 rpm), ends at −40.8
+    // (kiss point +0.13 bar). With the high-load cell's 150: −28.3 rpm (+0.09 bar).
+    let plant = variations(64, 1)[48].clone();
+    let first = sequence(
+        U,
+        Drive::at(50.0),
+        &Calibration::default(),
+        &plant,
+        1,
+        Wear::NONE,
+    );
+    let og_first = first.cycles[0].indicators.as_ref().unwrap().turbine_og_rpm;
+    assert!(og_first.abs() < 30.0, "shift 1: Δω_Turb-OG {og_first} rpm");
+    let at_twenty = |values: &str| {
+        let cal = calibration_map::values::parse("test", values).unwrap();
+        let s = sequence(U, Drive::at(50.0), &cal, &plant, 20, Wear::NONE);
+        let c = s.cycles.last().unwrap().clone();
+        let og = c.indicators.as_ref().unwrap().turbine_og_rpm;
+        (og, *Element::C3.pick(&c.learned.cell[1].kiss_bar))
+    };
+    let (og, kiss) = at_twenty("");
+    let (og_one, kiss_one) = at_twenty("scmwf_rpmps_D2D3AdptTpDipTol = [130, 130]\n");
+    assert!(
+        og.abs() < 30.0,
+        "default: Δω_Turb-OG {og} rpm, kiss {kiss} bar"
+    );
+    assert!(
+        og_one < -30.0,
+        "130 in both cells: Δω_Turb-OG {og_one} rpm, kiss {kiss_one} bar"
+    );
+    assert!(
+        kiss_one >= kiss + 0.03,
+        "C3 kiss point {kiss} bar against {kiss_one} bar"
+    );
+}
+
 /// The forced D2D3 upshift of the batch engine, as a scenario one can add events and faults to.
 fn d2d3() -> Scenario {
     Scenario::forced_upshift(U, 30.0, &Calibration::default())
