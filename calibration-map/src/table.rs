@@ -508,6 +508,16 @@ calibration_table! {
         /// off-going (a deeper Δω_Turb-OG) with no fill left to gain.
         kiss_touch_rpm_s: f32 => RpmPerS "AdptKissTouch", Kind::Value, range [0.0, 2000.0],
             default [9.5, 9.5, 9.5, 9.5, 9.5];
+        /// The same fall from which a torque-phase dip is not read as a bite (rpm/s, per load
+        /// cell): a kiss stage that ended at the plates finished the stroke, so the piston was
+        /// not stroking when the torque phase began. At part load D2D3's late fills read at most
+        /// 3.4 rpm/s (204 of them, 64 units × 20 shifts at 30 %) while half its on-time fills
+        /// with a torque-phase dip past AdptTpDipTol read 9.5 or more (230 of 458): those
+        /// stepped the kiss point up. At high load late fills reach 12–20 rpm/s (D2D3 20, D4D5
+        /// and D5D6 12) against an on-time median of 19 on D2D3, so no value separates them:
+        /// 2000, the range's end, reads every dip there.
+        bite_touch_rpm_s: [f32; 2] => RpmPerS "AdptBiteTouch", LOAD_CURVE, range [0.0, 2000.0],
+            default [[9.5, 2000.0], [9.5, 2000.0], [9.5, 2000.0], [9.5, 2000.0], [9.5, 2000.0]];
         /// Largest fall of the output-shaft slope in the torque phase below its slope at the
         /// kiss stage's end (rpm/s): a filled piston takes the torque along the ramp, one still
         /// stroking when the torque phase began bites with the pressure already past its kiss

@@ -677,7 +677,10 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // fill that showed no early sign (an on-coming already gripping deepens the torque phase's
     // dip too). Or the off-going letting go before the on-coming could take the torque.
     let early = overfilled > 0.0 || pressing > 0.0;
-    let bite = if early {
+    // Nor after a kiss stage that ended at the plates: the stroke was done before the torque
+    // phase began (the reading's bound per load cell, AdptBiteTouch).
+    let touched = o.kiss_dip_rpm_s >= on_axis(&us.bite_touch_rpm_s, load);
+    let bite = if early || touched {
         0.0
     } else {
         excess(o.tp_dip_rpm_s, tp_dip_tol.max(1.0))
@@ -1882,6 +1885,28 @@ mod tests {
             assert_eq!(learn(&mut l, &o, &c).load, 1);
             assert_eq!(l.cell[0], Cell::ZERO);
         }
+    }
+
+    #[test]
+    fn a_torque_phase_dip_after_a_kiss_stage_that_ended_at_the_plates_is_no_bite_at_part_load() {
+        let c = cal();
+        let us = *c.adapt_shift(Upshift::D2D3);
+        let mut o = clean();
+        o.tp_dip_rpm_s = 2.0 * us.tp_dip_tol_rpm_s[0];
+        // The kiss stage ended short of the plates: the dip is the piston's bite.
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.kiss_bar > 0.0 && s.fill_time_ms > 0.0, "{s:?}");
+        // It ended at them (the touch, below the drag the kiss-dip tolerance reads): the
+        // stroke was done, nothing moves.
+        o.kiss_dip_rpm_s = 0.5 * (us.bite_touch_rpm_s[0] + us.kiss_dip_tol_rpm_s[0]);
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!((s.kiss_bar, s.fill_time_ms), (0.0, 0.0), "{s:?}");
+        // At high load the kiss dip of late fills reaches the same values: the dip is read.
+        o.load = 1.0;
+        o.throttle_pct = 50.0;
+        o.tp_dip_rpm_s = 2.0 * us.tp_dip_tol_rpm_s[1];
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.kiss_bar > 0.0, "{s:?}");
     }
 
     #[test]

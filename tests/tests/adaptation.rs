@@ -167,6 +167,29 @@ fn an_on_coming_stronger_than_believed_learns_its_gain_before_the_hand_over_ties
 }
 
 #[test]
+fn a_fill_whose_kiss_stage_ended_at_the_plates_is_not_read_late_from_the_torque_phase() {
+    // Unit #2 of the 64 (seed 1) at 30 %: cold oil (24 °C), fill volume −9 %, spring +0.18 bar.
+    // Its fill is late until shift 8 and its kiss point and fill time grow; at shift 9 the kiss
+    // stage ends at the plates (kiss dip 12 rpm/s, above AdptBiteTouch's 9.5) and the torque
+    // phase dips 143 rpm/s, past AdptTpDipTol's 130. Read as a bite, that stepped the kiss
+    // point and the fill time up once more and shift 10 dragged: Δω_Turb-OG −31.4 rpm. With the
+    // kiss dip saying the stroke was done, nothing moves: −27.9 rpm.
+    let plant = variations(64, 1)[2].clone();
+    let at_ten = |values: &str| {
+        let cal = calibration_map::values::parse("test", values).unwrap();
+        let s = sequence(U, Drive::at(30.0), &cal, &plant, 10, Wear::NONE);
+        let c = s.cycles.last().unwrap().clone();
+        let og = c.indicators.as_ref().unwrap().turbine_og_rpm;
+        (og, fill_time(&c.learned, 0))
+    };
+    let (og, ft) = at_ten("");
+    let (og_read, ft_read) = at_ten("scmwf_rpmps_D2D3AdptBiteTouch = [2000, 2000]\n");
+    assert!(og.abs() < 30.0, "default: Δω_Turb-OG {og} rpm");
+    assert!(og_read < -30.0, "every dip read: Δω_Turb-OG {og_read} rpm");
+    assert!(ft < ft_read, "fill time {ft} ms against {ft_read} ms");
+}
+
+#[test]
 fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_up() {
     // Unit #48 of the 64 (seed 1) at 50 %: cold oil (28 °C), μ −15 %, the torque estimate 9 %
     // high. Its first shift flares (a short fill); once the fill is on time (shift 9), its
