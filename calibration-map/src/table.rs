@@ -515,17 +515,22 @@ calibration_table! {
         /// with a torque-phase dip past AdptTpDipTol read 9.5 or more (230 of 458): those
         /// stepped the kiss point up. At high load late fills reach 12–20 rpm/s (D2D3 20, D4D5
         /// and D5D6 12) against an on-time median of 19 on D2D3, so no value separates them:
-        /// 2000, the range's end, reads every dip there.
+        /// there it is the cell's AdptKissDipTol, from which a kiss dip already reads as
+        /// pressing and no torque-phase dip is read anyway — every dip of a fill not pressing
+        /// is read, and between the load points the bound rises with the kiss-dip tolerance.
+        /// Not AdptKissTouch's curve: that one stops the fill-time probe, which at high load
+        /// should stop at the touch (9.5), where this one must not hide late fills.
         bite_touch_rpm_s: [f32; 2] => RpmPerS "AdptBiteTouch", LOAD_CURVE, range [0.0, 2000.0],
-            default [[9.5, 2000.0], [9.5, 2000.0], [9.5, 2000.0], [9.5, 2000.0], [9.5, 2000.0]];
+            default [[9.5, 15.0], [9.5, 60.0], [9.5, 60.0], [9.5, 60.0], [9.5, 100.0]];
         /// Largest fall of the output-shaft slope in the torque phase below its slope at the
         /// kiss stage's end (rpm/s): a filled piston takes the torque along the ramp, one still
         /// stroking when the torque phase began bites with the pressure already past its kiss
         /// point — a step the driveline answers deeper. Per load cell: D2D3's high-load 150
-        /// (130 at part load). At 50 % the kiss-dip tolerance is 60, so little pulls a kiss
-        /// point back down, and with 130, 29 % of the on-time fills at shift 10 read as late (7 % above 150):
-        /// the kiss point walked up on those readings (#48: +0.09 bar over 20 shifts,
-        /// Δω_Turb-OG −27.5 → −40.8 rpm). 150: Table 5 at shift 10 / 20 70 / 66 → 73 / 72 %
+        /// (130 at part load). There D2D3's kiss-dip tolerance is 60, so little pulls a kiss
+        /// point back down, and with 130, 29 % of the on-time fills at shift 10 read as late
+        /// (7 % above 150): the kiss point walked up on those readings (#48, from shift 9 on
+        /// time: C3's kiss point +0.04 bar at shift 1, +0.13 at shift 20; Δω_Turb-OG −27.5 →
+        /// −40.8 rpm; with 150 +0.09 bar and −28.3 rpm). 150: Table 5 at shift 10 / 20 70 / 66 → 73 / 72 %
         /// (seeds 2, 3: 78 / 70 → 81 / 78, 69 / 62 → 73 / 70), units worse 1, 2, 3 → 0, 1, 2.
         tp_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptTpDipTol", LOAD_CURVE, range [1.0, 5000.0],
             default [[130.0, 130.0], [130.0, 150.0], [130.0, 130.0], [130.0, 130.0], [160.0, 160.0]];

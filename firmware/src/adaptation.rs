@@ -678,7 +678,8 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // dip too). Or the off-going letting go before the on-coming could take the torque.
     let early = overfilled > 0.0 || pressing > 0.0;
     // Nor after a kiss stage that ended at the plates: the stroke was done before the torque
-    // phase began (the reading's bound per load cell, AdptBiteTouch).
+    // phase began (the reading's bound per load cell, AdptBiteTouch). A kiss dip that is not a
+    // number says nothing, and the dip is read (a late fill missed costs more than one read).
     let touched = o.kiss_dip_rpm_s >= on_axis(&us.bite_touch_rpm_s, load);
     let bite = if early || touched {
         0.0
@@ -1905,6 +1906,12 @@ mod tests {
         o.load = 1.0;
         o.throttle_pct = 50.0;
         o.tp_dip_rpm_s = 2.0 * us.tp_dip_tol_rpm_s[1];
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.kiss_bar > 0.0, "{s:?}");
+        // A kiss dip that is not a number hides nothing.
+        let mut o = clean();
+        o.tp_dip_rpm_s = 2.0 * us.tp_dip_tol_rpm_s[0];
+        o.kiss_dip_rpm_s = f32::NAN;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar > 0.0, "{s:?}");
     }
