@@ -138,6 +138,16 @@ fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
     );
 }
 
+/// Unit `n` of the 64 (seed 1), D2D3 forced at `throttle` for `shifts` drive cycles on the
+/// defaults with `values` on top, no wear: the last shift's Δω_Turb-OG and what it had learned.
+fn last_of(n: usize, throttle: f64, values: &str, shifts: usize) -> (f64, Learned) {
+    let cal = calibration_map::values::parse("test", values).unwrap();
+    let plant = &variations(64, 1)[n];
+    let s = sequence(U, Drive::at(throttle), &cal, plant, shifts, Wear::NONE);
+    let c = s.cycles.last().unwrap();
+    (c.indicators.as_ref().unwrap().turbine_og_rpm, c.learned)
+}
+
 #[test]
 fn an_on_coming_stronger_than_believed_learns_its_gain_before_the_hand_over_ties_up() {
     // Unit #40 of the 64 (seed 1): cold oil (29 °C), μ +2 %, the torque estimate 6 % high. C3
@@ -148,13 +158,9 @@ fn an_on_coming_stronger_than_believed_learns_its_gain_before_the_hand_over_ties
     // AdptSpTrimTol (4) but not inside AdptSpTrimTolLo (2), toward less pressure per N·m.
     // Measured at shift 10: C3's gain +4.5 %, Δω_Turb-OG −27.5 rpm; with the symmetric
     // tolerance (AdptSpTrimTolLo = 4) +2.0 % and −34.9 rpm.
-    let plant = variations(64, 1)[40].clone();
     let at_ten = |values: &str| {
-        let cal = calibration_map::values::parse("test", values).unwrap();
-        let s = sequence(U, Drive::at(30.0), &cal, &plant, 10, Wear::NONE);
-        let c = s.cycles.last().unwrap().clone();
-        let og = c.indicators.as_ref().unwrap().turbine_og_rpm;
-        (og, *Element::C3.pick(&c.learned.cell[0].gain_pct))
+        let (og, l) = last_of(40, 30.0, values, 10);
+        (og, *Element::C3.pick(&l.cell[0].gain_pct))
     };
     let (og, gain) = at_ten("");
     let (og_sym, gain_sym) = at_ten("scmwf_pct_AdptSpTrimTolLo = 4\n");
@@ -174,13 +180,9 @@ fn a_fill_whose_kiss_stage_ended_at_the_plates_is_not_read_late_from_the_torque_
     // phase dips 143 rpm/s, past AdptTpDipTol's 130. Read as a bite, that stepped the kiss
     // point and the fill time up once more and shift 10 dragged: Δω_Turb-OG −31.4 rpm. With the
     // kiss dip saying the stroke was done, nothing moves: −27.9 rpm.
-    let plant = variations(64, 1)[2].clone();
     let at_ten = |values: &str| {
-        let cal = calibration_map::values::parse("test", values).unwrap();
-        let s = sequence(U, Drive::at(30.0), &cal, &plant, 10, Wear::NONE);
-        let c = s.cycles.last().unwrap().clone();
-        let og = c.indicators.as_ref().unwrap().turbine_og_rpm;
-        (og, fill_time(&c.learned, 0))
+        let (og, l) = last_of(2, 30.0, values, 10);
+        (og, fill_time(&l, 0))
     };
     let (og, ft) = at_ten("");
     let (og_read, ft_read) = at_ten("scmwf_rpmps_D2D3AdptBiteTouch = [2000, 2000]\n");
@@ -198,23 +200,11 @@ fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_
     // C3's kiss point up, and at 50 % the kiss-dip tolerance (60) hardly pulls it back: the
     // on-coming drags against B1 and Δω_Turb-OG, met at shift 1 (−27.5 rpm), ends at −40.8
     // (kiss point +0.13 bar). With the high-load cell's 150: −28.3 rpm (+0.09 bar).
-    let plant = variations(64, 1)[48].clone();
-    let first = sequence(
-        U,
-        Drive::at(50.0),
-        &Calibration::default(),
-        &plant,
-        1,
-        Wear::NONE,
-    );
-    let og_first = first.cycles[0].indicators.as_ref().unwrap().turbine_og_rpm;
+    let (og_first, _) = last_of(48, 50.0, "", 1);
     assert!(og_first.abs() < 30.0, "shift 1: Δω_Turb-OG {og_first} rpm");
     let at_twenty = |values: &str| {
-        let cal = calibration_map::values::parse("test", values).unwrap();
-        let s = sequence(U, Drive::at(50.0), &cal, &plant, 20, Wear::NONE);
-        let c = s.cycles.last().unwrap().clone();
-        let og = c.indicators.as_ref().unwrap().turbine_og_rpm;
-        (og, *Element::C3.pick(&c.learned.cell[1].kiss_bar))
+        let (og, l) = last_of(48, 50.0, values, 20);
+        (og, *Element::C3.pick(&l.cell[1].kiss_bar))
     };
     let (og, kiss) = at_twenty("");
     let (og_one, kiss_one) = at_twenty("scmwf_rpmps_D2D3AdptTpDipTol = [130, 130]\n");
