@@ -465,8 +465,9 @@ fn at_high_load_d2d3_learns_once_its_torque_phase_follows_the_driveline_ci_size(
     // the nominal unit already (−35 rpm), and what the units learn cannot undo it: measured (16
     // samples, 10 cycles) Table 5's four 2 → 0 of 16, two units worse on Δω_Turb-OG. With the
     // torque phase stretched to the output-torque rate the driveline takes (TPTrqRate 0.85
-    // N·m/ms, ≈ 290 ms there): 2 → 10 of 16, none worse (9 with the gain learned up on the
-    // trim's wider tolerance, AdptSpTrimTolLo = 4).
+    // N·m/ms, ≈ 290 ms there): 2 → 11 of 16, none worse (10 with AdptTpDipTol's 130 at high
+    // load as at part load, 9 with the gain learned up on the trim's wider tolerance too,
+    // AdptSpTrimTolLo = 4).
     let run = |values: &str| ci_population(Upshift::D2D3, 50.0, values);
     let on = run("");
     assert!(
@@ -483,7 +484,7 @@ fn at_high_load_d2d3_learns_once_its_torque_phase_follows_the_driveline_ci_size(
 fn halfway_between_the_load_cells_a_shift_learns_on_interpolated_thresholds_ci_size() {
     // At 40 % (halfway along AdptLoadAxis 30 / 50 %) the shifts run on both cells' offsets,
     // half each, on thresholds halfway too (D3D4's kiss-dip tolerance 37.5 rpm/s): measured (16
-    // samples, 10 cycles) Table 5's four D3D4 10 → 16 of 16, D2D3 3 → 9, none worse. On the
+    // samples, 10 cycles) Table 5's four D3D4 10 → 16 of 16, D2D3 3 → 13, none worse. On the
     // nearest cell's (part load at 40 %: its tolerance of 15 below what D3D4's kiss dip reads
     // there) D3D4 fell 10 → 8 with 5 units worse and D2D3 had 3 worse.
     for (u, at_least) in [(Upshift::D3D4, 15.0), (Upshift::D2D3, 8.0)] {
@@ -524,7 +525,7 @@ fn drives(throttle: f64) -> Vec<(Upshift, Vec<usize>, usize)> {
 fn in_whole_drives_at_part_load_every_learning_upshift_lifts_its_share_ci_size() {
     // The upshifts share their elements (C3: D2D3's and D4D5's on-coming, D3D4's and D5D6's
     // off-going), and each drive's later upshifts run on what its earlier ones taught. Measured
-    // (16 units, 6 drives at 30 %), Table 5's four: D2D3 1 → 14, D3D4 10 → 15, D4D5 7 → 14,
+    // (16 units, 6 drives at 30 %), Table 5's four: D2D3 1 → 15, D3D4 10 → 15, D4D5 9 → 14,
     // D5D6 9 → 15; none worse on a Table 5 goal (on the earlier defaults, D5D6 planning 200 ms
     // and not learning at part load: D2D3 1 → 13, D4D5 7 → 12 with one unit worse on t_sp, D5D6
     // 7 → 11 with one worse on Δω_Turb-OG).
@@ -548,8 +549,9 @@ fn in_whole_drives_at_high_load_the_units_leave_limp_home_and_learn_ci_size() {
     // At 50 % some units flare out of D2→D3 into limp-home (P0780) on their first drive: the
     // drive never reaches D3D4. D2D3's learning in the high-load cell takes them out of it, and
     // D3D4 and D4D5 learn there. Measured (16 units, 6 drives): Table 5's four D3D4 9 → 15, D4D5
-    // 7 → 15 (2 and 3 units not reaching them at the first drive, none at the last); D2D3, its
-    // torque phase stretched to the driveline's rate (TPTrqRate), 2 → 7 of 16, none worse (with
+    // 7 → 14 (2 and 3 units not reaching them at the first drive, none at the last); D2D3, its
+    // torque phase stretched to the driveline's rate (TPTrqRate), 2 → 10 of 16 (9 with
+    // AdptTpDipTol's 130 at high load), none worse (with
     // TPTm alone it stayed at 0-1 and two units ended worse on Δω_Turb-OG); D5D6, learning at
     // high load, 12 → 15. What D5D6 teaches B1, D1D2's on-coming too, moves one unit's D1D2
     // lock-up past Δω_Turb-SP's limit (a D1D2 meeting Table 5 on no unit at 50 %).
