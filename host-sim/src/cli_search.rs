@@ -1255,3 +1255,136 @@ pub fn merge(parts: &[PathBuf], out_path: &Path, best: Option<(&Path, &Path)>) -
     out.commit()?;
     Ok(said)
 }
+
+/// `host-sim ceiling`: per plant sample, a calibration of its own (the joint search on that
+/// sample alone, the on-coming's gain and kiss pressure among the knobs) — the share of samples
+/// any learning of these offsets could bring to the goals.
+pub fn ceiling_cmd(
+    shift: &str,
+    pop: &Population<'_>,
+    budget: usize,
+    box_file: Option<&Path>,
+    common: &Common,
+) -> Result<String> {
+    let Population {
+        throttle,
+        values,
+        samples,
+        seed,
+    } = *pop;
+    let u = parse_upshift(shift)?;
+    pop.check()?;
+    if budget == 0 {
+        return Err("--budget 0: at least one run is needed".into());
+    }
+    at_most("--budget", budget, MAX_BUDGET, "points per sample")?;
+    let runs = runs_path(common, format!("ceiling-{}-{throttle}.jsonl", u.name()));
+    let mut out = search_outputs(common, &runs, &[values, box_file], &[])?;
+    let entries = box_entries(box_file)?;
+    let cal = load_values(values)?;
+    let knobs = crate::search::ceiling::with_element_model(
+        u,
+        &cal,
+        crate::search::search_box(u, &entries)?,
+    )?;
+    let vars = variations(samples, seed);
+    let mut records = String::new();
+    let reach = crate::search::ceiling::ceiling(
+        u,
+        throttle,
+        &cal,
+        &knobs,
+        &vars,
+        budget,
+        seed,
+        common.threads,
+        &mut records,
+    )?;
+    out.stage(&runs, records);
+    out.commit()?;
+    let count =
+        |f: &dyn Fn(&crate::search::ceiling::Reach) -> bool| reach.iter().filter(|r| f(r)).count();
+    let given = |f: &dyn Fn(&Indicators) -> bool| {
+        reach
+            .iter()
+            .filter(|r| r.given.as_ref().is_ok_and(f))
+            .count()
+    };
+    let (t5, all) = (count(&|r| r.table5()), count(&|r| r.all_goals()));
+    let (g5, gall) = (
+        given(&|i| i.goals().table5()),
+        given(&Indicators::all_goals),
+    );
+    let names: Vec<String> = knobs.iter().map(|k| k.param.to_string()).collect();
+    if common.json {
+        let per: Vec<Value> = vars
+            .iter()
+            .zip(&reach)
+            .enumerate()
+            .map(|(k, (v, r))| {
+                let ind = |x: &std::result::Result<Indicators, String>| {
+                    x.as_ref()
+                        .map_or_else(|e| json!({"error": e}), indicator_fields)
+                };
+                let vals: serde_json::Map<String, Value> = r
+                    .values
+                    .iter()
+                    .map(|(p, x)| (p.to_string(), json!(x)))
+                    .collect();
+                json!({"run": k, "plant": v, "given": ind(&r.given), "own": ind(&r.best),
+                       "own_values": vals, "table5": r.table5(), "all_goals": r.all_goals()})
+            })
+            .collect();
+        let v = json!({"shift": u.name(), "throttle_pct": throttle, "budget": budget,
+                       "knobs": names, "table5_given": g5, "all_goals_given": gall,
+                       "table5_reachable": t5, "all_goals_reachable": all, "samples": per,
+                       "runs_file": runs.display().to_string()});
+        return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
+    }
+    let pct = |n: usize| 100.0 * n as f64 / samples.max(1) as f64;
+    let mut t = format!(
+        "{} at {throttle} % throttle over {samples} plant samples: a calibration of its own for each (the joint search on that sample alone, {budget} points, over {})\n",
+        u.name(),
+        names.join(", ")
+    );
+    t.push_str(&format!(
+        "  Table 5's four goals: as given {g5} ({:.0} %), within reach {t5} ({:.0} %)\n",
+        pct(g5),
+        pct(t5)
+    ));
+    t.push_str(&format!(
+        "  every goal (Table 5's, the fill's, no phase limit): as given {gall} ({:.0} %), within reach {all} ({:.0} %)\n",
+        pct(gall),
+        pct(all)
+    ));
+    let out_of_reach: Vec<String> = reach
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| !r.table5())
+        .map(|(k, r)| match &r.best {
+            Ok(i) => {
+                let g = i.goals();
+                let missed: Vec<&str> = [
+                    ("turbine_og_rpm", g.turbine_og_rpm),
+                    ("output_pp_rpm", g.output_pp_rpm),
+                    ("turbine_sp_rpm", g.turbine_sp_rpm),
+                    ("t_sp_ms", g.t_sp_ms),
+                ]
+                .into_iter()
+                .filter(|(_, ok)| !ok)
+                .map(|(n, _)| n)
+                .collect();
+                format!("#{k}: {}", missed.join(", "))
+            }
+            Err(e) => format!("#{k}: {e}"),
+        })
+        .collect();
+    if !out_of_reach.is_empty() {
+        t.push_str(&format!(
+            "  out of reach on Table 5 (the best point's misses): {}\n",
+            out_of_reach.join("; ")
+        ));
+    }
+    t.push_str(&format!("runs saved to {}\n", runs.display()));
+    Ok(t)
+}

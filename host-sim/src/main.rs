@@ -148,6 +148,24 @@ enum Command {
         #[command(flatten)]
         common: CommonArgs,
     },
+    /// What adaptation could reach: per plant sample, a calibration of its own (the joint
+    /// search on that sample alone, the on-coming's torque gain and kiss pressure among the
+    /// knobs within the adaptation's limits); the share of samples it brings to the goals.
+    Ceiling {
+        #[arg(long)]
+        shift: String,
+        #[command(flatten)]
+        pop: PopulationArgs,
+        /// Points to evaluate per sample.
+        #[arg(long, default_value_t = 300)]
+        budget: usize,
+        /// Search box: `NAME = [lo, hi]` per line, replacing Table 6's interval or adding a
+        /// parameter (short names for every shift, full names for one).
+        #[arg(long = "box")]
+        box_file: Option<PathBuf>,
+        #[command(flatten)]
+        common: CommonArgs,
+    },
     /// Adaptation over a population: per plant sample, one upshift per drive cycle with the
     /// learned offsets carried over; the share meeting every goal by shift.
     Adapt {
@@ -543,6 +561,19 @@ fn main() -> ExitCode {
             &pop.population(),
             adapted,
             learned_at,
+            &common.common(),
+        ),
+        Command::Ceiling {
+            shift,
+            pop,
+            budget,
+            box_file,
+            common,
+        } => host_sim::cli_search::ceiling_cmd(
+            &shift,
+            &pop.population(),
+            budget,
+            box_file.as_deref(),
             &common.common(),
         ),
         Command::Adapt {

@@ -266,7 +266,7 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
     let d = scratch("search-bad");
     fs::write(d.join("box.toml"), "DP8 = [-0.5, 0.0]\n").unwrap();
     fs::write(d.join("flat.toml"), "FP = 2.4\n").unwrap();
-    let cases: [(&[&str], &str); 14] = [
+    let cases: [(&[&str], &str); 17] = [
         (
             &["sweep", "--shift", "D2D3", "--param", "XY"],
             "unknown parameter \"XY\"",
@@ -311,6 +311,18 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
             "--samples 0",
         ),
         (
+            &["ceiling", "--shift", "D2D3", "--budget", "0"],
+            "--budget 0",
+        ),
+        (
+            &["ceiling", "--shift", "D2D3", "--samples", "0"],
+            "--samples 0",
+        ),
+        (
+            &["ceiling", "--shift", "D2D3", "--box", "flat.toml"],
+            "flat.toml: FP: expected [lo, hi]",
+        ),
+        (
             &["adapt", "--shift", "D2D3", "--also-at", "150"],
             "--also-at 150: must be a number within 0..=100 %",
         ),
@@ -335,6 +347,55 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
         !d.join("r.jsonl").exists(),
         "a refused command wrote its runs file"
     );
+}
+
+#[test]
+fn ceiling_reports_each_sample_as_given_and_with_its_own_calibration() {
+    // 2 units of D2D3 at 30 %, 30 points each: the counts never read below the calibration as
+    // given, and every run lands in the runs file.
+    let d = scratch("ceiling");
+    let o = host_sim(
+        &[
+            "ceiling",
+            "--shift",
+            "D2D3",
+            "--samples",
+            "2",
+            "--budget",
+            "30",
+            "--json",
+            "--runs",
+            "c.jsonl",
+            "--quiet",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let knobs: Vec<&str> = v["knobs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|k| k.as_str().unwrap())
+        .collect();
+    assert!(knobs.contains(&"scmwf_nmpbar_C3TrqGain"), "{knobs:?}");
+    assert!(knobs.contains(&"scmwf_bar_C3KissP"), "{knobs:?}");
+    let samples = v["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 2);
+    let n = |k: &str| v[k].as_u64().unwrap();
+    assert!(n("table5_reachable") >= n("table5_given"));
+    assert!(n("all_goals_reachable") >= n("all_goals_given"));
+    let reachable = samples.iter().filter(|s| s["table5"] == true).count() as u64;
+    assert_eq!(reachable, n("table5_reachable"));
+    for s in samples {
+        assert!(s["given"]["t_sp_ms"].is_number() && s["own"]["t_sp_ms"].is_number());
+        assert_eq!(s["own_values"].as_object().unwrap().len(), knobs.len());
+    }
+    let lines = fs::read_to_string(d.join("c.jsonl"))
+        .unwrap()
+        .lines()
+        .count();
+    assert!(lines > 2 && lines <= 2 * 31, "{lines} runs");
 }
 
 #[test]

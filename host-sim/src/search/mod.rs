@@ -7,6 +7,7 @@
 
 pub mod adapt;
 pub mod campaign;
+pub mod ceiling;
 pub mod design;
 pub mod optimize;
 pub mod robust;
