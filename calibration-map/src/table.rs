@@ -534,6 +534,21 @@ calibration_table! {
         /// (seeds 2, 3: 78 / 70 → 81 / 78, 69 / 62 → 73 / 70), units worse 1, 2, 3 → 0, 1, 2.
         tp_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptTpDipTol", LOAD_CURVE, range [1.0, 5000.0],
             default [[130.0, 130.0], [130.0, 150.0], [130.0, 130.0], [130.0, 130.0], [160.0, 160.0]];
+        /// Fall of the output-shaft slope at the hand-over's end — its lowest 20 ms slope over
+        /// the torque phase's last quarter — below the level before the shift (rpm/s), from
+        /// which the on-coming took more than the input torque and pulled the gear set against
+        /// the off-going: on a fill that was not late, the on-coming's gain steps up by half a
+        /// step (less pressure per torque) while the speed phase does not say the gain is high
+        /// already (its trim below AdptSpTrimRef, no slow phase). The torque estimate's error
+        /// shows here and not in the speed phase, whose torque is mostly the turbine's inertia.
+        /// Per load cell; 5000 where no value separates (D2D3 at 30 %: units above and below
+        /// Δω_Turb-OG's goal read alike). D2D3 at 50 %: on-time fills at shift 10 whose
+        /// Δω_Turb-OG misses the goal read slopes of 66–120 rpm/s against 74–150 on those
+        /// meeting it (level 243); 148 (a slope of 95): Table 5 at shift 10 / 20 73 / 72 →
+        /// 83 / 86 % (seeds 2, 3: 81 / 78 → 84 / 88, 73 / 70 → 78 / 78), no unit worse that was
+        /// not before.
+        tp_end_tol_rpm_s: [f32; 2] => RpmPerS "AdptTpEndTol", LOAD_CURVE, range [1.0, 5000.0],
+            default [[5000.0, 5000.0], [5000.0, 148.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
         /// Turbine above the old gear's speed during the fill and torque phase that says the
         /// off-going let go before the on-coming could take the torque (rpm). D5D6's units that
         /// meet every goal reach 15 rpm.

@@ -38,6 +38,7 @@ use calibration_map::{crc32, AdaptCal, Calibration, Element, ElementCal, Upshift
 
 use crate::io::{Phase, ShiftInfo, ShiftKind};
 use crate::math::{abs, clamp};
+use heapless::Deque;
 
 /// Oil-temperature bands of the learned fill time, and their names (below AdptOilBand's first
 /// edge, between, above the second).
@@ -71,6 +72,20 @@ struct Window {
 /// Window of the fill's and torque phase's slopes (ms): short against a dip, long against the
 /// tone wheel's pitch errors.
 const SLOPE_WINDOW_MS: u32 = 20;
+/// Torque-phase slopes kept (20 ms windows): the last quarter of a torque phase up to 2.5 s.
+const TP_SLOPES: usize = 32;
+
+/// The lowest of the latest quarter of `windows` slopes kept in `slopes` (at least one; NaN
+/// when there are none).
+fn tp_end_slope(slopes: &Deque<f32, TP_SLOPES>, windows: usize) -> f32 {
+    let quarter = windows.div_ceil(4).clamp(1, TP_SLOPES);
+    slopes
+        .iter()
+        .rev()
+        .take(quarter)
+        .copied()
+        .fold(f32::NAN, f32::min)
+}
 
 impl Window {
     fn tick(&mut self, t_ms: u32, rpm: f32) -> Option<f32> {
@@ -245,6 +260,11 @@ pub struct Observation {
     /// from a filled piston, a step from one that reaches the plates with the pressure already
     /// past its kiss point.
     pub tp_dip_rpm_s: f32,
+    /// Fall of the output's slope at the hand-over's end below its level before the shift
+    /// (rpm/s): the lowest 20 ms slope over the torque phase's last quarter, where an
+    /// on-coming that takes more than the input torque pulls the gear set against the
+    /// off-going (NaN: no window in the torque phase).
+    pub tp_end_dip_rpm_s: f32,
     /// Speed-phase duration (ms); 0 if the phase was not reached.
     pub sp_ms: u32,
     /// Speed-phase target SPOC1TrgTm and limit T5 (ms).
@@ -580,6 +600,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // offsets, and the other moves them by its weight's part only.
     let kiss_dip_tol = on_axis(&us.kiss_dip_tol_rpm_s, load);
     let tp_dip_tol = on_axis(&us.tp_dip_tol_rpm_s, load);
+    let tp_end_tol = on_axis(&us.tp_end_tol_rpm_s, load);
     let trim_ref = on_axis(&us.sp_trim_ref_pct, load);
     let mut taught = weights(load);
     let norm: f32 = taught.iter().map(|w| w * w).sum();
@@ -734,6 +755,19 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
                 a.gain_step_pct,
             );
         }
+    }
+    // The hand-over's end: a fill on time whose on-coming pulled the output's slope down past
+    // the tolerance as the torque phase ended took more than the input torque — the torque
+    // estimate high, or the element stronger in the hand-over than the speed phase shows.
+    // Half a gain step toward less pressure, unless the speed phase says the gain is high
+    // already (a trim at or above its reference, or a slow phase: the gain's other readings
+    // win).
+    let pulling = u.off_going().is_some()
+        && late <= 0.0
+        && !o.timeout
+        && excess(o.tp_end_dip_rpm_s, tp_end_tol.max(1.0)) > 0.0;
+    if pulling && dg >= 0.0 && !long && trim_pct < trim_ref {
+        dg = dg.max(GAIN_PER_TOL * a.gain_step_pct);
     }
     if o.timeout && flare <= 0.0 {
         // A shift that hit a limit says little about how far the fill is off: only its sign,
@@ -938,6 +972,10 @@ struct Active {
     phase: Phase,
     phase_start_ms: u32,
     reached_end: bool,
+    /// The torque phase's 20 ms slopes, the latest [`TP_SLOPES`] (rpm/s), and how many
+    /// windows it had: its last quarter is read when it ends.
+    tp_slopes: Deque<f32, TP_SLOPES>,
+    tp_windows: usize,
     /// The output's slope over the whole revolutions before the shift began (None: not yet
     /// kept, or the shaft too slow): the level, free of the tone wheel's pitch errors.
     level_turns: Option<f32>,
@@ -1029,6 +1067,8 @@ impl Monitor {
             phase: s.phase,
             phase_start_ms: 0,
             reached_end: false,
+            tp_slopes: Deque::new(),
+            tp_windows: 0,
             // Back to the last shift's end at most (this tick is the new shift's first).
             level_turns: self.history.whole_turns_slope(
                 s.dt_ms,
@@ -1059,6 +1099,9 @@ impl Active {
             let lasted = self.t_ms.saturating_sub(self.phase_start_ms);
             if self.phase == Phase::Speed {
                 o.sp_ms = lasted;
+            }
+            if self.phase == Phase::Torque {
+                o.tp_end_dip_rpm_s = o.level_rpm_s - tp_end_slope(&self.tp_slopes, self.tp_windows);
             }
             self.reached_end |= matches!(s.phase, Phase::ShiftEnd | Phase::RapidRamp);
             self.phase = s.phase;
@@ -1125,6 +1168,12 @@ impl Active {
         }
         if s.phase == Phase::Torque {
             if let Some(x) = slope20 {
+                if self.tp_slopes.is_full() {
+                    self.tp_slopes.pop_front();
+                }
+                // Not full after the pop: the push cannot fail.
+                let _ = self.tp_slopes.push_back(x);
+                self.tp_windows = self.tp_windows.saturating_add(1);
                 o.tp_dip_rpm_s = o.tp_dip_rpm_s.max(self.kiss_rate_rpm_s - x);
             }
         }
@@ -1824,6 +1873,67 @@ mod tests {
         assert!(s.fill_time_ms < 0.0, "{s:?}");
         assert!(*Upshift::D3D4.pick(&l.cell[1].fill_time_ms) != [0.0; BANDS]);
         assert_eq!(l.cell[0], Cell::ZERO);
+    }
+
+    #[test]
+    fn a_hand_over_whose_end_pulls_the_output_down_steps_the_gain_toward_less_pressure() {
+        let c = cal();
+        let half = GAIN_PER_TOL * c.adapt().gain_step_pct;
+        // D2D3 at high load, a fill on time, the speed phase's trim 7.5 % (below the
+        // reference of 8.5, inside AdptSpTrimTolLo: the speed phase alone teaches nothing).
+        let high = |end: f32, trim_pct: f32| {
+            let mut o = clean();
+            o.load = 1.0;
+            o.throttle_pct = 50.0;
+            o.sp_trim_bar = trim_pct / 100.0;
+            o.tp_end_dip_rpm_s = end;
+            o
+        };
+        let gain = |o: &Observation| learn(&mut zero(), o, &c).gain_pct;
+        assert_eq!(gain(&high(100.0, 7.5)), 0.0, "inside AdptTpEndTol (148)");
+        assert!(
+            (gain(&high(200.0, 7.5)) - half).abs() < 1e-6,
+            "past it: half a step up"
+        );
+        // The speed phase says the gain is high already: its reading wins.
+        assert_eq!(gain(&high(200.0, 9.0)), 0.0);
+        // A late fill's bite pulls the output down too: not the hand-over's end.
+        let mut late = high(200.0, 7.5);
+        late.tp_dip_rpm_s = 400.0;
+        assert_eq!(gain(&late), 0.0);
+        // Nothing measured; and at part load, where no value separates (5000).
+        assert_eq!(gain(&high(f32::NAN, 7.5)), 0.0);
+        let mut part = high(200.0, 7.5);
+        part.load = 0.0;
+        part.throttle_pct = 30.0;
+        part.sp_trim_bar = 0.09;
+        assert_eq!(gain(&part), 0.0);
+    }
+
+    #[test]
+    fn the_hand_over_s_end_is_the_lowest_slope_of_the_torque_phase_s_last_quarter() {
+        let mut d: Deque<f32, TP_SLOPES> = Deque::new();
+        assert!(tp_end_slope(&d, 0).is_nan());
+        // Eight windows: the last two; the dip in the first half is not the end's.
+        for x in [50.0, 120.0, 130.0, 140.0, 150.0, 90.0, 110.0, 100.0] {
+            let _ = d.push_back(x);
+        }
+        assert_eq!(tp_end_slope(&d, 8), 100.0);
+        // Forty windows, the latest 32 kept: the last ten.
+        let mut d: Deque<f32, TP_SLOPES> = Deque::new();
+        for k in 0..40 {
+            if d.is_full() {
+                d.pop_front();
+            }
+            let _ = d.push_back(if k == 29 {
+                10.0
+            } else if k == 31 {
+                60.0
+            } else {
+                200.0
+            });
+        }
+        assert_eq!(tp_end_slope(&d, 40), 60.0);
     }
 
     #[test]

@@ -1021,6 +1021,7 @@ fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
         "observed": c.observation.map(|o| json!({
             "level_rpm_s": o.level_rpm_s, "fast_dip_rpm_s": o.fast_dip_rpm_s,
             "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "tp_dip_rpm_s": o.tp_dip_rpm_s,
+            "tp_end_dip_rpm_s": o.tp_end_dip_rpm_s,
             "flare_rpm": o.flare_rpm, "fast_sag_rpm": o.fast_sag_rpm, "sp_ms": o.sp_ms,
             "sp_target_ms": o.sp_target_ms, "sp_trim_pct": o.sp_trim_pct(), "timeout": o.timeout,
         })),

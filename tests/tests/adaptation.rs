@@ -199,11 +199,15 @@ fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_
     // bite. Against the part-load cell's 130 rpm/s several of them read as a late fill and step
     // C3's kiss point up, and at 50 % the kiss-dip tolerance (60) hardly pulls it back: the
     // on-coming drags against B1 and Δω_Turb-OG, met at shift 1 (−27.5 rpm), ends at −40.8
-    // (kiss point +0.13 bar). With the high-load cell's 150: −28.3 rpm (+0.09 bar).
+    // (kiss point +0.13 bar). With the high-load cell's 150: −28.3 rpm (+0.09 bar). Both
+    // without the hand-over's end read (AdptTpEndTol off), which since steps C3's gain up on
+    // this unit and hides the kiss point's walk (−27.7 rpm with 130 in both cells): this
+    // test holds the dip's tolerance on its own.
+    const END_OFF: &str = "scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000]\n";
     let (og_first, _) = last_of(48, 50.0, "", 1);
     assert!(og_first.abs() < 30.0, "shift 1: Δω_Turb-OG {og_first} rpm");
     let at_twenty = |values: &str| {
-        let (og, l) = last_of(48, 50.0, values, 20);
+        let (og, l) = last_of(48, 50.0, &format!("{END_OFF}{values}"), 20);
         (og, *Element::C3.pick(&l.cell[1].kiss_bar))
     };
     let (og, kiss) = at_twenty("");
@@ -219,6 +223,34 @@ fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_
     assert!(
         kiss_one >= kiss + 0.03,
         "C3 kiss point {kiss} bar against {kiss_one} bar"
+    );
+}
+
+#[test]
+fn at_high_load_a_hand_over_whose_end_pulls_the_output_down_learns_the_gain_toward_less_pressure() {
+    // Unit #20 of the 64 (seed 1) at 50 %: 38 °C, μ +7 %. Its fills are on time, and C3 takes
+    // more than the input torque as the torque phase ends: the output's slope over the phase's
+    // last quarter falls past AdptTpEndTol (148 rpm/s below the level) while the speed phase's
+    // trim stays below its reference — the speed phase alone teaches C3's gain too little for
+    // the hand-over. Reading the hand-over's end, C3's gain is higher by shift 10 and
+    // Δω_Turb-OG meets its goal; without it (5000 in both cells) it does not.
+    let at_ten = |values: &str| {
+        let (og, l) = last_of(20, 50.0, values, 10);
+        (og, *Element::C3.pick(&l.cell[1].gain_pct))
+    };
+    let (og, gain) = at_ten("");
+    let (og_off, gain_off) = at_ten("scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000]\n");
+    assert!(
+        og.abs() < 30.0,
+        "default: Δω_Turb-OG {og} rpm, C3 gain {gain} %"
+    );
+    assert!(
+        og_off < -30.0,
+        "unread: Δω_Turb-OG {og_off} rpm, C3 gain {gain_off} %"
+    );
+    assert!(
+        gain >= gain_off + 2.0,
+        "C3 gain {gain} % against {gain_off} %"
     );
 }
 
@@ -596,6 +628,7 @@ mod props {
             ),
             // The high-load share: the axis points, between them, beyond them, not a number.
             prop_oneof![Just(0.0f32), Just(1.0f32), 0.0f32..1.0, reading()],
+            reading(),
         )
             .prop_map(
                 |(
@@ -603,6 +636,7 @@ mod props {
                     (trim, ff, oil, span, sag),
                     (sp, to, ab, fo, band),
                     load,
+                    end,
                 )| {
                     Observation {
                         upshift: Some(U),
@@ -614,6 +648,7 @@ mod props {
                         fast_dip_rpm_s: fd,
                         kiss_dip_rpm_s: kd,
                         tp_dip_rpm_s: td,
+                        tp_end_dip_rpm_s: end,
                         flare_rpm: fl,
                         fast_sag_rpm: sag,
                         sp_ms: sp,
