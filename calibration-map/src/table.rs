@@ -537,15 +537,16 @@ calibration_table! {
         /// Fall of the output-shaft slope at the hand-over's end — its lowest 20 ms slope over
         /// the torque phase's last quarter — below the level before the shift (rpm/s), from
         /// which the on-coming took more than the input torque and pulled the gear set against
-        /// the off-going: on a fill that was not late, the on-coming's gain steps up by half a
-        /// step (less pressure per torque) while the speed phase does not say the gain is high
-        /// already (its trim below AdptSpTrimRef, no slow phase). The torque estimate's error
+        /// the off-going: on a clutch-to-clutch fill that was not late, with no phase limit,
+        /// the on-coming's gain steps up by half a step (less pressure per torque) while
+        /// the speed phase does not say the gain is high already (its trim below
+        /// AdptSpTrimRef, no phase near T5). The torque estimate's error
         /// shows here and not in the speed phase, whose torque is mostly the turbine's inertia.
         /// Per load cell; 5000 where no value separates (D2D3 at 30 %: units above and below
         /// Δω_Turb-OG's goal read alike). D2D3 at 50 %: on-time fills at shift 10 whose
         /// Δω_Turb-OG misses the goal read slopes of 66–120 rpm/s against 74–150 on those
         /// meeting it (level 243); 148 (a slope of 95): Table 5 at shift 10 / 20 73 / 72 →
-        /// 83 / 86 % (seeds 2, 3: 81 / 78 → 84 / 88, 73 / 70 → 78 / 78), no unit worse that was
+        /// 83 / 86 % (seeds 2, 3: 81 / 78 → 84 / 88, 73 / 70 → 78 / 77), no unit worse that was
         /// not before.
         tp_end_tol_rpm_s: [f32; 2] => RpmPerS "AdptTpEndTol", LOAD_CURVE, range [1.0, 5000.0],
             default [[5000.0, 5000.0], [5000.0, 148.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];

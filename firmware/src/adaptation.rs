@@ -74,6 +74,8 @@ struct Window {
 const SLOPE_WINDOW_MS: u32 = 20;
 /// Torque-phase slopes kept (20 ms windows): the last quarter of a torque phase up to 2.5 s.
 const TP_SLOPES: usize = 32;
+// The bounds `tp_end_slope` clamps to are ordered (clamp's one panic, ruled out when compiling).
+const _: () = assert!(TP_SLOPES >= 1);
 
 /// The lowest of the latest quarter of `windows` slopes kept in `slopes` (at least one; NaN
 /// when there are none).
@@ -600,7 +602,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // offsets, and the other moves them by its weight's part only.
     let kiss_dip_tol = on_axis(&us.kiss_dip_tol_rpm_s, load);
     let tp_dip_tol = on_axis(&us.tp_dip_tol_rpm_s, load);
-    let tp_end_tol = on_axis(&us.tp_end_tol_rpm_s, load);
+    let tp_end_tol_rpm_s = on_axis(&us.tp_end_tol_rpm_s, load);
     let trim_ref = on_axis(&us.sp_trim_ref_pct, load);
     let mut taught = weights(load);
     let norm: f32 = taught.iter().map(|w| w * w).sum();
@@ -756,17 +758,21 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
             );
         }
     }
-    // The hand-over's end: a fill on time whose on-coming pulled the output's slope down past
-    // the tolerance as the torque phase ended took more than the input torque — the torque
-    // estimate high, or the element stronger in the hand-over than the speed phase shows.
-    // Half a gain step toward less pressure, unless the speed phase says the gain is high
-    // already (a trim at or above its reference, or a slow phase: the gain's other readings
-    // win).
+    // The hand-over's end: a clutch-to-clutch fill not late (no bite or flare) whose on-coming
+    // pulled the output's slope down past the tolerance as the torque phase ended took more
+    // than the input torque — the torque estimate high, or the element stronger in the
+    // hand-over than the speed phase shows. Half a gain step toward less pressure, unless the
+    // speed phase says the gain is high already: a trim at or above its reference (with no
+    // trim read, it reads as the reference: nothing), or a phase near T5 — the gain's other
+    // readings win, and any step they ask for toward more pressure comes with one of those.
+    // Not after a phase limit. An early fill (overfill, drag) steps it too, beside the fill's
+    // own step: kept out, D2D3 at 50 % gained on seed 3 (78 / 77 → 80 / 78 %) and lost a unit
+    // to T5 on seed 2 with wear.
     let pulling = u.off_going().is_some()
         && late <= 0.0
         && !o.timeout
-        && excess(o.tp_end_dip_rpm_s, tp_end_tol.max(1.0)) > 0.0;
-    if pulling && dg >= 0.0 && !long && trim_pct < trim_ref {
+        && excess(o.tp_end_dip_rpm_s, tp_end_tol_rpm_s.max(1.0)) > 0.0;
+    if pulling && !long && trim_pct < trim_ref {
         dg = dg.max(GAIN_PER_TOL * a.gain_step_pct);
     }
     if o.timeout && flare <= 0.0 {
@@ -974,7 +980,7 @@ struct Active {
     reached_end: bool,
     /// The torque phase's 20 ms slopes, the latest [`TP_SLOPES`] (rpm/s), and how many
     /// windows it had: its last quarter is read when it ends.
-    tp_slopes: Deque<f32, TP_SLOPES>,
+    tp_slopes_rpm_s: Deque<f32, TP_SLOPES>,
     tp_windows: usize,
     /// The output's slope over the whole revolutions before the shift began (None: not yet
     /// kept, or the shaft too slow): the level, free of the tone wheel's pitch errors.
@@ -1047,6 +1053,8 @@ impl Monitor {
                 throttle_pct: s.throttle_pct,
                 sp_target_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_target_time_ms),
                 sp_hold_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_hold_time_ms),
+                // Not measured until the torque phase ends (a shift ending inside it reads none).
+                tp_end_dip_rpm_s: f32::NAN,
                 ..Observation::default()
             },
             t_ms: 0,
@@ -1067,7 +1075,7 @@ impl Monitor {
             phase: s.phase,
             phase_start_ms: 0,
             reached_end: false,
-            tp_slopes: Deque::new(),
+            tp_slopes_rpm_s: Deque::new(),
             tp_windows: 0,
             // Back to the last shift's end at most (this tick is the new shift's first).
             level_turns: self.history.whole_turns_slope(
@@ -1101,7 +1109,8 @@ impl Active {
                 o.sp_ms = lasted;
             }
             if self.phase == Phase::Torque {
-                o.tp_end_dip_rpm_s = o.level_rpm_s - tp_end_slope(&self.tp_slopes, self.tp_windows);
+                o.tp_end_dip_rpm_s =
+                    o.level_rpm_s - tp_end_slope(&self.tp_slopes_rpm_s, self.tp_windows);
             }
             self.reached_end |= matches!(s.phase, Phase::ShiftEnd | Phase::RapidRamp);
             self.phase = s.phase;
@@ -1168,11 +1177,11 @@ impl Active {
         }
         if s.phase == Phase::Torque {
             if let Some(x) = slope20 {
-                if self.tp_slopes.is_full() {
-                    self.tp_slopes.pop_front();
+                if self.tp_slopes_rpm_s.is_full() {
+                    self.tp_slopes_rpm_s.pop_front();
                 }
                 // Not full after the pop: the push cannot fail.
-                let _ = self.tp_slopes.push_back(x);
+                let _ = self.tp_slopes_rpm_s.push_back(x);
                 self.tp_windows = self.tp_windows.saturating_add(1);
                 o.tp_dip_rpm_s = o.tp_dip_rpm_s.max(self.kiss_rate_rpm_s - x);
             }
@@ -1193,6 +1202,7 @@ impl Active {
         o.flare_rpm = nan_free(o.flare_rpm);
         o.fast_sag_rpm = nan_free(o.fast_sag_rpm);
         o.tp_dip_rpm_s = nan_free(o.tp_dip_rpm_s);
+        // The hand-over's end keeps its NaN: "not measured" (learn reads it as nothing).
         o
     }
 }

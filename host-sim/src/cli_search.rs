@@ -430,10 +430,7 @@ pub fn optimize_cmd(
     common: &Common,
 ) -> Result<String> {
     check_throttle(throttle)?;
-    if budget == 0 {
-        return Err("--budget 0: at least one run is needed".into());
-    }
-    at_most("--budget", budget, MAX_BUDGET, "points per upshift")?;
+    check_budget(budget, "points per upshift")?;
     if robust && samples == 0 {
         return Err("--samples 0: a robust optimum needs at least one plant sample".into());
     }
@@ -1257,6 +1254,14 @@ pub fn merge(parts: &[PathBuf], out_path: &Path, best: Option<(&Path, &Path)>) -
     Ok(said)
 }
 
+/// `--budget`: at least one point, at most [`MAX_BUDGET`] `what`.
+fn check_budget(budget: usize, what: &str) -> Result<()> {
+    if budget == 0 {
+        return Err("--budget 0: at least one run is needed".into());
+    }
+    at_most("--budget", budget, MAX_BUDGET, what)
+}
+
 /// `host-sim ceiling`: per plant sample, a calibration of its own (the joint search on that
 /// sample alone, the on-coming's gain and kiss pressure among the knobs) — the share of samples
 /// any learning of these offsets could bring to the goals.
@@ -1275,10 +1280,7 @@ pub fn ceiling_cmd(
     } = *pop;
     let u = parse_upshift(shift)?;
     pop.check()?;
-    if budget == 0 {
-        return Err("--budget 0: at least one run is needed".into());
-    }
-    at_most("--budget", budget, MAX_BUDGET, "points per sample")?;
+    check_budget(budget, "points per sample")?;
     let runs = runs_path(common, format!("ceiling-{}-{throttle}.jsonl", u.name()));
     let mut out = search_outputs(common, &runs, &[values, box_file], &[])?;
     let entries = box_entries(box_file)?;

@@ -395,7 +395,8 @@ fn ceiling_reports_each_sample_as_given_and_with_its_own_calibration() {
         .unwrap()
         .lines()
         .count();
-    assert!(lines > 2 && lines <= 2 * 31, "{lines} runs");
+    // Each sample's run as given and at least one point of its own search.
+    assert!((2 * 2..=2 * 31).contains(&lines), "{lines} runs");
 }
 
 #[test]

@@ -116,7 +116,11 @@ pub fn ceiling(
     let out: Vec<Result<(Reach, String), String>> = pool.install(|| {
         plants
             .par_iter()
-            .map(|p| one(u, throttle, cal, knobs, p, budget, seed))
+            .enumerate()
+            .map(|(k, p)| {
+                one(u, throttle, cal, knobs, p, budget, seed)
+                    .map_err(|e| format!("sample #{k}: {e}"))
+            })
             .collect()
     });
     out.into_iter()
@@ -148,13 +152,15 @@ fn one(
         .run_case(0, cal, &[vec![]])
         .into_iter()
         .next()
-        .map_or(Err("no run".to_string()), |r| r.indicators);
+        .map_or(Err("as given: no run".to_string()), |r| r.indicators);
     let o = optimize_in(&c, cal, knobs, budget, seed, Aggregate::Mean)?;
     let best = o
         .best
         .per_case
         .first()
-        .map_or(Err("no run".to_string()), |r| r.indicators.clone());
+        .map_or(Err("its own search: no run".to_string()), |r| {
+            r.indicators.clone()
+        });
     Ok((
         Reach {
             given,
