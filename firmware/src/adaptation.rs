@@ -11,6 +11,9 @@
 //!   plates (kiss point above the spring);
 //! - the **torque-phase dip**: its deepest fall in the torque phase — a piston still stroking
 //!   when the torque phase began bites with a step (the fill was short);
+//! - the **hand-over's end**: the lowest slope over the torque phase's last quarter — an
+//!   on-coming taking more than the input torque pulls the gear set against the off-going
+//!   (the gain, where the speed phase cannot see it);
 //! - the **flare**: the turbine above the old gear's speed — the off-going let go first;
 //! - the **fast-fill sag**: the turbine below the old gear's speed in the fast fill and the
 //!   kiss stage's start — the on-coming gripped at FP and the off-going slipped (too long);

@@ -347,9 +347,14 @@ pub fn adaptation(a: &crate::mil::Adaptation) -> String {
     for (t, o, st) in &a.steps {
         let Some(u) = st.upshift else { continue };
         let seen = format!(
-            "fast-fill dip {:.0}, kiss dip {:.0}, torque-phase dip {:.0} rpm/s, flare {:.0}, \
-             fast-fill sag {:.0} rpm",
-            o.fast_dip_rpm_s, o.kiss_dip_rpm_s, o.tp_dip_rpm_s, o.flare_rpm, o.fast_sag_rpm
+            "fast-fill dip {:.0}, kiss dip {:.0}, torque-phase dip {:.0}, hand-over's end {:.0} \
+             rpm/s, flare {:.0}, fast-fill sag {:.0} rpm",
+            o.fast_dip_rpm_s,
+            o.kiss_dip_rpm_s,
+            o.tp_dip_rpm_s,
+            o.tp_end_dip_rpm_s,
+            o.flare_rpm,
+            o.fast_sag_rpm
         );
         match st.skipped {
             Some(why) => s.push_str(&format!(
