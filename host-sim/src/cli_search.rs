@@ -1291,6 +1291,7 @@ pub fn ceiling_cmd(
         crate::search::search_box(u, &entries)?,
     )?;
     let vars = variations(samples, seed);
+    let pool = thread_pool(common.threads)?;
     let mut records = String::new();
     let reach = crate::search::ceiling::ceiling(
         u,
@@ -1300,7 +1301,7 @@ pub fn ceiling_cmd(
         &vars,
         budget,
         seed,
-        common.threads,
+        &pool,
         &mut records,
     )?;
     out.stage(&runs, records);

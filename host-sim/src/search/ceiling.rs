@@ -2,12 +2,12 @@
 //! of its own — the joint search ([`super::optimize`]) on that sample alone, over the upshift's
 //! Table 2 set (and a box), with the on-coming element's torque gain and kiss pressure free
 //! within the adaptation's own limits (AdptGainLim, AdptKpLim). That is everything the
-//! controller learns (fill time, kiss point, gain) and more (every ramp and time), so a sample
-//! it cannot bring to a goal no learning of these offsets can: the goal is out of this
-//! controller's reach on that unit, not the learning's. The calibration as given counts too,
-//! so the ceiling never reads below it.
+//! controller learns (fill time, kiss point, gain) and more (every ramp and time). A sample it
+//! brings to a goal has a calibration that meets it, proven by the run; one it does not is out
+//! of that search's reach, a lower bound on what is possible (another box or budget may find
+//! one). The calibration as given counts too, so the ceiling never reads below it.
 
-use calibration_map::{desc, Calibration, Element, Param, Upshift};
+use calibration_map::{desc, Calibration, Param, Upshift};
 use rayon::prelude::*;
 
 use super::campaign::Campaign;
@@ -42,19 +42,8 @@ impl Reach {
     }
 }
 
-/// The on-coming element of an upshift.
-pub fn on_coming(u: Upshift) -> Option<Element> {
-    firmware::shift::swapped_elements(u.from_gear(), u.to_gear()).1
-}
-
 fn param(name: &str) -> Result<Param, String> {
     desc::find(name).ok_or_else(|| format!("{name}: not in the calibration map"))
-}
-
-fn value(cal: &Calibration, p: Param) -> f32 {
-    let mut payload = [0u8; calibration_map::PAYLOAD_LEN];
-    cal.encode(&mut payload);
-    desc::word(&payload, p, 0)
 }
 
 /// `knobs` and the on-coming's torque gain (± AdptGainLim) and kiss pressure (± AdptKpLim)
@@ -64,14 +53,12 @@ pub fn with_element_model(
     cal: &Calibration,
     mut knobs: Vec<Knob>,
 ) -> Result<Vec<Knob>, String> {
-    let Some(e) = on_coming(u) else {
-        return Ok(knobs);
-    };
+    let e = u.on_coming();
     let a = cal.adapt();
     let gain = param(&format!("scmwf_nmpbar_{}TrqGain", e.name()))?;
     let kiss = param(&format!("scmwf_bar_{}KissP", e.name()))?;
-    let g = value(cal, gain);
-    let k = value(cal, kiss);
+    let g = cal.element(e).torque_gain_nm_per_bar;
+    let k = cal.element(e).kiss_pressure_bar;
     let share = a.gain_limit_pct / 100.0;
     for (p, lo, hi) in [
         (gain, g * (1.0 - share), g * (1.0 + share)),
@@ -103,14 +90,9 @@ pub fn ceiling(
     plants: &[PlantVariation],
     budget: usize,
     seed: u64,
-    threads: usize,
+    pool: &rayon::ThreadPool,
     records: &mut String,
 ) -> Result<Vec<Reach>, String> {
-    crate::limits::at_most("--threads", threads, crate::limits::MAX_THREADS, "threads")?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| format!("thread pool: {e}"))?;
     // One sample per worker, each search on one thread: the samples are independent, and a
     // search's own batches are too small to keep every core busy. Results in sample order.
     let out: Vec<Result<(Reach, String), String>> = pool.install(|| {
@@ -175,6 +157,7 @@ fn one(
 mod tests {
     use super::*;
     use crate::search::search_box;
+    use calibration_map::Element;
 
     #[test]
     fn the_element_model_knobs_are_the_on_coming_s_within_the_adaptation_s_limits() {
@@ -188,10 +171,10 @@ mod tests {
         // D2→D3 engages C3.
         assert_eq!(gain.param.to_string(), "scmwf_nmpbar_C3TrqGain");
         assert_eq!(kiss.param.to_string(), "scmwf_bar_C3KissP");
-        let g = value(&cal, gain.param);
+        let g = cal.element(Element::C3).torque_gain_nm_per_bar;
         assert!((gain.hi / g - 1.0 - a.gain_limit_pct / 100.0).abs() < 1e-5);
         assert!((g - gain.lo - g * a.gain_limit_pct / 100.0).abs() < 1e-3);
-        let k = value(&cal, kiss.param);
+        let k = cal.element(Element::C3).kiss_pressure_bar;
         assert!((kiss.hi - k - a.kiss_limit_bar).abs() < 1e-5);
         assert!((k - kiss.lo - a.kiss_limit_bar).abs() < 1e-5);
     }
@@ -215,7 +198,7 @@ mod tests {
             &[PlantVariation::default()],
             200,
             1,
-            0,
+            &rayon::ThreadPoolBuilder::new().build().unwrap(),
             &mut records,
         )
         .unwrap();
