@@ -176,8 +176,10 @@ calibration_table! {
         /// Speed-phase ramp DP8 of the on-coming element (bar/ms): its pressure in the speed
         /// phase is the feed-forward for the input torque and the planned deceleration plus
         /// DP8 × the time since the speed phase began; the closed loop trims that within
-        /// SPTrimLim. Negative: the deceleration eases toward synchronism. Table 6: -0.002 to
-        /// 0.002 bar/ms.
+        /// SPTrimLim. Negative: the deceleration eases toward synchronism, by at most the
+        /// inertia's part of the feed-forward (past it the on-coming would no longer hold the
+        /// input torque and the turbine would stop coming down). Table 6: -0.002 to 0.002
+        /// bar/ms.
         sp_oc_ramp_bar_per_ms: f32 => BarPerMs "SPOC1Ramp", Kind::Value,
             range [-0.01, 0.01], default [-0.001, -0.001, -0.001, -0.001, -0.001];
         /// Speed-phase time T5 (ms), a threshold limit: a speed phase not synchronised by then
@@ -188,8 +190,9 @@ calibration_table! {
         /// closed loop's reference take the turbine to the new gear's speed in this time.
         /// D5D6 plans 170: t_sp runs from the off-going's release to the lock, and D5D6 at part
         /// load spends 10–110 ms of it outside the planned phase (C3 lets go before the torque
-        /// phase ends on units of stiffer springs; the lock follows synchronism), so 200 left
-        /// 45 / 20 % of 64 adapted units past 250 ms at 15 / 30 % (170: none).
+        /// phase ends on units of stiffer springs; the lock follows synchronism), so 200 leaves
+        /// 21 / 2 of 64 adapted units past 250 ms at 15 / 30 % at shift 10 (170: none; 45 / 20 %
+        /// before DP8 eased no more than the inertia's part).
         sp_target_time_ms: f32 => Ms "SPOC1TrgTm", Kind::Value,
             range [50.0, 2000.0], default [200.0, 200.0, 200.0, 200.0, 170.0];
         /// Torque-phase time (ms): the on-coming takes the torque over it (paper §4: "the torque
@@ -439,9 +442,6 @@ calibration_table! {
         gain_step_pct: f32 => Pct "AdptGainStep", Kind::Value, range [0.0, 20.0], default [4.0];
         /// Learned torque-gain correction at most, either sign (%).
         gain_limit_pct: f32 => Pct "AdptGainLim", Kind::Value, range [0.0, 50.0], default [25.0];
-        /// Fill-time probe per shift (ms): while nothing is wrong and the fast fill stops clear
-        /// of the plates, the fill time grows by this toward the touch (0: no probing).
-        fill_probe_ms: f32 => Ms "AdptFtProbe", Kind::Value, range [0.0, 50.0], default [3.75];
         /// Throttle window in which a shift may teach (%): the one its upshift's thresholds
         /// (AdptShift group) were calibrated in.
         throttle_window_pct: [f32; 2] => Pct "AdptThrWin", Kind::Axis,
@@ -480,7 +480,11 @@ calibration_table! {
     /// are its elements', and follow what the upshifts that share them learn.
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
         /// This upshift teaches (1) or not (0), per load cell. Off where learning leaves a unit
-        /// worse on a goal it met: D1D2 (its thresholds uncalibrated). D5D6 learns in both
+        /// worse on a goal it met: D1D2 on these defaults (its calibration fails the nominal
+        /// unit). Its part-load set (calibrations/d1d2-part-load.toml) switches it on at the
+        /// part-load point and below only ([0.5, 0]: on where the curve reads at least 1/2) —
+        /// above 30 % learning trades speed phases run into T5 for lock-ups past Δω_Turb-SP's
+        /// limit (35 %: 9 of 64 units). D5D6 learns in both
         /// cells since its fast-fill sag is read (AdptSagTol; Table 5 on 64 units at 15 / 30 /
         /// 50 %: 14 → 95, 34 → 100, 59 → 100 % by shift 10, none worse on a Table 5 goal).
         /// On for D2D3 at high load, where off 14 of 64 units flare out of every D2→D3 at 50 %
@@ -499,15 +503,31 @@ calibration_table! {
         /// tone wheel's pitch errors); over whole revolutions D2D3's 15 teaches them as well
         /// (measured), and they were left; so do D2D3's and D3D4's at high load (measured on the
         /// fixed-window reading: D3D4 15–20 rpm/s at 50 % on every unit; D2D3 with 15 stepped
-        /// its kiss point down on 13 units that ended worse).
+        /// its kiss point down on 13 units that ended worse). D1D2's part-load set: 65, its kiss
+        /// stage pressing by design (KP 0.3 bar above B1's spring): on-time fills meeting
+        /// Δω_Turb-OG read 7–79 rpm/s (median 45), those missing it 76–87 (30 %, shift 1; with
+        /// 15, Table 5 at shift 10 / 20 91 → 83 / 70 %, 7 units worse).
         kiss_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptKissDipTol", LOAD_CURVE, range [1.0, 2000.0],
             default [[15.0, 15.0], [15.0, 60.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
         /// The same fall from which the piston is at the plates when the kiss stage ends
         /// (rpm/s): the fill is complete, and the fill time is not probed further — a fast
         /// fill probed closer to the touch only lets the on-coming drag sooner against the
-        /// off-going (a deeper Δω_Turb-OG) with no fill left to gain.
+        /// off-going (a deeper Δω_Turb-OG) with no fill left to gain. D1D2's part-load set: 25,
+        /// its pressing kiss stage reading 6–24 on fills that are late (30 %), which 9.5 would
+        /// take for complete (Table 5 at shift 10 / 20 91 / 98 → 80 / 88 %).
         kiss_touch_rpm_s: f32 => RpmPerS "AdptKissTouch", Kind::Value, range [0.0, 2000.0],
             default [9.5, 9.5, 9.5, 9.5, 9.5];
+        /// Fill-time probe per shift (ms): while nothing is wrong and the fast fill stops clear
+        /// of the plates, the fill time grows by this toward the touch (0: no probing). A probe
+        /// that reaches the touch makes the on-coming drag against the off-going (a deeper
+        /// Δω_Turb-OG for a shift), so clutch-to-clutch upshifts probe slowly (3.75 ms; 7.5
+        /// moved D2D3's figures by a unit either way). D1D2 has no off-going to drag against —
+        /// the one-way clutch overruns — and its part-load set's short kiss stage (95 ms) leaves
+        /// cold fills 70–180 ms late at 30 %: that set probes 10 ms (3.75: Table 5 at shift 10 /
+        /// 20 on 64 units at 30 % 89 / 95 → 95 / 95 %; seeds 2, 3: 84 / 89 → 92 / 91, 88 / 94
+        /// → 95 / 94 %).
+        fill_probe_ms: f32 => Ms "AdptFtProbe", Kind::Value, range [0.0, 50.0],
+            default [3.75, 3.75, 3.75, 3.75, 3.75];
         /// The same fall from which a torque-phase dip is not read as a bite (rpm/s, per load
         /// cell): a kiss stage that ended at the plates finished the stroke, so the piston was
         /// not stroking when the torque phase began. At part load D2D3's late fills read at most
@@ -568,7 +588,9 @@ calibration_table! {
         /// 50 % throttle, per load cell): the loop's own steady share (the DP8 ramp and the inertia
         /// estimate leave it, and it differs by gear and load), against which a unit's trim
         /// tells its gain. It follows the plan: D5D6's on its 170 ms speed phase (on 200 ms it
-        /// was −1.25 / 2.35 %).
+        /// was −1.25 / 2.35 %). D1D2's part-load set: 5 %, above its median (3 % at 30 %; with
+        /// the median's 2.3 Table 5 at shift 10 / 20 is 86 / 94 % against 91 / 98, with −2 nine
+        /// units end worse).
         sp_trim_ref_pct: [f32; 2] => Pct "AdptSpTrimRef", LOAD_CURVE, range [-50.0, 50.0],
             default [[-2.0, -2.0], [10.0, 8.5], [4.0, 3.0], [31.0, 21.0], [5.75, 8.0]];
     }

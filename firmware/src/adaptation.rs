@@ -739,7 +739,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         // each return to it costs a shift with a tie-up — until a reading moves the fill time
         // up again.
         l.probe = true;
-        a.fill_probe_ms
+        us.fill_probe_ms
     } else {
         0.0
     };
@@ -1482,7 +1482,7 @@ mod tests {
     #[test]
     fn each_sign_moves_its_own_offset_the_way_the_physics_says() {
         let c = cal();
-        let a = *c.adapt();
+        let probe_ms = c.adapt_shift(Upshift::D2D3).fill_probe_ms;
         let mut o = clean();
         // The fast fill pressed the plates: shorter.
         o.fast_dip_rpm_s = 400.0;
@@ -1507,7 +1507,7 @@ mod tests {
         let mut o = clean();
         o.fast_dip_rpm_s = 40.0;
         let s = learn(&mut zero(), &o, &c);
-        assert_eq!(s.fill_time_ms, a.fill_probe_ms);
+        assert_eq!(s.fill_time_ms, probe_ms);
         // The same output, but the turbine sagged below the old gear in the fast fill: it
         // gripped at FP and the off-going slipped under it — shorter, the kiss point left.
         let sag_tol = c.adapt_shift(Upshift::D2D3).sag_tol_rpm;
@@ -1517,7 +1517,7 @@ mod tests {
         // A sag inside the tolerance (the sensors' noise) is no sign: probed as before.
         o.fast_sag_rpm = 0.9 * sag_tol;
         let s = learn(&mut zero(), &o, &c);
-        assert_eq!(s.fill_time_ms, a.fill_probe_ms);
+        assert_eq!(s.fill_time_ms, probe_ms);
         // A speed phase that ran into T5: the gain down.
         let mut o = clean();
         o.timeout = true;
@@ -1647,7 +1647,14 @@ mod tests {
             (|o| o.oil_temp_degc = -20.0, Skip::OilTemperature),
             (|o| o.oil_temp_degc = f32::NAN, Skip::OilTemperature),
             (|o| o.aborted = true, Skip::Aborted),
-            (|o| o.upshift = Some(Upshift::D1D2), Skip::UpshiftOff),
+            // D1D2 learns at the part-load point and below only (0.25: 35 % throttle).
+            (
+                |o| {
+                    o.upshift = Some(Upshift::D1D2);
+                    o.load = 0.25;
+                },
+                Skip::UpshiftOff,
+            ),
         ];
         for (spoil, why) in cases {
             let mut o = clean();

@@ -482,8 +482,18 @@ impl Shift {
                         t.turbine_torque_nm
                     };
                     let input_nm = (pull * turbine_nm + inertia_nm).max(0.0);
-                    let ramp = speed_phase_ramp(t, self.table, self.info.kind) * elapsed;
                     let ff = t.t2p(oc, t.factor(self.info.to, oc) * input_nm);
+                    // A falling DP8 eases the deceleration toward synchronism: it takes back at
+                    // most the inertia's part of the feed-forward. Past it the on-coming no
+                    // longer holds the input torque and the turbine stops coming down — D1D2's
+                    // part-load set's −9e-3 bar/ms over 230 ms is 2.1 bar, more than its
+                    // inertia's part at 15 %; D4D5's and D5D6's −1e-3 reach it at part load.
+                    let hold = t.t2p(
+                        oc,
+                        t.factor(self.info.to, oc) * (pull * turbine_nm).max(0.0),
+                    );
+                    let ramp = (speed_phase_ramp(t, self.table, self.info.kind) * elapsed)
+                        .max((hold - ff).min(0.0));
                     self.sp_trim_bar = correction;
                     self.sp_ff_bar = ff - t.kiss(oc);
                     let p = ff + ramp + correction;
@@ -919,6 +929,65 @@ mod tests {
             turbine_torque_nm: input_torque_nm,
             engine_torque_nm: input_torque_nm,
         }
+    }
+
+    /// D1D2 at light load, 200 ms into its speed phase: the turbine 600 rpm above 2nd's speed
+    /// on a 208 ms plan asks ≈ 45 N·m of inertia torque of B1 (≈ 0.95 bar) on top of holding
+    /// 40 N·m of input torque. A shallow DP8 takes its own slope × time off the feed-forward; a
+    /// steep one (D1D2's −9e-3 bar/ms: 1.8 bar by now) only the inertia's part — B1 keeps
+    /// holding the input torque. A rising DP8 is never held back.
+    #[test]
+    fn a_falling_speed_phase_ramp_eases_the_inertia_s_part_and_no_more() {
+        let b1_bar = |dp8_bar_per_ms: f32| {
+            let mut cal = Calibration::DEFAULT;
+            if let Some(c) = cal.shift_ctl.first_mut() {
+                (c.sp_kp, c.sp_ki) = (0.0, 0.0);
+            }
+            if let Some(u) = cal.upshift.first_mut() {
+                u.sp_oc_ramp_bar_per_ms = dp8_bar_per_ms;
+            }
+            let mut t = tick(&cal, 40.0);
+            t.output_rpm = 600.0;
+            let mut shift = Shift::start(ShiftKind::PowerOnUpshift, Gear::D1, Gear::D2, &t);
+            for _ in 0..2000 {
+                if shift.phase == Phase::Speed {
+                    break;
+                }
+                shift.step(&t);
+            }
+            assert_eq!(shift.phase, Phase::Speed);
+            for _ in 0..200 {
+                shift.step(&t);
+            }
+            let (_, ff_above_kiss_bar) = shift.speed_trim_bar();
+            (
+                *Element::B1.pick(&shift.pressures(&t)),
+                ff_above_kiss_bar + t.kiss(Element::B1),
+            )
+        };
+        let cal = Calibration::DEFAULT;
+        let t = tick(&cal, 40.0);
+        let hold_bar = t.t2p(Element::B1, t.factor(Gear::D2, Element::B1) * 40.0);
+        let (steep, ff_bar) = b1_bar(-0.009);
+        assert!(
+            ff_bar - hold_bar > 0.5,
+            "the inertia's part: {ff_bar} - {hold_bar} bar"
+        );
+        assert!(
+            (steep - hold_bar).abs() < 1e-3,
+            "{steep} bar, holding {hold_bar}"
+        );
+        let elapsed_ms = 201.0;
+        let (shallow, _) = b1_bar(-0.001);
+        assert!(
+            (shallow - (ff_bar - 0.001 * elapsed_ms)).abs() < 0.01,
+            "{shallow} bar"
+        );
+        let (rising, _) = b1_bar(0.002);
+        assert!(
+            (rising - (ff_bar + 0.002 * elapsed_ms)).abs() < 0.01,
+            "{rising} bar"
+        );
     }
 
     #[test]

@@ -475,20 +475,22 @@ fn d5d6_learns_at_part_load_on_a_speed_phase_planned_with_room_for_its_release_c
     // D5D6's t_sp runs from C3's release to B1's lock: at part load 10–110 ms of it lie outside
     // the planned speed phase (C3 lets go before the torque phase ends on units of stiffer
     // springs). Measured (16 samples, 10 cycles), Table 5's four at shift 1 → 10: SPOC1TrgTm 170
-    // ms, 15 %: 4 → 16 of 16, 30 %: 10 → 16, none worse; with 200 ms 2 → 6 and 7 → 13 (one worse
-    // on t_sp each), the adapted units' speed phases ending past 250 ms.
+    // ms, 15 %: 4 → 16 of 16, 30 %: 10 → 16, none worse; with 200 ms at 15 % the adapted units'
+    // speed phases end past 250 ms (64 units: 21 at shift 10, against none on 170). At 30 % 200
+    // ms holds too since DP8 eases no more than the inertia's part (64 units: 2 past 250 ms;
+    // before, 20 %).
     for throttle in [15.0, 30.0] {
         let s = ci_population(Upshift::D5D6, throttle, "");
         assert!(s.table5[0] <= 10.0 / 16.0, "{throttle} {:?}", s.table5);
         assert!(s.table5[9] >= 15.0 / 16.0, "{throttle} {:?}", s.table5);
         assert!(s.table5_regressions().is_empty(), "{:?}", s.regressions);
-        let planned_200 = ci_population(Upshift::D5D6, throttle, "scmwf_ms_D5D6SPOC1TrgTm = 200\n");
-        assert!(
-            planned_200.table5[9] <= 13.0 / 16.0,
-            "{throttle} {:?}",
-            planned_200.table5
-        );
     }
+    let planned_200 = ci_population(Upshift::D5D6, 15.0, "scmwf_ms_D5D6SPOC1TrgTm = 200\n");
+    assert!(
+        planned_200.table5[9] <= 13.0 / 16.0,
+        "{:?}",
+        planned_200.table5
+    );
 }
 
 #[test]
@@ -709,5 +711,28 @@ mod props {
                 prop_assert!(calibration_map::validate_region(&region).is_ok());
             }
         }
+    }
+}
+
+#[test]
+fn d1d2_on_its_part_load_set_learns_at_15_and_30_percent_ci_size() {
+    // The built-in D1D2 set fails its nominal unit and does not learn: Table 5 on none of 16
+    // units at 15 or 30 %. Its part-load set (calibrations/d1d2-part-load.toml: a long torque
+    // phase, an eased lock-up, its own thresholds and a 10 ms fill-time probe) meets every goal
+    // on the nominal unit at 15 and 30 % (Δω_Turb-OG −17.5 / −20.5 rpm) and learns there.
+    // Measured (16 samples, 10 cycles), Table 5's four at shift 1 → 10: 15 %: 9 → 15 of 16, 30
+    // %: 6 → 15, none worse (64 units: 59 → 100 %, 25 → 95 %).
+    let set = include_str!("../../calibrations/d1d2-part-load.toml");
+    let cal = calibration_map::values::parse("set", set).unwrap();
+    for throttle in [15.0, 30.0] {
+        let (_, i) = host_sim::cli::run_shift(Upshift::D1D2, throttle, cal, 1).unwrap();
+        assert!(i.all_goals(), "{throttle} %: {i:?}");
+        assert!(i.turbine_og_rpm > -25.0, "{throttle} %: {i:?}");
+        let s = ci_population(Upshift::D1D2, throttle, set);
+        assert!(s.table5[0] <= 10.0 / 16.0, "{throttle} {:?}", s.table5);
+        assert!(s.table5[9] >= 14.0 / 16.0, "{throttle} {:?}", s.table5);
+        assert!(s.table5_regressions().is_empty(), "{:?}", s.regressions);
+        let built_in = ci_population(Upshift::D1D2, throttle, "");
+        assert_eq!(built_in.table5[9], 0.0, "{throttle} {:?}", built_in.table5);
     }
 }
