@@ -191,8 +191,8 @@ calibration_table! {
         /// D5D6 plans 170: t_sp runs from the off-going's release to the lock, and D5D6 at part
         /// load spends 10–110 ms of it outside the planned phase (C3 lets go before the torque
         /// phase ends on units of stiffer springs; the lock follows synchronism), so 200 leaves
-        /// 21 / 2 of 64 adapted units past 250 ms at 15 / 30 % at shift 10 (170: none; 45 / 20 %
-        /// before DP8 eased no more than the inertia's part).
+        /// 33 / 3 % of 64 adapted units past 250 ms at 15 / 30 % at shift 10 (170: none; 45 / 20
+        /// % before DP8 eased no more than the inertia's part).
         sp_target_time_ms: f32 => Ms "SPOC1TrgTm", Kind::Value,
             range [50.0, 2000.0], default [200.0, 200.0, 200.0, 200.0, 170.0];
         /// Torque-phase time (ms): the on-coming takes the torque over it (paper §4: "the torque
@@ -505,8 +505,9 @@ calibration_table! {
         /// fixed-window reading: D3D4 15–20 rpm/s at 50 % on every unit; D2D3 with 15 stepped
         /// its kiss point down on 13 units that ended worse). D1D2's part-load set: 65, its kiss
         /// stage pressing by design (KP 0.3 bar above B1's spring): on-time fills meeting
-        /// Δω_Turb-OG read 7–79 rpm/s (median 45), those missing it 76–87 (30 %, shift 1; with
-        /// 15, Table 5 at shift 10 / 20 91 → 83 / 70 %, 7 units worse).
+        /// Δω_Turb-OG read 7–79 rpm/s (median 45), those missing it 76–87 (30 %, shift 1). With
+        /// 15 that set's Table 5 at shift 10 / 20 falls from 95 / 95 to 86 / 80 % (64 units, 30
+        /// %), 7 units worse.
         kiss_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptKissDipTol", LOAD_CURVE, range [1.0, 2000.0],
             default [[15.0, 15.0], [15.0, 60.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
         /// The same fall from which the piston is at the plates when the kiss stage ends
@@ -514,7 +515,7 @@ calibration_table! {
         /// fill probed closer to the touch only lets the on-coming drag sooner against the
         /// off-going (a deeper Δω_Turb-OG) with no fill left to gain. D1D2's part-load set: 25,
         /// its pressing kiss stage reading 6–24 on fills that are late (30 %), which 9.5 would
-        /// take for complete (Table 5 at shift 10 / 20 91 / 98 → 80 / 88 %).
+        /// take for complete (that set's Table 5 at shift 10 / 20: 95 / 95 → 81 / 91 %).
         kiss_touch_rpm_s: f32 => RpmPerS "AdptKissTouch", Kind::Value, range [0.0, 2000.0],
             default [9.5, 9.5, 9.5, 9.5, 9.5];
         /// Fill-time probe per shift (ms): while nothing is wrong and the fast fill stops clear
@@ -523,9 +524,9 @@ calibration_table! {
         /// Δω_Turb-OG for a shift), so clutch-to-clutch upshifts probe slowly (3.75 ms; 7.5
         /// moved D2D3's figures by a unit either way). D1D2 has no off-going to drag against —
         /// the one-way clutch overruns — and its part-load set's short kiss stage (95 ms) leaves
-        /// cold fills 70–180 ms late at 30 %: that set probes 10 ms (3.75: Table 5 at shift 10 /
-        /// 20 on 64 units at 30 % 89 / 95 → 95 / 95 %; seeds 2, 3: 84 / 89 → 92 / 91, 88 / 94
-        /// → 95 / 94 %).
+        /// cold fills 70–180 ms late at 30 %: that set probes 10 ms (with 3.75 its Table 5 at
+        /// shift 10 / 20 on 64 units at 30 % is 89 / 95 % against 95 / 95; seeds 2, 3: 84 / 89
+        /// against 92 / 91, 88 / 94 against 95 / 94 %).
         fill_probe_ms: f32 => Ms "AdptFtProbe", Kind::Value, range [0.0, 50.0],
             default [3.75, 3.75, 3.75, 3.75, 3.75];
         /// The same fall from which a torque-phase dip is not read as a bite (rpm/s, per load
@@ -588,9 +589,9 @@ calibration_table! {
         /// 50 % throttle, per load cell): the loop's own steady share (the DP8 ramp and the inertia
         /// estimate leave it, and it differs by gear and load), against which a unit's trim
         /// tells its gain. It follows the plan: D5D6's on its 170 ms speed phase (on 200 ms it
-        /// was −1.25 / 2.35 %). D1D2's part-load set: 5 %, above its median (3 % at 30 %; with
-        /// the median's 2.3 Table 5 at shift 10 / 20 is 86 / 94 % against 91 / 98, with −2 nine
-        /// units end worse).
+        /// was −1.25 / 2.35 %). D1D2's part-load set: 5 %, above its population's median (3 % at
+        /// 30 %, shift 1; with 3 that set's Table 5 at shift 10 / 20 is 91 / 88 % against 95 /
+        /// 95, with −2 59 / 47 % and 13 units worse).
         sp_trim_ref_pct: [f32; 2] => Pct "AdptSpTrimRef", LOAD_CURVE, range [-50.0, 50.0],
             default [[-2.0, -2.0], [10.0, 8.5], [4.0, 3.0], [31.0, 21.0], [5.75, 8.0]];
     }

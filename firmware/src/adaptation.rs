@@ -1647,14 +1647,8 @@ mod tests {
             (|o| o.oil_temp_degc = -20.0, Skip::OilTemperature),
             (|o| o.oil_temp_degc = f32::NAN, Skip::OilTemperature),
             (|o| o.aborted = true, Skip::Aborted),
-            // D1D2 learns at the part-load point and below only (0.25: 35 % throttle).
-            (
-                |o| {
-                    o.upshift = Some(Upshift::D1D2);
-                    o.load = 0.25;
-                },
-                Skip::UpshiftOff,
-            ),
+            // D1D2 is off in the built-in calibration.
+            (|o| o.upshift = Some(Upshift::D1D2), Skip::UpshiftOff),
         ];
         for (spoil, why) in cases {
             let mut o = clean();
@@ -1670,6 +1664,20 @@ mod tests {
         let mut o = clean();
         o.tp_dip_rpm_s = 900.0;
         assert_eq!(learn(&mut zero(), &o, &off).skipped, Some(Skip::Disabled));
+        // The switch is a curve: [0.5, 0] (D1D2's part-load set) teaches at the part-load
+        // point and below, and not a quarter of the way to the high-load point (35 %).
+        let mut part_only = c;
+        if let Some(us) = part_only.adapt_shift.first_mut() {
+            us.enabled = [0.5, 0.0];
+        }
+        o.upshift = Some(Upshift::D1D2);
+        o.load = 0.0;
+        assert_eq!(learn(&mut zero(), &o, &part_only).skipped, None);
+        o.load = 0.25;
+        let mut l = Learned::ZERO;
+        let s = learn(&mut l, &o, &part_only);
+        assert_eq!(s.skipped, Some(Skip::UpshiftOff));
+        assert_eq!(l, Learned::ZERO);
     }
 
     #[test]

@@ -488,12 +488,12 @@ impl Shift {
                     // longer holds the input torque and the turbine stops coming down — D1D2's
                     // part-load set's −9e-3 bar/ms over 230 ms is 2.1 bar, more than its
                     // inertia's part at 15 %; D4D5's and D5D6's −1e-3 reach it at part load.
-                    let hold = t.t2p(
+                    let hold_bar = t.t2p(
                         oc,
                         t.factor(self.info.to, oc) * (pull * turbine_nm).max(0.0),
                     );
                     let ramp = (speed_phase_ramp(t, self.table, self.info.kind) * elapsed)
-                        .max((hold - ff).min(0.0));
+                        .max((hold_bar - ff).min(0.0));
                     self.sp_trim_bar = correction;
                     self.sp_ff_bar = ff - t.kiss(oc);
                     let p = ff + ramp + correction;
@@ -932,16 +932,18 @@ mod tests {
     }
 
     /// D1D2 at light load, 200 ms into its speed phase: the turbine 600 rpm above 2nd's speed
-    /// on a 208 ms plan asks ≈ 45 N·m of inertia torque of B1 (≈ 0.95 bar) on top of holding
+    /// on the 200 ms plan asks ≈ 47 N·m of inertia torque (≈ 1.0 bar of B1) on top of holding
     /// 40 N·m of input torque. A shallow DP8 takes its own slope × time off the feed-forward; a
-    /// steep one (D1D2's −9e-3 bar/ms: 1.8 bar by now) only the inertia's part — B1 keeps
-    /// holding the input torque. A rising DP8 is never held back.
+    /// steep one (the part-load set's −9e-3 bar/ms: 1.8 bar by now) only the inertia's part —
+    /// B1 keeps holding the input torque. A rising DP8 is never held back. (The engine's torque
+    /// requests off, so the controller takes the turbine torque as given.)
     #[test]
     fn a_falling_speed_phase_ramp_eases_the_inertia_s_part_and_no_more() {
         let b1_bar = |dp8_bar_per_ms: f32| {
             let mut cal = Calibration::DEFAULT;
             if let Some(c) = cal.shift_ctl.first_mut() {
                 (c.sp_kp, c.sp_ki) = (0.0, 0.0);
+                (c.sp_torque_reduction_pct, c.sp_engine_lead_pct) = (0.0, 0.0);
             }
             if let Some(u) = cal.upshift.first_mut() {
                 u.sp_oc_ramp_bar_per_ms = dp8_bar_per_ms;
@@ -977,15 +979,15 @@ mod tests {
             (steep - hold_bar).abs() < 1e-3,
             "{steep} bar, holding {hold_bar}"
         );
-        let elapsed_ms = 201.0;
+        let elapsed_ms = 200.0;
         let (shallow, _) = b1_bar(-0.001);
         assert!(
-            (shallow - (ff_bar - 0.001 * elapsed_ms)).abs() < 0.01,
+            (shallow - (ff_bar - 0.001 * elapsed_ms)).abs() < 1e-3,
             "{shallow} bar"
         );
         let (rising, _) = b1_bar(0.002);
         assert!(
-            (rising - (ff_bar + 0.002 * elapsed_ms)).abs() < 0.01,
+            (rising - (ff_bar + 0.002 * elapsed_ms)).abs() < 1e-3,
             "{rising} bar"
         );
     }
