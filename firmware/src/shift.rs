@@ -482,16 +482,14 @@ impl Shift {
                         t.turbine_torque_nm
                     };
                     let input_nm = (pull * turbine_nm + inertia_nm).max(0.0);
-                    let ff = t.t2p(oc, t.factor(self.info.to, oc) * input_nm);
+                    let factor = t.factor(self.info.to, oc);
+                    let ff = t.t2p(oc, factor * input_nm);
                     // A falling DP8 eases the deceleration toward synchronism: it takes back at
                     // most the inertia's part of the feed-forward. Past it the on-coming no
                     // longer holds the input torque and the turbine stops coming down — D1D2's
                     // part-load set's −9e-3 bar/ms over 230 ms is 2.1 bar, more than its
                     // inertia's part at 15 %; D4D5's and D5D6's −1e-3 reach it at part load.
-                    let hold_bar = t.t2p(
-                        oc,
-                        t.factor(self.info.to, oc) * (pull * turbine_nm).max(0.0),
-                    );
+                    let hold_bar = t.t2p(oc, factor * (pull * turbine_nm).max(0.0));
                     let ramp = (speed_phase_ramp(t, self.table, self.info.kind) * elapsed)
                         .max((hold_bar - ff).min(0.0));
                     self.sp_trim_bar = correction;

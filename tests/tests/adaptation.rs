@@ -717,9 +717,10 @@ mod props {
 #[test]
 fn d1d2_on_its_part_load_set_learns_at_15_and_30_percent_ci_size() {
     // The built-in D1D2 set fails its nominal unit and does not learn: Table 5 on none of 16
-    // units at 15 or 30 % (64 units: 2 / 0 %). Its part-load set (calibrations/d1d2-part-load.toml: a long torque
-    // phase, an eased lock-up, its own thresholds and a 10 ms fill-time probe) meets every goal
-    // on the nominal unit at 15 and 30 % (Δω_Turb-OG −17.5 / −20.5 rpm) and learns there.
+    // units at 15 or 30 % (64 units: 2 / 0 %). Its part-load set
+    // (calibrations/d1d2-part-load.toml: a long torque phase, an eased lock-up, its own
+    // thresholds and a 10 ms fill-time probe) meets every goal on the nominal unit at 15 and
+    // 30 % (Δω_Turb-OG −17.5 / −20.5 rpm) and learns there.
     // Measured (16 samples, 10 cycles), Table 5's four at shift 1 → 10: 15 %: 9 → 15 of 16, 30
     // %: 6 → 15, none worse (64 units: 59 → 100 %, 25 → 95 %).
     let set = include_str!("../../calibrations/d1d2-part-load.toml");
