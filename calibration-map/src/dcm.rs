@@ -145,6 +145,8 @@ impl Block {
         match p.item.kind {
             Kind::Value => self == Block::Festwert,
             Kind::Axis => matches!(self, Block::Stuetzstellen | Block::Festwerteblock),
+            // A load curve's FESTWERT is its value at every load, as in a values file.
+            Kind::Curve { .. } if self == Block::Festwert => crate::values::is_load_curve(p),
             Kind::Curve { .. } => matches!(self, Block::Gruppenkennlinie | Block::Kennlinie),
         }
     }
@@ -161,6 +163,7 @@ fn written_as(p: Param) -> &'static str {
 /// One block as read: its parameter, values, the curve's `ST/X` and where it began.
 struct Read {
     param: Param,
+    block: Block,
     values: Vec<f32>,
     stx: Vec<f32>,
     line: usize,
@@ -321,6 +324,7 @@ fn read(text: &str) -> Result<Vec<(Assignment, Vec<f32>)>, Vec<ValueError>> {
                 }
                 open = Some(Some(Read {
                     param,
+                    block,
                     values: Vec::new(),
                     stx: Vec::new(),
                     line,
@@ -354,7 +358,8 @@ fn read(text: &str) -> Result<Vec<(Assignment, Vec<f32>)>, Vec<ValueError>> {
                 match keyword {
                     "END" if r.bad => continue,
                     "END" => {
-                        let len = r.param.item.len;
+                        let flat = r.block == Block::Festwert && r.param.item.len > 1;
+                        let len = if flat { 1 } else { r.param.item.len };
                         let stx_ok = r.stx.is_empty() || r.stx.len() == len;
                         if r.values.len() != len {
                             errors.push(err(
@@ -375,6 +380,7 @@ fn read(text: &str) -> Result<Vec<(Assignment, Vec<f32>)>, Vec<ValueError>> {
                             ));
                         } else {
                             match checked(r.param, r.values, r.line) {
+                                Ok(a) if flat => out.push((crate::values::every_load(a), r.stx)),
                                 Ok(a) => out.push((a, r.stx)),
                                 Err(e) => errors.extend(e),
                             }
@@ -509,7 +515,7 @@ mod tests {
     #[test]
     fn render_then_parse_is_every_word_bit_for_bit() {
         let mut cal = Calibration::DEFAULT;
-        cal.upshift[1].fill_fast_pressure_bar = 2.1354265;
+        cal.upshift[1].fill_fast_pressure_bar = [2.1354265, 2.4];
         let text = render(&cal, "test");
         let back = parse("t.dcm", &text).unwrap();
         let (mut a, mut b) = ([0u8; PAYLOAD_LEN], [0u8; PAYLOAD_LEN]);
@@ -529,6 +535,30 @@ mod tests {
             };
             assert_eq!(text.matches(&head).count(), 1, "{head}");
         }
+    }
+
+    #[test]
+    fn a_load_curve_s_festwert_is_its_value_at_every_load_and_other_curves_refuse_one() {
+        let cal = parse(
+            "t.dcm",
+            &format!("{HEAD}FESTWERT scmwf_ms_D1D2TPTm\n   WERT 400\nEND\n"),
+        )
+        .unwrap();
+        assert_eq!(cal.upshift[0].tp_time_ms, [400.0; 2]);
+        let e = errors(&format!(
+            "{HEAD}FESTWERT scmwf_ms_D1D2TPTm\n   WERT 4000\nEND\n"
+        ));
+        assert_eq!(
+            e,
+            ["t.dcm:2: scmwf_ms_D1D2TPTm = 4000: outside the allowed range [20, 1000] ms"]
+        );
+        let e = errors(&format!(
+            "{HEAD}FESTWERT scmwf_rpm_D2D3UpLine\n   WERT 900\nEND\n"
+        ));
+        assert!(
+            e[0].contains("a curve is written as GRUPPENKENNLINIE"),
+            "{e:?}"
+        );
     }
 
     #[test]

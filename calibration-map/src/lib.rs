@@ -42,6 +42,21 @@ pub use table::{
 };
 pub use validate::{validate_region, ImageError};
 
+/// A curve over a two-point load axis (UpLoadAxis, AdptLoadAxis) read at high-load share
+/// `share` (0 at or below the part-load point, 1 at or above the high-load point; a share that
+/// is not a number reads as part load):
+/// the points interpolated, each point exactly at its end and a flat curve its value anywhere.
+pub fn on_load(curve: &[f32; 2], share: f32) -> f32 {
+    let [part, high] = *curve;
+    if share >= 1.0 {
+        high
+    } else if share > 0.0 {
+        part + share * (high - part)
+    } else {
+        part
+    }
+}
+
 impl Calibration {
     /// The Table 2 set of an upshift.
     pub const fn upshift(&self, u: Upshift) -> &UpshiftCal {

@@ -134,45 +134,64 @@ const SCHED_AXIS: Kind = Kind::Curve {
 /// Per load cell of the adaptation (one value per point of AdptLoadAxis): interpolated between
 /// the points by throttle, as the offsets are, and the points' own beyond them (a switch is on
 /// where it reads at least 1/2).
-const LOAD_CURVE: Kind = Kind::Curve {
-    axis: "scmwf_pct_AdptLoadAxis",
-};
+const LOAD_CURVE: Kind = Kind::Curve { axis: LOAD_AXIS };
+/// The adaptation's load cells.
+pub const LOAD_AXIS: &str = "scmwf_pct_AdptLoadAxis";
+/// A Table 2 set's two load points (one value per point of UpLoadAxis): interpolated between
+/// them by throttle, and the points' own beyond them.
+const SET_CURVE: Kind = Kind::Curve { axis: SET_AXIS };
+/// The Table 2 sets' load points.
+pub const SET_AXIS: &str = "scmwf_pct_UpLoadAxis";
+/// The two-point axes over throttle: a curve over either may be written as one number, its
+/// value at every load.
+pub const LOAD_AXES: [&str; 2] = [SET_AXIS, LOAD_AXIS];
 
 calibration_table! {
-    /// Power-on upshift parameters of the paper's Table 2, one set per upshift. The on-coming
-    /// element fills (FP for FT, then KP up to KT), the off-going element hands over in two
-    /// ramps during the torque phase, and the on-coming closes the speed phase.
+    /// Power-on upshift parameters of the paper's Table 2, one set per upshift and load point
+    /// (UpLoadAxis: each parameter a curve, interpolated by throttle between its part-load and
+    /// high-load values; one number in a values file is its value at every load). The
+    /// on-coming element fills (FP for FT, then KP up to KT), the off-going element hands over
+    /// in two ramps during the torque phase, and the on-coming closes the speed phase. D1D2's
+    /// set follows the load: at part load a kiss stage 0.3 bar above B1's spring that ends
+    /// before the torque phase (FP 1.8 bar for 170 ms, KP 1.5 bar for 95 ms), a 600 ms torque
+    /// phase (the one-way clutch lets go at about two thirds of it) and a lock-up eased by DP8
+    /// −9e-3 bar/ms over a 208 ms plan, T5 247 ms, which meets every goal on the nominal unit at
+    /// 15 and 30 % (Δω_Turb-OG −17.5 / −20.5 rpm; the high-load set there: −53 / −91) and
+    /// learns to Table 5 on 100 / 95 % of 64 units by shift 10; at high load the paper's set
+    /// with TPTm 150 ms, which at 50 % runs 11 of 64 units into T5 where the part-load set runs
+    /// 32 (20 of them locking 1 700–2 200 rpm off). The other upshifts' sets do not follow the
+    /// load.
     upshift: UpshiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
         /// Fast-fill pressure FP of the on-coming element (bar). Table 6 sweeps 1.8-3.0 bar;
         /// the range adds room for cold oil and for elements with stiffer return springs.
-        fill_fast_pressure_bar: f32 => Bar "FillOC1FP", Kind::Value,
-            range [1.0, 5.0], default [2.4, 2.4, 2.4, 2.4, 2.4];
+        fill_fast_pressure_bar: [f32; 2] => Bar "FillOC1FP", SET_CURVE,
+            range [1.0, 5.0], default [[1.8, 2.4], [2.4, 2.4], [2.4, 2.4], [2.4, 2.4], [2.4, 2.4]];
         /// Fast-fill time FT (ms). Table 6 sweeps 160-250 ms; up to 1.5 s for fills in cold oil.
-        fill_fast_time_ms: f32 => Ms "FillOC1FT", Kind::Value,
-            range [0.0, 1500.0], default [200.0, 200.0, 200.0, 200.0, 200.0];
+        fill_fast_time_ms: [f32; 2] => Ms "FillOC1FT", SET_CURVE,
+            range [0.0, 1500.0], default [[170.0, 200.0], [200.0, 200.0], [200.0, 200.0], [200.0, 200.0], [200.0, 200.0]];
         /// Kiss-point pressure KP held after the fast fill (bar): by default the on-coming
         /// element's return-spring pressure. Table 6 sweeps 0.8-2.0 bar.
-        fill_kiss_pressure_bar: f32 => Bar "FillOC1KP", Kind::Value,
-            range [0.5, 3.0], default [1.2, 1.3, 1.3, 1.3, 1.2];
+        fill_kiss_pressure_bar: [f32; 2] => Bar "FillOC1KP", SET_CURVE,
+            range [0.5, 3.0], default [[1.5, 1.2], [1.3, 1.3], [1.3, 1.3], [1.3, 1.3], [1.2, 1.2]];
         /// Kiss-point time KT, the threshold limit of the kiss stage (ms): the fill ends here.
         /// The controller has no kiss-point observer (while the off-going holds, nothing it
         /// measures shows the on-coming's first torque), so every fill is timed: FT at FP,
         /// then KT at KP. Table 6: at most 300 ms; up to 1.5 s for cold oil.
-        fill_kiss_time_ms: f32 => Ms "FillOC1KT", Kind::Value,
-            range [0.0, 1500.0], default [300.0, 300.0, 300.0, 300.0, 300.0];
+        fill_kiss_time_ms: [f32; 2] => Ms "FillOC1KT", SET_CURVE,
+            range [0.0, 1500.0], default [[95.0, 300.0], [300.0, 300.0], [300.0, 300.0], [300.0, 300.0], [300.0, 300.0]];
         /// Ramp 2 (DP5) of the off-going element (bar/ms): the slope of the lower half of its
         /// torque-phase ramp, which decides its release: steeper than the on-coming's take-over
         /// lets go before the on-coming has the torque, shallower holds on after it has. Table
         /// 6: 0.005-0.01 bar/ms. Above zero so the torque phase always ends.
-        tp_og_ramp2_bar_per_ms: f32 => BarPerMs "TPOG1P2Ramp", Kind::Value,
-            range [0.0005, 0.05], default [0.0075, 0.0075, 0.0075, 0.0075, 0.0075];
+        tp_og_ramp2_bar_per_ms: [f32; 2] => BarPerMs "TPOG1P2Ramp", SET_CURVE,
+            range [0.0005, 0.05], default [[0.0075, 0.0075], [0.0075, 0.0075], [0.0075, 0.0075], [0.0075, 0.0075], [0.0075, 0.0075]];
         /// Ramp 1 (DP6) of the off-going element (bar/ms): the slope of the upper half of its
         /// torque-phase ramp. 0 means "compensate" (Table 6): the slope that keeps the off-going
         /// on the on-coming's planned take-over, half its span in half of the torque phase (TPTm,
         /// or longer at high load: TPTrqRate). Accepts the
         /// paper's final 7.5e-3.
-        tp_og_ramp1_bar_per_ms: f32 => BarPerMs "TPOG1P1Ramp", Kind::Value,
-            range [0.0, 0.5], default [0.0, 0.0, 0.0, 0.0, 0.0];
+        tp_og_ramp1_bar_per_ms: [f32; 2] => BarPerMs "TPOG1P1Ramp", SET_CURVE,
+            range [0.0, 0.5], default [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]];
         /// Speed-phase ramp DP8 of the on-coming element (bar/ms): its pressure in the speed
         /// phase is the feed-forward for the input torque and the planned deceleration plus
         /// DP8 × the time since the speed phase began; the closed loop trims that within
@@ -180,12 +199,12 @@ calibration_table! {
         /// inertia's part of the feed-forward (past it the on-coming would no longer hold the
         /// input torque and the turbine would stop coming down). Table 6: -0.002 to 0.002
         /// bar/ms.
-        sp_oc_ramp_bar_per_ms: f32 => BarPerMs "SPOC1Ramp", Kind::Value,
-            range [-0.01, 0.01], default [-0.001, -0.001, -0.001, -0.001, -0.001];
+        sp_oc_ramp_bar_per_ms: [f32; 2] => BarPerMs "SPOC1Ramp", SET_CURVE,
+            range [-0.01, 0.01], default [[-0.009, -0.001], [-0.001, -0.001], [-0.001, -0.001], [-0.001, -0.001], [-0.001, -0.001]];
         /// Speed-phase time T5 (ms), a threshold limit: a speed phase not synchronised by then
         /// is closed by the rapid ramp. Table 6: at most 250 ms.
-        sp_hold_time_ms: f32 => Ms "SPOC1HoldTm", Kind::Value,
-            range [50.0, 2000.0], default [250.0, 250.0, 250.0, 250.0, 250.0];
+        sp_hold_time_ms: [f32; 2] => Ms "SPOC1HoldTm", SET_CURVE,
+            range [50.0, 2000.0], default [[247.0, 250.0], [250.0, 250.0], [250.0, 250.0], [250.0, 250.0], [250.0, 250.0]];
         /// Planned speed-phase time (ms): the deceleration the feed-forward asks for and the
         /// closed loop's reference take the turbine to the new gear's speed in this time.
         /// D5D6 plans 170: t_sp runs from the off-going's release to the lock, and D5D6 at part
@@ -193,14 +212,14 @@ calibration_table! {
         /// phase ends on units of stiffer springs; the lock follows synchronism), so 200 leaves
         /// 33 / 3 % of 64 adapted units past 250 ms at 15 / 30 % at shift 10 (170: none; 45 / 20
         /// % before DP8 eased no more than the inertia's part).
-        sp_target_time_ms: f32 => Ms "SPOC1TrgTm", Kind::Value,
-            range [50.0, 2000.0], default [200.0, 200.0, 200.0, 200.0, 170.0];
+        sp_target_time_ms: [f32; 2] => Ms "SPOC1TrgTm", SET_CURVE,
+            range [50.0, 2000.0], default [[208.0, 200.0], [200.0, 200.0], [200.0, 200.0], [200.0, 200.0], [170.0, 170.0]];
         /// Torque-phase time (ms): the on-coming takes the torque over it (paper §4: "the torque
         /// phase time is used as a fixed time"), and Ramp 1 compensates to it; at high load
         /// TPTrqRate may lengthen it. For D1D2, where the one-way clutch lets go by itself, it
         /// is the whole of the torque phase.
-        tp_time_ms: f32 => Ms "TPTm", Kind::Value,
-            range [20.0, 1000.0], default [150.0, 200.0, 200.0, 200.0, 200.0];
+        tp_time_ms: [f32; 2] => Ms "TPTm", SET_CURVE,
+            range [20.0, 1000.0], default [[600.0, 150.0], [200.0, 200.0], [200.0, 200.0], [200.0, 200.0], [200.0, 200.0]];
         /// Torque-phase rate (N·m/ms of output torque; 0: TPTm alone): the power-on torque
         /// phase lasts at least the output-torque step it makes (the input torque estimate ×
         /// the ratio step) over this rate, up to 3/4 of TPMaxTm. Why: the half-shaft unwinds as
@@ -210,8 +229,8 @@ calibration_table! {
         /// 50 %: −35 rpm in 213 ms, −28 in 256, −23 in 304). D2D3's 0.85 leaves 15 and 30 % on
         /// TPTm (a step of ≈ 145 N·m by the controller's estimate at 30 %) and stretches 50 %
         /// (≈ 250 N·m) to 292 ms; the other upshifts' steps stay inside their TPTm at 50 %.
-        tp_rate_nm_per_ms: f32 => NmPerMs "TPTrqRate", Kind::Value,
-            range [0.0, 20.0], default [0.0, 0.85, 0.0, 0.0, 0.0];
+        tp_rate_nm_per_ms: [f32; 2] => NmPerMs "TPTrqRate", SET_CURVE,
+            range [0.0, 20.0], default [[0.0, 0.0], [0.85, 0.85], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]];
     }
 
     /// Characteristics of each shift element as the controller believes them: torque-to-pressure
@@ -291,6 +310,16 @@ calibration_table! {
         tp_hold_offset_bar: f32 => Bar "TPHoldOffs", Kind::Value, range [0.0, 2.0], default [0.1];
         /// Torque-phase time limit (ms): past it the speed phase starts regardless.
         tp_max_ms: f32 => Ms "TPMaxTm", Kind::Value, range [50.0, 2000.0], default [600.0];
+        /// Load points of the power-on upshifts' Table 2 sets (throttle, %): at or below the
+        /// first a shift runs on each curve's part-load value, at or above the second on its
+        /// high-load value, between them on the two interpolated by throttle (in 1/16 steps),
+        /// read before the shift and held through it. A set the same at both points does not
+        /// follow the load (the paper's). Why 30 and 35: D1D2's part-load set (a long torque
+        /// phase and a steep DP8) is measured at 30 % and below; halfway to 50 % (the
+        /// adaptation's high-load point) its steep DP8 and long torque phase run 16 of 64
+        /// units into T5 at 35 and 40 % against 2 and 5 on the high-load set.
+        set_load_axis_pct: [f32; 2] => Pct "UpLoadAxis", Kind::Axis,
+            range [0.0, 100.0], default [[30.0, 35.0]];
         /// Turbine drop below the old-gear speed that marks the start of the speed phase (rpm).
         sp_detect_rpm: f32 => Rpm "SPDetSlip", Kind::Value, range [5.0, 300.0], default [20.0];
         /// Turbine within this of the new-gear speed counts as synchronised (rpm).
@@ -480,17 +509,18 @@ calibration_table! {
     /// are its elements', and follow what the upshifts that share them learn.
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
         /// This upshift teaches (1) or not (0), per load cell. Off where learning leaves a unit
-        /// worse on a goal it met: D1D2 on these defaults (its calibration fails the nominal
-        /// unit). Its part-load set (calibrations/d1d2-part-load.toml) switches it on at the
-        /// part-load point and below only ([0.5, 0]: on where the curve reads at least 1/2) —
-        /// above 30 % learning trades speed phases run into T5 for lock-ups past Δω_Turb-SP's
-        /// limit (35 %: 9 of 64 units). D5D6 learns in both
+        /// worse on a goal it met: D1D2 at high load, whose set there fails the nominal unit.
+        /// D1D2 is on at the part-load point and below only ([0.5, 0]: on where the curve reads
+        /// at least 1/2) — its part-load set learning at 35 % traded speed phases run into T5
+        /// for lock-ups past Δω_Turb-SP's limit (9 of 64 units), and learning at high load walks
+        /// B1's gain, D5D6's on-coming too, down in whole drives (D5D6 at 50 %: Table 5 on 9 %
+        /// of 64 units, 33 worse). D5D6 learns in both
         /// cells since its fast-fill sag is read (AdptSagTol; Table 5 on 64 units at 15 / 30 /
         /// 50 %: 14 → 95, 34 → 100, 59 → 100 % by shift 10, none worse on a Table 5 goal).
         /// On for D2D3 at high load, where off 14 of 64 units flare out of every D2→D3 at 50 %
         /// into limp-home.
         enabled: [f32; 2] => Factor "AdptShiftOn", LOAD_CURVE, range [0.0, 1.0],
-            default [[0.0, 0.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0]];
+            default [[0.5, 0.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0]];
         /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
         /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
@@ -509,7 +539,7 @@ calibration_table! {
         /// 15 that set's Table 5 at shift 10 / 20 falls from 95 / 95 to 86 / 80 % (64 units, 30
         /// %), 7 units worse.
         kiss_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptKissDipTol", LOAD_CURVE, range [1.0, 2000.0],
-            default [[15.0, 15.0], [15.0, 60.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
+            default [[65.0, 15.0], [15.0, 60.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
         /// The same fall from which the piston is at the plates when the kiss stage ends
         /// (rpm/s): the fill is complete, and the fill time is not probed further — a fast
         /// fill probed closer to the touch only lets the on-coming drag sooner against the
@@ -517,7 +547,7 @@ calibration_table! {
         /// its pressing kiss stage reading 6–24 on fills that are late (30 %), which 9.5 would
         /// take for complete (that set's Table 5 at shift 10 / 20: 95 / 95 → 81 / 91 %).
         kiss_touch_rpm_s: f32 => RpmPerS "AdptKissTouch", Kind::Value, range [0.0, 2000.0],
-            default [9.5, 9.5, 9.5, 9.5, 9.5];
+            default [25.0, 9.5, 9.5, 9.5, 9.5];
         /// Fill-time probe per shift (ms): while nothing is wrong and the fast fill stops clear
         /// of the plates, the fill time grows by this toward the touch (0: no probing). A probe
         /// that reaches the touch makes the on-coming drag against the off-going (a deeper
@@ -528,7 +558,7 @@ calibration_table! {
         /// shift 10 / 20 on 64 units at 30 % is 89 / 95 % against 95 / 95; seeds 2, 3: 84 / 89
         /// against 92 / 91, 88 / 94 against 95 / 94 %).
         fill_probe_ms: f32 => Ms "AdptFtProbe", Kind::Value, range [0.0, 50.0],
-            default [3.75, 3.75, 3.75, 3.75, 3.75];
+            default [10.0, 3.75, 3.75, 3.75, 3.75];
         /// The same fall from which a torque-phase dip is not read as a bite (rpm/s, per load
         /// cell): a kiss stage that ended at the plates finished the stroke, so the piston was
         /// not stroking when the torque phase began. At part load D2D3's late fills read at most
@@ -593,7 +623,7 @@ calibration_table! {
         /// 30 %, shift 1; with 3 that set's Table 5 at shift 10 / 20 is 91 / 88 % against 95 /
         /// 95, with −2 59 / 47 % and 13 units worse).
         sp_trim_ref_pct: [f32; 2] => Pct "AdptSpTrimRef", LOAD_CURVE, range [-50.0, 50.0],
-            default [[-2.0, -2.0], [10.0, 8.5], [4.0, 3.0], [31.0, 21.0], [5.75, 8.0]];
+            default [[5.0, -2.0], [10.0, 8.5], [4.0, 3.0], [31.0, 21.0], [5.75, 8.0]];
     }
 }
 

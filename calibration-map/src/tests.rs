@@ -187,12 +187,12 @@ fn value_errors_name_parameter_value_and_range() {
     let e = validate_region(&region_with("scmwf_bar_D2D3FillOC1FP", 0, 9.5)).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "scmwf_bar_D2D3FillOC1FP: value 9.5 is outside the allowed range [1, 5] bar"
+        "scmwf_bar_D2D3FillOC1FP[0]: value 9.5 is outside the allowed range [1, 5] bar"
     );
     let e = validate_region(&region_with("scmwf_ms_D4D5FillOC1FT", 0, f32::NAN)).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "scmwf_ms_D4D5FillOC1FT: value NaN is not finite"
+        "scmwf_ms_D4D5FillOC1FT[0]: value NaN is not finite"
     );
     let e = validate_region(&region_with("scmwf_pct_SchedThrAxis", 3, 10.0)).unwrap_err();
     assert_eq!(
@@ -272,5 +272,23 @@ mod props {
         fn random_regions_are_refused(bytes in proptest::collection::vec(any::<u8>(), CAL_REGION_SIZE)) {
             prop_assert!(validate_region(&bytes).is_err());
         }
+    }
+}
+
+#[test]
+fn a_load_curve_reads_its_points_at_their_ends_and_between_them_linearly() {
+    let curve = [600.0, 150.0];
+    assert_eq!(crate::on_load(&curve, 0.0), 600.0);
+    assert_eq!(crate::on_load(&curve, 1.0), 150.0);
+    assert_eq!(crate::on_load(&curve, 0.25), 487.5);
+    // Outside the axis, each end's point; a share that is not a number reads as part load.
+    assert_eq!(crate::on_load(&curve, -3.0), 600.0);
+    assert_eq!(crate::on_load(&curve, 7.0), 150.0);
+    assert_eq!(crate::on_load(&curve, f32::NAN), 600.0);
+    // A flat curve is its value at every share, bit for bit (a set that does not follow the
+    // load runs as the paper's scalar did).
+    let flat = [-0.001_234_5; 2];
+    for k in 0..=16 {
+        assert_eq!(crate::on_load(&flat, k as f32 / 16.0), flat[0]);
     }
 }

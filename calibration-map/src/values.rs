@@ -19,7 +19,7 @@ use std::vec::Vec;
 
 use crate::desc::{params, set_word, word, Kind, Param};
 use crate::find;
-use crate::table::{Calibration, PAYLOAD_LEN};
+use crate::table::{Calibration, LOAD_AXES, PAYLOAD_LEN};
 use crate::validate::{validate_payload, ImageError};
 
 /// One problem in a values file.
@@ -159,6 +159,17 @@ fn type_name(v: &toml_edit::Value) -> &'static str {
     }
 }
 
+/// A parameter's values as a values file writes them: one number for a value, and for a load
+/// curve the same at every point (read back as every point); an array otherwise.
+pub fn show_values(p: Param, values: &[f32]) -> String {
+    match values.first() {
+        Some(x) if is_load_curve(p) && values.iter().all(|v| v.to_bits() == x.to_bits()) => {
+            std::format!("{x:?}")
+        }
+        _ => show(values),
+    }
+}
+
 fn show(values: &[f32]) -> String {
     if values.len() == 1 {
         std::format!("{:?}", values[0])
@@ -254,6 +265,29 @@ pub fn read_assignments(text: &str) -> Result<Vec<Assignment>, Vec<ValueError>> 
                     continue;
                 }
             },
+            // A load curve's one number is its value at every load (a Table 2 set that does
+            // not follow the load is written as the paper writes it).
+            (_, v) if is_load_curve(param) && !v.is_array() => match number(text, v) {
+                Some(x) => {
+                    match checked(param, std::vec![x], line) {
+                        Ok(a) => out.push(every_load(a)),
+                        Err(e) => errors.extend(e),
+                    }
+                    continue;
+                }
+                None => {
+                    errors.push(err(std::format!(
+                            "{name}: expected a number (every load) or an array of {} numbers (one per point of {}), found {}",
+                            param.item.len,
+                            match param.item.kind {
+                                Kind::Curve { axis } => axis,
+                                _ => "its axis",
+                            },
+                            type_name(v)
+                        )));
+                    continue;
+                }
+            },
             (_, toml_edit::Value::Array(a)) => {
                 let nums: Option<Vec<f32>> = a.iter().map(|v| number(text, v)).collect();
                 match nums {
@@ -293,12 +327,27 @@ pub fn read_assignments(text: &str) -> Result<Vec<Assignment>, Vec<ValueError>> 
     }
 }
 
+/// Whether a single number may stand for `p`'s every point: a curve over a two-point load
+/// axis (a set that does not follow the load).
+pub fn is_load_curve(p: Param) -> bool {
+    matches!(p.item.kind, Kind::Curve { axis } if LOAD_AXES.contains(&axis))
+}
+
+/// A load curve's checked single number as every point of it.
+pub fn every_load(a: Assignment) -> Assignment {
+    let x = a.values.first().copied().unwrap_or(f32::NAN);
+    Assignment {
+        values: std::vec![x; a.param.item.len],
+        ..a
+    }
+}
+
 /// The checks every word of an assignment passes, whatever file it came from: finite, within
 /// the parameter's range. Each failing word is one error naming it, its value and the range.
 pub fn checked(param: Param, values: Vec<f32>, line: usize) -> Result<Assignment, Vec<ValueError>> {
     let mut errors = Vec::new();
     for (k, v) in values.iter().enumerate() {
-        let at = if param.item.len > 1 {
+        let at = if values.len() > 1 {
             std::format!("[{k}]")
         } else {
             String::new()
@@ -471,7 +520,7 @@ pub fn render(cal: &Calibration, which: Render, header: &str) -> String {
         out.push_str(&std::format!(
             "{} = {}  # {}\n",
             p,
-            show(&values),
+            show_values(p, &values),
             p.item.unit.display()
         ));
     }
@@ -571,9 +620,32 @@ mod tests {
         )
         .unwrap();
         let u = cal.upshift(crate::Upshift::D2D3);
-        assert_eq!(u.fill_fast_pressure_bar, 2.3);
-        assert_eq!(u.fill_fast_time_ms, 200.0);
-        assert_eq!(u.sp_oc_ramp_bar_per_ms, -0.00125);
+        assert_eq!(u.fill_fast_pressure_bar, [2.3; 2]);
+        assert_eq!(u.fill_fast_time_ms, [200.0; 2]);
+        assert_eq!(u.sp_oc_ramp_bar_per_ms, [-0.00125; 2]);
+    }
+
+    #[test]
+    fn a_load_curve_takes_one_number_for_every_load_or_one_per_load_point() {
+        let cal = parse(
+            "t.toml",
+            "scmwf_ms_D1D2TPTm = 400
+scmwf_bardt_D1D2SPOC1Ramp = [-0.005, -0.002]
+",
+        )
+        .unwrap();
+        let u = cal.upshift(crate::Upshift::D1D2);
+        assert_eq!(u.tp_time_ms, [400.0; 2]);
+        assert_eq!(u.sp_oc_ramp_bar_per_ms, [-0.005, -0.002]);
+        // Other curves keep their shape: one number is not six.
+        assert_eq!(
+            errors("scmwf_rpm_D2D3UpLine = 900\n"),
+            ["t.toml:1: scmwf_rpm_D2D3UpLine: expected an array of 6 numbers, found a number"]
+        );
+        assert_eq!(
+            errors("scmwf_ms_D1D2TPTm = [1, 2, 3]\n"),
+            ["t.toml:1: scmwf_ms_D1D2TPTm: expected an array of 2 numbers, found 3"]
+        );
     }
 
     #[test]
@@ -592,7 +664,7 @@ mod tests {
         );
         assert_eq!(
             errors("scmwf_bar_D2D3FillOC1FP = \"2.3\"\n"),
-            ["t.toml:1: scmwf_bar_D2D3FillOC1FP: expected a number, found a string"]
+            ["t.toml:1: scmwf_bar_D2D3FillOC1FP: expected a number (every load) or an array of 2 numbers (one per point of scmwf_pct_UpLoadAxis), found a string"]
         );
         assert_eq!(
             errors("scmwf_rpm_D2D3UpLine = [1, 2]\n"),
@@ -618,8 +690,8 @@ mod tests {
     #[test]
     fn render_then_parse_is_exact() {
         let mut cal = Calibration::DEFAULT;
-        cal.upshift[1].sp_oc_ramp_bar_per_ms = -0.001_234_567;
-        cal.upshift[1].fill_fast_pressure_bar = 2.3;
+        cal.upshift[1].sp_oc_ramp_bar_per_ms = [-0.001_234_567, -0.002];
+        cal.upshift[1].fill_fast_pressure_bar = [2.3; 2];
         cal.element[0].torque_gain_nm_per_bar = 1.0 / 3.0 * 200.0;
         for which in [Render::All, Render::Changed] {
             let text = render(&cal, which, "test");

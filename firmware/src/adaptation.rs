@@ -408,11 +408,14 @@ impl Cell {
             let e = u.on_coming();
             let set = u.pick_mut(&mut c.upshift);
             let ft = u.pick(&self.fill_time_ms).get(band).copied().unwrap_or(0.0);
-            set.fill_fast_time_ms = within(set.fill_fast_time_ms + ft, ft_range);
-            set.fill_kiss_pressure_bar = within(
-                set.fill_kiss_pressure_bar + *e.pick(&self.kiss_bar),
-                kp_range,
-            );
+            let kp = *e.pick(&self.kiss_bar);
+            // At every load point: the offsets are already this load's.
+            for v in &mut set.fill_fast_time_ms {
+                *v = within(*v + ft, ft_range);
+            }
+            for v in &mut set.fill_kiss_pressure_bar {
+                *v = within(*v + kp, kp_range);
+            }
         }
         for e in Element::ALL {
             let el = e.pick_mut(&mut c.element);
@@ -492,7 +495,14 @@ const LOAD_SHARE_STEPS: f32 = 16.0;
 /// part-load point, 1 at or above its high-load point, linear between (rounded to 1/16); 0 for
 /// a reading that is not a number.
 pub fn load_share(a: &AdaptCal, throttle_pct: f32) -> f32 {
-    let [lo, hi] = a.load_axis_pct;
+    share_on(a.load_axis_pct, throttle_pct)
+}
+
+/// The high-load point's share at `throttle_pct` on a two-point load axis (AdptLoadAxis,
+/// UpLoadAxis): 0 at or below its first point, 1 at or above its second, linear between
+/// (rounded to 1/16); 0 for a reading that is not a number.
+pub fn share_on(axis: [f32; 2], throttle_pct: f32) -> f32 {
+    let [lo, hi] = axis;
     let span = hi - lo;
     let x = if span > 0.0 {
         clamp((throttle_pct - lo) / span, 0.0, 1.0)
@@ -934,6 +944,8 @@ pub struct Seen {
     /// The oil band and high-load share the shifts' calibration was built for this tick.
     pub band: usize,
     pub load: f32,
+    /// The Table 2 sets' high-load share (UpLoadAxis) the shift runs on.
+    pub set_load: f32,
     /// A signal or gear check pending or qualified, or a fallback active (other than a
     /// shift taken back on a flare).
     pub fault: bool,
@@ -1042,10 +1054,14 @@ impl Monitor {
             }
             _ => None,
         };
-        let fast_ms = upshift.map_or(0, |u| crate::shift::ms(cal.upshift(u).fill_fast_time_ms));
-        let fill_ms = upshift.map_or(0, |u| {
-            fast_ms.saturating_add(crate::shift::ms(cal.upshift(u).fill_kiss_time_ms))
-        });
+        // The set this shift runs on: the Table 2 curves at its load.
+        let set = |f: fn(&UpshiftCal) -> &[f32; 2]| {
+            upshift.map_or(0.0, |u| {
+                calibration_map::on_load(f(cal.upshift(u)), s.set_load)
+            })
+        };
+        let fast_ms = crate::shift::ms(set(|u| &u.fill_fast_time_ms));
+        let fill_ms = fast_ms.saturating_add(crate::shift::ms(set(|u| &u.fill_kiss_time_ms)));
         let mut act = Active {
             info,
             o: Observation {
@@ -1054,8 +1070,8 @@ impl Monitor {
                 load: s.load,
                 oil_temp_degc: s.oil_temp_degc,
                 throttle_pct: s.throttle_pct,
-                sp_target_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_target_time_ms),
-                sp_hold_ms: upshift.map_or(0.0, |u| cal.upshift(u).sp_hold_time_ms),
+                sp_target_ms: set(|u| &u.sp_target_time_ms),
+                sp_hold_ms: set(|u| &u.sp_hold_time_ms),
                 // Not measured until the torque phase ends (a shift ending inside it reads none).
                 tp_end_dip_rpm_s: f32::NAN,
                 ..Observation::default()
@@ -1460,6 +1476,7 @@ mod tests {
             oil_temp_degc: 60.0,
             band: 1,
             load,
+            set_load: load,
             fault: false,
             flare_out: false,
             timeout: false,
@@ -1599,7 +1616,7 @@ mod tests {
     fn the_fast_fill_sag_is_read_before_the_kiss_stage_s_last_window_only() {
         let c = cal();
         let u = c.upshift(Upshift::D2D3);
-        let fill_ms = crate::shift::ms(u.fill_fast_time_ms + u.fill_kiss_time_ms);
+        let fill_ms = crate::shift::ms(u.fill_fast_time_ms[0] + u.fill_kiss_time_ms[0]);
         let info = ShiftInfo {
             kind: ShiftKind::PowerOnUpshift,
             from: Upshift::D2D3.from_gear(),
@@ -1647,8 +1664,14 @@ mod tests {
             (|o| o.oil_temp_degc = -20.0, Skip::OilTemperature),
             (|o| o.oil_temp_degc = f32::NAN, Skip::OilTemperature),
             (|o| o.aborted = true, Skip::Aborted),
-            // D1D2 is off in the built-in calibration.
-            (|o| o.upshift = Some(Upshift::D1D2), Skip::UpshiftOff),
+            // D1D2 is off at high load in the built-in calibration.
+            (
+                |o| {
+                    o.upshift = Some(Upshift::D1D2);
+                    o.load = 1.0;
+                },
+                Skip::UpshiftOff,
+            ),
         ];
         for (spoil, why) in cases {
             let mut o = clean();
@@ -1664,12 +1687,10 @@ mod tests {
         let mut o = clean();
         o.tp_dip_rpm_s = 900.0;
         assert_eq!(learn(&mut zero(), &o, &off).skipped, Some(Skip::Disabled));
-        // The switch is a curve: [0.5, 0] (D1D2's part-load set) teaches at the part-load
-        // point and below, and not a quarter of the way to the high-load point (35 %).
-        let mut part_only = c;
-        if let Some(us) = part_only.adapt_shift.first_mut() {
-            us.enabled = [0.5, 0.0];
-        }
+        // The switch is a curve: D1D2's [0.5, 0] teaches at the part-load point and below, and
+        // not a quarter of the way to the high-load point (35 %).
+        let part_only = c;
+        assert_eq!(c.adapt_shift(Upshift::D1D2).enabled, [0.5, 0.0]);
         o.upshift = Some(Upshift::D1D2);
         o.load = 0.0;
         assert_eq!(learn(&mut zero(), &o, &part_only).skipped, None);

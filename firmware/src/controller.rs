@@ -72,6 +72,8 @@ struct Adaptation {
     /// Oil band and high-load share `eff` was built for.
     band: usize,
     load: f32,
+    /// The Table 2 sets' high-load share (UpLoadAxis) the next or present shift runs on.
+    set_load: f32,
     /// `eff` is behind `learned`.
     stale: bool,
     /// `learned` differs from the region: written at the end of the drive cycle.
@@ -174,6 +176,7 @@ impl Controller {
                 monitor: Monitor::default(),
                 band,
                 load,
+                set_load: adaptation::share_on(cal.shift_ctl().set_load_axis_pct, 0.0),
                 stale: false,
                 dirty: false,
                 writes: 0,
@@ -396,6 +399,7 @@ impl Controller {
         };
         let b = adaptation::band(self.cal.adapt(), oil);
         let k = adaptation::load_share(self.cal.adapt(), throttle);
+        self.ad.set_load = adaptation::share_on(self.cal.shift_ctl().set_load_axis_pct, throttle);
         if force || self.ad.stale || b != self.ad.band || k != self.ad.load {
             self.eff = self.cal;
             self.ad.learned.apply_to(&mut self.eff, b, k);
@@ -411,7 +415,7 @@ impl Controller {
         if self.st.shift.is_none() {
             self.refresh_effective(false, inputs.oil_temp_degc, inputs.throttle_pct);
         }
-        let out = self.st.step(&self.eff, inputs);
+        let out = self.st.step(&self.eff, self.ad.set_load, inputs);
         let c = self.st.last_clean;
         let seen = Seen {
             shift: out.shift,
@@ -422,6 +426,7 @@ impl Controller {
             oil_temp_degc: c.oil_temp_degc,
             band: self.ad.band,
             load: self.ad.load,
+            set_load: self.ad.set_load,
             fault: !self.st.signals_ok
                 || !matches!(
                     out.fallback,
@@ -953,7 +958,7 @@ impl State {
         }
     }
 
-    fn step(&mut self, cal: &Calibration, inputs: &Inputs) -> Outputs {
+    fn step(&mut self, cal: &Calibration, load: f32, inputs: &Inputs) -> Outputs {
         self.time_ms = self.time_ms.saturating_add(self.period_ms);
         let c = self.clean(cal, inputs);
         self.last_clean = c;
@@ -968,6 +973,7 @@ impl State {
             input_torque_nm,
             turbine_torque_nm,
             engine_torque_nm: c.engine_torque_nm,
+            load,
         };
 
         // A signal fault holds the gear (or runs on a substitute) while it lasts; a slip, a

@@ -16,7 +16,7 @@
 //! Every phase has a hard time limit with a defined way out, and the whole shift is bounded by
 //! `ShiftMaxTm`: it is then closed onto the target gear.
 
-use calibration_map::{Calibration, Element, Gear, Upshift};
+use calibration_map::{Calibration, Element, Gear, Upshift, UpshiftCal};
 
 use crate::io::{Phase, ShiftInfo, ShiftKind, Timeout};
 use crate::math::{abs, approach, clamp, interp, smoothstep, smoothstep_slope};
@@ -55,9 +55,16 @@ pub struct Tick<'a> {
     pub turbine_torque_nm: f32,
     /// Engine torque estimate (N·m), as the engine controller reports it.
     pub engine_torque_nm: f32,
+    /// The Table 2 sets' high-load share (UpLoadAxis), read before the shift and held through
+    /// it: each set is a curve over the axis's two load points.
+    pub load: f32,
 }
 
 impl Tick<'_> {
+    /// A Table 2 curve at this shift's load.
+    fn at_load(&self, curve: &[f32; 2]) -> f32 {
+        calibration_map::on_load(curve, self.load)
+    }
     fn ratio(&self, g: Gear) -> f32 {
         self.cal.gear(g).map_or(0.0, |c| c.ratio)
     }
@@ -96,6 +103,33 @@ struct Fill {
     kiss_ms: u32,
 }
 
+/// The rest of a Table 2 set a shift runs on: its curves read once, at the load the shift
+/// started at, so that no tick of the shift interpolates them again.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Set {
+    og_ramp1_bar_per_ms: f32,
+    og_ramp2_bar_per_ms: f32,
+    sp_ramp_bar_per_ms: f32,
+    sp_hold_ms: u32,
+    sp_target_ms: f32,
+    tp_time_ms: f32,
+    tp_rate_nm_per_ms: f32,
+}
+
+impl Set {
+    fn at(t: &Tick<'_>, u: &UpshiftCal) -> Set {
+        Set {
+            og_ramp1_bar_per_ms: t.at_load(&u.tp_og_ramp1_bar_per_ms),
+            og_ramp2_bar_per_ms: t.at_load(&u.tp_og_ramp2_bar_per_ms),
+            sp_ramp_bar_per_ms: t.at_load(&u.sp_oc_ramp_bar_per_ms),
+            sp_hold_ms: ms(t.at_load(&u.sp_hold_time_ms)),
+            sp_target_ms: t.at_load(&u.sp_target_time_ms),
+            tp_time_ms: t.at_load(&u.tp_time_ms),
+            tp_rate_nm_per_ms: t.at_load(&u.tp_rate_nm_per_ms),
+        }
+    }
+}
+
 /// A shift under way.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Shift {
@@ -104,8 +138,10 @@ pub struct Shift {
     t_phase_ms: u32,
     t_total_ms: u32,
     fill: Fill,
-    /// Table 2 set (power-on and power-off upshifts), or the mirrored upshift for downshifts.
+    /// Table 2 set (power-on and power-off upshifts), or the mirrored upshift for downshifts,
+    /// and its values at this shift's load.
     table: Upshift,
+    set: Set,
     og_bar: f32,
     oc_bar: f32,
     /// Torque-phase plan of the off-going element.
@@ -176,10 +212,10 @@ impl Shift {
             (ShiftKind::PowerOnUpshift | ShiftKind::PowerOffUpshift, _) => {
                 let u = t.cal.upshift(table);
                 Fill {
-                    fast_bar: u.fill_fast_pressure_bar,
-                    fast_ms: ms(u.fill_fast_time_ms),
-                    kiss_bar: u.fill_kiss_pressure_bar,
-                    kiss_ms: ms(u.fill_kiss_time_ms),
+                    fast_bar: t.at_load(&u.fill_fast_pressure_bar),
+                    fast_ms: ms(t.at_load(&u.fill_fast_time_ms)),
+                    kiss_bar: t.at_load(&u.fill_kiss_pressure_bar),
+                    kiss_ms: ms(t.at_load(&u.fill_kiss_time_ms)),
                 }
             }
             (_, Some(e)) => {
@@ -199,6 +235,7 @@ impl Shift {
             },
         };
         let og_bar = og.map_or(0.0, |e| t.max(e));
+        let set = Set::at(t, t.cal.upshift(table));
         Shift {
             info: ShiftInfo {
                 kind,
@@ -212,12 +249,13 @@ impl Shift {
             t_total_ms: 0,
             fill,
             table,
+            set,
             og_bar,
             oc_bar: 0.0,
             og_hold_bar: og_bar,
             og_mid_bar: og_bar,
             og_rate1: 0.0,
-            tp_ms: t.cal.upshift(table).tp_time_ms,
+            tp_ms: set.tp_time_ms,
             pi_bar: 0.0,
             sp_dev0_rpm: 0.0,
             eng_dev0_rpm: 0.0,
@@ -292,10 +330,7 @@ impl Shift {
                 let o = t.cal.other();
                 (o.down_sp_target_ms, ms(o.down_sp_ms))
             }
-            _ => {
-                let u = t.cal.upshift(self.table);
-                (u.sp_target_time_ms, ms(u.sp_hold_time_ms))
-            }
+            _ => (self.set.sp_target_ms, self.set.sp_hold_ms),
         }
     }
 
@@ -395,7 +430,6 @@ impl Shift {
                 }
             }
             Phase::Torque => {
-                let u = t.cal.upshift(self.table);
                 let progress = match self.info.off_going {
                     Some(og) => {
                         let kiss = t.kiss(og);
@@ -404,7 +438,7 @@ impl Shift {
                                 self.og_bar,
                                 self.og_mid_bar,
                                 self.og_rate1,
-                                u.tp_og_ramp2_bar_per_ms,
+                                self.set.og_ramp2_bar_per_ms,
                                 t.dt(),
                             )
                             .max(kiss)
@@ -490,7 +524,7 @@ impl Shift {
                     // part-load set's −9e-3 bar/ms over 230 ms is 2.1 bar, more than its
                     // inertia's part at 15 %; D4D5's and D5D6's −1e-3 reach it at part load.
                     let hold_bar = t.t2p(oc, factor * (pull * turbine_nm).max(0.0));
-                    let ramp = (speed_phase_ramp(t, self.table, self.info.kind) * elapsed)
+                    let ramp = (speed_phase_ramp(&self.set, self.info.kind) * elapsed)
                         .max((hold_bar - ff).min(0.0));
                     self.sp_trim_bar = correction;
                     self.sp_ff_bar = ff - t.kiss(oc);
@@ -522,13 +556,13 @@ impl Shift {
         self.enter(Phase::Torque);
         self.tp_ms = self.torque_phase_ms(t);
         if let Some(og) = self.info.off_going {
-            let u = t.cal.upshift(self.table);
             let kiss = t.kiss(og);
             self.og_hold_bar = self.og_hold(t, og).max(kiss);
             self.og_bar = self.og_hold_bar;
             self.og_mid_bar = kiss + 0.5 * (self.og_hold_bar - kiss);
-            self.og_rate1 = if u.tp_og_ramp1_bar_per_ms > 0.0 {
-                u.tp_og_ramp1_bar_per_ms
+            let ramp1 = self.set.og_ramp1_bar_per_ms;
+            self.og_rate1 = if ramp1 > 0.0 {
+                ramp1
             } else {
                 // Compensate: Ramp 1 keeps the off-going's capacity on the on-coming's planned
                 // take-over — half the span in half the torque phase. Ramp 2 (DP5) then decides
@@ -544,14 +578,13 @@ impl Shift {
     /// unwinds at the rate the output torque falls — but at most 3/4 of TPMaxTm, so that the
     /// limit stays a limit.
     fn torque_phase_ms(&self, t: &Tick<'_>) -> f32 {
-        let u = t.cal.upshift(self.table);
-        let rate = u.tp_rate_nm_per_ms;
+        let (tptm, rate) = (self.set.tp_time_ms, self.set.tp_rate_nm_per_ms);
         if self.info.kind != ShiftKind::PowerOnUpshift || rate <= 0.0 {
-            return u.tp_time_ms;
+            return tptm;
         }
         let step_nm = abs(t.ratio(self.info.from) - t.ratio(self.info.to)) * t.input_torque_nm;
         let cap_ms = TP_STRETCH_OF_LIMIT * t.cal.shift_ctl().tp_max_ms;
-        clamp(step_nm / rate, u.tp_time_ms, cap_ms.max(u.tp_time_ms))
+        clamp(step_nm / rate, tptm, cap_ms.max(tptm))
     }
 
     fn start_speed_phase(&mut self, t: &Tick<'_>) {
@@ -679,8 +712,7 @@ impl Shift {
                 }
             }
             Phase::Torque => {
-                let u = t.cal.upshift(self.table);
-                let progress = clamp(self.t_phase_ms as f32 / u.tp_time_ms, 0.0, 1.0);
+                let progress = clamp(self.t_phase_ms as f32 / self.set.tp_time_ms, 0.0, 1.0);
                 if let Some(og) = self.info.off_going {
                     self.og_bar = self.og_hold_bar * (1.0 - progress);
                     self.og_bar = clamp(self.og_bar, 0.0, t.max(og));
@@ -808,9 +840,9 @@ fn two_ramps(p: f32, mid: f32, rate1: f32, rate2: f32, dt: f32) -> f32 {
     }
 }
 
-fn speed_phase_ramp(t: &Tick<'_>, table: Upshift, kind: ShiftKind) -> f32 {
+fn speed_phase_ramp(set: &Set, kind: ShiftKind) -> f32 {
     match kind {
-        ShiftKind::PowerOnUpshift => t.cal.upshift(table).sp_oc_ramp_bar_per_ms,
+        ShiftKind::PowerOnUpshift => set.sp_ramp_bar_per_ms,
         _ => 0.0,
     }
 }
@@ -926,13 +958,14 @@ mod tests {
             input_torque_nm,
             turbine_torque_nm: input_torque_nm,
             engine_torque_nm: input_torque_nm,
+            load: 0.0,
         }
     }
 
     /// D1D2 at light load, 200 ms into its speed phase: the turbine 600 rpm above 2nd's speed
-    /// on the 200 ms plan asks ≈ 47 N·m of inertia torque (≈ 1.0 bar of B1) on top of holding
+    /// on a 200 ms plan asks ≈ 47 N·m of inertia torque (≈ 1.0 bar of B1) on top of holding
     /// 40 N·m of input torque. A shallow DP8 takes its own slope × time off the feed-forward; a
-    /// steep one (the part-load set's −9e-3 bar/ms: 1.8 bar by now) only the inertia's part —
+    /// steep one (the part-load cell's −9e-3 bar/ms: 1.8 bar by now) only the inertia's part —
     /// B1 keeps holding the input torque. A rising DP8 is never held back. (The engine's torque
     /// requests off, so the controller takes the turbine torque as given.)
     #[test]
@@ -944,7 +977,8 @@ mod tests {
                 (c.sp_torque_reduction_pct, c.sp_engine_lead_pct) = (0.0, 0.0);
             }
             if let Some(u) = cal.upshift.first_mut() {
-                u.sp_oc_ramp_bar_per_ms = dp8_bar_per_ms;
+                u.sp_oc_ramp_bar_per_ms = [dp8_bar_per_ms; 2];
+                u.sp_target_time_ms = [200.0; 2];
             }
             let mut t = tick(&cal, 40.0);
             t.output_rpm = 600.0;
@@ -990,11 +1024,31 @@ mod tests {
         );
     }
 
+    /// A Table 2 set is read at the shift's load: D1D2's part-load fill and torque phase at
+    /// share 0, its high-load ones at 1, halfway between them at 1/2.
+    #[test]
+    fn a_shift_runs_on_its_set_at_the_load_it_started_at() {
+        let cal = Calibration::DEFAULT;
+        let u = cal.upshift(Upshift::D1D2);
+        assert_ne!(u.fill_fast_pressure_bar[0], u.fill_fast_pressure_bar[1]);
+        assert_ne!(u.tp_time_ms[0], u.tp_time_ms[1]);
+        for share in [0.0, 0.5, 1.0] {
+            let mut t = tick(&cal, 40.0);
+            t.load = share;
+            let shift = Shift::start(ShiftKind::PowerOnUpshift, Gear::D1, Gear::D2, &t);
+            let at = |c: [f32; 2]| c[0] + share * (c[1] - c[0]);
+            assert_eq!(shift.fill.fast_bar, at(u.fill_fast_pressure_bar), "{share}");
+            assert_eq!(shift.fill.kiss_bar, at(u.fill_kiss_pressure_bar), "{share}");
+            assert_eq!(shift.fill.kiss_ms, ms(at(u.fill_kiss_time_ms)), "{share}");
+            assert_eq!(shift.tp_ms, at(u.tp_time_ms), "{share}");
+        }
+    }
+
     #[test]
     fn the_torque_phase_lasts_tptm_or_the_output_torque_step_over_its_rate() {
         let cal = Calibration::DEFAULT;
         let u = cal.upshift(Upshift::D2D3);
-        let (tptm, rate) = (u.tp_time_ms, u.tp_rate_nm_per_ms);
+        let (tptm, rate) = (u.tp_time_ms[0], u.tp_rate_nm_per_ms[0]);
         let step_per_nm = cal.gear(Gear::D2).map_or(0.0, |g| g.ratio)
             - cal.gear(Gear::D3).map_or(0.0, |g| g.ratio);
         let length = |kind, torque_nm| {
@@ -1020,7 +1074,7 @@ mod tests {
         // The rate off (0) gives the paper's fixed TPTm at any load.
         let mut off = cal;
         if let Some(u) = off.upshift.get_mut(1) {
-            u.tp_rate_nm_per_ms = 0.0;
+            u.tp_rate_nm_per_ms = [0.0; 2];
         }
         let t = tick(&off, 1e6);
         let shift = Shift::start(on, Gear::D2, Gear::D3, &t);

@@ -64,13 +64,14 @@ fn phase_entry_ms(log: &[Outputs], phase: Phase, period_ms: u32) -> Option<u32> 
 #[test]
 fn fill_is_fast_fill_then_kiss_point_on_the_on_coming() {
     let log = run_d2d3(1, |_, _| 700.0 * D2_RATIO);
+    // D2D3's set is the same at every load.
     let u = Calibration::DEFAULT.upshift[1];
     let c3 = |i: usize| log[i].pressure(Element::C3);
     assert_eq!(log[0].phase, Phase::Fill);
     assert_eq!(log[0].shift.unwrap().kind, ShiftKind::PowerOnUpshift);
-    assert_eq!(c3(10), u.fill_fast_pressure_bar);
-    assert_eq!(c3(199), u.fill_fast_pressure_bar);
-    assert_eq!(c3(210), u.fill_kiss_pressure_bar);
+    assert_eq!(c3(10), u.fill_fast_pressure_bar[0]);
+    assert_eq!(c3(199), u.fill_fast_pressure_bar[0]);
+    assert_eq!(c3(210), u.fill_kiss_pressure_bar[0]);
     // Off-going B1 at its holding pressure from the start of the fill: kiss pressure plus
     // margin × B1's share (1.362) of the estimated turbine torque.
     let hold = log[10].pressure(Element::B1);
@@ -107,17 +108,18 @@ fn torque_phase_ramps_the_off_going_out_and_the_on_coming_in() {
     // TPTm, as the on-coming has taken half the torque; Ramp 2 (DP5) then brings it to its kiss
     // pressure. The torque phase lasts until both are done: the on-coming's TPTm (200 ms) and
     // the off-going's ramps.
+    // D2D3's set is the same at every load.
     let u = Calibration::DEFAULT.upshift[1];
     let kiss = Calibration::DEFAULT.element(Element::B1).kiss_pressure_bar;
     let hold = log[250].pressure(Element::B1);
-    let og_ms = 0.5 * u.tp_time_ms + 0.5 * (hold - kiss) / u.tp_og_ramp2_bar_per_ms;
-    let want = og_ms.max(u.tp_time_ms);
+    let og_ms = 0.5 * u.tp_time_ms[0] + 0.5 * (hold - kiss) / u.tp_og_ramp2_bar_per_ms[0];
+    let want = og_ms.max(u.tp_time_ms[0]);
     assert!(
         (tp.len() as f32 - want).abs() <= 3.0,
         "torque phase {} ms, want {want}",
         tp.len()
     );
-    let half = b1[(0.5 * u.tp_time_ms) as usize];
+    let half = b1[(0.5 * u.tp_time_ms[0]) as usize];
     assert!(
         (half - (kiss + 0.5 * (hold - kiss))).abs() < 0.02,
         "midpoint {half} at TPTm/2"

@@ -218,7 +218,7 @@ mod tests {
         assert!(pages.pending);
         assert_eq!(
             pages.ecu_calibration().unwrap().upshift[1].fill_fast_pressure_bar,
-            2.2
+            [2.2, 2.4]
         );
         let before = pages.working;
         assert_eq!(

@@ -240,7 +240,7 @@ mod tests {
     #[test]
     fn the_header_names_the_calibration() {
         let mut cal = Calibration::DEFAULT;
-        cal.upshift[1].fill_fast_pressure_bar = 2.2;
+        cal.upshift[1].fill_fast_pressure_bar = [2.2; 2];
         let c = calibration_comment("D2D3", &cal);
         assert!(c.contains(&format!("layout 0x{LAYOUT_ID:08X}")), "{c}");
         assert!(c.contains("1 values changed"), "{c}");

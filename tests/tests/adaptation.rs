@@ -559,10 +559,16 @@ fn drives(throttle: f64) -> Vec<(Upshift, Vec<usize>, usize)> {
 fn in_whole_drives_at_part_load_every_learning_upshift_lifts_its_share_ci_size() {
     // The upshifts share their elements (C3: D2D3's and D4D5's on-coming, D3D4's and D5D6's
     // off-going), and each drive's later upshifts run on what its earlier ones taught. Measured
-    // (16 units, 6 drives at 30 %), Table 5's four: D2D3 1 → 15, D3D4 10 → 15, D4D5 9 → 14,
-    // D5D6 9 → 15; none worse on a Table 5 goal (on the earlier defaults, D5D6 planning 200 ms
+    // (16 units, 6 drives at 30 %), Table 5's four: D2D3 2 → 14, D3D4 10 → 15, D4D5 9 → 14,
+    // D5D6 9 → 14; one unit worse on a Table 5 goal, on D5D6 (D1D2 not learning: D2D3 1 → 15,
+    // D5D6 9 → 15, none worse; on the earlier defaults, D5D6 planning 200 ms
     // and not learning at part load: D2D3 1 → 13, D4D5 7 → 12 with one unit worse on t_sp, D5D6
     // 7 → 11 with one worse on Δω_Turb-OG).
+    // D1D2, learning on its part-load set: 6 → 11, and 4 units worse on t_sp. They are B1's
+    // gain, D5D6's on-coming too: in drives it ends 4.6–17.4 points above where D1D2 alone
+    // takes it, and D1D2's speed phase on it runs past 250 ms (64 units, 20 drives: 25 → 84 %,
+    // 6 worse, all on t_sp, all of weak return springs). With D1D2 on the high-load set at every
+    // load and not learning (calibrations/d1d2-fixed-set.toml) it met Table 5 on no unit.
     let d = drives(30.0);
     for (u, at_least) in [
         (Upshift::D2D3, 13),
@@ -574,8 +580,11 @@ fn in_whole_drives_at_part_load_every_learning_upshift_lifts_its_share_ci_size()
         assert!(met[0] + 3 <= met[5] && met[5] >= at_least, "{u:?} {met:?}");
         assert!(*worse <= 1, "{u:?}: {worse} worse");
     }
-    let worse: usize = d.iter().map(|x| x.2).sum();
-    assert!(worse <= 1, "{d:?}");
+    let others: usize = d.iter().filter(|x| x.0 != Upshift::D1D2).map(|x| x.2).sum();
+    assert!(others <= 1, "{d:?}");
+    let (_, met, worse) = d.iter().find(|x| x.0 == Upshift::D1D2).unwrap();
+    assert!(met[0] + 3 <= met[5] && met[5] >= 10, "D1D2 {met:?}");
+    assert!(*worse <= 4, "D1D2: {worse} worse");
 }
 
 #[test]
@@ -715,29 +724,45 @@ mod props {
 }
 
 #[test]
-fn d1d2_on_its_part_load_set_learns_at_15_and_30_percent_ci_size() {
-    // The built-in D1D2 set fails its nominal unit and does not learn: Table 5 on none of 16
-    // units at 15 or 30 % (64 units: 2 / 0 %). Its part-load set
-    // (calibrations/d1d2-part-load.toml: a long torque phase, an eased lock-up, its own
-    // thresholds and a 10 ms fill-time probe) meets every goal on the nominal unit at 15 and
-    // 30 % (Δω_Turb-OG −17.5 / −20.5 rpm) and learns there.
-    // Measured (16 samples, 10 cycles), Table 5's four at shift 1 → 10: 15 %: 9 → 15 of 16, 30
-    // %: 6 → 15, none worse (64 units: 59 → 100 %, 25 → 95 %).
-    let set = include_str!("../../calibrations/d1d2-part-load.toml");
-    let cal = calibration_map::values::parse("set", set).unwrap();
+fn d1d2_learns_on_its_part_load_set_to_30_percent_and_runs_its_high_load_set_from_35_ci_size() {
+    // D1D2's Table 2 set follows the load (UpLoadAxis 30 / 35 %). Its part-load set (a long
+    // torque phase, an eased lock-up, its own thresholds and a 10 ms fill-time probe) meets
+    // every goal on the nominal unit at 15 and 30 % (Δω_Turb-OG −17.5 / −20.5 rpm) and learns
+    // there. Measured (16 samples, 10 cycles), Table 5's four at shift 1 → 10: 15 %: 9 → 15
+    // of 16, 30 %: 6 → 15, none worse (64 units: 59 → 100 %, 25 → 95 %). The high-load set at
+    // every load fails the nominal unit and does not learn (64 units: 2 / 0 %).
+    // calibrations/d1d2-fixed-set.toml: the high-load set at every load, learning off.
+    let high_text = include_str!("../../calibrations/d1d2-fixed-set.toml");
+    let high_everywhere = calibration_map::values::parse("fixed", high_text).unwrap();
     for throttle in [15.0, 30.0] {
-        let (_, i) = host_sim::cli::run_shift(Upshift::D1D2, throttle, cal, 1).unwrap();
+        let (_, i) =
+            host_sim::cli::run_shift(Upshift::D1D2, throttle, Calibration::DEFAULT, 1).unwrap();
         assert!(i.all_goals(), "{throttle} %: {i:?}");
         assert!(i.turbine_og_rpm > -25.0, "{throttle} %: {i:?}");
-        let s = ci_population(Upshift::D1D2, throttle, set);
+        let s = ci_population(Upshift::D1D2, throttle, "");
         assert!(s.table5[0] <= 10.0 / 16.0, "{throttle} {:?}", s.table5);
         assert!(s.table5[9] >= 14.0 / 16.0, "{throttle} {:?}", s.table5);
         assert!(s.table5_regressions().is_empty(), "{:?}", s.regressions);
-        let built_in = ci_population(Upshift::D1D2, throttle, "");
+        let before = ci_population(Upshift::D1D2, throttle, high_text);
         assert!(
-            built_in.table5[9] <= 1.0 / 16.0,
+            before.table5[9] <= 1.0 / 16.0,
             "{throttle} {:?}",
-            built_in.table5
+            before.table5
+        );
+    }
+    // From the high-load point on, the shift is the high-load set's to the last indicator: its
+    // part-load set halfway to 50 % ran 16 of 64 units into T5 at 35 and 40 % (2 and 5 on
+    // this set).
+    for throttle in [35.0, 50.0] {
+        let run = |cal| {
+            host_sim::cli::run_shift(Upshift::D1D2, throttle, cal, 1)
+                .unwrap()
+                .1
+        };
+        assert_eq!(
+            run(Calibration::DEFAULT),
+            run(high_everywhere),
+            "{throttle} %"
         );
     }
 }

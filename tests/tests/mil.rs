@@ -31,7 +31,10 @@ fn papers_final_calibration() -> Calibration {
 #[test]
 fn the_papers_final_calibration_runs_and_is_judged_against_table_5() {
     let cal = papers_final_calibration();
-    assert_eq!(cal.upshift(Upshift::D2D3).tp_og_ramp1_bar_per_ms, 0.0075);
+    assert_eq!(
+        cal.upshift(Upshift::D2D3).tp_og_ramp1_bar_per_ms,
+        [0.0075; 2]
+    );
     let (_, i) = run_shift(Upshift::D2D3, 30.0, cal, 1).unwrap();
     // On our unit the paper's calibration meets every goal: the fill reaches the kiss point in
     // time without dragging, the torque phase's sag stays within 30 rpm of the car's speed,
@@ -348,7 +351,7 @@ fn at_high_load_the_torque_phase_follows_the_output_torque_rate_the_driveline_ta
     let rate_off = |cal: &Calibration| {
         let mut c = *cal;
         if let Some(u) = c.upshift.get_mut(Upshift::D2D3 as usize) {
-            u.tp_rate_nm_per_ms = 0.0;
+            u.tp_rate_nm_per_ms = [0.0; 2];
         }
         c
     };

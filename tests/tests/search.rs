@@ -286,7 +286,7 @@ fn a_batch_run_from_the_settled_state_equals_a_fresh_run() {
     let prepared = Prepared::new(case, base);
     let mut cal = base;
     let [_, d2d3, ..] = &mut cal.upshift;
-    d2d3.fill_fast_pressure_bar = 2.3;
+    d2d3.fill_fast_pressure_bar = [2.3; 2];
     let batch = prepared.run(&cal).unwrap();
     let (_, fresh) = host_sim::cli::run_shift(Upshift::D2D3, 30.0, cal, 1).unwrap();
     assert_eq!(format!("{batch:?}"), format!("{fresh:?}"));

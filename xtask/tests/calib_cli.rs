@@ -128,7 +128,7 @@ fn every_class_of_bad_input_is_refused_and_nothing_is_written() {
     let cases: [(&str, &str); 6] = [
         ("scmwf_bar_D2D3FillOC1PF = 2.3\n", "bad.toml:1: unknown parameter scmwf_bar_D2D3FillOC1PF (did you mean scmwf_bar_D2D3FillOC1FP?)"),
         ("scmwf_bar_D2D3FillOC1FP = 2.3\nscmwf_bar_D2D3FillOC1FP = 2.4\n", "bad.toml:2: not valid TOML: duplicate key"),
-        ("scmwf_ms_D2D3FillOC1FT = \"200\"\n", "bad.toml:1: scmwf_ms_D2D3FillOC1FT: expected a number, found a string"),
+        ("scmwf_ms_D2D3FillOC1FT = \"200\"\n", "bad.toml:1: scmwf_ms_D2D3FillOC1FT: expected a number (every load) or an array of 2 numbers"),
         ("\n\nscmwf_bar_D2D3FillOC1KP = 9\n", "bad.toml:3: scmwf_bar_D2D3FillOC1KP = 9: outside the allowed range [0.5, 3] bar"),
         ("scmwf_bardt_D2D3SPOC1Ramp = nan\n", "bad.toml:1: scmwf_bardt_D2D3SPOC1Ramp = NaN: not a finite number"),
         ("scmwf_rpm_D2D3UpLine = [1, 2, 3]\n", "expected an array of 6 numbers, found 3"),

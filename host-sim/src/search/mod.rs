@@ -234,7 +234,8 @@ fn is_other_shifts_knob(u: Upshift, name: &str) -> bool {
     })
 }
 
-/// A calibration with some parameters set, validated like the firmware; the error names them.
+/// A calibration with some parameters set (a curve flat at the value), validated like the
+/// firmware; the error names them.
 pub fn apply(base: &Calibration, values: &[(Param, f32)]) -> Result<Calibration, String> {
     let mut payload = [0u8; calibration_map::PAYLOAD_LEN];
     base.encode(&mut payload);
@@ -247,7 +248,10 @@ pub fn apply(base: &Calibration, values: &[(Param, f32)]) -> Result<Calibration,
                 p.item.unit.display()
             ));
         }
-        calibration_map::desc::set_word(&mut payload, *p, 0, *v);
+        // A curve's every point: a search's value holds at every load.
+        for k in 0..p.item.len {
+            calibration_map::desc::set_word(&mut payload, *p, k, *v);
+        }
     }
     calibration_map::validate::validate_payload(&payload).map_err(|e| e.to_string())
 }
