@@ -87,7 +87,8 @@ def main():
             for c in chars:
                 n = 1 if c.type == "VALUE" else c.axis_descr[0].maxAxisPoints
                 got = f32(region, c.address, n)
-                want = values[c.name] if isinstance(values[c.name], list) else [values[c.name]]
+                # One number for a curve (a load curve the same at both points) is every point.
+                want = values[c.name] if isinstance(values[c.name], list) else [values[c.name]] * n
                 if len(got) != len(want) or not all(same(a, b) for a, b in zip(got, want)):
                     mismatches.append(c.name)
             for a in axes:
@@ -103,11 +104,11 @@ def main():
             where.update({a.name: (a.address, a.maxAxisPoints) for a in axes})
             wrong = []
             for key, want in wrote.items():
-                want = want if isinstance(want, list) else [want]
                 if key not in where:
                     wrong.append(f"{key}: not in the A2L")
                     continue
                 addr, n = where[key]
+                want = want if isinstance(want, list) else [want] * n
                 got = f32(region, addr, n)
                 if len(want) != n or not all(same(g, float(w)) for g, w in zip(got, want)):
                     wrong.append(f"{key}: wrote {want}, image holds {got}")

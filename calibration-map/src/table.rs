@@ -505,16 +505,16 @@ calibration_table! {
     /// Adaptation per upshift: whether its shifts teach, and what the monitor's readings mean
     /// for its on-coming element (the output's answer to a torque step differs by gear and
     /// element, so each upshift's thresholds are calibrated on its own population). Off, an
-    /// upshift learns nothing and its fill-time offsets stay zero; the kiss point and torque gain
-    /// are its elements', and follow what the upshifts that share them learn.
+    /// upshift learns nothing and its fill-time and gain offsets stay zero; the kiss point is its
+    /// on-coming element's, and follows what the upshifts that share it learn.
     adapt_shift: AdaptShiftCal[5] for ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
         /// This upshift teaches (1) or not (0), per load cell. Off where learning leaves a unit
         /// worse on a goal it met: D1D2 at high load, whose set there fails the nominal unit.
         /// D1D2 is on at the part-load point and below only ([0.5, 0]: on where the curve reads
         /// at least 1/2) — its part-load set learning at 35 % traded speed phases run into T5
-        /// for lock-ups past Δω_Turb-SP's limit (9 of 64 units), and learning at high load walks
-        /// B1's gain, D5D6's on-coming too, down in whole drives (D5D6 at 50 %: Table 5 on 9 %
-        /// of 64 units, 33 worse). D5D6 learns in both
+        /// for lock-ups past Δω_Turb-SP's limit (9 of 64 units), and learning at high load walked
+        /// B1's gain, D5D6's on-coming too, down in whole drives when the gain was one per
+        /// element (D5D6 at 50 %: Table 5 on 9 % of 64 units, 33 worse). D5D6 learns in both
         /// cells since its fast-fill sag is read (AdptSagTol; Table 5 on 64 units at 15 / 30 /
         /// 50 %: 14 → 95, 34 → 100, 59 → 100 % by shift 10, none worse on a Table 5 goal).
         /// On for D2D3 at high load, where off 14 of 64 units flare out of every D2→D3 at 50 %

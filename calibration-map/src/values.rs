@@ -159,17 +159,6 @@ fn type_name(v: &toml_edit::Value) -> &'static str {
     }
 }
 
-/// A parameter's values as a values file writes them: one number for a value, and for a load
-/// curve the same at every point (read back as every point); an array otherwise.
-pub fn show_values(p: Param, values: &[f32]) -> String {
-    match values.first() {
-        Some(x) if is_load_curve(p) && values.iter().all(|v| v.to_bits() == x.to_bits()) => {
-            std::format!("{x:?}")
-        }
-        _ => show(values),
-    }
-}
-
 fn show(values: &[f32]) -> String {
     if values.len() == 1 {
         std::format!("{:?}", values[0])
@@ -520,7 +509,7 @@ pub fn render(cal: &Calibration, which: Render, header: &str) -> String {
         out.push_str(&std::format!(
             "{} = {}  # {}\n",
             p,
-            show_values(p, &values),
+            show(&values),
             p.item.unit.display()
         ));
     }

@@ -302,7 +302,12 @@ pub struct Cell {
     pub fill_time_ms: [[f32; BANDS]; 5],
     /// Kiss-point offset per element (bar): on the fill's KP and on the element's KissP.
     pub kiss_bar: [f32; 5],
-    /// Torque-gain correction per element (% of TrqGain).
+    /// Torque-gain correction per upshift, on its on-coming element (% of TrqGain). Per
+    /// upshift and not per element: two upshifts that share an on-coming (B1: D1D2 and D5D6;
+    /// C3: D2D3 and D4D5) run it at different pressures and torque shares, and each needs its
+    /// own — one gain between them was stepped up by one and down by the other. Where the
+    /// element holds or carries torque otherwise (an off-going, a downshift, a garage shift) it
+    /// runs on the lowest of its upshifts' (the most pressure per N·m).
     pub gain_pct: [f32; 5],
     /// Per upshift and quantity (fill time, kiss point, gain): the last step's direction
     /// (the sign) and the share of the step size in use (the magnitude, 0 before any step).
@@ -352,6 +357,21 @@ impl Learned {
         self.mixed(load).apply_to(c, band);
     }
 
+    /// Per upshift, at high-load share `load`: its on-coming's learned gain over the one
+    /// [`Learned::apply`] gives the element (1 where the two are the same, and with the
+    /// adaptation off). A power-on upshift's on-coming runs on the element's gain × this.
+    pub fn on_coming_trims(&self, cal: &Calibration, load: f32) -> [f32; 5] {
+        self.mixed(load).on_coming_trims(cal)
+    }
+
+    /// [`Learned::apply_to`] and [`Learned::on_coming_trims`] from one mix of the cells.
+    pub fn apply_with_trims(&self, c: &mut Calibration, band: usize, load: f32) -> [f32; 5] {
+        let m = self.mixed(load);
+        let trims = m.on_coming_trims(c);
+        m.apply_to(c, band);
+        trims
+    }
+
     /// The offsets at high-load share `load`: each cell's weighted by [`weights`] (the step
     /// memory and shift counts are the nearest cell's: they are not applied).
     pub fn mixed(&self, load: f32) -> Cell {
@@ -397,6 +417,22 @@ impl Cell {
             && self.memory.iter().flatten().all(|x| ok(*x, 1.0))
     }
 
+    /// [`Learned::on_coming_trims`] for this cell.
+    fn on_coming_trims(&self, cal: &Calibration) -> [f32; 5] {
+        let mut out = [1.0; 5];
+        if cal.adapt().enabled < 0.5 {
+            return out;
+        }
+        for (u, trim) in Upshift::ALL.iter().zip(out.iter_mut()) {
+            let own = 1.0 + *u.pick(&self.gain_pct) / 100.0;
+            let element = 1.0 + element_gain_pct(&self.gain_pct, u.on_coming()) / 100.0;
+            if own != element && element > 0.0 {
+                *trim = own / element;
+            }
+        }
+        out
+    }
+
     /// [`Learned::apply_to`] for this cell.
     fn apply_to(&self, c: &mut Calibration, band: usize) {
         if c.adapt().enabled < 0.5 {
@@ -426,11 +462,25 @@ impl Cell {
                 (lo, hi.min(el.max_pressure_bar - KISS_BELOW_MAX_BAR)),
             );
             el.torque_gain_nm_per_bar = within(
-                el.torque_gain_nm_per_bar * (1.0 + *e.pick(&self.gain_pct) / 100.0),
+                el.torque_gain_nm_per_bar * (1.0 + element_gain_pct(&self.gain_pct, e) / 100.0),
                 gain_range,
             );
         }
     }
+}
+
+/// The gain correction an element runs on outside its upshifts' own on-coming control: the
+/// lowest its upshifts learned (most pressure per N·m, the holding side); 0 for an element
+/// that is no upshift's on-coming.
+pub fn element_gain_pct(per_upshift: &[f32; 5], e: Element) -> f32 {
+    let mut lowest: Option<f32> = None;
+    for u in Upshift::ALL {
+        if u.on_coming() == e {
+            let g = *u.pick(per_upshift);
+            lowest = Some(lowest.map_or(g, |l| if g < l { g } else { l }));
+        }
+    }
+    lowest.unwrap_or(0.0)
 }
 
 /// How far below MaxP a learned kiss point stays (bar).
@@ -878,7 +928,7 @@ fn apply_step(
         let k = og.pick_mut(&mut l.kiss_bar);
         *k = clamp(*k + dkp, -a.kiss_limit_bar, a.kiss_limit_bar);
     }
-    let g = e.pick_mut(&mut l.gain_pct);
+    let g = u.pick_mut(&mut l.gain_pct);
     let new = clamp(*g + dg, -a.gain_limit_pct, a.gain_limit_pct);
     dg = new - *g;
     *g = new;
@@ -1239,7 +1289,7 @@ pub const IMAGE_LEN: usize = HEADER_LEN + PAYLOAD_LEN;
 /// layout is recognised as foreign.
 pub const LAYOUT_ID: u32 = crc32::update(
     crc32::INIT,
-    b"cell[2] { fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct[5] f32; memory[5][3] f32; shifts[5] u32 }",
+    b"cell[2] { fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct_per_upshift[5] f32; memory[5][3] f32; shifts[5] u32 }",
 );
 const _: () = assert!(IMAGE_LEN <= ADAPT_REGION_SIZE);
 // The layout id's text names two cells.
@@ -1262,8 +1312,8 @@ pub const fn fill_time_offset(load: usize, upshift: usize, band: usize) -> usize
 pub const fn kiss_offset(load: usize, element: usize) -> usize {
     word_offset(load, (5 * BANDS).saturating_add(element))
 }
-pub const fn gain_offset(load: usize, element: usize) -> usize {
-    word_offset(load, (5 * BANDS + 5).saturating_add(element))
+pub const fn gain_offset(load: usize, upshift: usize) -> usize {
+    word_offset(load, (5 * BANDS + 5).saturating_add(upshift))
 }
 pub const fn shifts_offset(load: usize, upshift: usize) -> usize {
     word_offset(load, (5 * BANDS + 5 + 5 + 5 * 3).saturating_add(upshift))
@@ -2073,6 +2123,43 @@ mod tests {
         o.kiss_dip_rpm_s = f32::NAN;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar > 0.0, "{s:?}");
+    }
+
+    #[test]
+    fn upshifts_sharing_an_on_coming_each_run_on_their_own_gain_and_the_element_holds_on_the_lowest(
+    ) {
+        let c = cal();
+        let base = c.element(Element::B1).torque_gain_nm_per_bar;
+        // B1 is D1D2's and D5D6's on-coming: D1D2 learned it +20 %, D5D6 −10 %.
+        let mut l = zero();
+        *Upshift::D1D2.pick_mut(&mut l.cell[0].gain_pct) = 20.0;
+        *Upshift::D5D6.pick_mut(&mut l.cell[0].gain_pct) = -10.0;
+        *Upshift::D3D4.pick_mut(&mut l.cell[0].gain_pct) = 6.0;
+        let eff = l.apply(&c, 1, 0.0);
+        // B1 holds and carries torque outside those two upshifts on the lowest, −10 %; C2, only
+        // D3D4's on-coming, on D3D4's; C1 and B2, no upshift's on-coming, on none.
+        let gain = |e: Element| eff.element(e).torque_gain_nm_per_bar;
+        assert!(
+            (gain(Element::B1) - base * 0.9).abs() < 1e-4,
+            "{}",
+            gain(Element::B1)
+        );
+        let c2 = c.element(Element::C2).torque_gain_nm_per_bar;
+        assert!((gain(Element::C2) - c2 * 1.06).abs() < 1e-4);
+        for e in [Element::C1, Element::B2] {
+            assert_eq!(gain(e), c.element(e).torque_gain_nm_per_bar);
+        }
+        // Each upshift's on-coming on its own gain: D1D2's B1 at +20 %, D5D6's at −10 %.
+        let trims = l.on_coming_trims(&c, 0.0);
+        let own = |u: Upshift| gain(u.on_coming()) * *u.pick(&trims);
+        assert!((own(Upshift::D1D2) - base * 1.2).abs() < 1e-3, "{trims:?}");
+        assert_eq!(*Upshift::D5D6.pick(&trims), 1.0);
+        assert_eq!(*Upshift::D3D4.pick(&trims), 1.0);
+        // Off, nothing learned applies: the element's gain and no trim.
+        let mut off = c;
+        off.adapt[0].enabled = 0.0;
+        assert_eq!(l.on_coming_trims(&off, 0.0), [1.0; 5]);
+        assert_eq!(zero().on_coming_trims(&c, 0.5), [1.0; 5]);
     }
 
     #[test]

@@ -74,6 +74,8 @@ struct Adaptation {
     load: f32,
     /// The Table 2 sets' high-load share (UpLoadAxis) the next or present shift runs on.
     set_load: f32,
+    /// Per upshift, its on-coming's learned gain over the element's in `eff`.
+    on_coming_trim: [f32; 5],
     /// `eff` is behind `learned`.
     stale: bool,
     /// `learned` differs from the region: written at the end of the drive cycle.
@@ -177,6 +179,7 @@ impl Controller {
                 band,
                 load,
                 set_load: adaptation::share_on(cal.shift_ctl().set_load_axis_pct, 0.0),
+                on_coming_trim: learned.on_coming_trims(&cal, load),
                 stale: false,
                 dirty: false,
                 writes: 0,
@@ -402,7 +405,7 @@ impl Controller {
         self.ad.set_load = adaptation::share_on(self.cal.shift_ctl().set_load_axis_pct, throttle);
         if force || self.ad.stale || b != self.ad.band || k != self.ad.load {
             self.eff = self.cal;
-            self.ad.learned.apply_to(&mut self.eff, b, k);
+            self.ad.on_coming_trim = self.ad.learned.apply_with_trims(&mut self.eff, b, k);
             self.ad.band = b;
             self.ad.load = k;
             self.ad.stale = false;
@@ -415,7 +418,9 @@ impl Controller {
         if self.st.shift.is_none() {
             self.refresh_effective(false, inputs.oil_temp_degc, inputs.throttle_pct);
         }
-        let out = self.st.step(&self.eff, self.ad.set_load, inputs);
+        let out = self
+            .st
+            .step(&self.eff, self.ad.set_load, self.ad.on_coming_trim, inputs);
         let c = self.st.last_clean;
         let seen = Seen {
             shift: out.shift,
@@ -958,7 +963,13 @@ impl State {
         }
     }
 
-    fn step(&mut self, cal: &Calibration, load: f32, inputs: &Inputs) -> Outputs {
+    fn step(
+        &mut self,
+        cal: &Calibration,
+        load: f32,
+        on_coming_trim: [f32; 5],
+        inputs: &Inputs,
+    ) -> Outputs {
         self.time_ms = self.time_ms.saturating_add(self.period_ms);
         let c = self.clean(cal, inputs);
         self.last_clean = c;
@@ -974,6 +985,7 @@ impl State {
             turbine_torque_nm,
             engine_torque_nm: c.engine_torque_nm,
             load,
+            on_coming_trim,
         };
 
         // A signal fault holds the gear (or runs on a substitute) while it lasts; a slip, a

@@ -58,6 +58,9 @@ pub struct Tick<'a> {
     /// The Table 2 sets' high-load share (UpLoadAxis), read before the shift and held through
     /// it: each set is a curve over the axis's two load points.
     pub load: f32,
+    /// Per upshift, its on-coming's learned torque gain over the element's in `cal`
+    /// ([`crate::adaptation::Learned::on_coming_trims`]; 1: the same).
+    pub on_coming_trim: [f32; 5],
 }
 
 impl Tick<'_> {
@@ -150,6 +153,9 @@ pub struct Shift {
     og_rate1: f32,
     /// This torque phase's length (ms): TPTm, or longer at high load ([`Shift::torque_phase_ms`]).
     tp_ms: f32,
+    /// The on-coming's torque gain (N·m/bar): an upshift's own learned one on its Table 2
+    /// upshift's on-coming, else the element's.
+    oc_gain_nm_per_bar: f32,
     /// Speed-phase integrator (bar).
     pi_bar: f32,
     /// Turbine speed minus the new gear's speed when the speed phase began (rpm): the
@@ -236,6 +242,12 @@ impl Shift {
         };
         let og_bar = og.map_or(0.0, |e| t.max(e));
         let set = Set::at(t, t.cal.upshift(table));
+        let oc_gain_nm_per_bar = oc.map_or(1.0, |e| match kind {
+            ShiftKind::PowerOnUpshift | ShiftKind::PowerOffUpshift if e == table.on_coming() => {
+                t.gain(e) * *table.pick(&t.on_coming_trim)
+            }
+            _ => t.gain(e),
+        });
         Shift {
             info: ShiftInfo {
                 kind,
@@ -256,6 +268,7 @@ impl Shift {
             og_mid_bar: og_bar,
             og_rate1: 0.0,
             tp_ms: set.tp_time_ms,
+            oc_gain_nm_per_bar,
             pi_bar: 0.0,
             sp_dev0_rpm: 0.0,
             eng_dev0_rpm: 0.0,
@@ -470,7 +483,7 @@ impl Shift {
                     } else {
                         0.0
                     };
-                    self.oc_bar = t.t2p(oc, torque).max(self.fill.kiss_bar);
+                    self.oc_bar = self.oc_t2p(t, oc, torque).max(self.fill.kiss_bar);
                 }
                 // The hand-over is done when the on-coming has taken the torque and the
                 // off-going is released, or when the turbine already leaves the old gear.
@@ -517,13 +530,13 @@ impl Shift {
                     };
                     let input_nm = (pull * turbine_nm + inertia_nm).max(0.0);
                     let factor = t.factor(self.info.to, oc);
-                    let ff = t.t2p(oc, factor * input_nm);
+                    let ff = self.oc_t2p(t, oc, factor * input_nm);
                     // A falling DP8 eases the deceleration toward synchronism: it takes back at
                     // most the inertia's part of the feed-forward. Past it the on-coming no
                     // longer holds the input torque and the turbine stops coming down — D1D2's
                     // part-load set's −9e-3 bar/ms over 230 ms is 2.1 bar, more than its
                     // inertia's part at 15 %; D4D5's and D5D6's −1e-3 reach it at part load.
-                    let hold_bar = t.t2p(oc, factor * (pull * turbine_nm).max(0.0));
+                    let hold_bar = self.oc_t2p(t, oc, factor * (pull * turbine_nm).max(0.0));
                     let ramp = (speed_phase_ramp(&self.set, self.info.kind) * elapsed)
                         .max((hold_bar - ff).min(0.0));
                     self.sp_trim_bar = correction;
@@ -720,7 +733,11 @@ impl Shift {
                 if let Some(oc) = self.info.on_coming {
                     let margin = c.tp_margin;
                     let full = t.factor(self.info.to, oc) * t.input_torque_nm.max(0.0) * margin;
-                    self.oc_bar = clamp(t.t2p(oc, progress * full), self.fill.kiss_bar, t.max(oc));
+                    self.oc_bar = clamp(
+                        self.oc_t2p(t, oc, progress * full),
+                        self.fill.kiss_bar,
+                        t.max(oc),
+                    );
                 }
                 if progress >= 1.0 {
                     self.enter(Phase::RapidRamp);
@@ -728,6 +745,11 @@ impl Shift {
             }
             Phase::RapidRamp | Phase::Idle => self.step_rapid_ramp(t),
         }
+    }
+
+    /// Pressure that makes the on-coming `oc` carry `torque_nm`, on this shift's gain for it.
+    fn oc_t2p(&self, t: &Tick<'_>, oc: Element, torque_nm: f32) -> f32 {
+        t.kiss(oc) + torque_nm / self.oc_gain_nm_per_bar
     }
 
     fn start_handover(&mut self) {
@@ -959,6 +981,7 @@ mod tests {
             turbine_torque_nm: input_torque_nm,
             engine_torque_nm: input_torque_nm,
             load: 0.0,
+            on_coming_trim: [1.0; 5],
         }
     }
 
@@ -1042,6 +1065,26 @@ mod tests {
             assert_eq!(shift.fill.kiss_ms, ms(at(u.fill_kiss_time_ms)), "{share}");
             assert_eq!(shift.tp_ms, at(u.tp_time_ms), "{share}");
         }
+    }
+
+    /// A power-on upshift's on-coming runs on its upshift's own learned gain (the element's ×
+    /// the trim), a downshift's on the element's.
+    #[test]
+    fn an_upshift_s_on_coming_runs_on_its_own_gain_a_downshift_s_on_the_element_s() {
+        let cal = Calibration::DEFAULT;
+        let mut t = tick(&cal, 40.0);
+        *Upshift::D1D2.pick_mut(&mut t.on_coming_trim) = 1.25;
+        let b1 = t.gain(Element::B1);
+        let up = Shift::start(ShiftKind::PowerOnUpshift, Gear::D1, Gear::D2, &t);
+        assert_eq!(up.oc_gain_nm_per_bar, b1 * 1.25);
+        let want_bar = t.kiss(Element::B1) + 80.0 / b1;
+        assert!((up.oc_t2p(&t, Element::B1, 100.0) - want_bar).abs() < 1e-5);
+        // D5D6's on-coming is B1 too, on D5D6's trim (1 here).
+        let d5d6 = Shift::start(ShiftKind::PowerOnUpshift, Gear::D5, Gear::D6, &t);
+        assert_eq!(d5d6.oc_gain_nm_per_bar, b1);
+        // D3→D2 brings B1 back in on the element's gain.
+        let down = Shift::start(ShiftKind::PowerOnDownshift, Gear::D3, Gear::D2, &t);
+        assert_eq!(down.oc_gain_nm_per_bar, b1);
     }
 
     #[test]

@@ -1010,7 +1010,7 @@ fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
         "fill_time_ms": u.pick(&l.fill_time_ms),
         "kiss_bar": e.pick(&l.kiss_bar),
         "off_going_kiss_bar": u.off_going().map(|g| *g.pick(&l.kiss_bar)),
-        "gain_pct": e.pick(&l.gain_pct),
+        "gain_pct": u.pick(&l.gain_pct),
         "band": c.step.map(|s| s.band),
         "load": firmware::adaptation::nearest(c.share),
         "load_share": c.share,

@@ -328,13 +328,16 @@ pub fn learned_offsets(l: &firmware::adaptation::Learned) -> Vec<(String, f32, &
             }
         }
         for e in Element::ALL {
-            for (x, what, unit) in [
-                (*e.pick(&cell.kiss_bar), "kiss point", "bar"),
-                (*e.pick(&cell.gain_pct), "torque gain", "%"),
-            ] {
-                if x != 0.0 {
-                    v.push((format!("{} {what} ({load})", e.name()), x, unit));
-                }
+            let x = *e.pick(&cell.kiss_bar);
+            if x != 0.0 {
+                v.push((format!("{} kiss point ({load})", e.name()), x, "bar"));
+            }
+        }
+        for u in Upshift::ALL {
+            let x = *u.pick(&cell.gain_pct);
+            if x != 0.0 {
+                let what = format!("{}'s torque gain on {}", u.name(), u.on_coming().name());
+                v.push((format!("{what} ({load})"), x, "%"));
             }
         }
     }

@@ -160,7 +160,7 @@ fn an_on_coming_stronger_than_believed_learns_its_gain_before_the_hand_over_ties
     // tolerance (AdptSpTrimTolLo = 4) +2.0 % and −34.9 rpm.
     let at_ten = |values: &str| {
         let (og, l) = last_of(40, 30.0, values, 10);
-        (og, *Element::C3.pick(&l.cell[0].gain_pct))
+        (og, *Upshift::D2D3.pick(&l.cell[0].gain_pct))
     };
     let (og, gain) = at_ten("");
     let (og_sym, gain_sym) = at_ten("scmwf_pct_AdptSpTrimTolLo = 4\n");
@@ -236,7 +236,7 @@ fn at_high_load_a_hand_over_whose_end_pulls_the_output_down_learns_the_gain_towa
     // Δω_Turb-OG meets its goal; without it (5000 in both cells) it does not.
     let at_ten = |values: &str| {
         let (og, l) = last_of(20, 50.0, values, 10);
-        (og, *Element::C3.pick(&l.cell[1].gain_pct))
+        (og, *Upshift::D2D3.pick(&l.cell[1].gain_pct))
     };
     let (og, gain) = at_ten("");
     let (og_off, gain_off) = at_ten("scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000]\n");
@@ -558,17 +558,18 @@ fn drives(throttle: f64) -> Vec<(Upshift, Vec<usize>, usize)> {
 #[test]
 fn in_whole_drives_at_part_load_every_learning_upshift_lifts_its_share_ci_size() {
     // The upshifts share their elements (C3: D2D3's and D4D5's on-coming, D3D4's and D5D6's
-    // off-going), and each drive's later upshifts run on what its earlier ones taught. Measured
-    // (16 units, 6 drives at 30 %), Table 5's four: D2D3 2 → 14, D3D4 10 → 15, D4D5 9 → 14,
-    // D5D6 9 → 14; one unit worse on a Table 5 goal, on D5D6 (D1D2 not learning: D2D3 1 → 15,
-    // D5D6 9 → 15, none worse; on the earlier defaults, D5D6 planning 200 ms
+    // off-going), and each drive's later upshifts run on what its earlier ones taught; each
+    // upshift's on-coming on its own gain. Measured (16 units, 6 drives at 30 %), Table 5's
+    // four: D2D3 2 → 15, D3D4 10 → 15, D4D5 9 → 14, D5D6 8 → 14; none worse on a Table 5 goal
+    // (one gain per element: D2D3 2 → 14, D5D6 9 → 14 with one unit worse; D1D2 not learning:
+    // D2D3 1 → 15, D5D6 9 → 15, none worse; on the earlier defaults, D5D6 planning 200 ms
     // and not learning at part load: D2D3 1 → 13, D4D5 7 → 12 with one unit worse on t_sp, D5D6
     // 7 → 11 with one worse on Δω_Turb-OG).
-    // D1D2, learning on its part-load set: 6 → 11, and 4 units worse on t_sp. They are B1's
-    // gain, D5D6's on-coming too: in drives it ends 4.6–17.4 points above where D1D2 alone
-    // takes it, and D1D2's speed phase on it runs past 250 ms (64 units, 20 drives: 25 → 84 %,
-    // 6 worse, all on t_sp, all of weak return springs). With D1D2 on the high-load set at every
-    // load and not learning (calibrations/d1d2-fixed-set.toml) it met Table 5 on no unit.
+    // D1D2, learning on its part-load set: 6 → 12, one unit worse (#14, on Δω_Turb-OG; 64
+    // units, 20 drives: 25 → 86 %, none worse). With one gain per element, B1's, D5D6 took it
+    // 4.6–17.4 points above where D1D2 alone takes it and D1D2's speed phase ran past 250 ms:
+    // 6 → 11 with 4 worse (64 units: 6 worse). With D1D2 on the high-load set at every load and
+    // not learning (calibrations/d1d2-fixed-set.toml) it met Table 5 on no unit.
     let d = drives(30.0);
     for (u, at_least) in [
         (Upshift::D2D3, 13),
@@ -583,32 +584,39 @@ fn in_whole_drives_at_part_load_every_learning_upshift_lifts_its_share_ci_size()
     let others: usize = d.iter().filter(|x| x.0 != Upshift::D1D2).map(|x| x.2).sum();
     assert!(others <= 1, "{d:?}");
     let (_, met, worse) = d.iter().find(|x| x.0 == Upshift::D1D2).unwrap();
-    assert!(met[0] + 3 <= met[5] && met[5] >= 10, "D1D2 {met:?}");
-    assert!(*worse <= 4, "D1D2: {worse} worse");
+    assert!(met[0] + 3 <= met[5] && met[5] >= 11, "D1D2 {met:?}");
+    assert!(*worse <= 1, "D1D2: {worse} worse");
 }
 
 #[test]
 fn in_whole_drives_at_high_load_the_units_leave_limp_home_and_learn_ci_size() {
     // At 50 % some units flare out of D2→D3 into limp-home (P0780) on their first drive: the
     // drive never reaches D3D4. D2D3's learning in the high-load cell takes them out of it, and
-    // D3D4 and D4D5 learn there. Measured (16 units, 6 drives): Table 5's four D3D4 9 → 15, D4D5
-    // 7 → 14 (2 and 3 units not reaching them at the first drive, none at the last); D2D3, its
-    // torque phase stretched to the driveline's rate (TPTrqRate), 2 → 10 of 16 (9 with
-    // AdptTpDipTol's 130 at high load), none worse (with
+    // D3D4 and D4D5 learn there. Measured (16 units, 6 drives, one gain per element): Table
+    // 5's four D3D4 9 → 15, D4D5 7 → 14 (2 and 3 units not reaching them at the first drive,
+    // none at the last); D2D3, its torque phase stretched to the driveline's rate (TPTrqRate),
+    // 2 → 10 of 16 (9 with AdptTpDipTol's 130 at high load), none worse (with
     // TPTm alone it stayed at 0-1 and two units ended worse on Δω_Turb-OG); D5D6, learning at
-    // high load, 12 → 15. What D5D6 teaches B1, D1D2's on-coming too, moves one unit's D1D2
-    // lock-up past Δω_Turb-SP's limit (a D1D2 meeting Table 5 on no unit at 50 %).
+    // high load, 12 → 15. Each upshift's on-coming on its own gain: D2D3 2 → 11, none worse;
+    // D4D5 7 → 13, no longer on the C3 gain D2D3 teaches in the same drive (with one gain per
+    // element 7 → 14; 64 units, 20 drives: 95 / 95 % at drive 10 / 20 then, 91 / 95 % now).
+    // One unit's D1D2 lock-up, #3, ends past Δω_Turb-SP's limit (a D1D2 meeting Table 5 on no
+    // unit at 50 %).
     let d = drives(50.0);
-    for u in [Upshift::D3D4, Upshift::D4D5, Upshift::D5D6] {
+    for (u, at_least) in [
+        (Upshift::D3D4, 14),
+        (Upshift::D4D5, 13),
+        (Upshift::D5D6, 14),
+    ] {
         let (_, met, worse) = d.iter().find(|x| x.0 == u).unwrap();
-        assert!(met[0] <= 12 && met[5] >= 14, "{u:?} {met:?}");
+        assert!(met[0] <= 12 && met[5] >= at_least, "{u:?} {met:?}");
         assert_eq!(*worse, 0, "{u:?}");
     }
     let (_, _, worse) = d.iter().find(|x| x.0 == Upshift::D1D2).unwrap();
     assert!(*worse <= 1, "{d:?}");
     let (_, met, worse) = d.iter().find(|x| x.0 == Upshift::D2D3).unwrap();
     assert!(met[5] >= met[0] + 3, "{met:?}");
-    assert!(*worse <= 1, "{d:?}");
+    assert_eq!(*worse, 0, "{d:?}");
 }
 
 mod props {

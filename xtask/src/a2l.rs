@@ -127,6 +127,18 @@ pub fn adaptation_entries() -> Vec<AdaptEntry> {
                 });
             }
             v.push(AdaptEntry {
+                name: format!("scmwf_pct_{}AdptGain{load}", u.name()),
+                description: format!(
+                    "Learned torque-gain correction of {}'s on-coming {} at {in_words} (% of TrqGain)",
+                    u.name(),
+                    u.on_coming().name()
+                ),
+                address: at(adaptation::gain_offset(l, k)),
+                unit: Some(Unit::Pct),
+                min: -g,
+                max: g,
+            });
+            v.push(AdaptEntry {
                 name: format!("scmwf_cnt_{}AdptShifts{load}", u.name()),
                 description: format!("{} shifts learned from at {in_words}", u.name()),
                 address: at(adaptation::shifts_offset(l, k)),
@@ -137,31 +149,16 @@ pub fn adaptation_entries() -> Vec<AdaptEntry> {
         }
         for e in Element::ALL {
             let n = e.name();
-            for (name, description, offset, unit, lim) in [
-                (
-                    format!("scmwf_bar_{n}AdptKp{load}"),
-                    format!("Learned kiss-point offset of {n} at {in_words} (on its KissP and the fills' KP, bar)"),
-                    adaptation::kiss_offset(l, e.index()),
-                    Unit::Bar,
-                    kp,
+            v.push(AdaptEntry {
+                name: format!("scmwf_bar_{n}AdptKp{load}"),
+                description: format!(
+                    "Learned kiss-point offset of {n} at {in_words} (on its KissP and the fills' KP, bar)"
                 ),
-                (
-                    format!("scmwf_pct_{n}AdptGain{load}"),
-                    format!("Learned torque-gain correction of {n} at {in_words} (% of TrqGain)"),
-                    adaptation::gain_offset(l, e.index()),
-                    Unit::Pct,
-                    g,
-                ),
-            ] {
-                v.push(AdaptEntry {
-                    name,
-                    description,
-                    address: at(offset),
-                    unit: Some(unit),
-                    min: -lim,
-                    max: lim,
-                });
-            }
+                address: at(adaptation::kiss_offset(l, e.index())),
+                unit: Some(Unit::Bar),
+                min: -kp,
+                max: kp,
+            });
         }
     }
     v

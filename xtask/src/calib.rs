@@ -223,10 +223,17 @@ pub fn diff(a: &Path, b: &Path) -> Result<String> {
         b.display()
     );
     for (p, old, new) in d {
+        let show = |v: &[f32]| {
+            if v.len() == 1 {
+                format!("{:?}", v[0])
+            } else {
+                format!("{v:?}")
+            }
+        };
         out.push_str(&format!(
             "  {p}: {} → {} {}\n",
-            values::show_values(p, &old),
-            values::show_values(p, &new),
+            show(&old),
+            show(&new),
             p.item.unit.display()
         ));
     }

@@ -37,7 +37,10 @@ fn values_to_hex_to_values_to_hex_is_byte_identical() {
     let o = xtask(&["calib", "read", "a.hex"], &d);
     assert!(o.status.success(), "{}", stderr(&o));
     let read = String::from_utf8(o.stdout).unwrap();
-    assert!(read.contains("scmwf_bar_D2D3FillOC1FP = 2.3 "), "{read}");
+    assert!(
+        read.contains("scmwf_bar_D2D3FillOC1FP = [2.3, 2.3] "),
+        "{read}"
+    );
     fs::write(d.join("read.toml"), &read).unwrap();
     let o = xtask(
         &["calib", "hex", "--values", "read.toml", "--out", "b.hex"],
@@ -116,7 +119,7 @@ fn diff_lists_changed_parameters_with_old_and_new_values() {
     let out = String::from_utf8(o.stdout).unwrap();
     assert!(out.starts_with("4 parameter(s) differ"), "{out}");
     assert!(
-        out.contains("scmwf_bar_D2D3FillOC1FP: 2.4 → 2.3 bar"),
+        out.contains("scmwf_bar_D2D3FillOC1FP: [2.4, 2.4] → [2.3, 2.3] bar"),
         "{out}"
     );
 }

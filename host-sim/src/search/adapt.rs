@@ -311,8 +311,8 @@ pub struct Summary {
     pub gain_pct: (f32, f32),
 }
 
-/// The offsets a sequence's upshift moves: fill time in the shift's band, kiss point and gain
-/// of its on-coming element, as its shifts run on them (the cells interpolated at the shift's
+/// The offsets a sequence's upshift moves: fill time in the shift's band, its on-coming's kiss
+/// point and its own gain on it, as its shifts run on them (the cells interpolated at the shift's
 /// throttle); `None` for a cycle whose shift the monitor did not see (a drive that did not
 /// reach it: no band to read the fill time in).
 fn offsets(u: Upshift, c: &Cycle) -> Option<[f32; 3]> {
@@ -322,7 +322,7 @@ fn offsets(u: Upshift, c: &Cycle) -> Option<[f32; 3]> {
     Some([
         u.pick(&l.fill_time_ms).get(band).copied().unwrap_or(0.0),
         *e.pick(&l.kiss_bar),
-        *e.pick(&l.gain_pct),
+        *u.pick(&l.gain_pct),
     ])
 }
 
