@@ -87,8 +87,7 @@ def main():
             for c in chars:
                 n = 1 if c.type == "VALUE" else c.axis_descr[0].maxAxisPoints
                 got = f32(region, c.address, n)
-                # One number for a curve (a load curve the same at both points) is every point.
-                want = values[c.name] if isinstance(values[c.name], list) else [values[c.name]] * n
+                want = values[c.name] if isinstance(values[c.name], list) else [values[c.name]]
                 if len(got) != len(want) or not all(same(a, b) for a, b in zip(got, want)):
                     mismatches.append(c.name)
             for a in axes:

@@ -149,7 +149,10 @@ pub const LOAD_AXES: [&str; 2] = [SET_AXIS, LOAD_AXIS];
 calibration_table! {
     /// Power-on upshift parameters of the paper's Table 2, one set per upshift and load point
     /// (UpLoadAxis: each parameter a curve, interpolated by throttle between its part-load and
-    /// high-load values; one number in a values file is its value at every load). The
+    /// high-load values — but a 0 that is a mode, DP6's and TPTrqRate's, reads the nearer
+    /// point; one number in a values file is its value at every load). Only the power-on
+    /// upshift follows the load: a power-off upshift's fill and a downshift's hand-over borrow
+    /// the set at its high-load point, the paper's one set. The
     /// on-coming element fills (FP for FT, then KP up to KT), the off-going element hands over
     /// in two ramps during the torque phase, and the on-coming closes the speed phase. D1D2's
     /// set follows the load: at part load a kiss stage 0.3 bar above B1's spring that ends
@@ -189,7 +192,8 @@ calibration_table! {
         /// torque-phase ramp. 0 means "compensate" (Table 6): the slope that keeps the off-going
         /// on the on-coming's planned take-over, half its span in half of the torque phase (TPTm,
         /// or longer at high load: TPTrqRate). Accepts the
-        /// paper's final 7.5e-3.
+        /// paper's final 7.5e-3. A 0 at one load point only is read at the nearer point (a
+        /// mode, not a slope to blend).
         tp_og_ramp1_bar_per_ms: [f32; 2] => BarPerMs "TPOG1P1Ramp", SET_CURVE,
             range [0.0, 0.5], default [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]];
         /// Speed-phase ramp DP8 of the on-coming element (bar/ms): its pressure in the speed
@@ -228,7 +232,8 @@ calibration_table! {
         /// load TPTm's hand-over unwinds past Δω_Turb-OG's goal on the nominal unit (D2D3 at
         /// 50 %: −35 rpm in 213 ms, −28 in 256, −23 in 304). D2D3's 0.85 leaves 15 and 30 % on
         /// TPTm (a step of ≈ 145 N·m by the controller's estimate at 30 %) and stretches 50 %
-        /// (≈ 250 N·m) to 292 ms; the other upshifts' steps stay inside their TPTm at 50 %.
+        /// (≈ 250 N·m) to 292 ms; the other upshifts' steps stay inside their TPTm at 50 %. A 0
+        /// at one load point only is read at the nearer point (a mode, not a rate to blend).
         tp_rate_nm_per_ms: [f32; 2] => NmPerMs "TPTrqRate", SET_CURVE,
             range [0.0, 20.0], default [[0.0, 0.0], [0.85, 0.85], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]];
     }

@@ -22,9 +22,10 @@
 //! [`learn`] turns one [`Observation`] into bounded steps of the [`Learned`] offsets, kept
 //! per load cell (the points of AdptLoadAxis; between them a shift runs on the cells'
 //! offsets interpolated by its throttle, and teaches each cell its share of the step):
-//! fill time per upshift and oil-temperature band, kiss point and torque gain per element (a
-//! spring and a friction coefficient belong to the element, a fill's speed to the upshift's
-//! oil path and viscosity). Only a shift fit to teach does: adaptation and its upshift on in
+//! fill time per upshift and oil-temperature band, kiss point per element (a spring belongs to
+//! the element, a fill's speed to the upshift's oil path and viscosity), torque gain per
+//! upshift on its on-coming (two upshifts that share an on-coming run it at other pressures
+//! and torque shares; elsewhere the element runs on the lowest of its upshifts' gains). Only a shift fit to teach does: adaptation and its upshift on in
 //! a load cell it runs on, no fault, throttle steady and within its window, oil within its
 //! window, the shift finished; a shift that ran into a limit teaches only a conservative step, one taken
 //! back on a flare a bounded step of the flare's (and of the gain after a speed phase run to T5).

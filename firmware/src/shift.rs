@@ -64,9 +64,16 @@ pub struct Tick<'a> {
 }
 
 impl Tick<'_> {
-    /// A Table 2 curve at this shift's load.
-    fn at_load(&self, curve: &[f32; 2]) -> f32 {
-        calibration_map::on_load(curve, self.load)
+    /// The Table 2 sets' share a shift of `kind` reads: a power-on upshift's, which the sets
+    /// follow the load for; every other kind that borrows a set (a power-off upshift's fill,
+    /// a downshift's hand-over from its mirrored upshift) the high-load point's, the paper's
+    /// one set, so that a part-load set made for the power-on upshift (D1D2's 600 ms torque
+    /// phase) does not become a coasting shift's.
+    fn set_share(&self, kind: ShiftKind) -> f32 {
+        match kind {
+            ShiftKind::PowerOnUpshift => self.load,
+            _ => 1.0,
+        }
     }
     fn ratio(&self, g: Gear) -> f32 {
         self.cal.gear(g).map_or(0.0, |c| c.ratio)
@@ -120,15 +127,30 @@ struct Set {
 }
 
 impl Set {
-    fn at(t: &Tick<'_>, u: &UpshiftCal) -> Set {
+    /// `u`'s set at high-load share `share`.
+    fn at(u: &UpshiftCal, share: f32) -> Set {
+        let at = |c: &[f32; 2]| calibration_map::on_load(c, share);
+        // 0 is a mode here (DP6: compensate; TPTrqRate: TPTm alone), not a value to blend.
+        let mode = |c: &[f32; 2]| {
+            let [part, high] = *c;
+            if part == 0.0 || high == 0.0 {
+                if share < 0.5 {
+                    part
+                } else {
+                    high
+                }
+            } else {
+                at(c)
+            }
+        };
         Set {
-            og_ramp1_bar_per_ms: t.at_load(&u.tp_og_ramp1_bar_per_ms),
-            og_ramp2_bar_per_ms: t.at_load(&u.tp_og_ramp2_bar_per_ms),
-            sp_ramp_bar_per_ms: t.at_load(&u.sp_oc_ramp_bar_per_ms),
-            sp_hold_ms: ms(t.at_load(&u.sp_hold_time_ms)),
-            sp_target_ms: t.at_load(&u.sp_target_time_ms),
-            tp_time_ms: t.at_load(&u.tp_time_ms),
-            tp_rate_nm_per_ms: t.at_load(&u.tp_rate_nm_per_ms),
+            og_ramp1_bar_per_ms: mode(&u.tp_og_ramp1_bar_per_ms),
+            og_ramp2_bar_per_ms: at(&u.tp_og_ramp2_bar_per_ms),
+            sp_ramp_bar_per_ms: at(&u.sp_oc_ramp_bar_per_ms),
+            sp_hold_ms: ms(at(&u.sp_hold_time_ms)),
+            sp_target_ms: at(&u.sp_target_time_ms),
+            tp_time_ms: at(&u.tp_time_ms),
+            tp_rate_nm_per_ms: mode(&u.tp_rate_nm_per_ms),
         }
     }
 }
@@ -217,11 +239,12 @@ impl Shift {
         let fill = match (kind, oc) {
             (ShiftKind::PowerOnUpshift | ShiftKind::PowerOffUpshift, _) => {
                 let u = t.cal.upshift(table);
+                let at = |c: &[f32; 2]| calibration_map::on_load(c, t.set_share(kind));
                 Fill {
-                    fast_bar: t.at_load(&u.fill_fast_pressure_bar),
-                    fast_ms: ms(t.at_load(&u.fill_fast_time_ms)),
-                    kiss_bar: t.at_load(&u.fill_kiss_pressure_bar),
-                    kiss_ms: ms(t.at_load(&u.fill_kiss_time_ms)),
+                    fast_bar: at(&u.fill_fast_pressure_bar),
+                    fast_ms: ms(at(&u.fill_fast_time_ms)),
+                    kiss_bar: at(&u.fill_kiss_pressure_bar),
+                    kiss_ms: ms(at(&u.fill_kiss_time_ms)),
                 }
             }
             (_, Some(e)) => {
@@ -241,7 +264,7 @@ impl Shift {
             },
         };
         let og_bar = og.map_or(0.0, |e| t.max(e));
-        let set = Set::at(t, t.cal.upshift(table));
+        let set = Set::at(t.cal.upshift(table), t.set_share(kind));
         let oc_gain_nm_per_bar = oc.map_or(1.0, |e| match kind {
             ShiftKind::PowerOnUpshift | ShiftKind::PowerOffUpshift if e == table.on_coming() => {
                 t.gain(e) * *table.pick(&t.on_coming_trim)
@@ -1065,12 +1088,52 @@ mod tests {
             assert_eq!(shift.fill.kiss_ms, ms(at(u.fill_kiss_time_ms)), "{share}");
             assert_eq!(shift.tp_ms, at(u.tp_time_ms), "{share}");
         }
+        // Held through the shift: a load that changes after the start moves nothing.
+        let mut t = tick(&cal, 40.0);
+        let mut shift = Shift::start(ShiftKind::PowerOnUpshift, Gear::D1, Gear::D2, &t);
+        t.load = 1.0;
+        for _ in 0..2000 {
+            if shift.phase == Phase::Torque {
+                break;
+            }
+            shift.step(&t);
+        }
+        assert_eq!(shift.phase, Phase::Torque);
+        assert_eq!(shift.tp_ms, u.tp_time_ms[0]);
+        assert_eq!(shift.fill.fast_bar, u.fill_fast_pressure_bar[0]);
+        // A power-off upshift and a downshift borrow the set at its high-load point (the
+        // paper's one set), at any load.
+        let t = tick(&cal, 0.0);
+        let off = Shift::start(ShiftKind::PowerOffUpshift, Gear::D1, Gear::D2, &t);
+        assert_eq!(off.fill.fast_bar, u.fill_fast_pressure_bar[1]);
+        assert_eq!(off.set.tp_time_ms, u.tp_time_ms[1]);
+        let down = Shift::start(ShiftKind::PowerOnDownshift, Gear::D2, Gear::D1, &t);
+        assert_eq!(down.set.tp_time_ms, u.tp_time_ms[1]);
     }
 
-    /// A power-on upshift's on-coming runs on its upshift's own learned gain (the element's ×
-    /// the trim), a downshift's on the element's.
+    /// 0 is a mode for DP6 (compensate) and TPTrqRate (TPTm alone): a curve with a 0 at one
+    /// point reads the nearer point, never a small blend of the two.
     #[test]
-    fn an_upshift_s_on_coming_runs_on_its_own_gain_a_downshift_s_on_the_element_s() {
+    fn a_zero_that_means_a_mode_is_not_blended_with_the_other_load_point() {
+        let mut u = *Calibration::DEFAULT.upshift(Upshift::D2D3);
+        u.tp_og_ramp1_bar_per_ms = [0.0, 0.0075];
+        u.tp_rate_nm_per_ms = [0.85, 0.0];
+        u.tp_time_ms = [200.0, 300.0];
+        let near_part = Set::at(&u, 1.0 / 16.0);
+        assert_eq!(near_part.og_ramp1_bar_per_ms, 0.0);
+        assert_eq!(near_part.tp_rate_nm_per_ms, 0.85);
+        let near_high = Set::at(&u, 15.0 / 16.0);
+        assert_eq!(near_high.og_ramp1_bar_per_ms, 0.0075);
+        assert_eq!(near_high.tp_rate_nm_per_ms, 0.0);
+        // A value is interpolated.
+        assert_eq!(Set::at(&u, 0.25).tp_time_ms, 225.0);
+    }
+
+    /// A power-on or power-off upshift's on-coming runs on its upshift's own learned gain (the
+    /// element's × the trim); a shift whose on-coming is not its set's upshift's, on the
+    /// element's.
+    #[test]
+    fn an_upshift_s_on_coming_runs_on_its_own_gain_another_on_coming_on_the_element_s() {
         let cal = Calibration::DEFAULT;
         let mut t = tick(&cal, 40.0);
         *Upshift::D1D2.pick_mut(&mut t.on_coming_trim) = 1.25;
@@ -1082,9 +1145,15 @@ mod tests {
         // D5D6's on-coming is B1 too, on D5D6's trim (1 here).
         let d5d6 = Shift::start(ShiftKind::PowerOnUpshift, Gear::D5, Gear::D6, &t);
         assert_eq!(d5d6.oc_gain_nm_per_bar, b1);
-        // D3→D2 brings B1 back in on the element's gain.
-        let down = Shift::start(ShiftKind::PowerOnDownshift, Gear::D3, Gear::D2, &t);
-        assert_eq!(down.oc_gain_nm_per_bar, b1);
+        // A power-off D1→D2 runs B1 on D1D2's gain too.
+        let off = Shift::start(ShiftKind::PowerOffUpshift, Gear::D1, Gear::D2, &t);
+        assert_eq!(off.oc_gain_nm_per_bar, b1 * 1.25);
+        // A skip-shift D2→D4 borrows D2D3's set, but its on-coming is C2, not D2D3's C3: the
+        // element's gain, whatever D2D3 learned.
+        *Upshift::D2D3.pick_mut(&mut t.on_coming_trim) = 1.5;
+        let skip = Shift::start(ShiftKind::PowerOnUpshift, Gear::D2, Gear::D4, &t);
+        assert_eq!(skip.info.on_coming, Some(Element::C2));
+        assert_eq!(skip.oc_gain_nm_per_bar, t.gain(Element::C2));
     }
 
     #[test]
