@@ -25,7 +25,8 @@
 //! fill time per upshift and oil-temperature band, kiss point per element (a spring belongs to
 //! the element, a fill's speed to the upshift's oil path and viscosity), torque gain per
 //! upshift on its on-coming (two upshifts that share an on-coming run it at other pressures
-//! and torque shares; elsewhere the element runs on the lowest of its upshifts' gains). Only a shift fit to teach does: adaptation and its upshift on in
+//! and torque shares; elsewhere the element runs on the lowest of its upshifts' gains). Only a
+//! shift fit to teach does: adaptation and its upshift on in
 //! a load cell it runs on, no fault, throttle steady and within its window, oil within its
 //! window, the shift finished; a shift that ran into a limit teaches only a conservative step, one taken
 //! back on a flare a bounded step of the flare's (and of the gain after a speed phase run to T5).
@@ -478,7 +479,7 @@ pub fn element_gain_pct(per_upshift: &[f32; 5], e: Element) -> f32 {
     for u in Upshift::ALL {
         if u.on_coming() == e {
             let g = *u.pick(per_upshift);
-            lowest = Some(lowest.map_or(g, |l| if g < l { g } else { l }));
+            lowest = Some(lowest.map_or(g, |l| l.min(g)));
         }
     }
     lowest.unwrap_or(0.0)
@@ -1740,14 +1741,13 @@ mod tests {
         assert_eq!(learn(&mut zero(), &o, &off).skipped, Some(Skip::Disabled));
         // The switch is a curve: D1D2's [0.5, 0] teaches at the part-load point and below, and
         // not a quarter of the way to the high-load point (35 %).
-        let part_only = c;
         assert_eq!(c.adapt_shift(Upshift::D1D2).enabled, [0.5, 0.0]);
         o.upshift = Some(Upshift::D1D2);
         o.load = 0.0;
-        assert_eq!(learn(&mut zero(), &o, &part_only).skipped, None);
+        assert_eq!(learn(&mut zero(), &o, &c).skipped, None);
         o.load = 0.25;
         let mut l = Learned::ZERO;
-        let s = learn(&mut l, &o, &part_only);
+        let s = learn(&mut l, &o, &c);
         assert_eq!(s.skipped, Some(Skip::UpshiftOff));
         assert_eq!(l, Learned::ZERO);
     }
