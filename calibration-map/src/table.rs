@@ -536,15 +536,20 @@ calibration_table! {
         /// plates, above the return spring (rpm/s). D4D5's and D5D6's sit above an alias the
         /// fixed-window reading had (it jumped with the fast-fill time: D4D5 3 ↔ 25 rpm/s, the
         /// tone wheel's pitch errors); over whole revolutions D2D3's 15 teaches them as well
-        /// (measured), and they were left; so do D2D3's and D3D4's at high load (measured on the
-        /// fixed-window reading: D3D4 15–20 rpm/s at 50 % on every unit; D2D3 with 15 stepped
-        /// its kiss point down on 13 units that ended worse). D1D2's part-load set: 65, its kiss
+        /// (measured), and they were left; so does D3D4's at high load (measured on the
+        /// fixed-window reading: D3D4 15–20 rpm/s at 50 % on every unit). D2D3's at high load is
+        /// 35: on the fixed-window reading 15 stepped its kiss point down on 13 units that ended
+        /// worse; over whole revolutions, with 60, springs 0.12–0.2 bar weaker than drawn read
+        /// 20–55 rpm/s at shift 10 and pressed on unseen. Table 5 at shift 10 on 64 units, seeds
+        /// 1 / 2 / 3 (before AdptBiteSure): 60 and 45 91 / 88 / 84 %, 35 and 30 92 / 91 / 91, 25
+        /// 91 / 91 / 91 and 20 89 / 88 / 88 with 1–5 units worse on the fill's completeness (kiss
+        /// points stepped below what finishes the stroke). D1D2's part-load set: 65, its kiss
         /// stage pressing by design (KP 0.3 bar above B1's spring): on-time fills meeting
         /// Δω_Turb-OG read 7–79 rpm/s (median 45), those missing it 76–87 (30 %, shift 1). With
         /// 15 that set's Table 5 at shift 10 / 20 falls from 95 / 95 to 86 / 80 % (64 units, 30
         /// %), 7 units worse.
         kiss_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptKissDipTol", LOAD_CURVE, range [1.0, 2000.0],
-            default [[65.0, 15.0], [15.0, 60.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
+            default [[65.0, 15.0], [15.0, 35.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
         /// The same fall from which the piston is at the plates when the kiss stage ends
         /// (rpm/s): the fill is complete, and the fill time is not probed further — a fast
         /// fill probed closer to the touch only lets the on-coming drag sooner against the
@@ -571,13 +576,13 @@ calibration_table! {
         /// with a torque-phase dip past AdptTpDipTol read 9.5 or more (230 of 458): those
         /// stepped the kiss point up. At high load late fills reach 12–20 rpm/s (D2D3 20, D4D5
         /// and D5D6 12) against an on-time median of 19 on D2D3, so no value separates them:
-        /// there it is the cell's AdptKissDipTol, from which a kiss dip already reads as
-        /// pressing and no torque-phase dip is read anyway — every dip of a fill not pressing
+        /// there it is the cell's AdptKissDipTol (D2D3 35), from which a kiss dip already reads
+        /// as pressing and no torque-phase dip is read anyway — every dip of a fill not pressing
         /// is read, and between the load points the bound rises with the kiss-dip tolerance.
         /// Not AdptKissTouch's curve: that one stops the fill-time probe, which at high load
         /// should stop at the touch (9.5), where this one must not hide late fills.
         bite_touch_rpm_s: [f32; 2] => RpmPerS "AdptBiteTouch", LOAD_CURVE, range [0.0, 2000.0],
-            default [[9.5, 15.0], [9.5, 60.0], [9.5, 60.0], [9.5, 60.0], [9.5, 100.0]];
+            default [[9.5, 15.0], [9.5, 35.0], [9.5, 60.0], [9.5, 60.0], [9.5, 100.0]];
         /// Largest fall of the output-shaft slope in the torque phase below its slope at the
         /// kiss stage's end (rpm/s): a filled piston takes the torque along the ramp, one still
         /// stroking when the torque phase began bites with the pressure already past its kiss
@@ -590,20 +595,47 @@ calibration_table! {
         /// (seeds 2, 3: 78 / 70 → 81 / 78, 69 / 62 → 73 / 70), units worse 1, 2, 3 → 0, 1, 2.
         tp_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptTpDipTol", LOAD_CURVE, range [1.0, 5000.0],
             default [[130.0, 130.0], [130.0, 150.0], [130.0, 130.0], [130.0, 130.0], [160.0, 160.0]];
+        /// The torque-phase dip (the same reading) from which a bite says for certain that the
+        /// fill was late (rpm/s, per load cell): on a fast fill that stopped clear of the plates,
+        /// the fill time takes the whole step, not a quarter — the volume was larger than
+        /// believed, and the fast fill has room to grow. Below it the bite is as likely an on-time
+        /// fill's, and the fill time moves a quarter as fast as the kiss point. Measured on D2D3
+        /// (64 units × 20 shifts, the fill's lateness in the plant's account): at 30 % bites up
+        /// to 0.25 of AdptTpDipTol past it were late on 7 % of 137 shifts, 0.25–0.5 past on 25 %
+        /// of 40, beyond 0.5 (195 rpm/s) on all 41; at 50 % up to 0.25 past (150–187 rpm/s) on
+        /// 49 % of 138, beyond on all 91. At high load even a bite just past the tolerance is a
+        /// late fill as often as not, and fills there stay late for 5–18 shifts at a quarter of
+        /// the step (cold oil, large volumes): D2D3 at 50 % with 150 there, Table 5 at shift 10
+        /// on 64 units (seeds 1–4) 92 / 91 / 92 / 94 % → 95 / 94 / 95 / 95 % (with the
+        /// part-load cell's 195 at both points, 92 / 91 / 92 / 94). At part load 195: every
+        /// bite past it taking the whole step limit-cycled the fill time about the touch on units
+        /// whose on-time fills read bites just past 130 (D2D3 at 30 %: 97 / 94 / 92 / 95 against
+        /// 97 / 97 / 95 / 98 %). 5000 (never) where no value is certain: bites beyond 1.5 ×
+        /// AdptTpDipTol were late on D3D4 at 15 / 30 % on 1 of 15 and 7 of 22 shifts, on D4D5
+        /// at 30 / 50 % on 15 of 18 and 24 of 34; D5D6 and D1D2 read too few.
+        bite_sure_rpm_s: [f32; 2] => RpmPerS "AdptBiteSure", LOAD_CURVE, range [1.0, 5000.0],
+            default [[5000.0, 5000.0], [195.0, 150.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
         /// Fall of the output-shaft slope at the hand-over's end — its lowest 20 ms slope over
         /// the torque phase's last quarter — below the level before the shift (rpm/s), from
         /// which the on-coming took more than the input torque and pulled the gear set against
         /// the off-going: on a clutch-to-clutch fill that was not late, with no phase limit,
-        /// the on-coming's gain steps up by half a step (less pressure per torque) while
-        /// the speed phase does not say the gain is high already (its trim below
-        /// AdptSpTrimRef, no phase near T5). The torque estimate's error
+        /// the on-coming's gain steps up (less pressure per torque) unless the speed phase says
+        /// the gain is high already (a phase near T5, or a trim past AdptSpTrimRef by more than
+        /// AdptSpTrimTol, which steps it down): by the whole step with the trim below its
+        /// reference, by half between the reference and its tolerance, where the trim itself
+        /// teaches nothing. The torque estimate's error
         /// shows here and not in the speed phase, whose torque is mostly the turbine's inertia.
         /// Per load cell; 5000 where no value separates (D2D3 at 30 %: units above and below
         /// Δω_Turb-OG's goal read alike). D2D3 at 50 %: on-time fills at shift 10 whose
         /// Δω_Turb-OG misses the goal read slopes of 66–120 rpm/s against 74–150 on those
         /// meeting it (level 243); 148 (a slope of 95): Table 5 at shift 10 / 20 73 / 72 →
         /// 83 / 86 % (seeds 2, 3: 81 / 78 → 84 / 88, 73 / 70 → 78 / 77), no unit worse that was
-        /// not before.
+        /// not before (the step then half, and only with the trim below its reference). Held
+        /// back anywhere above the reference, the step stopped on units whose gain the torque
+        /// estimate had left short (trims 8.6–9.4 %, the reference 8.5). With every other rule
+        /// as now, Table 5 at shift 10 on 64 units, seeds 1–4: that rule 89 / 88 / 86 / 91 %,
+        /// this one 95 / 94 / 95 / 95 %; the whole step up to the trim's tolerance (measured
+        /// before AdptBiteSure) ran 4 units of seed 3 into T5.
         tp_end_tol_rpm_s: [f32; 2] => RpmPerS "AdptTpEndTol", LOAD_CURVE, range [1.0, 5000.0],
             default [[5000.0, 5000.0], [5000.0, 148.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
         /// Turbine above the old gear's speed during the fill and torque phase that says the

@@ -223,6 +223,9 @@ const TURN_END_TICKS: usize = 8;
 const GAIN_PER_TOL: f32 = 0.5;
 /// A shift that ran into a phase limit steps the fill back by this share of the step size.
 const TIMEOUT_STEP_SHARE: f32 = 0.5;
+/// Tolerances past the torque-phase dip's beyond which a fill whose fast fill reached the
+/// plates still bit: the piston fell back in the kiss stage.
+const FELL_BACK_TOLS: f32 = 0.6;
 /// A speed phase longer than this share of T5 says the on-coming carries less per bar than
 /// believed.
 const SP_SLOW_SHARE: f32 = 0.9;
@@ -774,23 +777,39 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     } else {
         excess(o.tp_dip_rpm_s, tp_dip_tol.max(1.0))
     };
+    // The fast fill at the plates and still a bite far past the tolerance, with no drag at the
+    // kiss stage's end: the spring pushed the piston back off the plates in the kiss stage
+    // (its kiss pressure below the unit's spring), so it stroked again in the torque phase.
+    let fell_back = if overfilled > 0.0 && pressing <= 0.0 && !touched {
+        (excess(o.tp_dip_rpm_s, tp_dip_tol.max(1.0)) - FELL_BACK_TOLS).max(0.0)
+    } else {
+        0.0
+    };
     let late = bite.max(flare);
     // Kiss point: it decides whether the kiss stage finishes the stroke (too low, the spring
     // pushes the piston back) and whether it then presses the plates (too high).
     let mut dkp = if pressing > 0.0 {
         // The drag is small beside the dips of a fill's timing: at least half a step.
         step_of(pressing.max(1.0), a.kiss_step_bar)
-    } else if late > 0.0 {
-        step_of(-late.max(0.5), a.kiss_step_bar)
+    } else if late > 0.0 || fell_back > 0.0 {
+        step_of(-late.max(fell_back).max(0.5), a.kiss_step_bar)
     } else {
         0.0
     };
-    // Fill time: shorter while the fast fill reaches the plates; longer, a quarter as fast, while
-    // the fill is short and the fast fill stayed clear of them (a larger volume than believed).
+    // Fill time: shorter while the fast fill reaches the plates; longer while the fill is short
+    // (a larger volume than believed) — the whole step on a bite past AdptBiteSure after a fast
+    // fill that stayed clear of the plates (it has room to grow, and the bite is a late fill's
+    // for certain), else a quarter as fast as the kiss point (a flare, or a bite an on-time
+    // fill's as often as a late one's).
+    let sure = bite > 0.0
+        && flare <= 0.0
+        && o.fast_dip_rpm_s < touch
+        && o.tp_dip_rpm_s > on_axis(&us.bite_sure_rpm_s, load);
     let mut dft = if overfilled > 0.0 {
         step_of(overfilled.max(0.5), a.fill_step_ms)
     } else if late > 0.0 && pressing <= 0.0 {
-        0.25 * step_of(-late.max(0.5), a.fill_step_ms)
+        let share = if sure { 1.0 } else { 0.25 };
+        share * step_of(-late.max(0.5), a.fill_step_ms)
     } else if o.fast_dip_rpm_s < touch && pressing <= 0.0 && o.kiss_dip_rpm_s < us.kiss_touch_rpm_s
     {
         // Nothing wrong, the fast fill stopped clear of the plates, and the kiss stage did not
@@ -837,8 +856,13 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         && late <= 0.0
         && !o.timeout
         && excess(o.tp_end_dip_rpm_s, tp_end_tol_rpm_s.max(1.0)) > 0.0;
-    if pulling && !long && trim_pct < trim_ref {
-        dg = dg.max(GAIN_PER_TOL * a.gain_step_pct);
+    if pulling && !long && trim_pct <= trim_ref + tol {
+        let share = if trim_pct < trim_ref {
+            1.0
+        } else {
+            GAIN_PER_TOL
+        };
+        dg = dg.max(share * a.gain_step_pct);
     }
     if o.timeout && flare <= 0.0 {
         // A shift that hit a limit says little about how far the fill is off: only its sign,
@@ -1978,7 +2002,8 @@ mod tests {
     #[test]
     fn a_hand_over_whose_end_pulls_the_output_down_steps_the_gain_toward_less_pressure() {
         let c = cal();
-        let half = GAIN_PER_TOL * c.adapt().gain_step_pct;
+        let whole = c.adapt().gain_step_pct;
+        let half = GAIN_PER_TOL * whole;
         // D2D3 at high load, a fill on time, the speed phase's trim 7.5 % (below the
         // reference of 8.5, inside AdptSpTrimTolLo: the speed phase alone teaches nothing).
         let high = |end: f32, trim_pct: f32| {
@@ -1992,11 +2017,16 @@ mod tests {
         let gain = |o: &Observation| learn(&mut zero(), o, &c).gain_pct;
         assert_eq!(gain(&high(100.0, 7.5)), 0.0, "inside AdptTpEndTol (148)");
         assert!(
-            (gain(&high(200.0, 7.5)) - half).abs() < 1e-6,
-            "past it: half a step up"
+            (gain(&high(200.0, 7.5)) - whole).abs() < 1e-6,
+            "past it, the speed phase's trim below its reference: the whole step up"
         );
-        // The speed phase says the gain is high already: its reading wins.
-        assert_eq!(gain(&high(200.0, 9.0)), 0.0);
+        // The trim above its reference but inside AdptSpTrimTol (4 %), where the speed phase
+        // by itself teaches nothing: half a step.
+        assert!((gain(&high(200.0, 9.0)) - half).abs() < 1e-6);
+        assert!((gain(&high(200.0, 12.4)) - half).abs() < 1e-6);
+        // Past the trim's tolerance the speed phase says the gain is high already: its reading
+        // (a step down) wins.
+        assert!(gain(&high(200.0, 13.0)) < 0.0);
         // A late fill's bite pulls the output down too: not the hand-over's end.
         let mut late = high(200.0, 7.5);
         late.tp_dip_rpm_s = 400.0;
@@ -2124,6 +2154,82 @@ mod tests {
         o.kiss_dip_rpm_s = f32::NAN;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar > 0.0, "{s:?}");
+    }
+
+    #[test]
+    fn a_bite_past_bite_sure_after_a_fast_fill_clear_of_the_plates_grows_the_fill_time_by_the_whole_step(
+    ) {
+        let c = cal();
+        let us = *c.adapt_shift(Upshift::D2D3);
+        // D2D3 at part load: the fast fill stopped clear of the plates, the kiss stage short of
+        // them, and the torque phase's dip past AdptBiteSure (195).
+        let mut o = clean();
+        o.fast_dip_rpm_s = 60.0;
+        o.tp_dip_rpm_s = 250.0;
+        assert!(o.tp_dip_rpm_s > us.bite_sure_rpm_s[0]);
+        let sure = learn(&mut zero(), &o, &c);
+        // The same reading with no value certain (AdptBiteSure 5000): a quarter as fast.
+        let mut never = c;
+        never.adapt_shift[1].bite_sure_rpm_s = [5000.0; 2];
+        let unsure = learn(&mut zero(), &o, &never);
+        assert!(unsure.fill_time_ms > 0.0, "{unsure:?}");
+        assert!(
+            (sure.fill_time_ms - 4.0 * unsure.fill_time_ms).abs() < 1e-4,
+            "{sure:?} {unsure:?}"
+        );
+        // The kiss point takes its step either way.
+        assert_eq!(sure.kiss_bar, unsure.kiss_bar);
+        assert!(sure.kiss_bar > 0.0);
+        // Below AdptBiteSure, or after a fast fill at the plates (touch, below the overfill),
+        // a quarter.
+        let quarter = |o: &Observation| {
+            let a = learn(&mut zero(), o, &c).fill_time_ms;
+            let b = learn(&mut zero(), o, &never).fill_time_ms;
+            a > 0.0 && (a - b).abs() < 1e-6
+        };
+        let mut below = o;
+        below.tp_dip_rpm_s = 180.0;
+        assert!(quarter(&below));
+        let mut touch = o;
+        touch.fast_dip_rpm_s = 100.0;
+        assert!(quarter(&touch));
+        // At high load AdptBiteSure is the cell's tolerance (150): a dip just past it is a
+        // late fill as often as not there, and fills left late stay late for many shifts.
+        let mut high = o;
+        high.load = 1.0;
+        high.throttle_pct = 50.0;
+        high.tp_dip_rpm_s = 160.0;
+        assert_eq!(us.bite_sure_rpm_s[1], us.tp_dip_tol_rpm_s[1]);
+        let a = learn(&mut zero(), &high, &c).fill_time_ms;
+        let b = learn(&mut zero(), &high, &never).fill_time_ms;
+        assert!(b > 0.0 && (a - 4.0 * b).abs() < 1e-4, "{a} {b}");
+    }
+
+    #[test]
+    fn a_fast_fill_at_the_plates_that_still_bites_far_past_the_tolerance_fell_back_the_kiss_point_steps_up(
+    ) {
+        let c = cal();
+        let us = *c.adapt_shift(Upshift::D2D3);
+        let tol = us.tp_dip_tol_rpm_s[0];
+        // The fast fill pressed the plates (an overfill), no drag at the kiss stage's end, and
+        // a bite 1.6 tolerances past: the spring pushed the piston back in the kiss stage.
+        let mut o = clean();
+        o.fast_dip_rpm_s = 3.0 * us.fast_dip_rpm_s[1];
+        o.kiss_dip_rpm_s = 0.0;
+        o.tp_dip_rpm_s = tol * (2.0 + FELL_BACK_TOLS + 0.5);
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.kiss_bar > 0.0, "kiss point up: {s:?}");
+        assert!(s.fill_time_ms < 0.0, "the overfill's fill time down: {s:?}");
+        // A bite within FELL_BACK_TOLS past the tolerance after an overfill is the grip's: the
+        // kiss point stays.
+        o.tp_dip_rpm_s = tol * (1.0 + 0.5 * FELL_BACK_TOLS);
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!(s.kiss_bar, 0.0, "{s:?}");
+        // Nor with a kiss stage that ended at the plates (the stroke was done).
+        o.tp_dip_rpm_s = tol * 4.0;
+        o.kiss_dip_rpm_s = us.bite_touch_rpm_s[0] + 1.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.kiss_bar <= 0.0, "{s:?}");
     }
 
     #[test]

@@ -201,9 +201,12 @@ fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_
     // on-coming drags against B1 and Δω_Turb-OG, met at shift 1 (−27.5 rpm), ends at −40.8
     // (kiss point +0.13 bar). With the high-load cell's 150: −28.3 rpm (+0.09 bar). Both
     // without the hand-over's end read (AdptTpEndTol off), which since steps C3's gain up on
-    // this unit and hides the kiss point's walk (−27.7 rpm with 130 in both cells): this
-    // test holds the dip's tolerance on its own.
-    const END_OFF: &str = "scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000]\n";
+    // this unit and hides the kiss point's walk (−27.7 rpm with 130 in both cells), and without
+    // a dip read as a late fill for certain (AdptBiteSure off), which since moves the fill time
+    // by the whole step on the dips just past 150: this test holds the dip's tolerance on its
+    // own.
+    const END_OFF: &str =
+        "scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000]\nscmwf_rpmps_D2D3AdptBiteSure = [5000, 5000]\n";
     let (og_first, _) = last_of(48, 50.0, "", 1);
     assert!(og_first.abs() < 30.0, "shift 1: Δω_Turb-OG {og_first} rpm");
     let at_twenty = |values: &str| {
@@ -501,17 +504,46 @@ fn at_high_load_d2d3_learns_once_its_torque_phase_follows_the_driveline_ci_size(
     // torque phase stretched to the output-torque rate the driveline takes (TPTrqRate 0.85
     // N·m/ms, ≈ 290 ms there): 2 → 11 of 16, none worse (10 with AdptTpDipTol's 130 at high
     // load as at part load, 9 with the gain learned up on the trim's wider tolerance too,
-    // AdptSpTrimTolLo = 4).
+    // AdptSpTrimTolLo = 4); with the late fills and the hand-over's end learned as now (the
+    // test below), 2 → 16.
     let run = |values: &str| ci_population(Upshift::D2D3, 50.0, values);
     let on = run("");
     assert!(
-        on.table5[9] >= 8.0 / 16.0 && on.table5[9] >= on.table5[0] + 4.0 / 16.0,
+        on.table5[9] >= 15.0 / 16.0 && on.table5[0] <= 3.0 / 16.0,
         "{:?}",
         on.table5
     );
     assert!(on.regressions.is_empty(), "{:?}", on.regressions);
     let off = run("scmwf_nmpms_D2D3TPTrqRate = 0\n");
     assert!(off.table5[9] <= 1.0 / 16.0, "{:?}", off.table5);
+}
+
+#[test]
+fn at_high_load_d2d3_s_late_fills_and_weak_springs_are_learned_within_ten_shifts_ci_size() {
+    // At 50 % D2D3's fills in cold oil or of large volume stay late for 5–18 shifts when a bite
+    // moves the fill time a quarter as fast as the kiss point, and springs 0.12–0.2 bar weaker
+    // than drawn press the plates unseen under a kiss-dip tolerance of 60 rpm/s: the on-coming
+    // drags against B1 and Δω_Turb-OG stays past −30 rpm. With a bite past AdptBiteSure (at
+    // high load the cell's AdptTpDipTol, 150) growing the fill time by the whole step after a
+    // fast fill clear of the plates, and the kiss-dip tolerance 35 at high load: measured (16
+    // samples, 10 cycles) Table 5's four 2 → 16 of 16, none worse; with AdptBiteSure never and
+    // the tolerance 60 (as before) 2 → 13 (64 units: 95 against 92 % at shift 10, seed 1).
+    let on = ci_population(Upshift::D2D3, 50.0, "");
+    let before = ci_population(
+        Upshift::D2D3,
+        50.0,
+        "scmwf_rpmps_D2D3AdptBiteSure = [5000, 5000]\n\
+         scmwf_rpmps_D2D3AdptKissDipTol = [15, 60]\n\
+         scmwf_rpmps_D2D3AdptBiteTouch = [9.5, 60]\n",
+    );
+    assert!(on.table5[9] >= 15.0 / 16.0, "{:?}", on.table5);
+    assert!(on.regressions.is_empty(), "{:?}", on.regressions);
+    assert!(
+        on.table5[9] >= before.table5[9] + 2.0 / 16.0,
+        "{:?} against {:?}",
+        on.table5,
+        before.table5
+    );
 }
 
 #[test]
