@@ -587,7 +587,7 @@ calibration_table! {
         /// kiss stage's end (rpm/s): a filled piston takes the torque along the ramp, one still
         /// stroking when the torque phase began bites with the pressure already past its kiss
         /// point — a step the driveline answers deeper. Per load cell: D2D3's high-load 150
-        /// (130 at part load). There D2D3's kiss-dip tolerance is 60, so little pulls a kiss
+        /// (130 at part load). There D2D3's kiss-dip tolerance was 60 (35 now), so little pulled a kiss
         /// point back down, and with 130, 29 % of the on-time fills at shift 10 read as late
         /// (7 % above 150): the kiss point walked up on those readings (#48, from shift 9 on
         /// time: C3's kiss point +0.04 bar at shift 1, +0.13 at shift 20; Δω_Turb-OG −27.5 →
@@ -595,26 +595,43 @@ calibration_table! {
         /// (seeds 2, 3: 78 / 70 → 81 / 78, 69 / 62 → 73 / 70), units worse 1, 2, 3 → 0, 1, 2.
         tp_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptTpDipTol", LOAD_CURVE, range [1.0, 5000.0],
             default [[130.0, 130.0], [130.0, 150.0], [130.0, 130.0], [130.0, 130.0], [160.0, 160.0]];
-        /// The torque-phase dip (the same reading) from which a bite says for certain that the
-        /// fill was late (rpm/s, per load cell): on a fast fill that stopped clear of the plates,
-        /// the fill time takes the whole step, not a quarter — the volume was larger than
-        /// believed, and the fast fill has room to grow. Below it the bite is as likely an on-time
-        /// fill's, and the fill time moves a quarter as fast as the kiss point. Measured on D2D3
-        /// (64 units × 20 shifts, the fill's lateness in the plant's account): at 30 % bites up
-        /// to 0.25 of AdptTpDipTol past it were late on 7 % of 137 shifts, 0.25–0.5 past on 25 %
-        /// of 40, beyond 0.5 (195 rpm/s) on all 41; at 50 % up to 0.25 past (150–187 rpm/s) on
-        /// 49 % of 138, beyond on all 91. At high load even a bite just past the tolerance is a
-        /// late fill as often as not, and fills there stay late for 5–18 shifts at a quarter of
-        /// the step (cold oil, large volumes): D2D3 at 50 % with 150 there, Table 5 at shift 10
-        /// on 64 units (seeds 1–4) 92 / 91 / 92 / 94 % → 95 / 94 / 95 / 95 % (with the
-        /// part-load cell's 195 at both points, 92 / 91 / 92 / 94). At part load 195: every
-        /// bite past it taking the whole step limit-cycled the fill time about the touch on units
-        /// whose on-time fills read bites just past 130 (D2D3 at 30 %: 97 / 94 / 92 / 95 against
-        /// 97 / 97 / 95 / 98 %). 5000 (never) where no value is certain: bites beyond 1.5 ×
+        /// The torque-phase dip (the same reading) from which a bite is taken for a late fill's
+        /// (rpm/s, per load cell): on a fast fill that stopped clear of the plates the fill time
+        /// takes the whole step, not a quarter — the volume was larger than believed, and the
+        /// fast fill has room to grow. Below it the bite is as likely an on-time fill's, and the
+        /// fill time moves a quarter as fast as the kiss point. Measured on D2D3 (64 units × 20
+        /// shifts, the fill's lateness in the plant's account): at 30 % bites up to 0.25 of
+        /// AdptTpDipTol past it were late on 7 % of 137 shifts, 0.25–0.5 past on 25 % of 40,
+        /// beyond 0.5 (195 rpm/s) on all 41: 195. At 50 % up to 0.25 past (150–187 rpm/s) on 49
+        /// % of 138, beyond on all 91 — there a bite just past the tolerance is a late fill as
+        /// often as not, and fills there stayed late for 5–18 shifts at a quarter of the step
+        /// (cold oil, large volumes): 155. Table 5 at shift 10 on 64 units, seeds 1–4, D2D3 at 50
+        /// %: 95 / 94 / 95 / 94 % (150: 95 / 94 / 95 / 95, but in whole drives #48 then ends
+        /// 0.1 rpm past Δω_Turb-OG's goal, its fill time stepped up on on-time dips of 152 and 163;
+        /// 160: 92 / 94 / 92 / 94; 195 at both points: 92 / 91 / 92 / 94). At part load every
+        /// bite taking the whole step limit-cycled the fill time about the touch on units whose
+        /// on-time fills read bites just past 130 (D2D3 at 30 %: 95 / 92 / 92 / 97 against 97 /
+        /// 97 / 95 / 98 %). 5000 (never) where no value is certain: bites beyond 1.5 ×
         /// AdptTpDipTol were late on D3D4 at 15 / 30 % on 1 of 15 and 7 of 22 shifts, on D4D5
         /// at 30 / 50 % on 15 of 18 and 24 of 34; D5D6 and D1D2 read too few.
         bite_sure_rpm_s: [f32; 2] => RpmPerS "AdptBiteSure", LOAD_CURVE, range [1.0, 5000.0],
-            default [[5000.0, 5000.0], [195.0, 150.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
+            default [[5000.0, 5000.0], [195.0, 155.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
+        /// The torque-phase dip (the same reading) from which a fill whose fast fill pressed the
+        /// plates (past AdptFastDip's second value) and whose kiss stage ended clear of them
+        /// (below AdptBiteTouch) fell back (rpm/s, per load cell): the spring pushed the piston
+        /// back off the plates in the kiss stage — the kiss pressure below the unit's spring —
+        /// and it stroked again in the torque phase. The kiss point steps up, half a step per
+        /// AdptTpDipTol past this, beside the overfill's step of the fill time down.
+        /// Measured on D2D3 (64 units × 20 shifts, seed 1; the fill's lateness and the spring
+        /// in the plant's account): at 30 % on-time fills of springs weaker than drawn (the
+        /// on-coming gripping at FP, at shift 1) read 210–272 rpm/s, late fills of springs
+        /// 0.04–0.19 bar stronger 420–2 256: 280. At 50 % one on-time fill read 242, late fills
+        /// 262–1 989: 240 takes that one too (a step up at shift 1 that the kiss dip's pressing
+        /// takes back), 255 leaves late fills a few shifts longer (Table 5 at shift 10 on 64
+        /// units, seeds 1–4: 94 / 94 / 94 / 92 against 95 / 94 / 95 / 95 %). The other
+        /// upshifts: 5000 (never), not measured.
+        fall_back_dip_rpm_s: [f32; 2] => RpmPerS "AdptFallBack", LOAD_CURVE, range [1.0, 5000.0],
+            default [[5000.0, 5000.0], [280.0, 240.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
         /// Fall of the output-shaft slope at the hand-over's end — its lowest 20 ms slope over
         /// the torque phase's last quarter — below the level before the shift (rpm/s), from
         /// which the on-coming took more than the input torque and pulled the gear set against

@@ -223,9 +223,6 @@ const TURN_END_TICKS: usize = 8;
 const GAIN_PER_TOL: f32 = 0.5;
 /// A shift that ran into a phase limit steps the fill back by this share of the step size.
 const TIMEOUT_STEP_SHARE: f32 = 0.5;
-/// Tolerances past the torque-phase dip's beyond which a fill whose fast fill reached the
-/// plates still bit: the piston fell back in the kiss stage.
-const FELL_BACK_TOLS: f32 = 0.6;
 /// A speed phase longer than this share of T5 says the on-coming carries less per bar than
 /// believed.
 const SP_SLOW_SHARE: f32 = 0.9;
@@ -777,11 +774,18 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     } else {
         excess(o.tp_dip_rpm_s, tp_dip_tol.max(1.0))
     };
-    // The fast fill at the plates and still a bite far past the tolerance, with no drag at the
-    // kiss stage's end: the spring pushed the piston back off the plates in the kiss stage
-    // (its kiss pressure below the unit's spring), so it stroked again in the torque phase.
-    let fell_back = if overfilled > 0.0 && pressing <= 0.0 && !touched {
-        (excess(o.tp_dip_rpm_s, tp_dip_tol.max(1.0)) - FELL_BACK_TOLS).max(0.0)
+    // The fast fill at the plates (its dip, not the sag: a sag is an on-coming gripping) and
+    // still a bite far past the tolerance, with the kiss stage's end clear of the plates (below
+    // AdptKissTouch; a kiss dip that is not a number shows nothing): the spring pushed the
+    // piston back off the plates in the kiss stage (its kiss pressure below the unit's spring),
+    // so it stroked again in the torque phase.
+    let clear_at_kiss_end = o.kiss_dip_rpm_s < on_axis(&us.bite_touch_rpm_s, load);
+    let fall_back_rpm_s = on_axis(&us.fall_back_dip_rpm_s, load);
+    let fell_back = if excess(o.fast_dip_rpm_s, overfill.max(1.0)) > 0.0
+        && clear_at_kiss_end
+        && o.tp_dip_rpm_s > fall_back_rpm_s
+    {
+        (o.tp_dip_rpm_s - fall_back_rpm_s) / tp_dip_tol.max(1.0)
     } else {
         0.0
     };
@@ -842,27 +846,28 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
             );
         }
     }
-    // The hand-over's end: a clutch-to-clutch fill not late (no bite or flare) whose on-coming
-    // pulled the output's slope down past the tolerance as the torque phase ended took more
-    // than the input torque — the torque estimate high, or the element stronger in the
-    // hand-over than the speed phase shows. Half a gain step toward less pressure, unless the
-    // speed phase says the gain is high already: a trim at or above its reference (with no
-    // trim read, it reads as the reference: nothing), or a phase near T5 — the gain's other
-    // readings win, and any step they ask for toward more pressure comes with one of those.
-    // Not after a phase limit. An early fill (overfill, drag) steps it too, beside the fill's
-    // own step: kept out, D2D3 at 50 % gained on seed 3 (78 / 77 → 80 / 78 %) and lost a unit
-    // to T5 on seed 2 with wear.
+    // The hand-over's end: a clutch-to-clutch fill not late (no bite, flare or fall-back)
+    // whose on-coming pulled the output's slope down past the tolerance as the torque phase
+    // ended took more than the input torque — the torque estimate high, or the element
+    // stronger in the hand-over than the speed phase shows. A gain step toward less pressure —
+    // the whole step with the speed phase's trim below its reference, half between it and
+    // AdptSpTrimTol above it, where the trim by itself teaches nothing — unless the speed phase
+    // says the gain is high already: a trim past that tolerance (its own step down), or a
+    // phase near T5 — the gain's other readings win, and any step they ask for toward more
+    // pressure comes with one of those. With no trim read, nothing. Not after a phase limit.
+    // An early fill (overfill, drag) steps it too, beside the fill's own step: kept out, D2D3
+    // at 50 % gained on seed 3 (78 / 77 → 80 / 78 %) and lost a unit to T5 on seed 2 with wear.
     let pulling = u.off_going().is_some()
         && late <= 0.0
+        && fell_back <= 0.0
         && !o.timeout
         && excess(o.tp_end_dip_rpm_s, tp_end_tol_rpm_s.max(1.0)) > 0.0;
-    if pulling && !long && trim_pct <= trim_ref + tol {
-        let share = if trim_pct < trim_ref {
-            1.0
-        } else {
-            GAIN_PER_TOL
-        };
-        dg = dg.max(share * a.gain_step_pct);
+    if let (true, false, Some(trim)) = (pulling, long, o.sp_trim_pct()) {
+        if trim < trim_ref {
+            dg = dg.max(a.gain_step_pct);
+        } else if trim <= trim_ref + tol {
+            dg = dg.max(GAIN_PER_TOL * a.gain_step_pct);
+        }
     }
     if o.timeout && flare <= 0.0 {
         // A shift that hit a limit says little about how far the fill is off: only its sign,
@@ -2031,6 +2036,17 @@ mod tests {
         let mut late = high(200.0, 7.5);
         late.tp_dip_rpm_s = 400.0;
         assert_eq!(gain(&late), 0.0);
+        // Nor one that fell back (the fast fill at the plates, the stroke again in the torque
+        // phase): the kiss point steps, the gain does not.
+        let mut fell = late;
+        fell.fast_dip_rpm_s = 500.0;
+        fell.kiss_dip_rpm_s = 0.0;
+        let s = learn(&mut zero(), &fell, &c);
+        assert!(s.kiss_bar > 0.0 && s.gain_pct == 0.0, "{s:?}");
+        // With no trim read (no speed-phase feed-forward to share it), nothing.
+        let mut unread = high(200.0, 7.5);
+        unread.sp_ff_bar = 0.0;
+        assert_eq!(gain(&unread), 0.0);
         // Nothing measured; and at part load, where no value separates (5000).
         assert_eq!(gain(&high(f32::NAN, 7.5)), 0.0);
         let mut part = high(200.0, 7.5);
@@ -2193,43 +2209,74 @@ mod tests {
         let mut touch = o;
         touch.fast_dip_rpm_s = 100.0;
         assert!(quarter(&touch));
-        // At high load AdptBiteSure is the cell's tolerance (150): a dip just past it is a
-        // late fill as often as not there, and fills left late stay late for many shifts.
+        // At high load AdptBiteSure is 5 rpm/s past the cell's tolerance (150): a dip just
+        // past it is a late fill as often as not there, and fills left late stay late for many
+        // shifts. Between the tolerance and it, a quarter.
         let mut high = o;
         high.load = 1.0;
         high.throttle_pct = 50.0;
-        high.tp_dip_rpm_s = 160.0;
-        assert_eq!(us.bite_sure_rpm_s[1], us.tp_dip_tol_rpm_s[1]);
+        high.tp_dip_rpm_s = us.bite_sure_rpm_s[1] + 5.0;
+        assert!(us.bite_sure_rpm_s[1] - us.tp_dip_tol_rpm_s[1] <= 5.0);
         let a = learn(&mut zero(), &high, &c).fill_time_ms;
         let b = learn(&mut zero(), &high, &never).fill_time_ms;
         assert!(b > 0.0 && (a - 4.0 * b).abs() < 1e-4, "{a} {b}");
+        high.tp_dip_rpm_s = us.bite_sure_rpm_s[1] - 2.0;
+        assert!(quarter(&high));
     }
 
     #[test]
-    fn a_fast_fill_at_the_plates_that_still_bites_far_past_the_tolerance_fell_back_the_kiss_point_steps_up(
+    fn a_fast_fill_at_the_plates_that_still_bites_past_adpt_fall_back_fell_back_the_kiss_point_steps_up(
     ) {
         let c = cal();
         let us = *c.adapt_shift(Upshift::D2D3);
-        let tol = us.tp_dip_tol_rpm_s[0];
-        // The fast fill pressed the plates (an overfill), no drag at the kiss stage's end, and
-        // a bite 1.6 tolerances past: the spring pushed the piston back in the kiss stage.
+        let [part, high] = us.fall_back_dip_rpm_s;
+        // The fast fill pressed the plates (an overfill), the kiss stage's end clear of them,
+        // and the torque phase's dip just past AdptFallBack (280 at part load): the spring
+        // pushed the piston back in the kiss stage.
         let mut o = clean();
         o.fast_dip_rpm_s = 3.0 * us.fast_dip_rpm_s[1];
         o.kiss_dip_rpm_s = 0.0;
-        o.tp_dip_rpm_s = tol * (2.0 + FELL_BACK_TOLS + 0.5);
+        o.tp_dip_rpm_s = part + 5.0;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar > 0.0, "kiss point up: {s:?}");
         assert!(s.fill_time_ms < 0.0, "the overfill's fill time down: {s:?}");
-        // A bite within FELL_BACK_TOLS past the tolerance after an overfill is the grip's: the
-        // kiss point stays.
-        o.tp_dip_rpm_s = tol * (1.0 + 0.5 * FELL_BACK_TOLS);
+        // Just below it — the dips of on-time fills whose on-coming gripped at FP reach 272
+        // rpm/s — the kiss point stays.
+        o.tp_dip_rpm_s = part - 5.0;
         let s = learn(&mut zero(), &o, &c);
         assert_eq!(s.kiss_bar, 0.0, "{s:?}");
-        // Nor with a kiss stage that ended at the plates (the stroke was done).
-        o.tp_dip_rpm_s = tol * 4.0;
+        // At high load its own value (240).
+        let mut h = o;
+        h.load = 1.0;
+        h.throttle_pct = 50.0;
+        h.tp_dip_rpm_s = high + 5.0;
+        assert!(learn(&mut zero(), &h, &c).kiss_bar > 0.0);
+        h.tp_dip_rpm_s = high - 5.0;
+        assert_eq!(learn(&mut zero(), &h, &c).kiss_bar, 0.0);
+        // Not with a kiss stage that ended at the plates (the stroke was done), nor with a
+        // kiss dip that is not a number (nothing shows the kiss stage's end clear).
+        o.tp_dip_rpm_s = 4.0 * part;
         o.kiss_dip_rpm_s = us.bite_touch_rpm_s[0] + 1.0;
-        let s = learn(&mut zero(), &o, &c);
-        assert!(s.kiss_bar <= 0.0, "{s:?}");
+        assert_eq!(learn(&mut zero(), &o, &c).kiss_bar, 0.0);
+        o.kiss_dip_rpm_s = f32::NAN;
+        assert_eq!(learn(&mut zero(), &o, &c).kiss_bar, 0.0);
+        // Nor after a fast fill that sagged the turbine without a dip (the on-coming gripping
+        // at FP): the sag is an overfill, not a fast fill at the plates.
+        o.kiss_dip_rpm_s = 0.0;
+        o.fast_dip_rpm_s = 60.0;
+        o.fast_sag_rpm = 3.0 * us.sag_tol_rpm;
+        assert_eq!(learn(&mut zero(), &o, &c).kiss_bar, 0.0);
+        // Another upshift, where no value was measured (5000): never.
+        let mut d34 = clean();
+        d34.upshift = Some(Upshift::D3D4);
+        d34.fast_dip_rpm_s = 3.0 * us.fast_dip_rpm_s[1];
+        d34.kiss_dip_rpm_s = 0.0;
+        d34.tp_dip_rpm_s = 1000.0;
+        assert_eq!(
+            c.adapt_shift(Upshift::D3D4).fall_back_dip_rpm_s,
+            [5000.0; 2]
+        );
+        assert_eq!(learn(&mut zero(), &d34, &c).kiss_bar, 0.0);
     }
 
     #[test]

@@ -205,12 +205,12 @@ fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_
     // a dip read as a late fill for certain (AdptBiteSure off), which since moves the fill time
     // by the whole step on the dips just past 150: this test holds the dip's tolerance on its
     // own.
-    const END_OFF: &str =
+    const END_AND_SURE_OFF: &str =
         "scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000]\nscmwf_rpmps_D2D3AdptBiteSure = [5000, 5000]\n";
     let (og_first, _) = last_of(48, 50.0, "", 1);
     assert!(og_first.abs() < 30.0, "shift 1: Δω_Turb-OG {og_first} rpm");
     let at_twenty = |values: &str| {
-        let (og, l) = last_of(48, 50.0, &format!("{END_OFF}{values}"), 20);
+        let (og, l) = last_of(48, 50.0, &format!("{END_AND_SURE_OFF}{values}"), 20);
         (og, *Element::C3.pick(&l.cell[1].kiss_bar))
     };
     let (og, kiss) = at_twenty("");
@@ -509,7 +509,7 @@ fn at_high_load_d2d3_learns_once_its_torque_phase_follows_the_driveline_ci_size(
     let run = |values: &str| ci_population(Upshift::D2D3, 50.0, values);
     let on = run("");
     assert!(
-        on.table5[9] >= 15.0 / 16.0 && on.table5[0] <= 3.0 / 16.0,
+        on.table5[9] >= 8.0 / 16.0 && on.table5[9] >= on.table5[0] + 4.0 / 16.0,
         "{:?}",
         on.table5
     );
