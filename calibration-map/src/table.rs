@@ -628,8 +628,9 @@ calibration_table! {
         /// 0.04–0.19 bar stronger 420–2 256: 280. At 50 % one on-time fill read 242, late fills
         /// 262–1 989: 240 takes that one too (a step up at shift 1 that the kiss dip's pressing
         /// takes back), 255 leaves late fills a few shifts longer (Table 5 at shift 10 on 64
-        /// units, seeds 1–4: 94 / 94 / 94 / 92 against 95 / 94 / 95 / 95 %). The other
-        /// upshifts: 5000 (never), not measured.
+        /// units, seeds 1–4, with AdptBiteSure 150: 94 / 94 / 94 / 92 against 95 / 94 / 95 / 95
+        /// %). Without it (5000), as the defaults are otherwise: 92 / 92 / 94 / 89 against 95 /
+        /// 94 / 95 / 94 %. The other upshifts: 5000 (never), not measured.
         fall_back_dip_rpm_s: [f32; 2] => RpmPerS "AdptFallBack", LOAD_CURVE, range [1.0, 5000.0],
             default [[5000.0, 5000.0], [280.0, 240.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
         /// Fall of the output-shaft slope at the hand-over's end — its lowest 20 ms slope over

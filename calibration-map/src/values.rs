@@ -159,7 +159,8 @@ fn type_name(v: &toml_edit::Value) -> &'static str {
     }
 }
 
-fn show(values: &[f32]) -> String {
+/// Values as a values file writes them: one number alone, several as an array.
+pub fn show(values: &[f32]) -> String {
     if values.len() == 1 {
         std::format!("{:?}", values[0])
     } else {

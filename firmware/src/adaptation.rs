@@ -756,8 +756,8 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let [touch, overfill] = us.fast_dip_rpm_s;
     // Or the turbine fell below the old gear in the fast fill: the on-coming gripped at FP
     // and the off-going slipped under it (at light load the output hardly shows it).
-    let overfilled = excess(o.fast_dip_rpm_s, overfill.max(1.0))
-        .max(excess(o.fast_sag_rpm, us.sag_tol_rpm.max(1.0)));
+    let pressed_at_fp = excess(o.fast_dip_rpm_s, overfill.max(1.0));
+    let overfilled = pressed_at_fp.max(excess(o.fast_sag_rpm, us.sag_tol_rpm.max(1.0)));
     // The kiss pressure presses the plates: above the return spring by more than the seals.
     let pressing = excess(o.kiss_dip_rpm_s, kiss_dip_tol.max(1.0));
     // The piston still stroking when the torque phase began: it bites with the pressure past
@@ -768,22 +768,21 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // Nor after a kiss stage that ended at the plates: the stroke was done before the torque
     // phase began (the reading's bound per load cell, AdptBiteTouch). A kiss dip that is not a
     // number says nothing, and the dip is read (a late fill missed costs more than one read).
-    let touched = o.kiss_dip_rpm_s >= on_axis(&us.bite_touch_rpm_s, load);
+    let bite_touch_rpm_s = on_axis(&us.bite_touch_rpm_s, load);
+    let touched = o.kiss_dip_rpm_s >= bite_touch_rpm_s;
     let bite = if early || touched {
         0.0
     } else {
         excess(o.tp_dip_rpm_s, tp_dip_tol.max(1.0))
     };
     // The fast fill at the plates (its dip, not the sag: a sag is an on-coming gripping) and
-    // still a bite far past the tolerance, with the kiss stage's end clear of the plates (below
-    // AdptKissTouch; a kiss dip that is not a number shows nothing): the spring pushed the
+    // still a bite past AdptFallBack, with the kiss stage's end clear of the plates (below
+    // AdptBiteTouch; a kiss dip that is not a number shows nothing): the spring pushed the
     // piston back off the plates in the kiss stage (its kiss pressure below the unit's spring),
     // so it stroked again in the torque phase.
-    let clear_at_kiss_end = o.kiss_dip_rpm_s < on_axis(&us.bite_touch_rpm_s, load);
+    let clear_at_kiss_end = o.kiss_dip_rpm_s < bite_touch_rpm_s;
     let fall_back_rpm_s = on_axis(&us.fall_back_dip_rpm_s, load);
-    let fell_back = if excess(o.fast_dip_rpm_s, overfill.max(1.0)) > 0.0
-        && clear_at_kiss_end
-        && o.tp_dip_rpm_s > fall_back_rpm_s
+    let fell_back = if pressed_at_fp > 0.0 && clear_at_kiss_end && o.tp_dip_rpm_s > fall_back_rpm_s
     {
         (o.tp_dip_rpm_s - fall_back_rpm_s) / tp_dip_tol.max(1.0)
     } else {
@@ -802,9 +801,9 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     };
     // Fill time: shorter while the fast fill reaches the plates; longer while the fill is short
     // (a larger volume than believed) — the whole step on a bite past AdptBiteSure after a fast
-    // fill that stayed clear of the plates (it has room to grow, and the bite is a late fill's
-    // for certain), else a quarter as fast as the kiss point (a flare, or a bite an on-time
-    // fill's as often as a late one's).
+    // fill that stayed clear of the plates (it has room to grow, and past that value the bite
+    // was measured to be a late fill's), else a quarter as fast as the kiss point (a flare, or
+    // a bite an on-time fill's as often as a late one's).
     let sure = bite > 0.0
         && flare <= 0.0
         && o.fast_dip_rpm_s < touch

@@ -223,17 +223,10 @@ pub fn diff(a: &Path, b: &Path) -> Result<String> {
         b.display()
     );
     for (p, old, new) in d {
-        let show = |v: &[f32]| {
-            if v.len() == 1 {
-                format!("{:?}", v[0])
-            } else {
-                format!("{v:?}")
-            }
-        };
         out.push_str(&format!(
             "  {p}: {} → {} {}\n",
-            show(&old),
-            show(&new),
+            values::show(&old),
+            values::show(&new),
             p.item.unit.display()
         ));
     }
