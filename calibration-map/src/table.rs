@@ -529,8 +529,16 @@ calibration_table! {
         /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
         /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
+        /// D1D2's [90, 95]: its part-load set probes the fill time 10 ms a shift with no reading
+        /// asking for it, so only this reading stops a probe gone past the touch. With no fill
+        /// dip in the plant's account it reads below 95 on every fill (3 450 of 64 units × 20
+        /// shifts × 4 seeds at 30 %, 985 of them late; 90 or more on 0.5 % of the late), while
+        /// fills dipping 0.15 m/s² or more read 95 or more on 30 %. With 110 the probe walked
+        /// #37 (seed 1, spring +0.19 bar) from on time at +35 ms to +100, its Δω_Turb-OG from
+        /// −20 to −30.4 rpm (−18.4 unadapted): −28.8 with 95, every other figure at 15 / 30 / 50
+        /// % on seeds 1–4 and in whole drives the same.
         fast_dip_rpm_s: [f32; 2] => RpmPerS "AdptFastDip", Kind::Axis,
-            range [0.0, 5000.0], default [[95.0, 110.0], [95.0, 110.0], [95.0, 110.0], [95.0, 110.0], [95.0, 110.0]];
+            range [0.0, 5000.0], default [[90.0, 95.0], [95.0, 110.0], [95.0, 110.0], [95.0, 110.0], [95.0, 110.0]];
         /// Fall of the output-shaft slope over the kiss stage's end (whole output revolutions,
         /// nearest 80 ms) below its pre-shift level that says the kiss pressure presses the
         /// plates, above the return spring (rpm/s). D4D5's and D5D6's sit above an alias the
@@ -569,6 +577,17 @@ calibration_table! {
         /// against 92 / 91, 88 / 94 against 95 / 94 %).
         fill_probe_ms: f32 => Ms "AdptFtProbe", Kind::Value, range [0.0, 50.0],
             default [10.0, 3.75, 3.75, 3.75, 3.75];
+        /// Least fill-time step back on an overfill reading (ms, before the steps' memory
+        /// scales it: after a run of steps up the reversal halves it), 0 for the reading's
+        /// own step. D1D2's 20, one probe back: its probes are blind, and its fast-fill dip
+        /// reads past AdptFastDip only some 50 ms past the touch, so the reading's own step
+        /// (3.75–6 ms) hands back a probe's third. Seed 2's #48 at 30 % with wear (spring
+        /// +0.19 bar, μ −18 %) probed from on time at +0 ms to +100 ms, Δω_Turb-OG −19.8 →
+        /// −31.0 rpm; with 20 it steps back to within the goal, every other D1D2 figure at 15 /
+        /// 30 % on seeds 1–4, with and without wear, the same (30: a unit worse on t_sp at 15 %
+        /// with wear, 40: Table 5 at shift 10 86 → 84 % on seed 4 at 30 %).
+        fill_back_ms: f32 => Ms "AdptFtBack", Kind::Value, range [0.0, 100.0],
+            default [20.0, 0.0, 0.0, 0.0, 0.0];
         /// The same fall from which a torque-phase dip is not read as a bite (rpm/s, per load
         /// cell): a kiss stage that ended at the plates finished the stroke, so the piston was
         /// not stroking when the torque phase began. At part load D2D3's late fills read at most

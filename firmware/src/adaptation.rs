@@ -809,7 +809,8 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         && o.fast_dip_rpm_s < touch
         && o.tp_dip_rpm_s > on_axis(&us.bite_sure_rpm_s, load);
     let mut dft = if overfilled > 0.0 {
-        step_of(overfilled.max(0.5), a.fill_step_ms)
+        // At least AdptFtBack: a reading that lags the touch (D1D2's blind probes).
+        step_of(overfilled.max(0.5), a.fill_step_ms).min(-us.fill_back_ms)
     } else if late > 0.0 && pressing <= 0.0 {
         let share = if sure { 1.0 } else { 0.25 };
         share * step_of(-late.max(0.5), a.fill_step_ms)
@@ -1622,6 +1623,43 @@ mod tests {
         o.sp_ms = 251;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.gain_pct < 0.0, "{s:?}");
+    }
+
+    #[test]
+    fn d1d2_s_overfill_after_its_blind_probes_hands_back_at_least_a_probe() {
+        // D1D2 probes 10 ms a shift and reads the overfill only well past the touch: its step
+        // back is at least AdptFtBack (20 ms) before the steps' memory scales it — whole from
+        // a fresh memory, halved after a run of probes (one probe back, not a third of one).
+        let c = cal();
+        let us = *c.adapt_shift(Upshift::D1D2);
+        assert_eq!((us.fill_probe_ms, us.fill_back_ms), (10.0, 20.0));
+        let [touch, overfill] = us.fast_dip_rpm_s;
+        assert_eq!((touch, overfill), (90.0, 95.0));
+        let d1d2 = |fast_dip_rpm_s: f32| Observation {
+            upshift: Some(Upshift::D1D2),
+            fast_dip_rpm_s,
+            ..clean()
+        };
+        let s = learn(&mut zero(), &d1d2(overfill + 10.0), &c);
+        assert_eq!(s.fill_time_ms, -us.fill_back_ms);
+        let mut l = zero();
+        for _ in 0..4 {
+            let s = learn(&mut l, &d1d2(40.0), &c);
+            assert!(s.fill_time_ms > 0.0, "{s:?}");
+        }
+        let s = learn(&mut l, &d1d2(overfill + 10.0), &c);
+        assert_eq!(s.fill_time_ms, -0.5 * us.fill_back_ms);
+        // Between the touch and the overfill: the probe stops, nothing steps back.
+        let s = learn(&mut zero(), &d1d2(0.5 * (touch + overfill)), &c);
+        assert_eq!(s.fill_time_ms, 0.0);
+        // The other upshifts (0): the reading's own step, half a tolerance's at least.
+        assert!(Upshift::ALL[1..]
+            .iter()
+            .all(|u| c.adapt_shift(*u).fill_back_ms == 0.0));
+        let mut o = clean();
+        o.fast_dip_rpm_s = 1.05 * c.adapt_shift(Upshift::D2D3).fast_dip_rpm_s[1];
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!(s.fill_time_ms, -0.5 * GAIN_PER_TOL * c.adapt().fill_step_ms);
     }
 
     #[test]

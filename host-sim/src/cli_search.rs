@@ -805,6 +805,7 @@ pub fn adapt_cmd(
                         x["learned"] = learned_json(u, c);
                         x
                     }).collect::<Vec<_>>(),
+                    "unadapted_last": q.unadapted_last.as_ref().map(|r| r.as_ref().map_or_else(|e| json!({"error": e}), indicator_fields)),
                 })
             })
             .collect();
@@ -838,18 +839,12 @@ pub fn adapt_cmd(
     t.push_str(&format!(
         "  worse at the last shift on a goal met at shift 1: {} of {samples} samples{}\n",
         s.regressions.len(),
-        if s.regressions.is_empty() {
-            String::new()
-        } else {
-            format!(
-                " ({})",
-                s.regressions
-                    .iter()
-                    .map(|(k, g)| format!("#{k}: {}", g.join(", ")))
-                    .collect::<Vec<_>>()
-                    .join("; ")
-            )
-        }
+        units_and_goals(&s.regressions)
+    ));
+    t.push_str(&format!(
+        "  worse at the last shift than the same shift unadapted (its wear and tone-wheel angle, the region erased): {} of {samples} samples{}\n",
+        s.regressions_unadapted.len(),
+        units_and_goals(&s.regressions_unadapted)
     ));
     t.push_str(&format!(
         "  offsets settled over the last five shifts: {} of {samples} samples\n",
@@ -925,6 +920,7 @@ pub fn adapt_drive_cmd(
                     "learns": cal.adapt_shift(*u).enabled,
                     "summary": s,
                     "worse_on_table5": s.table5_regressions(),
+                    "worse_on_table5_than_unadapted": s.table5_regressions_unadapted(),
                     "unjudged_first": unjudged(seqs, 0),
                     "unjudged_last": unjudged(seqs, cycles - 1),
                 })
@@ -959,23 +955,31 @@ pub fn adapt_drive_cmd(
         t.push_str(&format!(
             "    worse at the last drive on a Table 5 goal met at the first: {} of {samples}{}; not judged (not reached, or no speed phase): {} at the first drive, {} at the last; offsets settled: {} of {samples}\n",
             lost.len(),
-            if lost.is_empty() {
-                String::new()
-            } else {
-                format!(
-                    " ({})",
-                    lost.iter()
-                        .map(|(k, g)| format!("#{k}: {}", g.join(", ")))
-                        .collect::<Vec<_>>()
-                        .join("; ")
-                )
-            },
+            units_and_goals(&lost),
             unjudged(seqs, 0),
             unjudged(seqs, cycles - 1),
             s.settled
         ));
+        let lost = s.table5_regressions_unadapted();
+        t.push_str(&format!(
+            "    worse at the last drive on a Table 5 goal than the same drive unadapted (its wear and tone-wheel angle, the region erased): {} of {samples}{}\n",
+            lost.len(),
+            units_and_goals(&lost)
+        ));
     }
     Ok(t)
+}
+
+/// " (#k: goal, goal; …)" for a list of samples and the goals each lost; empty for none.
+fn units_and_goals(r: &[(usize, Vec<&'static str>)]) -> String {
+    if r.is_empty() {
+        return String::new();
+    }
+    let each: Vec<String> = r
+        .iter()
+        .map(|(k, g)| format!("#{k}: {}", g.join(", ")))
+        .collect();
+    format!(" ({})", each.join("; "))
 }
 
 /// Every shift of a population's sequences as JSON lines: the sample (`run`), the cycle, the

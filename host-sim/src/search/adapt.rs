@@ -106,6 +106,10 @@ impl Cycle {
 pub struct Sequence {
     pub plant: PlantVariation,
     pub cycles: Vec<Cycle>,
+    /// The last cycle's shift once more on an erased region: the same unit, wear and tone-wheel
+    /// angle, nothing learned — what the adapted last shift is judged against (`None` with no
+    /// cycles).
+    pub unadapted_last: Option<Result<Indicators, String>>,
 }
 
 /// Where a sequence drives and where it is judged: each drive cycle's upshift at `throttle`
@@ -142,6 +146,7 @@ pub fn sequence(
 ) -> Sequence {
     let mut region = [ERASED; ADAPT_REGION_SIZE];
     let mut cycles = Vec::with_capacity(shifts);
+    let mut unadapted_last = None;
     for k in 0..shifts {
         let at = |throttle: f64| {
             Prepared::new(
@@ -165,6 +170,17 @@ pub fn sequence(
             p.evaluate(&log, cal)
         });
         let p = at(drive.throttle);
+        if k + 1 == shifts {
+            let erased = [ERASED; ADAPT_REGION_SIZE];
+            let on_erased = |q: &Prepared| {
+                let (log, _) = q.trace_adapted(cal, Some(&erased));
+                q.evaluate(&log, cal)
+            };
+            unadapted_last = Some(match drive.judged_at {
+                Some(t) => on_erased(&at(t)),
+                None => on_erased(&p),
+            });
+        }
         let (log, mut l) = p.trace_adapted(cal, Some(&region));
         let indicators = judged.unwrap_or_else(|| p.evaluate(&log, cal));
         let last = l.controller.last_adaptation().copied();
@@ -181,6 +197,7 @@ pub fn sequence(
     Sequence {
         plant: plant.clone(),
         cycles,
+        unadapted_last,
     }
 }
 
@@ -221,35 +238,28 @@ pub fn drive_sequences(
 ) -> Vec<Sequence> {
     let mut region = vec![ERASED; ADAPT_REGION_SIZE];
     let mut per: Vec<Vec<Cycle>> = Upshift::ALL.iter().map(|_| Vec::new()).collect();
-    for k in 0..cycles {
+    let drive = |k: usize, region: &[u8]| {
         let mut sc = Scenario::launch(throttle, DRIVE_S);
         sc.plant = cycle_plant(plant, wear, k, cycles);
-        let run = crate::mil::run_adapted(
+        crate::mil::run_adapted(
             &sc,
             *cal,
             firmware::CalSource::Flash,
             &PlantParams::default(),
-            Some(&region),
-        );
+            Some(region),
+        )
+    };
+    for k in 0..cycles {
+        let run = drive(k, &region);
         let spans = crate::evaluate::shifts(&run.samples);
         for (u, cycles) in Upshift::ALL.into_iter().zip(per.iter_mut()) {
-            let span = spans.iter().find(|s| {
-                s.info.kind == firmware::ShiftKind::PowerOnUpshift
-                    && s.info.from == u.from_gear()
-                    && s.info.to == u.to_gear()
-            });
-            let indicators = match span {
-                Some(s) => crate::evaluate::evaluate(&run.samples, s, cal)
-                    .ok_or_else(|| format!("{}: the shift has no speed phase", u.name())),
-                None => Err(format!("{}: the drive did not reach it", u.name())),
-            };
             let taught = run
                 .adaptation
                 .steps
                 .iter()
                 .find(|(_, _, st)| st.upshift == Some(u));
             cycles.push(Cycle {
-                indicators,
+                indicators: drive_indicators(u, &run.samples, &spans, cal),
                 observation: taught.map(|x| x.1),
                 step: taught.map(|x| x.2),
                 learned: run.adaptation.learned,
@@ -258,12 +268,41 @@ pub fn drive_sequences(
         }
         region = run.adaptation.region;
     }
+    // The last drive once more on an erased region: the same unit, wear and angle, unlearned.
+    let unadapted = cycles.checked_sub(1).map(|k| {
+        let run = drive(k, &[ERASED; ADAPT_REGION_SIZE]);
+        (crate::evaluate::shifts(&run.samples), run.samples)
+    });
     per.into_iter()
-        .map(|cycles| Sequence {
+        .zip(Upshift::ALL)
+        .map(|(cycles, u)| Sequence {
             plant: plant.clone(),
             cycles,
+            unadapted_last: unadapted
+                .as_ref()
+                .map(|(spans, samples)| drive_indicators(u, samples, spans, cal)),
         })
         .collect()
+}
+
+/// An upshift's indicators in a whole drive: an error if the drive did not reach it or it had
+/// no speed phase.
+fn drive_indicators(
+    u: Upshift,
+    samples: &[crate::mil::Sample],
+    spans: &[crate::evaluate::ShiftSpan],
+    cal: &Calibration,
+) -> Result<Indicators, String> {
+    let span = spans.iter().find(|s| {
+        s.info.kind == firmware::ShiftKind::PowerOnUpshift
+            && s.info.from == u.from_gear()
+            && s.info.to == u.to_gear()
+    });
+    match span {
+        Some(s) => crate::evaluate::evaluate(samples, s, cal)
+            .ok_or_else(|| format!("{}: the shift has no speed phase", u.name())),
+        None => Err(format!("{}: the drive did not reach it", u.name())),
+    }
 }
 
 /// Every sample's whole-drive sequences, in parallel; per upshift (D1D2 … D5D6), the samples'
@@ -301,6 +340,10 @@ pub struct Summary {
     pub per_goal_last: Vec<(&'static str, f64)>,
     /// Samples whose last shift fails a goal their first shift met, with the goals.
     pub regressions: Vec<(usize, Vec<&'static str>)>,
+    /// Samples whose last shift fails a goal the same shift met unadapted (the last cycle's
+    /// plant, wear and tone-wheel angle on an erased region), with the goals: adaptation's own
+    /// loss, without what wear or a cycle's angle moves between the first shift and the last.
+    pub regressions_unadapted: Vec<(usize, Vec<&'static str>)>,
     /// Samples whose offsets settled over the last five shifts (each offset's range there
     /// within one step size, or its steps shrinking).
     pub settled: usize,
@@ -357,17 +400,44 @@ impl Summary {
     /// The samples worse at the last shift on one of Table 5's four goals they met at the
     /// first, with those goals.
     pub fn table5_regressions(&self) -> Vec<(usize, Vec<&'static str>)> {
-        self.regressions
+        table5_only(&self.regressions)
+    }
+
+    /// The same against the last shift unadapted.
+    pub fn table5_regressions_unadapted(&self) -> Vec<(usize, Vec<&'static str>)> {
+        table5_only(&self.regressions_unadapted)
+    }
+}
+
+/// The entries with a Table 5 goal, with those goals only.
+fn table5_only(r: &[(usize, Vec<&'static str>)]) -> Vec<(usize, Vec<&'static str>)> {
+    r.iter()
+        .filter_map(|(k, g)| {
+            let t5: Vec<&'static str> = g
+                .iter()
+                .copied()
+                .filter(|n| GOAL_NAMES[..4].contains(n))
+                .collect();
+            (!t5.is_empty()).then_some((*k, t5))
+        })
+        .collect()
+}
+
+/// The goals a reference shift met and a later one does not; every goal the reference met if
+/// the later one could not be judged; none if the reference could not be.
+fn lost(
+    reference: Option<[(&'static str, bool); 6]>,
+    last: Option<[(&'static str, bool); 6]>,
+) -> Vec<&'static str> {
+    match (reference, last) {
+        (Some(f), Some(l)) => f
             .iter()
-            .filter_map(|(k, g)| {
-                let t5: Vec<&'static str> = g
-                    .iter()
-                    .copied()
-                    .filter(|n| GOAL_NAMES[..4].contains(n))
-                    .collect();
-                (!t5.is_empty()).then_some((*k, t5))
-            })
-            .collect()
+            .zip(l.iter())
+            .filter(|(a, b)| a.1 && !b.1)
+            .map(|(a, _)| a.0)
+            .collect(),
+        (Some(f), None) => f.iter().filter(|a| a.1).map(|a| a.0).collect(),
+        _ => Vec::new(),
     }
 }
 
@@ -401,39 +471,21 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
             })
             .collect()
     };
-    let regressions = seqs
-        .iter()
-        .enumerate()
-        .filter_map(|(k, s)| {
-            let first = s
-                .cycles
-                .first()?
-                .indicators
-                .as_ref()
-                .ok()
-                .map(Indicators::goal_list);
-            let last = s
-                .cycles
-                .last()?
-                .indicators
-                .as_ref()
-                .ok()
-                .map(Indicators::goal_list);
-            let lost: Vec<&'static str> = match (first, last) {
-                (Some(f), Some(l)) => f
-                    .iter()
-                    .zip(l.iter())
-                    .filter(|(a, b)| a.1 && !b.1)
-                    .map(|(a, _)| a.0)
-                    .collect(),
-                // A first shift that could be judged and a last that could not: every goal
-                // it met is lost.
-                (Some(f), None) => f.iter().filter(|a| a.1).map(|a| a.0).collect(),
-                _ => Vec::new(),
-            };
-            (!lost.is_empty()).then_some((k, lost))
-        })
-        .collect();
+    let goals = |i: Option<&Result<Indicators, String>>| {
+        i.and_then(|r| r.as_ref().ok()).map(Indicators::goal_list)
+    };
+    let lost_by = |reference: fn(&Sequence) -> Option<&Result<Indicators, String>>| {
+        seqs.iter()
+            .enumerate()
+            .filter_map(|(k, s)| {
+                let last = goals(s.cycles.last().map(|c| &c.indicators));
+                let lost = lost(goals(reference(s)), last);
+                (!lost.is_empty()).then_some((k, lost))
+            })
+            .collect::<Vec<_>>()
+    };
+    let regressions = lost_by(|s| s.cycles.first().map(|c| &c.indicators));
+    let regressions_unadapted = lost_by(|s| s.unadapted_last.as_ref());
     let range = |q: usize| {
         seqs.iter()
             .filter_map(|s| s.cycles.last().and_then(|c| offsets(u, c)).map(|o| o[q]))
@@ -450,6 +502,7 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
         per_goal_first: per_goal(0),
         per_goal_last: per_goal(shifts.saturating_sub(1)),
         regressions,
+        regressions_unadapted,
         settled: seqs.iter().filter(|s| settled(u, s, cal)).count(),
         fill_time_ms: fix(range(0)),
         kiss_bar: fix(range(1)),
@@ -482,6 +535,40 @@ mod tests {
                 ..PlantVariation::default()
             }
         );
+    }
+
+    #[test]
+    fn adaptation_is_judged_against_the_last_cycle_run_again_on_an_erased_region() {
+        // The known answer: with adaptation off nothing is learned, so the last shift is its
+        // own unadapted reference bit for bit — while wear (5 %) still moves it from the
+        // first shift's indicators, which is why the first shift is no such reference.
+        let p = PlantVariation {
+            fill_volume_scale: Some(1.15),
+            ..PlantVariation::default()
+        };
+        let wear = Wear::of(0.05);
+        let off = calibration_map::values::parse("test", "scmwf_fac_AdptOn = 0\n").unwrap();
+        let s = sequence(Upshift::D2D3, Drive::at(30.0), &off, &p, 3, wear);
+        assert_eq!(s.cycles[2].learned, Learned::ZERO);
+        assert_eq!(s.unadapted_last.as_ref(), Some(&s.cycles[2].indicators));
+        assert_ne!(s.cycles[0].indicators, s.cycles[2].indicators);
+        let sum = summarise(Upshift::D2D3, std::slice::from_ref(&s), &off);
+        assert!(sum.regressions_unadapted.is_empty(), "{sum:?}");
+        // Learning (a fill 15 % over the drawing is late and teaches every cycle): the
+        // reference is that last cycle's shift with nothing learned, not the adapted one.
+        let cal = Calibration::default();
+        let on = sequence(Upshift::D2D3, Drive::at(30.0), &cal, &p, 3, wear);
+        assert_ne!(on.cycles[2].learned, Learned::ZERO);
+        let q = Prepared::new(
+            ShiftCase {
+                plant: cycle_plant(&p, wear, 2, 3),
+                ..ShiftCase::new(Upshift::D2D3, 30.0)
+            },
+            cal,
+        );
+        let (log, _) = q.trace_adapted(&cal, None);
+        assert_eq!(on.unadapted_last, Some(q.evaluate(&log, &cal)));
+        assert_ne!(on.unadapted_last.as_ref(), Some(&on.cycles[2].indicators));
     }
 
     #[test]
