@@ -530,11 +530,11 @@ calibration_table! {
         /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
         /// D1D2's [90, 95]: its part-load set probes the fill time 10 ms a shift with no reading
-        /// asking for it, so only this reading stops a probe gone past the touch. With no fill
-        /// dip in the plant's account it reads below 95 on every fill (3 450 of 64 units × 20
-        /// shifts × 4 seeds at 30 %, 985 of them late; 90 or more on 0.5 % of the late), while
-        /// fills dipping 0.15 m/s² or more read 95 or more on 30 %. With 110 the probe walked
-        /// #37 (seed 1, spring +0.19 bar) from on time at +35 ms to +100, its Δω_Turb-OG from
+        /// asking for it, so only this reading stops a probe gone past the touch. With a fill
+        /// dip under 0.06 m/s² in the plant's account it reads below 95 on every fill (3 450 of
+        /// 64 units × 20 shifts × 4 seeds at 30 %, 985 of them late; 90 or more on 0.5 % of the
+        /// late), while fills dipping 0.15 m/s² or more read 95 or more on 30 %. With 110 the
+        /// probe walked #37 (seed 1, spring +0.19 bar) from on time at +32.5 ms to +100, its Δω_Turb-OG from
         /// −20 to −30.4 rpm (−18.4 unadapted): −28.8 with 95, every other figure at 15 / 30 / 50
         /// % on seeds 1–4 and in whole drives the same.
         fast_dip_rpm_s: [f32; 2] => RpmPerS "AdptFastDip", Kind::Axis,
@@ -578,8 +578,9 @@ calibration_table! {
         fill_probe_ms: f32 => Ms "AdptFtProbe", Kind::Value, range [0.0, 50.0],
             default [10.0, 3.75, 3.75, 3.75, 3.75];
         /// Least fill-time step back on an overfill reading (ms, before the steps' memory
-        /// scales it: after a run of steps up the reversal halves it), 0 for the reading's
-        /// own step. D1D2's 20, one probe back: its probes are blind, and its fast-fill dip
+        /// scales it: after a run of steps up the reversal halves it; not after a phase limit,
+        /// which steps by its sign only), 0 for the reading's own step. A unit whose overfill
+        /// shows less than this (times the share) past its on-time fill would step back late. D1D2's 20, one probe back: its probes are blind, and its fast-fill dip
         /// reads past AdptFastDip only some 50 ms past the touch, so the reading's own step
         /// (3.75–6 ms) hands back a probe's third. Seed 2's #48 at 30 % with wear (spring
         /// +0.19 bar, μ −18 %) probed from on time at +0 ms to +100 ms, Δω_Turb-OG −19.8 →

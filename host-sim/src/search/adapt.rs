@@ -108,7 +108,8 @@ pub struct Sequence {
     pub cycles: Vec<Cycle>,
     /// The last cycle's shift once more on an erased region: the same unit, wear and tone-wheel
     /// angle, nothing learned — what the adapted last shift is judged against (`None` with no
-    /// cycles).
+    /// cycles). A whole drive runs it with adaptation off too: its upshifts learn within the
+    /// drive, and the later ones run on what the earlier taught.
     pub unadapted_last: Option<Result<Indicators, String>>,
 }
 
@@ -238,7 +239,7 @@ pub fn drive_sequences(
 ) -> Vec<Sequence> {
     let mut region = vec![ERASED; ADAPT_REGION_SIZE];
     let mut per: Vec<Vec<Cycle>> = Upshift::ALL.iter().map(|_| Vec::new()).collect();
-    let drive = |k: usize, region: &[u8]| {
+    let drive = |k: usize, region: &[u8], cal: &Calibration| {
         let mut sc = Scenario::launch(throttle, DRIVE_S);
         sc.plant = cycle_plant(plant, wear, k, cycles);
         crate::mil::run_adapted(
@@ -250,7 +251,7 @@ pub fn drive_sequences(
         )
     };
     for k in 0..cycles {
-        let run = drive(k, &region);
+        let run = drive(k, &region, cal);
         let spans = crate::evaluate::shifts(&run.samples);
         for (u, cycles) in Upshift::ALL.into_iter().zip(per.iter_mut()) {
             let taught = run
@@ -268,9 +269,15 @@ pub fn drive_sequences(
         }
         region = run.adaptation.region;
     }
-    // The last drive once more on an erased region: the same unit, wear and angle, unlearned.
+    // The last drive once more on an erased region and with adaptation off (AdptOn 0): the
+    // same unit, wear and angle, nothing learned — on, each upshift's learning would reach the
+    // drive's later upshifts through the elements they share. Judged on `cal`'s goals.
     let unadapted = cycles.checked_sub(1).map(|k| {
-        let run = drive(k, &[ERASED; ADAPT_REGION_SIZE]);
+        let mut off = *cal;
+        for a in &mut off.adapt {
+            a.enabled = 0.0;
+        }
+        let run = drive(k, &[ERASED; ADAPT_REGION_SIZE], &off);
         (crate::evaluate::shifts(&run.samples), run.samples)
     });
     per.into_iter()
@@ -604,6 +611,37 @@ mod tests {
             assert_eq!(plain.cycles[k].learned, other.cycles[k].learned, "{k}");
         }
         assert_ne!(plain.cycles[2].learned, Learned::ZERO);
+        // Judged elsewhere, the reference is the last cycle's judging shift unadapted.
+        assert_eq!(
+            other.unadapted_last,
+            Some(at_50_unadapted(&cal, &cycle_plant(&p, Wear::NONE, 2, 3)))
+        );
+    }
+
+    #[test]
+    fn a_whole_drive_is_judged_against_the_last_drive_with_nothing_learned_in_it() {
+        // Adaptation off: the reference drive is the last drive, every upshift's indicators
+        // bit for bit. On, a unit whose fills are late learns from the first drive on, and the
+        // reference is still that unlearned last drive — not one whose earlier upshifts teach
+        // its later ones through the elements they share.
+        let p = PlantVariation {
+            fill_volume_scale: Some(1.15),
+            ..PlantVariation::default()
+        };
+        let off = calibration_map::values::parse("test", "scmwf_fac_AdptOn = 0\n").unwrap();
+        let unlearned = drive_sequences(&off, &p, 30.0, 2, Wear::NONE);
+        for s in &unlearned {
+            assert_eq!(s.unadapted_last.as_ref(), Some(&s.cycles[1].indicators));
+        }
+        let cal = Calibration::default();
+        let on = drive_sequences(&cal, &p, 30.0, 2, Wear::NONE);
+        assert_ne!(on[4].cycles[1].learned, Learned::ZERO);
+        for (s, u) in on.iter().zip(&unlearned) {
+            assert_eq!(s.unadapted_last.as_ref(), Some(&u.cycles[1].indicators));
+        }
+        assert!(on
+            .iter()
+            .any(|s| s.unadapted_last.as_ref() != Some(&s.cycles[1].indicators)));
     }
 
     /// D2D3 at 50 % on erased adaptation memory.
