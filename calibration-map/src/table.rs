@@ -474,8 +474,16 @@ calibration_table! {
         kiss_limit_bar: f32 => Bar "AdptKpLim", Kind::Value, range [0.0, 1.0], default [0.3];
         /// Torque-gain step per shift at most (% of the calibrated gain).
         gain_step_pct: f32 => Pct "AdptGainStep", Kind::Value, range [0.0, 20.0], default [4.0];
-        /// Learned torque-gain correction at most, either sign (%).
-        gain_limit_pct: f32 => Pct "AdptGainLim", Kind::Value, range [0.0, 50.0], default [25.0];
+        /// Learned torque-gain correction at most, either sign (%). It must cover the population:
+        /// the element's capacity per bar against the torque estimate spans μ ±20 % times the
+        /// estimate's ±10 %, 0.72–1.32 of the drawing, so ±32 % at least. With 25 the gain of
+        /// units of high friction and a weak spring stopped at +25 % with the speed phase's trim
+        /// still −30…−42 % and Δω_Turb-OG −31…−40 rpm (D5D6 at 15 %, seed 4). 35: D5D6 at 15 %,
+        /// Table 5 at shift 10 on 64 units, seeds 1–4, 95 / 95 / 95 / 89 → 97 / 98 / 97 / 95 %
+        /// (wear 5 %: 95 / 95 / 97 / 94 → 97 / 100 / 97 / 98), D2D3 at 50 % seed 4 94 → 95, every
+        /// other upshift and load the same, none worse; whole drives at 30 / 50 % a unit either
+        /// way at a drive. D1D2 at 50 % stays out of reach with it (`host-sim ceiling`: 0 of 64).
+        gain_limit_pct: f32 => Pct "AdptGainLim", Kind::Value, range [0.0, 50.0], default [35.0];
         /// Throttle window in which a shift may teach (%): the one its upshift's thresholds
         /// (AdptShift group) were calibrated in.
         throttle_window_pct: [f32; 2] => Pct "AdptThrWin", Kind::Axis,
