@@ -709,8 +709,8 @@ pub fn adapt_cmd(
     check_cycles("--shifts", shifts, "shift")?;
     let wear = check_wear(wear_pct)?;
     at_most(
-        "--samples × --shifts",
-        samples.saturating_mul(shifts),
+        "--samples × (--shifts + 1, the unadapted reference)",
+        samples.saturating_mul(shifts.saturating_add(1)),
         crate::limits::MAX_BUDGET,
         "shift runs",
     )?;
@@ -878,9 +878,9 @@ pub fn adapt_drive_cmd(
     check_cycles("--cycles", cycles, "drive")?;
     let wear = check_wear(wear_pct)?;
     at_most(
-        "--samples × --cycles × 5 upshifts",
+        "--samples × (--cycles + 1, the unadapted reference) × 5 upshifts",
         samples
-            .saturating_mul(cycles)
+            .saturating_mul(cycles.saturating_add(1))
             .saturating_mul(Upshift::ALL.len()),
         crate::limits::MAX_BUDGET,
         "shift runs",
@@ -1000,6 +1000,22 @@ fn adapt_runs(u: Upshift, seqs: &[crate::search::adapt::Sequence], tag: &Value) 
             }
             x["plant"] = json!(q.plant);
             x["learned"] = learned_json(u, cycle);
+            text.push_str(&x.to_string());
+            text.push('\n');
+        }
+        // The last cycle once more, unlearned: what "worse than unadapted" is judged against.
+        if let Some(r) = &q.unadapted_last {
+            let mut x = r
+                .as_ref()
+                .map_or_else(|e| json!({"error": e}), indicator_fields);
+            x["run"] = json!(k);
+            x["cycle"] = json!(q.cycles.len());
+            x["unadapted_reference"] = json!(true);
+            x["shift"] = json!(u.name());
+            if let (Some(obj), Some(t)) = (x.as_object_mut(), tag.as_object()) {
+                obj.extend(t.clone());
+            }
+            x["plant"] = json!(q.plant);
             text.push_str(&x.to_string());
             text.push('\n');
         }

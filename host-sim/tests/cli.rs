@@ -401,7 +401,9 @@ fn ceiling_reports_each_sample_as_given_and_with_its_own_calibration() {
 
 #[test]
 fn adapt_and_adapt_drive_save_every_shift_they_ran() {
-    // 2 units × 3 cycles of one upshift; 2 units × 1 whole drive of five upshifts.
+    // 2 units × 3 cycles of one upshift, and each unit's last cycle once more unlearned (the
+    // reference "worse than unadapted" is judged against); 2 units × 1 whole drive of five
+    // upshifts, and its unlearned reference drive.
     let d = scratch("adapt-runs");
     let o = host_sim(
         &[
@@ -426,11 +428,15 @@ fn adapt_and_adapt_drive_save_every_shift_they_ran() {
         .lines()
         .map(|l| serde_json::from_str(l).unwrap())
         .collect();
-    assert_eq!(lines.len(), 6);
-    assert_eq!(lines[5]["run"], 1);
-    assert_eq!(lines[5]["cycle"], 3);
-    assert_eq!(lines[5]["throttle_pct"], 50.0);
-    assert_eq!(lines[5]["learned"]["load"], 1, "50 % is the high-load cell");
+    assert_eq!(lines.len(), 8);
+    assert_eq!(lines[6]["run"], 1);
+    assert_eq!(lines[6]["cycle"], 3);
+    assert_eq!(lines[6]["throttle_pct"], 50.0);
+    assert_eq!(lines[6]["learned"]["load"], 1, "50 % is the high-load cell");
+    assert_eq!(lines[7]["run"], 1);
+    assert_eq!(lines[7]["cycle"], 3);
+    assert_eq!(lines[7]["unadapted_reference"], true);
+    assert!(lines[6].get("unadapted_reference").is_none());
     let o = host_sim(
         &[
             "adapt-drive",
@@ -450,7 +456,8 @@ fn adapt_and_adapt_drive_save_every_shift_they_ran() {
         assert!(out.contains(&format!("  {u} (learns:")), "{out}");
     }
     let text = fs::read_to_string(d.join("d.jsonl")).unwrap();
-    assert_eq!(text.lines().count(), 10, "{text}");
+    assert_eq!(text.lines().count(), 20, "{text}");
+    assert_eq!(text.matches("\"unadapted_reference\":true").count(), 10);
     assert!(text.contains("\"whole_drive\":true"));
 }
 
