@@ -987,35 +987,30 @@ fn units_and_goals(r: &[(usize, Vec<&'static str>)]) -> String {
 fn adapt_runs(u: Upshift, seqs: &[crate::search::adapt::Sequence], tag: &Value) -> String {
     let mut text = String::new();
     for (k, q) in seqs.iter().enumerate() {
-        for (c, cycle) in q.cycles.iter().enumerate() {
-            let mut x = cycle
-                .indicators
+        // One shift's line: its indicators (or error), whose it is, and `tag`'s fields.
+        let line = |r: &Result<crate::evaluate::Indicators>, cycle: usize| {
+            let mut x = r
                 .as_ref()
                 .map_or_else(|e| json!({"error": e}), indicator_fields);
             x["run"] = json!(k);
-            x["cycle"] = json!(c + 1);
+            x["cycle"] = json!(cycle);
             x["shift"] = json!(u.name());
             if let (Some(obj), Some(t)) = (x.as_object_mut(), tag.as_object()) {
                 obj.extend(t.clone());
             }
             x["plant"] = json!(q.plant);
+            x
+        };
+        for (c, cycle) in q.cycles.iter().enumerate() {
+            let mut x = line(&cycle.indicators, c + 1);
             x["learned"] = learned_json(u, cycle);
             text.push_str(&x.to_string());
             text.push('\n');
         }
         // The last cycle once more, unlearned: what "worse than unadapted" is judged against.
         if let Some(r) = &q.unadapted_last {
-            let mut x = r
-                .as_ref()
-                .map_or_else(|e| json!({"error": e}), indicator_fields);
-            x["run"] = json!(k);
-            x["cycle"] = json!(q.cycles.len());
+            let mut x = line(r, q.cycles.len());
             x["unadapted_reference"] = json!(true);
-            x["shift"] = json!(u.name());
-            if let (Some(obj), Some(t)) = (x.as_object_mut(), tag.as_object()) {
-                obj.extend(t.clone());
-            }
-            x["plant"] = json!(q.plant);
             text.push_str(&x.to_string());
             text.push('\n');
         }

@@ -164,23 +164,19 @@ pub fn sequence(
             let (_, mut l) = at(t).trace_adapted(cal, Some(&region));
             l.controller.write_adaptation(&mut region);
         }
+        let on = |q: &Prepared, region: &[u8]| {
+            let (log, _) = q.trace_adapted(cal, Some(region));
+            q.evaluate(&log, cal)
+        };
         // The judging shift runs on the offsets this cycle starts on and writes nothing back.
-        let judged = drive.judged_at.map(|t| {
-            let p = at(t);
-            let (log, _) = p.trace_adapted(cal, Some(&region));
-            p.evaluate(&log, cal)
-        });
+        let judging = drive.judged_at.map(at);
+        let judged = judging.as_ref().map(|q| on(q, &region));
         let p = at(drive.throttle);
         if k + 1 == shifts {
-            let erased = [ERASED; ADAPT_REGION_SIZE];
-            let on_erased = |q: &Prepared| {
-                let (log, _) = q.trace_adapted(cal, Some(&erased));
-                q.evaluate(&log, cal)
-            };
-            unadapted_last = Some(match drive.judged_at {
-                Some(t) => on_erased(&at(t)),
-                None => on_erased(&p),
-            });
+            unadapted_last = Some(on(
+                judging.as_ref().unwrap_or(&p),
+                &[ERASED; ADAPT_REGION_SIZE],
+            ));
         }
         let (log, mut l) = p.trace_adapted(cal, Some(&region));
         let indicators = judged.unwrap_or_else(|| p.evaluate(&log, cal));
