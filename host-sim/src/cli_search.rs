@@ -970,6 +970,166 @@ pub fn adapt_drive_cmd(
     Ok(t)
 }
 
+/// What `adapt-table` runs: every power-on upshift at each of `throttles`, on one population.
+#[derive(Clone, Debug)]
+pub struct AdaptTable<'a> {
+    pub throttles: &'a [f64],
+    pub values: Option<&'a Path>,
+    pub samples: usize,
+    pub seed: u64,
+    pub shifts: usize,
+    pub wear_pct: f64,
+    /// The shift at which a cell's share is read against the target (the issue's 10).
+    pub at_shift: usize,
+}
+
+/// The share a cell must reach by [`AdaptTable::at_shift`] (Table 5's four goals).
+const TABLE_TARGET: f64 = 0.95;
+
+/// `host-sim adapt-table`: `adapt` for every power-on upshift at each throttle, one table and
+/// the targets read off it: Table 5's four on at least 95 % of the units by the given shift, no
+/// unit worse on a Table 5 goal than the same shift unadapted, every unit's offsets settled.
+pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String> {
+    let AdaptTable {
+        throttles,
+        values,
+        samples,
+        seed,
+        shifts,
+        wear_pct,
+        at_shift,
+    } = *spec;
+    if throttles.is_empty() {
+        return Err("--throttles: at least one throttle is needed".into());
+    }
+    for t in throttles {
+        check_throttle_of("--throttles", *t)?;
+    }
+    check_samples(samples)?;
+    check_cycles("--shifts", shifts, "shift")?;
+    if at_shift == 0 || at_shift > shifts {
+        return Err(format!(
+            "--at {at_shift}: must be within 1..={shifts} (--shifts)"
+        ));
+    }
+    let wear = check_wear(wear_pct)?;
+    at_most(
+        "--samples × (--shifts + 1, the unadapted reference) × 5 upshifts × throttles",
+        samples
+            .saturating_mul(shifts.saturating_add(1))
+            .saturating_mul(Upshift::ALL.len())
+            .saturating_mul(throttles.len()),
+        MAX_BUDGET,
+        "shift runs",
+    )?;
+    let runs = runs_path(common, "adapt-table.jsonl".into());
+    let mut out = search_outputs(common, &runs, &[values], &[])?;
+    let cal = load_values(values)?;
+    let vars = variations(samples, seed);
+    let pool = thread_pool(common.threads)?;
+    let mut cells = Vec::new();
+    let mut lines = String::new();
+    for u in Upshift::ALL {
+        for &throttle in throttles {
+            let seqs = population(u, Drive::at(throttle), &cal, &vars, shifts, wear, &pool);
+            let tag = json!({"throttle_pct": throttle, "wear_pct": wear_pct});
+            lines.push_str(&adapt_runs(u, &seqs, &tag));
+            let s = summarise_adapt(u, &seqs, &cal);
+            cells.push((u, throttle, s));
+        }
+    }
+    out.stage(&runs, lines);
+    out.commit()?;
+    let k = at_shift - 1;
+    let short: Vec<String> = cells
+        .iter()
+        .filter(|(_, _, s)| s.table5[k] < TABLE_TARGET)
+        .map(|(u, t, s)| format!("{} {t} % {:.0} %", u.name(), s.table5[k] * 100.0))
+        .collect();
+    let worse: Vec<String> = cells
+        .iter()
+        .filter(|(_, _, s)| !s.table5_regressions_unadapted().is_empty())
+        .map(|(u, t, s)| {
+            format!(
+                "{} {t} %{}",
+                u.name(),
+                units_and_goals(&s.table5_regressions_unadapted())
+            )
+        })
+        .collect();
+    let unsettled: Vec<String> = cells
+        .iter()
+        .filter(|(_, _, s)| s.settled < samples)
+        .map(|(u, t, s)| format!("{} {t} % {} of {samples}", u.name(), s.settled))
+        .collect();
+    if common.json {
+        let per: Vec<Value> = cells
+            .iter()
+            .map(|(u, t, s)| {
+                json!({
+                    "shift": u.name(),
+                    "throttle_pct": t,
+                    "table5": s.table5,
+                    "all_goals": s.all_goals,
+                    "worse_on_table5": s.table5_regressions(),
+                    "worse_on_table5_than_unadapted": s.table5_regressions_unadapted(),
+                    "settled": s.settled,
+                    "meets_target": s.table5[k] >= TABLE_TARGET
+                        && s.table5_regressions_unadapted().is_empty()
+                        && s.settled == samples,
+                })
+            })
+            .collect();
+        let v = json!({
+            "samples": samples, "seed": seed, "shifts": shifts, "wear_pct": wear_pct,
+            "at_shift": at_shift, "target_share": TABLE_TARGET, "cells": per,
+            "runs_file": runs.display().to_string(),
+        });
+        return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
+    }
+    let mut t = format!(
+        "every power-on upshift, each forced at one throttle: {samples} plant samples (seed {seed}) × {shifts} shifts, wear {wear_pct} % over the sequence\n\
+         | upshift | throttle | Table 5's four at shift 1 → {at_shift} → {shifts} | every goal at {shifts} | worse on Table 5 than at shift 1 | than unadapted | settled |\n\
+         |---|---|---|---|---|---|---|\n"
+    );
+    for (u, throttle, s) in &cells {
+        let pct = |x: f64| format!("{:.0}", x * 100.0);
+        t.push_str(&format!(
+            "| {} | {throttle} % | {} → {} → {} % | {} % | {} | {} | {} of {samples} |\n",
+            u.name(),
+            pct(s.table5[0]),
+            pct(s.table5[k]),
+            pct(s.table5[shifts - 1]),
+            pct(s.all_goals[shifts - 1]),
+            s.table5_regressions().len(),
+            s.table5_regressions_unadapted().len(),
+            s.settled,
+        ));
+    }
+    let list = |v: &[String]| {
+        if v.is_empty() {
+            "every cell".to_string()
+        } else {
+            format!("all but {}", v.join("; "))
+        }
+    };
+    t.push_str(&format!(
+        "Table 5's four on ≥ {:.0} % by shift {at_shift}: {}\n",
+        TABLE_TARGET * 100.0,
+        list(&short)
+    ));
+    t.push_str(&format!(
+        "no unit worse on a Table 5 goal than the same shift unadapted: {}\n",
+        list(&worse)
+    ));
+    t.push_str(&format!(
+        "every unit's offsets settled over the last five shifts: {}\n",
+        list(&unsettled)
+    ));
+    t.push_str(&format!("wrote {}\n", runs.display()));
+    Ok(t)
+}
+
 /// " (#k: goal, goal; …)" for a list of samples and the goals each lost; empty for none.
 fn units_and_goals(r: &[(usize, Vec<&'static str>)]) -> String {
     if r.is_empty() {

@@ -193,6 +193,31 @@ enum Command {
         #[command(flatten)]
         common: CommonArgs,
     },
+    /// Adaptation of every power-on upshift at each throttle (`adapt` per cell), one table: the
+    /// share meeting Table 5 by shift, units worse than at shift 1 and than the same shift
+    /// unadapted, offsets settled; and the targets read off it
+    AdaptTable {
+        /// Throttles (%), comma-separated: each cell forces one upshift at one of them.
+        #[arg(long, value_delimiter = ',', default_value = "15,30,50")]
+        throttles: Vec<f64>,
+        #[arg(long)]
+        values: Option<PathBuf>,
+        #[arg(long, default_value_t = 64)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Drive cycles (one upshift each) per sample.
+        #[arg(long, default_value_t = 20)]
+        shifts: usize,
+        /// Wear over the sequence (%): friction down and fill volume up by this much.
+        #[arg(long, default_value_t = 5.0, allow_negative_numbers = true)]
+        wear: f64,
+        /// The shift at which each cell's share is held against the target (95 %).
+        #[arg(long, default_value_t = 10)]
+        at: usize,
+        #[command(flatten)]
+        common: CommonArgs,
+    },
     /// Adaptation in whole drives: per plant sample, drives NP→D and up through D6 on the
     /// schedule at one throttle, every power-on upshift teaching, the region carried from drive
     /// to drive; per upshift, the share meeting every goal by drive
@@ -593,6 +618,27 @@ fn main() -> ExitCode {
             judged_at,
             also_at,
             plot.as_deref(),
+            &common.common(),
+        ),
+        Command::AdaptTable {
+            throttles,
+            values,
+            samples,
+            seed,
+            shifts,
+            wear,
+            at,
+            common,
+        } => host_sim::cli_search::adapt_table_cmd(
+            &host_sim::cli_search::AdaptTable {
+                throttles: &throttles,
+                values: values.as_deref(),
+                samples,
+                seed,
+                shifts,
+                wear_pct: wear,
+                at_shift: at,
+            },
             &common.common(),
         ),
         Command::AdaptDrive {

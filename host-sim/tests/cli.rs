@@ -266,7 +266,7 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
     let d = scratch("search-bad");
     fs::write(d.join("box.toml"), "DP8 = [-0.5, 0.0]\n").unwrap();
     fs::write(d.join("flat.toml"), "FP = 2.4\n").unwrap();
-    let cases: [(&[&str], &str); 17] = [
+    let cases: [(&[&str], &str); 20] = [
         (
             &["sweep", "--shift", "D2D3", "--param", "XY"],
             "unknown parameter \"XY\"",
@@ -331,6 +331,18 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
             "--judged-at -5: must be a number within 0..=100 %",
         ),
         (&["adapt-drive", "--cycles", "0"], "--cycles 0"),
+        (
+            &["adapt-table", "--shifts", "5", "--at", "6"],
+            "--at 6: must be within 1..=5 (--shifts)",
+        ),
+        (
+            &["adapt-table", "--throttles", "15,120"],
+            "--throttles 120: must be a number within 0..=100 %",
+        ),
+        (
+            &["adapt-table", "--samples", "1000", "--shifts", "10"],
+            "× throttles 165000: at most 100000 shift runs",
+        ),
         (
             &["adapt-drive", "--throttle", "NaN"],
             "--throttle NaN: must be a number",
@@ -459,6 +471,72 @@ fn adapt_and_adapt_drive_save_every_shift_they_ran() {
     assert_eq!(text.lines().count(), 20, "{text}");
     assert_eq!(text.matches("\"unadapted_reference\":true").count(), 10);
     assert!(text.contains("\"whole_drive\":true"));
+}
+
+#[test]
+fn adapt_table_runs_every_upshift_at_each_throttle_and_reads_the_targets_off() {
+    // 1 unit × 2 cycles of each of the five upshifts at 30 and 50 %: ten cells, each with its
+    // unadapted reference, all in one runs file; a row per cell and the targets' three lines.
+    let d = scratch("adapt-table");
+    let args = [
+        "adapt-table",
+        "--throttles",
+        "30,50",
+        "--samples",
+        "1",
+        "--shifts",
+        "2",
+        "--at",
+        "2",
+        "--wear",
+        "0",
+        "--runs",
+        "t.jsonl",
+        "--quiet",
+    ];
+    let o = host_sim(&args, &d);
+    assert!(o.status.success(), "{}", err(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    for u in ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
+        for t in ["30", "50"] {
+            assert!(out.contains(&format!("| {u} | {t} % | ")), "{out}");
+        }
+    }
+    assert!(
+        out.contains("Table 5's four on ≥ 95 % by shift 2: "),
+        "{out}"
+    );
+    assert!(out.contains("than the same shift unadapted: "), "{out}");
+    assert!(
+        out.contains("offsets settled over the last five shifts: "),
+        "{out}"
+    );
+    let text = fs::read_to_string(d.join("t.jsonl")).unwrap();
+    assert_eq!(text.lines().count(), 10 * 3, "{text}");
+    assert_eq!(text.matches("\"unadapted_reference\":true").count(), 10);
+    // The JSON form says per cell whether it holds the targets; run again, the runs file is
+    // written whole again (not appended to).
+    let mut json_args = args.to_vec();
+    json_args.push("--json");
+    let o = host_sim(&json_args, &d);
+    assert!(o.status.success(), "{}", err(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let cells = v["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 10);
+    assert_eq!(cells[0]["shift"], "D1D2");
+    assert_eq!(cells[0]["throttle_pct"], 30.0);
+    assert_eq!(cells[1]["throttle_pct"], 50.0);
+    for c in cells {
+        assert_eq!(c["table5"].as_array().unwrap().len(), 2);
+        assert!(c["meets_target"].is_boolean());
+    }
+    assert_eq!(
+        fs::read_to_string(d.join("t.jsonl"))
+            .unwrap()
+            .lines()
+            .count(),
+        30
+    );
 }
 
 #[test]
