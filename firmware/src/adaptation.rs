@@ -583,7 +583,7 @@ pub fn weights(load: f32) -> [f32; LOADS] {
 }
 
 /// A curve over AdptLoadAxis at high-load share `load`: its points interpolated.
-fn on_axis(v: &[f32; LOADS], load: f32) -> f32 {
+pub fn on_axis(v: &[f32; LOADS], load: f32) -> f32 {
     let [w0, w1] = weights(load);
     let [v0, v1] = *v;
     w0 * v0 + w1 * v1
@@ -875,8 +875,22 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         dft = sign_or_zero(dft) * TIMEOUT_STEP_SHARE * a.fill_step_ms * GAIN_PER_TOL;
         dkp = sign_or_zero(dkp) * TIMEOUT_STEP_SHARE * a.kiss_step_bar * GAIN_PER_TOL;
     }
+    // A flare with the on-coming's kiss point at its limit (in the cell the shift reports): the
+    // kiss step that answers a flare is spent, and the fast-fill dip a flaring shift reads
+    // beside it is no overfill to act on — stepped down on it, the fill time deepened the
+    // flare shift after shift (D3D4 at 50 %, μ −18 % and wearing, torque estimate −9 %:
+    // +125 → +154 rpm over five shifts, the fill time 30 ms shorter each). What is left is the
+    // capacity per bar: the gain's step toward more pressure.
+    let kiss_now = *u.on_coming().pick(&l.learned.at(s.load).kiss_bar);
+    if flare > 0.0 && kiss_now >= a.kiss_limit_bar - KISS_AT_LIMIT_BAR {
+        dft = dft.max(0.0);
+        dg = dg.min(slow_step);
+    }
     l.apply(o, a, u, [dft, dkp, dg], flare > 0.0, s)
 }
+
+/// How near its limit a kiss point counts as at it (bar): below a step's smallest share.
+const KISS_AT_LIMIT_BAR: f32 = 0.001;
 
 /// The cells a shift teaches, with their shares of its step (0 for a cell it does not teach),
 /// and the cell whose applied step it reports (the nearest).
@@ -1660,6 +1674,34 @@ mod tests {
         o.fast_dip_rpm_s = 1.05 * c.adapt_shift(Upshift::D2D3).fast_dip_rpm_s[1];
         let s = learn(&mut zero(), &o, &c);
         assert_eq!(s.fill_time_ms, -0.5 * GAIN_PER_TOL * c.adapt().fill_step_ms);
+    }
+
+    #[test]
+    fn a_flare_with_the_kiss_point_at_its_limit_steps_no_fill_time_down_but_the_gain() {
+        // A flaring shift reads a fast-fill dip past the overfill's bound beside it. While the
+        // kiss point can still rise, the flare's kiss step answers it and the fill time steps
+        // back on the dip (the flares of units gripping in the fast fill, which resolve so).
+        // At the kiss point's limit, stepping the fill back deepened the flare shift after
+        // shift: the fill time stays, and the gain steps toward more pressure.
+        let c = cal();
+        let a = *c.adapt();
+        let mut o = clean();
+        o.flare_rpm = 120.0;
+        o.fast_dip_rpm_s = 600.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.fill_time_ms < 0.0 && s.kiss_bar > 0.0, "{s:?}");
+        assert_eq!(s.gain_pct, 0.0, "{s:?}");
+        let mut at_limit = zero();
+        *Upshift::D2D3
+            .on_coming()
+            .pick_mut(&mut at_limit.cell[0].kiss_bar) = a.kiss_limit_bar;
+        let s = learn(&mut at_limit, &o, &c);
+        assert_eq!((s.fill_time_ms, s.kiss_bar), (0.0, 0.0), "{s:?}");
+        assert!(s.gain_pct < 0.0, "{s:?}");
+        // Without the flare the same dip at the limit is an overfill as before.
+        o.flare_rpm = 0.0;
+        let s = learn(&mut at_limit.clone(), &o, &c);
+        assert!(s.fill_time_ms < 0.0 && s.gain_pct == 0.0, "{s:?}");
     }
 
     #[test]

@@ -103,6 +103,21 @@ fn check_wear(wear_pct: f64) -> Result<Wear> {
     Ok(Wear::of(wear_pct / 100.0))
 }
 
+/// `--throttles`: at least one, each within 0..=100 %, none twice (a cell run twice would
+/// write runs no one could tell apart).
+fn check_throttles(throttles: &[f64]) -> Result<()> {
+    if throttles.is_empty() {
+        return Err("--throttles: at least one throttle is needed".into());
+    }
+    for (k, t) in throttles.iter().enumerate() {
+        check_throttle_of("--throttles", *t)?;
+        if throttles[..k].contains(t) {
+            return Err(format!("--throttles: {t} given twice"));
+        }
+    }
+    Ok(())
+}
+
 /// `--samples`: at least one plant sample, at most [`MAX_SAMPLES`].
 fn check_samples(samples: usize) -> Result<()> {
     if samples == 0 {
@@ -999,12 +1014,7 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
         wear_pct,
         at_shift,
     } = *spec;
-    if throttles.is_empty() {
-        return Err("--throttles: at least one throttle is needed".into());
-    }
-    for t in throttles {
-        check_throttle_of("--throttles", *t)?;
-    }
+    check_throttles(throttles)?;
     check_samples(samples)?;
     check_cycles("--shifts", shifts, "shift")?;
     if at_shift == 0 || at_shift > shifts {
@@ -1014,7 +1024,7 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
     }
     let wear = check_wear(wear_pct)?;
     at_most(
-        "--samples × (--shifts + 1, the unadapted reference) × 5 upshifts × throttles",
+        "--samples × (--shifts + 1, the unadapted reference) × 5 upshifts × --throttles",
         samples
             .saturating_mul(shifts.saturating_add(1))
             .saturating_mul(Upshift::ALL.len())
@@ -1041,20 +1051,24 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
     out.stage(&runs, lines);
     out.commit()?;
     let k = at_shift - 1;
+    // As `learn` has it: the upshift's switch at the throttle's high-load share.
+    let learns = |u: Upshift, t: f64| {
+        let share = firmware::adaptation::load_share(cal.adapt(), t as f32);
+        firmware::adaptation::on_axis(&cal.adapt_shift(u).enabled, share) >= 0.5
+    };
+    // Units, not rounded shares: at other sample counts a share just short of the target must
+    // not print as the target.
+    let units = |share: f64| (share * samples as f64).round() as usize;
     let short: Vec<String> = cells
         .iter()
         .filter(|(_, _, s)| s.table5[k] < TABLE_TARGET)
-        .map(|(u, t, s)| format!("{} {t} % {:.0} %", u.name(), s.table5[k] * 100.0))
+        .map(|(u, t, s)| format!("{} {t} % {} of {samples}", u.name(), units(s.table5[k])))
         .collect();
     let worse: Vec<String> = cells
         .iter()
-        .filter(|(_, _, s)| !s.table5_regressions_unadapted().is_empty())
-        .map(|(u, t, s)| {
-            format!(
-                "{} {t} %{}",
-                u.name(),
-                units_and_goals(&s.table5_regressions_unadapted())
-            )
+        .filter_map(|(u, t, s)| {
+            let w = s.table5_regressions_unadapted();
+            (!w.is_empty()).then(|| format!("{} {t} %{}", u.name(), units_and_goals(&w)))
         })
         .collect();
     let unsettled: Vec<String> = cells
@@ -1066,17 +1080,17 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
         let per: Vec<Value> = cells
             .iter()
             .map(|(u, t, s)| {
+                let worse = s.table5_regressions_unadapted();
                 json!({
                     "shift": u.name(),
                     "throttle_pct": t,
-                    "table5": s.table5,
-                    "all_goals": s.all_goals,
+                    "learns": learns(*u, *t),
+                    "summary": s,
                     "worse_on_table5": s.table5_regressions(),
-                    "worse_on_table5_than_unadapted": s.table5_regressions_unadapted(),
-                    "settled": s.settled,
                     "meets_target": s.table5[k] >= TABLE_TARGET
-                        && s.table5_regressions_unadapted().is_empty()
+                        && worse.is_empty()
                         && s.settled == samples,
+                    "worse_on_table5_than_unadapted": worse,
                 })
             })
             .collect();
@@ -1089,14 +1103,15 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
     }
     let mut t = format!(
         "every power-on upshift, each forced at one throttle: {samples} plant samples (seed {seed}) × {shifts} shifts, wear {wear_pct} % over the sequence\n\
-         | upshift | throttle | Table 5's four at shift 1 → {at_shift} → {shifts} | every goal at {shifts} | worse on Table 5 than at shift 1 | than unadapted | settled |\n\
-         |---|---|---|---|---|---|---|\n"
+         | upshift | throttle | learns | Table 5's four at shift 1 → {at_shift} → {shifts} | every goal at {shifts} | worse on Table 5 than at shift 1 | than unadapted | settled |\n\
+         |---|---|---|---|---|---|---|---|\n"
     );
     for (u, throttle, s) in &cells {
         let pct = |x: f64| format!("{:.0}", x * 100.0);
         t.push_str(&format!(
-            "| {} | {throttle} % | {} → {} → {} % | {} % | {} | {} | {} of {samples} |\n",
+            "| {} | {throttle} % | {} | {} → {} → {} % | {} % | {} | {} | {} of {samples} |\n",
             u.name(),
+            if learns(*u, *throttle) { "on" } else { "off" },
             pct(s.table5[0]),
             pct(s.table5[k]),
             pct(s.table5[shifts - 1]),
@@ -1126,7 +1141,7 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
         "every unit's offsets settled over the last five shifts: {}\n",
         list(&unsettled)
     ));
-    t.push_str(&format!("wrote {}\n", runs.display()));
+    t.push_str(&format!("runs saved to {}\n", runs.display()));
     Ok(t)
 }
 
@@ -1315,15 +1330,7 @@ pub fn plan_all(
     values: Option<&Path>,
     out_path: &Path,
 ) -> Result<String> {
-    if spec.throttles.is_empty() {
-        return Err("--throttles: at least one".into());
-    }
-    for (k, t) in spec.throttles.iter().enumerate() {
-        check_throttle_of("--throttles", *t)?;
-        if spec.throttles[..k].contains(t) {
-            return Err(format!("--throttles: {t} given twice"));
-        }
-    }
+    check_throttles(&spec.throttles)?;
     at_most("--points", spec.points, crate::plan::MAX_CASES, "points")?;
     check_samples(spec.samples.max(1))?;
     if spec.points == 0 && spec.samples == 0 && !spec.sweeps {

@@ -197,15 +197,11 @@ enum Command {
     /// share meeting Table 5 by shift, units worse than at shift 1 and than the same shift
     /// unadapted, offsets settled; and the targets read off it
     AdaptTable {
-        /// Throttles (%), comma-separated: each cell forces one upshift at one of them.
-        #[arg(long, value_delimiter = ',', default_value = "15,30,50")]
-        throttles: Vec<f64>,
-        #[arg(long)]
-        values: Option<PathBuf>,
-        #[arg(long, default_value_t = 64)]
-        samples: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
+        // Each cell forces one upshift at one of the throttles.
+        #[command(flatten)]
+        throttles: ThrottlesArg,
+        #[command(flatten)]
+        units: UnitsArgs,
         /// Drive cycles (one upshift each) per sample.
         #[arg(long, default_value_t = 20)]
         shifts: usize,
@@ -377,9 +373,8 @@ enum PlanKind {
     /// The whole campaign: every power-on upshift at every throttle — its design (the same
     /// points at each throttle), its plant variants and, with --sweeps, the paper's sweeps.
     All {
-        /// Throttles (%), comma-separated.
-        #[arg(long, value_delimiter = ',', default_value = "15,30,50")]
-        throttles: Vec<f64>,
+        #[command(flatten)]
+        throttles: ThrottlesArg,
         /// Design points per upshift (0: no design).
         #[arg(long, default_value_t = 200)]
         points: usize,
@@ -444,11 +439,18 @@ impl PlanBox {
     }
 }
 
-/// The plant population of `robust`, `adapt` and `adapt-drive`.
+/// The plant population of `robust`, `adapt` and `adapt-drive`: a throttle and its units.
 #[derive(clap::Args)]
 struct PopulationArgs {
     #[arg(long, default_value_t = 30.0, allow_negative_numbers = true)]
     throttle: f64,
+    #[command(flatten)]
+    units: UnitsArgs,
+}
+
+/// The units of a population: the base calibration, how many plant samples, their seed.
+#[derive(clap::Args, Debug)]
+struct UnitsArgs {
     #[arg(long)]
     values: Option<PathBuf>,
     #[arg(long, default_value_t = 64)]
@@ -461,11 +463,24 @@ impl PopulationArgs {
     fn population(&self) -> host_sim::cli_search::Population<'_> {
         host_sim::cli_search::Population {
             throttle: self.throttle,
-            values: self.values.as_deref(),
-            samples: self.samples,
-            seed: self.seed,
+            values: self.units.values.as_deref(),
+            samples: self.units.samples,
+            seed: self.units.seed,
         }
     }
+}
+
+/// `--throttles` (%), comma-separated; checked by the command (range, none twice).
+#[derive(clap::Args, Debug)]
+struct ThrottlesArg {
+    /// Throttles (%), comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "15,30,50",
+        allow_negative_numbers = true
+    )]
+    throttles: Vec<f64>,
 }
 
 #[derive(clap::Args)]
@@ -622,19 +637,17 @@ fn main() -> ExitCode {
         ),
         Command::AdaptTable {
             throttles,
-            values,
-            samples,
-            seed,
+            units,
             shifts,
             wear,
             at,
             common,
         } => host_sim::cli_search::adapt_table_cmd(
             &host_sim::cli_search::AdaptTable {
-                throttles: &throttles,
-                values: values.as_deref(),
-                samples,
-                seed,
+                throttles: &throttles.throttles,
+                values: units.values.as_deref(),
+                samples: units.samples,
+                seed: units.seed,
                 shifts,
                 wear_pct: wear,
                 at_shift: at,
@@ -678,7 +691,7 @@ fn main() -> ExitCode {
                 out,
             } => host_sim::cli_search::plan_all(
                 &host_sim::plan::AllSpec {
-                    throttles,
+                    throttles: throttles.throttles,
                     points,
                     samples,
                     seed,

@@ -266,7 +266,7 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
     let d = scratch("search-bad");
     fs::write(d.join("box.toml"), "DP8 = [-0.5, 0.0]\n").unwrap();
     fs::write(d.join("flat.toml"), "FP = 2.4\n").unwrap();
-    let cases: [(&[&str], &str); 20] = [
+    let cases: [(&[&str], &str); 22] = [
         (
             &["sweep", "--shift", "D2D3", "--param", "XY"],
             "unknown parameter \"XY\"",
@@ -340,8 +340,16 @@ fn search_commands_refuse_bad_input_and_write_nothing() {
             "--throttles 120: must be a number within 0..=100 %",
         ),
         (
+            &["adapt-table", "--throttles", "-5"],
+            "--throttles -5: must be a number within 0..=100 %",
+        ),
+        (
+            &["adapt-table", "--throttles", "30,30"],
+            "--throttles: 30 given twice",
+        ),
+        (
             &["adapt-table", "--samples", "1000", "--shifts", "10"],
-            "× throttles 165000: at most 100000 shift runs",
+            "× --throttles 165000: at most 100000 shift runs",
         ),
         (
             &["adapt-drive", "--throttle", "NaN"],
@@ -475,8 +483,9 @@ fn adapt_and_adapt_drive_save_every_shift_they_ran() {
 
 #[test]
 fn adapt_table_runs_every_upshift_at_each_throttle_and_reads_the_targets_off() {
-    // 1 unit × 2 cycles of each of the five upshifts at 30 and 50 %: ten cells, each with its
-    // unadapted reference, all in one runs file; a row per cell and the targets' three lines.
+    // 1 unit × 3 cycles of each of the five upshifts at 30 and 50 %, judged at shift 2: ten
+    // cells, each with its unadapted reference, all in one runs file; a row per cell and the
+    // targets' three lines, read off the same figures the JSON gives.
     let d = scratch("adapt-table");
     let args = [
         "adapt-table",
@@ -485,7 +494,7 @@ fn adapt_table_runs_every_upshift_at_each_throttle_and_reads_the_targets_off() {
         "--samples",
         "1",
         "--shifts",
-        "2",
+        "3",
         "--at",
         "2",
         "--wear",
@@ -497,25 +506,9 @@ fn adapt_table_runs_every_upshift_at_each_throttle_and_reads_the_targets_off() {
     let o = host_sim(&args, &d);
     assert!(o.status.success(), "{}", err(&o));
     let out = String::from_utf8(o.stdout).unwrap();
-    for u in ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"] {
-        for t in ["30", "50"] {
-            assert!(out.contains(&format!("| {u} | {t} % | ")), "{out}");
-        }
-    }
-    assert!(
-        out.contains("Table 5's four on ≥ 95 % by shift 2: "),
-        "{out}"
-    );
-    assert!(out.contains("than the same shift unadapted: "), "{out}");
-    assert!(
-        out.contains("offsets settled over the last five shifts: "),
-        "{out}"
-    );
     let text = fs::read_to_string(d.join("t.jsonl")).unwrap();
-    assert_eq!(text.lines().count(), 10 * 3, "{text}");
+    assert_eq!(text.lines().count(), 10 * 4, "{text}");
     assert_eq!(text.matches("\"unadapted_reference\":true").count(), 10);
-    // The JSON form says per cell whether it holds the targets; run again, the runs file is
-    // written whole again (not appended to).
     let mut json_args = args.to_vec();
     json_args.push("--json");
     let o = host_sim(&json_args, &d);
@@ -523,19 +516,52 @@ fn adapt_table_runs_every_upshift_at_each_throttle_and_reads_the_targets_off() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let cells = v["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 10);
-    assert_eq!(cells[0]["shift"], "D1D2");
-    assert_eq!(cells[0]["throttle_pct"], 30.0);
-    assert_eq!(cells[1]["throttle_pct"], 50.0);
-    for c in cells {
-        assert_eq!(c["table5"].as_array().unwrap().len(), 2);
-        assert!(c["meets_target"].is_boolean());
+    for (k, c) in cells.iter().enumerate() {
+        let (u, t) = (
+            c["shift"].as_str().unwrap(),
+            c["throttle_pct"].as_f64().unwrap(),
+        );
+        assert_eq!(u, ["D1D2", "D2D3", "D3D4", "D4D5", "D5D6"][k / 2]);
+        assert_eq!(t, [30.0, 50.0][k % 2]);
+        let s = &c["summary"];
+        let t5: Vec<f64> = s["table5"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        assert_eq!(t5.len(), 3);
+        // The row gives shift 1, --at's shift and the last, as the summary has them.
+        let pct = |x: f64| format!("{:.0}", x * 100.0);
+        let row = format!(
+            "| {u} | {t} % | {} | {} → {} → {} % |",
+            if c["learns"] == true { "on" } else { "off" },
+            pct(t5[0]),
+            pct(t5[1]),
+            pct(t5[2])
+        );
+        assert!(out.contains(&row), "{row} in {out}");
+        let worse = c["worse_on_table5_than_unadapted"].as_array().unwrap();
+        let held = t5[1] >= 0.95 && worse.is_empty() && s["settled"] == 1;
+        assert_eq!(c["meets_target"], held, "{c}");
     }
+    // D1D2 does not learn at 50 % and no unit of its meets Table 5 there (`ceiling`: none of
+    // 64 has a calibration of its own that does): the one cell certain to miss the target.
+    assert_eq!(cells[1]["learns"], false);
+    assert_eq!(cells[1]["meets_target"], false);
+    assert!(out.contains("D1D2 50 % 0 of 1"), "{out}");
+    assert!(out.contains("than the same shift unadapted: "), "{out}");
+    assert!(
+        out.contains("offsets settled over the last five shifts: "),
+        "{out}"
+    );
+    // Run again, the runs file is written whole again (not appended to).
     assert_eq!(
         fs::read_to_string(d.join("t.jsonl"))
             .unwrap()
             .lines()
             .count(),
-        30
+        40
     );
 }
 

@@ -566,11 +566,14 @@ fn halfway_between_the_load_cells_a_shift_learns_on_interpolated_thresholds_ci_s
 
 #[test]
 fn every_power_on_upshift_at_15_30_and_50_percent_learns_toward_the_targets_ci_size() {
-    // The targets for every power-on upshift at 15 / 30 / 50 % (`host-sim adapt-table`,
-    // docs/adaptation.md has the 64-unit table), in CI size: 16 units × 10 cycles, no wear.
-    // Measured, units meeting Table 5's four at shift 10 of 16 (shift 1 in brackets): D1D2 15
-    // (9), 15 (6), 0 (0); D2D3 14 (3), 15 (1), 16 (2); D3D4 16 (10), 16 (10), 16 (8); D4D5 16
-    // (5), 16 (7), 15 (7); D5D6 16 (4), 16 (10), 16 (11). The bounds leave one unit's room.
+    // The three targets for every power-on upshift at 15 / 30 / 50 % (`host-sim
+    // adapt-table`; docs/adaptation.md has the 64-unit table), in CI size: 16 units × 30 cycles,
+    // no wear. Measured, units meeting Table 5's four at shift 10 of 16 (shift 1 in brackets):
+    // D1D2 15 (9), 15 (6), 0 (0); D2D3 14 (3), 15 (1), 16 (2); D3D4 16 (10), 16 (10), 16 (8);
+    // D4D5 16 (5), 16 (7), 15 (7); D5D6 16 (4), 16 (10), 16 (11); at shift 30 the same or more
+    // (D2D3 15 % and 30 %, D4D5 50 %: 16). The bounds leave one unit's room. At shift 30 no unit
+    // is worse on a Table 5 goal than the same shift unadapted, and every unit's offsets have
+    // settled (over 10 cycles 13–16 of 16 had: the last five shifts are still learning).
     // D1D2 at 50 % is out of reach of any calibration of its own (`host-sim ceiling`: its
     // lock-up past Δω_Turb-SP's 250 rpm within t_sp's 250 ms) and does not learn there.
     let at_10: [(Upshift, [f64; 3]); 5] = [
@@ -580,13 +583,21 @@ fn every_power_on_upshift_at_15_30_and_50_percent_learns_toward_the_targets_ci_s
         (Upshift::D4D5, [16.0, 16.0, 15.0]),
         (Upshift::D5D6, [16.0, 16.0, 16.0]),
     ];
+    let pool = rayon::ThreadPoolBuilder::new().build().unwrap();
+    let cal = Calibration::default();
+    let plants = variations(16, 1);
     for (u, measured) in at_10 {
         for (throttle, units) in [15.0, 30.0, 50.0].into_iter().zip(measured) {
-            let (seqs, cal) = ci_sequences(u, throttle, "");
+            let seqs = population(u, Drive::at(throttle), &cal, &plants, 30, Wear::NONE, &pool);
             let s = summarise(u, &seqs, &cal);
             let cell = format!("{} at {throttle} %", u.name());
             let bound = (units - 1.0).max(0.0) / 16.0;
             assert!(s.table5[9] >= bound, "{cell}: {:?}", s.table5);
+            assert!(
+                s.table5[29] >= s.table5[9].min(bound),
+                "{cell}: {:?}",
+                s.table5
+            );
             assert!(s.table5[9] >= s.table5[0], "{cell}: {:?}", s.table5);
             // On no unit is the adapted shift worse on a Table 5 goal than the same shift
             // unadapted (its last cycle run again on an erased region).
@@ -595,6 +606,7 @@ fn every_power_on_upshift_at_15_30_and_50_percent_learns_toward_the_targets_ci_s
                 "{cell}: {:?}",
                 s.regressions_unadapted
             );
+            assert_eq!(s.settled, 16, "{cell}");
             if units == 0.0 {
                 // Out of reach: nothing learned, nothing moved.
                 for c in seqs.iter().flat_map(|q| &q.cycles) {
@@ -604,7 +616,7 @@ fn every_power_on_upshift_at_15_30_and_50_percent_learns_toward_the_targets_ci_s
                         "{cell}"
                     );
                 }
-                assert_eq!(s.table5[9], 0.0, "{cell}");
+                assert_eq!(s.table5[29], 0.0, "{cell}");
             }
         }
     }
