@@ -683,6 +683,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         weights: taught,
         report: s.load,
         probe: false,
+        spent_flare_gain: None,
     };
     let [oil_lo, oil_hi] = a.oil_window_degc;
     let [thr_lo, thr_hi] = a.throttle_window_pct;
@@ -875,21 +876,16 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         dft = sign_or_zero(dft) * TIMEOUT_STEP_SHARE * a.fill_step_ms * GAIN_PER_TOL;
         dkp = sign_or_zero(dkp) * TIMEOUT_STEP_SHARE * a.kiss_step_bar * GAIN_PER_TOL;
     }
-    // A flare with the on-coming's kiss point at its limit (in the cell the shift reports): the
-    // kiss step that answers a flare is spent, and the fast-fill dip a flaring shift reads
-    // beside it is no overfill to act on — stepped down on it, the fill time deepened the
-    // flare shift after shift (D3D4 at 50 %, μ −18 % and wearing, torque estimate −9 %:
-    // +125 → +154 rpm over five shifts, the fill time 30 ms shorter each). What is left is the
-    // capacity per bar: the gain's step toward more pressure.
-    let kiss_now = *u.on_coming().pick(&l.learned.at(s.load).kiss_bar);
-    if flare > 0.0 && kiss_now >= a.kiss_limit_bar - KISS_AT_LIMIT_BAR {
-        dft = dft.max(0.0);
-        dg = dg.min(slow_step);
+    // A flare that asks the kiss point up, in a cell whose on-coming kiss point stands at its
+    // limit: there the kiss step that answers a flare is spent (`Teach::apply`, per cell).
+    if flare > 0.0 && dkp > 0.0 {
+        l.spent_flare_gain = Some(slow_step);
     }
     l.apply(o, a, u, [dft, dkp, dg], flare > 0.0, s)
 }
 
-/// How near its limit a kiss point counts as at it (bar): below a step's smallest share.
+/// How near its limit a kiss point counts as at it (bar): a thousandth of a bar, below any
+/// step's share that moves it.
 const KISS_AT_LIMIT_BAR: f32 = 0.001;
 
 /// The cells a shift teaches, with their shares of its step (0 for a cell it does not teach),
@@ -901,6 +897,10 @@ struct Teach<'a> {
     /// The fill-time step is a probe toward the touch: not taken in a cell whose last
     /// fill-time step was down.
     probe: bool,
+    /// The shift flared and asks the kiss point up: in a cell whose on-coming kiss point is at
+    /// its limit, no fill-time step down and, unless the gain's own step is toward less
+    /// pressure, this gain step (toward more pressure).
+    spent_flare_gain: Option<f32>,
 }
 
 impl Teach<'_> {
@@ -925,6 +925,22 @@ impl Teach<'_> {
             let mut scaled = step.map(|x| x * w);
             if self.probe && u.pick(&cell.memory)[0] < 0.0 {
                 scaled[0] = 0.0;
+            }
+            // The kiss step is spent: the fast-fill dip a flaring shift reads beside its flare
+            // is no overfill to act on — stepped down on it, the fill time deepened the flare
+            // shift after shift (D3D4 at 50 %, μ −18 % and wearing, torque estimate −9 %: +125
+            // → +154 rpm over five shifts, the fill time 30 ms shorter each). What is left is
+            // the capacity per bar. A gain step toward less pressure (a trim far below its
+            // reference) is kept: the speed phase measured the capacity, the flare did not.
+            let kiss = *u.on_coming().pick(&cell.kiss_bar);
+            if let (Some(g), true) = (
+                self.spent_flare_gain,
+                kiss >= a.kiss_limit_bar - KISS_AT_LIMIT_BAR,
+            ) {
+                scaled[0] = scaled[0].max(0.0);
+                if scaled[2] <= 0.0 {
+                    scaled[2] = scaled[2].min(g * w);
+                }
             }
             let r = apply_step(cell, o, a, u, scaled, flared, s);
             if k == self.report || !got {
@@ -1698,6 +1714,27 @@ mod tests {
         let s = learn(&mut at_limit, &o, &c);
         assert_eq!((s.fill_time_ms, s.kiss_bar), (0.0, 0.0), "{s:?}");
         assert!(s.gain_pct < 0.0, "{s:?}");
+        // A flare's own step up of the fill time (no dip past the overfill's bound) is kept.
+        let mut up = o;
+        up.fast_dip_rpm_s = 40.0;
+        let s = learn(&mut at_limit.clone(), &up, &c);
+        assert!(s.fill_time_ms > 0.0 && s.gain_pct < 0.0, "{s:?}");
+        // A kiss stage that pressed asks the kiss point down: not spent, the dip steps back.
+        let mut pressed = o;
+        pressed.kiss_dip_rpm_s = 10.0 * c.adapt_shift(Upshift::D2D3).kiss_dip_tol_rpm_s[0];
+        let s = learn(&mut at_limit.clone(), &pressed, &c);
+        assert!(s.fill_time_ms < 0.0 && s.gain_pct == 0.0, "{s:?}");
+        // Between the load points each cell goes by its own kiss point: the part-load cell at
+        // the limit keeps its fill time and steps its gain, the high-load cell steps back.
+        let mut between = o;
+        between.load = 0.5;
+        let mut l = at_limit;
+        learn(&mut l, &between, &c);
+        let ft = |k: usize| Upshift::D2D3.pick(&l.cell[k].fill_time_ms)[o.band];
+        let g = |k: usize| *Upshift::D2D3.pick(&l.cell[k].gain_pct);
+        assert_eq!(ft(0), 0.0);
+        assert!(g(0) < 0.0, "{l:?}");
+        assert!(ft(1) < 0.0 && g(1) == 0.0, "{l:?}");
         // Without the flare the same dip at the limit is an overfill as before.
         o.flare_rpm = 0.0;
         let s = learn(&mut at_limit.clone(), &o, &c);

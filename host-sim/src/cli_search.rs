@@ -1051,10 +1051,15 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
     out.stage(&runs, lines);
     out.commit()?;
     let k = at_shift - 1;
-    // As `learn` has it: the upshift's switch at the throttle's high-load share.
+    // As `learn` has it: adaptation on, the throttle within its window, and the upshift's
+    // switch on at the throttle's high-load share.
     let learns = |u: Upshift, t: f64| {
-        let share = firmware::adaptation::load_share(cal.adapt(), t as f32);
-        firmware::adaptation::on_axis(&cal.adapt_shift(u).enabled, share) >= 0.5
+        let a = cal.adapt();
+        let [lo, hi] = a.throttle_window_pct;
+        let share = firmware::adaptation::load_share(a, t as f32);
+        a.enabled >= 0.5
+            && (lo..=hi).contains(&(t as f32))
+            && firmware::adaptation::on_axis(&cal.adapt_shift(u).enabled, share) >= 0.5
     };
     // Units, not rounded shares: at other sample counts a share just short of the target must
     // not print as the target.
