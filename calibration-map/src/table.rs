@@ -588,7 +588,8 @@ calibration_table! {
         /// Least fill-time step back on an overfill reading (ms, before the steps' memory
         /// scales it: after a run of steps up the reversal halves it; not after a phase limit,
         /// which steps by its sign only), 0 for the reading's own step. A unit whose overfill
-        /// shows less than this (times the share) past its on-time fill would step back late. D1D2's 20, one probe back: its probes are blind, and its fast-fill dip
+        /// shows less than this (times the share) past its on-time fill would step back late.
+        /// D1D2's 20, one probe back: its probes are blind, and its fast-fill dip
         /// reads past AdptFastDip only some 50 ms past the touch, so the reading's own step
         /// (3.75–6 ms) hands back a probe's third. Seed 2's #48 at 30 % with wear (spring
         /// +0.19 bar, μ −18 %) probed from on time at +0 ms to +100 ms, Δω_Turb-OG −19.8 →

@@ -583,7 +583,7 @@ pub fn weights(load: f32) -> [f32; LOADS] {
 }
 
 /// A curve over AdptLoadAxis at high-load share `load`: its points interpolated.
-pub fn on_axis(v: &[f32; LOADS], load: f32) -> f32 {
+fn on_axis(v: &[f32; LOADS], load: f32) -> f32 {
     let [w0, w1] = weights(load);
     let [v0, v1] = *v;
     w0 * v0 + w1 * v1

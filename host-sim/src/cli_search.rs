@@ -1045,51 +1045,46 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
             let tag = json!({"throttle_pct": throttle, "wear_pct": wear_pct});
             lines.push_str(&adapt_runs(u, &seqs, &tag));
             let s = summarise_adapt(u, &seqs, &cal);
-            cells.push((u, throttle, s));
+            // Whether the cell learns, as the controller decided it (not a second copy of
+            // `learn`'s conditions): some shift of it taught, its step not skipped.
+            let learns = seqs
+                .iter()
+                .flat_map(|q| &q.cycles)
+                .any(|c| c.step.is_some_and(|st| st.skipped.is_none()));
+            cells.push((u, throttle, learns, s));
         }
     }
     out.stage(&runs, lines);
-    out.commit()?;
     let k = at_shift - 1;
-    // As `learn` has it: adaptation on, the throttle within its window, and the upshift's
-    // switch on at the throttle's high-load share.
-    let learns = |u: Upshift, t: f64| {
-        let a = cal.adapt();
-        let [lo, hi] = a.throttle_window_pct;
-        let share = firmware::adaptation::load_share(a, t as f32);
-        a.enabled >= 0.5
-            && (lo..=hi).contains(&(t as f32))
-            && firmware::adaptation::on_axis(&cal.adapt_shift(u).enabled, share) >= 0.5
-    };
     // Units, not rounded shares: at other sample counts a share just short of the target must
     // not print as the target.
     let units = |share: f64| (share * samples as f64).round() as usize;
     let short: Vec<String> = cells
         .iter()
-        .filter(|(_, _, s)| s.table5[k] < TABLE_TARGET)
-        .map(|(u, t, s)| format!("{} {t} % {} of {samples}", u.name(), units(s.table5[k])))
+        .filter(|(_, _, _, s)| s.table5[k] < TABLE_TARGET)
+        .map(|(u, t, _, s)| format!("{} {t} % {} of {samples}", u.name(), units(s.table5[k])))
         .collect();
     let worse: Vec<String> = cells
         .iter()
-        .filter_map(|(u, t, s)| {
+        .filter_map(|(u, t, _, s)| {
             let w = s.table5_regressions_unadapted();
             (!w.is_empty()).then(|| format!("{} {t} %{}", u.name(), units_and_goals(&w)))
         })
         .collect();
     let unsettled: Vec<String> = cells
         .iter()
-        .filter(|(_, _, s)| s.settled < samples)
-        .map(|(u, t, s)| format!("{} {t} % {} of {samples}", u.name(), s.settled))
+        .filter(|(_, _, _, s)| s.settled < samples)
+        .map(|(u, t, _, s)| format!("{} {t} % {} of {samples}", u.name(), s.settled))
         .collect();
     if common.json {
         let per: Vec<Value> = cells
             .iter()
-            .map(|(u, t, s)| {
+            .map(|(u, t, learns, s)| {
                 let worse = s.table5_regressions_unadapted();
                 json!({
                     "shift": u.name(),
                     "throttle_pct": t,
-                    "learns": learns(*u, *t),
+                    "learns": learns,
                     "summary": s,
                     "worse_on_table5": s.table5_regressions(),
                     "meets_target": s.table5[k] >= TABLE_TARGET
@@ -1104,19 +1099,22 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
             "at_shift": at_shift, "target_share": TABLE_TARGET, "cells": per,
             "runs_file": runs.display().to_string(),
         });
-        return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
+        // The report first, then the runs file: nothing fails after an output is replaced.
+        let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
+        out.commit()?;
+        return Ok(text);
     }
     let mut t = format!(
         "every power-on upshift, each forced at one throttle: {samples} plant samples (seed {seed}) × {shifts} shifts, wear {wear_pct} % over the sequence\n\
          | upshift | throttle | learns | Table 5's four at shift 1 → {at_shift} → {shifts} | every goal at {shifts} | worse on Table 5 than at shift 1 | than unadapted | settled |\n\
          |---|---|---|---|---|---|---|---|\n"
     );
-    for (u, throttle, s) in &cells {
+    for (u, throttle, learns, s) in &cells {
         let pct = |x: f64| format!("{:.0}", x * 100.0);
         t.push_str(&format!(
             "| {} | {throttle} % | {} | {} → {} → {} % | {} % | {} | {} | {} of {samples} |\n",
             u.name(),
-            if learns(*u, *throttle) { "on" } else { "off" },
+            if *learns { "on" } else { "off" },
             pct(s.table5[0]),
             pct(s.table5[k]),
             pct(s.table5[shifts - 1]),
@@ -1147,6 +1145,7 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
         list(&unsettled)
     ));
     t.push_str(&format!("runs saved to {}\n", runs.display()));
+    out.commit()?;
     Ok(t)
 }
 
