@@ -77,6 +77,33 @@ struct Window {
 /// Window of the fill's and torque phase's slopes (ms): short against a dip, long against the
 /// tone wheel's pitch errors.
 const SLOPE_WINDOW_MS: u32 = 20;
+/// Span of the speed phase's end over which the slip's approach to synchronism is read (ms):
+/// the last stretch before the lock, long against the sensors' noise.
+const APPROACH_MS: u32 = 20;
+/// Slips kept for it: [`APPROACH_MS`] and one at a 1 ms task, the whole span at any slower.
+const APPROACH_TICKS: usize = APPROACH_MS as usize + 1;
+
+/// The slip's fall over the last [`APPROACH_MS`] of `slips` (one per `period_ms`), in rpm/s;
+/// 0 with fewer than two.
+fn approach_rate(slips: &Deque<f32, APPROACH_TICKS>, period_ms: u32) -> f32 {
+    let back = APPROACH_MS.checked_div(period_ms).unwrap_or(APPROACH_MS) as usize;
+    let back = back
+        .clamp(1, APPROACH_TICKS - 1)
+        .min(slips.len().saturating_sub(1));
+    match (slips.iter().rev().nth(back), slips.back()) {
+        (Some(from), Some(to)) if back > 0 => {
+            let span_ms = (back as u32).saturating_mul(period_ms.max(1));
+            let rate = (from - to) / span_ms as f32 * 1000.0;
+            if rate.is_finite() {
+                rate
+            } else {
+                0.0
+            }
+        }
+        _ => 0.0,
+    }
+}
+
 /// Torque-phase slopes kept (20 ms windows): the last quarter of a torque phase up to 2.5 s.
 const TP_SLOPES: usize = 32;
 // The bounds `tp_end_slope` clamps to are ordered (clamp's one panic, ruled out when compiling).
@@ -226,6 +253,9 @@ const TIMEOUT_STEP_SHARE: f32 = 0.5;
 /// A speed phase longer than this share of T5 says the on-coming carries less per bar than
 /// believed.
 const SP_SLOW_SHARE: f32 = 0.9;
+/// How near T5 a speed phase with its confirmation of synchronism may come before a hard
+/// lock-up no longer holds the gain's step toward more pressure (ms).
+const SYNC_CONFIRM_MARGIN_MS: f32 = 2.0;
 
 /// What the monitor measured over one power-on upshift.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -274,6 +304,11 @@ pub struct Observation {
     pub tp_end_dip_rpm_s: f32,
     /// Speed-phase duration (ms); 0 if the phase was not reached.
     pub sp_ms: u32,
+    /// The slip's rate of fall toward synchronism over the speed phase's last
+    /// [`APPROACH_MS`] (rpm/s; 0 if the phase was not reached): how hard the on-coming
+    /// locks up, which the driveline answers with a swing of the turbine against the car. 0 if
+    /// the phase did not end in synchronism.
+    pub approach_rpm_s: f32,
     /// Speed-phase target SPOC1TrgTm and limit T5 (ms).
     pub sp_target_ms: f32,
     pub sp_hold_ms: f32,
@@ -870,6 +905,27 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
             dg = dg.max(GAIN_PER_TOL * a.gain_step_pct);
         }
     }
+    // A lock-up already as hard as the driveline takes (the slip's approach to synchronism
+    // past AdptSyncRate): no step toward more pressure, which would make it harder still.
+    // Unless the phase came within 2 ms of T5 with its confirmation of synchronism (SyncTm):
+    // held there, a unit whose friction wears runs into the limit.
+    let confirmed_ms = o.sp_ms as f32 + cal.shift_ctl().sync_ms;
+    if dg < 0.0
+        && o.approach_rpm_s >= on_axis(&us.sync_rate_rpm_s, load)
+        && confirmed_ms < o.sp_hold_ms - SYNC_CONFIRM_MARGIN_MS
+    {
+        dg = 0.0;
+    }
+    // And on a phase that kept its plan (no longer than SPOC1TrgTm, no limit), one toward less:
+    // the lock-up's swing is the goal the unit misses first.
+    if o.approach_rpm_s >= on_axis(&us.sync_rate_rpm_s, load)
+        && !long
+        && !o.timeout
+        && o.sp_ms > 0
+        && o.sp_ms as f32 <= o.sp_target_ms
+    {
+        dg = dg.max(GAIN_PER_TOL * a.gain_step_pct);
+    }
     if o.timeout && flare <= 0.0 {
         // A shift that hit a limit says little about how far the fill is off: only its sign,
         // by a fraction of a step (unless it flared, above).
@@ -1103,6 +1159,8 @@ struct Active {
     throttle_max: f32,
     phase: Phase,
     phase_start_ms: u32,
+    /// The speed phase's latest slips against the new gear (rpm), one per tick.
+    slips: Deque<f32, APPROACH_TICKS>,
     reached_end: bool,
     /// The torque phase's 20 ms slopes, the latest [`TP_SLOPES`] (rpm/s), and how many
     /// windows it had: its last quarter is read when it ends.
@@ -1204,6 +1262,7 @@ impl Monitor {
             throttle_max: s.throttle_pct,
             phase: s.phase,
             phase_start_ms: 0,
+            slips: Deque::new(),
             reached_end: false,
             tp_slopes_rpm_s: Deque::new(),
             tp_windows: 0,
@@ -1237,6 +1296,11 @@ impl Active {
             let lasted = self.t_ms.saturating_sub(self.phase_start_ms);
             if self.phase == Phase::Speed {
                 o.sp_ms = lasted;
+                // Only a phase that ended in synchronism locked in it: one closed by T5's
+                // rapid ramp was still mid-change.
+                if s.phase == Phase::ShiftEnd {
+                    o.approach_rpm_s = approach_rate(&self.slips, self.period_ms);
+                }
             }
             if self.phase == Phase::Torque {
                 o.tp_end_dip_rpm_s =
@@ -1249,6 +1313,14 @@ impl Active {
         let old_rpm = cal.gear(self.info.from).map_or(0.0, |g| abs(g.ratio)) * s.output_rpm;
         if matches!(s.phase, Phase::Fill | Phase::Torque) {
             o.flare_rpm = o.flare_rpm.max(s.turbine_rpm - old_rpm);
+        }
+        if s.phase == Phase::Speed {
+            let new_rpm = cal.gear(self.info.to).map_or(0.0, |g| abs(g.ratio)) * s.output_rpm;
+            if self.slips.is_full() {
+                self.slips.pop_front();
+            }
+            // Not full after the pop: the push cannot fail.
+            let _ = self.slips.push_back(s.turbine_rpm - new_rpm);
         }
         // Before the kiss stage's last window (and at least as long as the fast-fill dip is
         // read): a fast fill that grips pulls the turbine down and lets it recover while the
@@ -2567,6 +2639,87 @@ mod tests {
         // 40 ticks in the speed phase, timed from its first tick to its last (as a phase that
         // ends by itself is).
         assert_eq!(o.sp_ms, 39, "{o:?}");
+    }
+
+    #[test]
+    fn a_hard_lock_up_holds_the_gain_s_step_toward_more_pressure_and_on_plan_steps_it_back() {
+        // D1D2 at part load: Δω_Turb-SP follows the slip's approach to synchronism (r = −0.93
+        // over 1 200 shifts at 30 %), and its goal is the one its units miss first.
+        let c = cal();
+        let us = *c.adapt_shift(Upshift::D1D2);
+        let hard = on_axis(&us.sync_rate_rpm_s, 0.0);
+        assert!(hard < 50_000.0, "D1D2's part-load cell reads it: {hard}");
+        let mut o = clean();
+        o.upshift = Some(Upshift::D1D2);
+        (o.sp_target_ms, o.sp_hold_ms) = (208.0, 247.0);
+        o.sp_trim_bar = us.sp_trim_ref_pct[0] / 100.0;
+        let gain = |o: &Observation| learn(&mut zero(), o, &c).gain_pct;
+        // Slow (past 0.9 × T5) with the trim at its reference: the gain down, unless the
+        // lock-up is already that hard.
+        o.sp_ms = 224;
+        o.approach_rpm_s = hard - 500.0;
+        assert!(gain(&o) < 0.0);
+        o.approach_rpm_s = hard + 500.0;
+        assert_eq!(gain(&o), 0.0);
+        // Within SyncTm and 2 ms of T5 the limit wins: the gain down.
+        o.sp_ms = 226;
+        assert!(gain(&o) < 0.0);
+        // On plan (no longer than SPOC1TrgTm): a hard lock-up steps the gain toward less
+        // pressure, half a step; a soft one teaches nothing.
+        o.sp_ms = 200;
+        assert_eq!(gain(&o), GAIN_PER_TOL * c.adapt().gain_step_pct);
+        o.approach_rpm_s = hard - 500.0;
+        assert_eq!(gain(&o), 0.0);
+        // Not after a phase limit, and not where the cell's value is 50000 (never).
+        o.approach_rpm_s = hard + 500.0;
+        o.timeout = true;
+        assert!(gain(&o) <= 0.0);
+        o.timeout = false;
+        o.upshift = Some(Upshift::D2D3);
+        let d2d3 = *c.adapt_shift(Upshift::D2D3);
+        o.sp_trim_bar = d2d3.sp_trim_ref_pct[0] / 100.0;
+        assert_eq!(on_axis(&d2d3.sync_rate_rpm_s, 0.0), 50_000.0);
+        assert_eq!(gain(&o), 0.0);
+    }
+
+    #[test]
+    fn the_approach_is_the_slip_s_fall_over_the_speed_phase_s_last_20_ms_if_it_synchronised() {
+        use calibration_map::Gear;
+        let c = cal();
+        let info = ShiftInfo {
+            kind: ShiftKind::PowerOnUpshift,
+            from: Gear::D3,
+            to: Gear::D4,
+            off_going: Some(Element::B1),
+            on_coming: Some(Element::C3),
+        };
+        let new_rpm = c.gear(Gear::D4).map_or(0.0, |g| abs(g.ratio)) * 1000.0;
+        // The slip falls 2 rpm/ms for 100 ms, then 8 rpm/ms over the phase's last 30 ms.
+        let slip = |k: u32| {
+            if k < 100 {
+                400.0 - 2.0 * k as f32
+            } else {
+                200.0 - 8.0 * (k - 100) as f32
+            }
+        };
+        for (end, want) in [(Phase::ShiftEnd, 8000.0), (Phase::RapidRamp, 0.0)] {
+            let mut m = Monitor::default();
+            for _ in 0..500 {
+                m.tick(&c, &seen(Some(info), Phase::Fill, 2000.0, 30.0, 0.0));
+            }
+            for _ in 0..60 {
+                m.tick(&c, &seen(Some(info), Phase::Torque, 2000.0, 30.0, 0.0));
+            }
+            for k in 0..130 {
+                let t = new_rpm + slip(k);
+                m.tick(&c, &seen(Some(info), Phase::Speed, t, 30.0, 0.0));
+            }
+            m.tick(&c, &seen(Some(info), end, new_rpm, 30.0, 0.0));
+            let o = m
+                .tick(&c, &seen(None, Phase::Idle, new_rpm, 30.0, 0.0))
+                .unwrap();
+            assert!((o.approach_rpm_s - want).abs() < 1.0, "{end:?}: {o:?}");
+        }
     }
 
     /// A reading whose error repeats every revolution of the shaft, as a tone wheel's pitch
