@@ -2609,19 +2609,23 @@ mod tests {
         );
     }
 
+    /// A D3→D4 power-on upshift as the controller announces it.
+    fn d3d4() -> ShiftInfo {
+        ShiftInfo {
+            kind: ShiftKind::PowerOnUpshift,
+            from: calibration_map::Gear::D3,
+            to: calibration_map::Gear::D4,
+            off_going: Some(Element::B1),
+            on_coming: Some(Element::C3),
+        }
+    }
+
     #[test]
     fn a_shift_taken_back_in_its_speed_phase_reports_how_long_that_phase_ran() {
         // The controller drops the shift on the tick its take-back qualifies: the monitor
         // sees the shift end while still in the speed phase.
-        use calibration_map::Gear;
         let c = cal();
-        let info = ShiftInfo {
-            kind: ShiftKind::PowerOnUpshift,
-            from: Gear::D3,
-            to: Gear::D4,
-            off_going: Some(Element::B1),
-            on_coming: Some(Element::C3),
-        };
+        let info = d3d4();
         let seen = |phase: Phase, shift: Option<ShiftInfo>| Seen {
             flare_out: shift.is_none(),
             ..seen(shift, phase, 2000.0, 50.0, 1.0)
@@ -2684,16 +2688,12 @@ mod tests {
 
     #[test]
     fn the_approach_is_the_slip_s_fall_over_the_speed_phase_s_last_20_ms_if_it_synchronised() {
-        use calibration_map::Gear;
         let c = cal();
-        let info = ShiftInfo {
-            kind: ShiftKind::PowerOnUpshift,
-            from: Gear::D3,
-            to: Gear::D4,
-            off_going: Some(Element::B1),
-            on_coming: Some(Element::C3),
-        };
-        let new_rpm = c.gear(Gear::D4).map_or(0.0, |g| abs(g.ratio)) * 1000.0;
+        let info = d3d4();
+        let new_rpm = c
+            .gear(calibration_map::Gear::D4)
+            .map_or(0.0, |g| abs(g.ratio))
+            * 1000.0;
         // The slip falls 2 rpm/ms for 100 ms, then 8 rpm/ms over the phase's last 30 ms.
         let slip = |k: u32| {
             if k < 100 {
