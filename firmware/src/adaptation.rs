@@ -17,7 +17,9 @@
 //! - the **flare**: the turbine above the old gear's speed — the off-going let go first;
 //! - the **fast-fill sag**: the turbine below the old gear's speed in the fast fill and the
 //!   kiss stage's start — the on-coming gripped at FP and the off-going slipped (too long);
-//! - the **speed phase**: its length against T5 and the closed loop's trim — the torque gain.
+//! - the **speed phase**: its length against T5 and the closed loop's trim — the torque gain;
+//! - the **approach**: the slip's fall toward synchronism at the speed phase's end — how hard
+//!   the on-coming locks up (past AdptSyncRate, no gain step toward more pressure).
 //!
 //! [`learn`] turns one [`Observation`] into bounded steps of the [`Learned`] offsets, kept
 //! per load cell (the points of AdptLoadAxis; between them a shift runs on the cells'
