@@ -687,15 +687,17 @@ calibration_table! {
             default [[5000.0, 5000.0], [5000.0, 148.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
         /// The slip's fall toward synchronism over the speed phase's last 20 ms (rpm/s, read
         /// on a phase that synchronised) from which the lock-up is as hard as the driveline
-        /// takes, per load cell: no gain step toward more pressure (unless the phase with its
-        /// SyncTm came within 2 ms of T5), and on a phase no longer than SPOC1TrgTm with no
-        /// limit, half a step toward less. D1D2 at 30 %: Δω_Turb-SP follows it (r = −0.93 over
-        /// 1 200 shifts; 5 500 → −183 rpm, 8 400 → −249 rpm), and on a fill brought on time the
-        /// lock-up's swing is the goal its units miss first. 7000 (7500 the same on seeds 1–4
-        /// with and without wear, 6500 one unit fewer on seed 2): Table 5 at shift 10 on 64 units, seeds 1 / 2 / 4,
-        /// 95 / 92 / 86 → 97 / 94 / 89 %, seed 4's #40 no longer worse on Δω_Turb-SP, seed 1's
-        /// #45 meets every goal at 40 shifts; every other cell the same. At 15 % D1D2 reads
-        /// 3 500–5 800. 50000 (never) where the swing binds no goal (D1D2 at 50 % learns nothing).
+        /// takes, per load cell: no gain step toward more pressure (unless T5 fired or the
+        /// phase with its SyncTm came within 2 ms of it), and on a phase no longer than
+        /// SPOC1TrgTm with no limit, a fill not late and the trim not past AdptSpTrimTol above
+        /// its reference, half a step toward less. D1D2 at 30 %: Δω_Turb-SP follows it
+        /// (r = −0.93 over 1 203 shifts; ≈ 5 500 → −185 rpm, ≈ 8 400 → −247 rpm), and on a fill
+        /// brought on time the lock-up's swing is the goal its units miss first. 7000 (7500 the
+        /// same on seeds 1–4 with and without wear, 6500 one unit fewer on seed 2): Table 5 at
+        /// shift 10 on 64 units, seeds 1 / 2 / 4, 95 / 92 / 86 → 97 / 94 / 89 %, seed 4's #40
+        /// no longer worse on Δω_Turb-SP, seed 1's #45 meets every goal at 40 shifts; every
+        /// other cell the same. At 15 % D1D2 reads 3 500–5 800. 50000 (never) where the swing
+        /// binds no goal (D1D2 at 50 % learns nothing).
         sync_rate_rpm_s: [f32; 2] => RpmPerS "AdptSyncRate", LOAD_CURVE, range [1.0, 50000.0],
             default [[7000.0, 50000.0], [50000.0, 50000.0], [50000.0, 50000.0], [50000.0, 50000.0], [50000.0, 50000.0]];
         /// Turbine above the old gear's speed during the fill and torque phase that says the

@@ -19,7 +19,8 @@
 //!   kiss stage's start — the on-coming gripped at FP and the off-going slipped (too long);
 //! - the **speed phase**: its length against T5 and the closed loop's trim — the torque gain;
 //! - the **approach**: the slip's fall toward synchronism at the speed phase's end — how hard
-//!   the on-coming locks up (past AdptSyncRate, no gain step toward more pressure).
+//!   the on-coming locks up (past AdptSyncRate, no gain step toward more pressure, and on a
+//!   phase on plan half a step toward less).
 //!
 //! [`learn`] turns one [`Observation`] into bounded steps of the [`Learned`] offsets, kept
 //! per load cell (the points of AdptLoadAxis; between them a shift runs on the cells'
@@ -84,16 +85,17 @@ const SLOPE_WINDOW_MS: u32 = 20;
 const APPROACH_MS: u32 = 20;
 /// Slips kept for it: [`APPROACH_MS`] and one at a 1 ms task, the whole span at any slower.
 const APPROACH_TICKS: usize = APPROACH_MS as usize + 1;
+// The bounds `approach_rate` clamps to are ordered (clamp's one panic, ruled out when compiling).
+const _: () = assert!(APPROACH_TICKS >= 2);
 
-/// The slip's fall over the last [`APPROACH_MS`] of `slips` (one per `period_ms`), in rpm/s;
-/// 0 with fewer than two.
+/// The slip's fall over the last [`APPROACH_MS`] of `slips` (one per `period_ms`; the first
+/// tick at or past it at periods that do not divide it), in rpm/s; 0 unless the whole span is
+/// kept (a shorter one multiplies the sensors' noise).
 fn approach_rate(slips: &Deque<f32, APPROACH_TICKS>, period_ms: u32) -> f32 {
-    let back = APPROACH_MS.checked_div(period_ms).unwrap_or(APPROACH_MS) as usize;
-    let back = back
-        .clamp(1, APPROACH_TICKS - 1)
-        .min(slips.len().saturating_sub(1));
+    let back = APPROACH_MS.div_ceil(period_ms.max(1)) as usize;
+    let back = back.clamp(1, APPROACH_TICKS - 1);
     match (slips.iter().rev().nth(back), slips.back()) {
-        (Some(from), Some(to)) if back > 0 => {
+        (Some(from), Some(to)) => {
             let span_ms = (back as u32).saturating_mul(period_ms.max(1));
             let rate = (from - to) / span_ms as f32 * 1000.0;
             if rate.is_finite() {
@@ -706,6 +708,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let tp_dip_tol = on_axis(&us.tp_dip_tol_rpm_s, load);
     let tp_end_tol_rpm_s = on_axis(&us.tp_end_tol_rpm_s, load);
     let trim_ref = on_axis(&us.sp_trim_ref_pct, load);
+    let sync_rate_rpm_s = on_axis(&us.sync_rate_rpm_s, load);
     let mut taught = weights(load);
     let norm: f32 = taught.iter().map(|w| w * w).sum();
     for (w, on) in taught.iter_mut().zip(us.enabled) {
@@ -908,21 +911,26 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         }
     }
     // A lock-up already as hard as the driveline takes (the slip's approach to synchronism
-    // past AdptSyncRate): no step toward more pressure, which would make it harder still.
-    // Unless the phase came within 2 ms of T5 with its confirmation of synchronism (SyncTm):
-    // held there, a unit whose friction wears runs into the limit.
+    // past AdptSyncRate): no step toward more pressure, which would make it harder still —
+    // unless T5 fired (after synchronism the slip can leave SyncSlip again and the phase run
+    // into the limit), or the phase with its confirmation of synchronism (SyncTm) came within
+    // 2 ms of T5: held there, a unit whose friction wears runs into the limit. A flare with
+    // the kiss point at its limit still takes its gain step (`Teach::apply`): the capacity
+    // is short, whatever the lock-up.
+    let hard = o.approach_rpm_s >= sync_rate_rpm_s;
     let confirmed_ms = o.sp_ms as f32 + cal.shift_ctl().sync_ms;
-    if dg < 0.0
-        && o.approach_rpm_s >= on_axis(&us.sync_rate_rpm_s, load)
-        && confirmed_ms < o.sp_hold_ms - SYNC_CONFIRM_MARGIN_MS
-    {
+    if dg < 0.0 && hard && !o.sp_timeout && confirmed_ms < o.sp_hold_ms - SYNC_CONFIRM_MARGIN_MS {
         dg = 0.0;
     }
-    // And on a phase that kept its plan (no longer than SPOC1TrgTm, no limit), one toward less:
-    // the lock-up's swing is the goal the unit misses first.
-    if o.approach_rpm_s >= on_axis(&us.sync_rate_rpm_s, load)
+    // And on a phase that kept its plan (no longer than SPOC1TrgTm, no limit), a fill not late
+    // and a trim not past its tolerance above the reference (the loop adding pressure says the
+    // gain is high already), half a step toward less: the lock-up's swing is the goal the
+    // unit misses first.
+    if hard
         && !long
         && !o.timeout
+        && late <= 0.0
+        && trim_pct <= trim_ref + tol
         && o.sp_ms > 0
         && o.sp_ms as f32 <= o.sp_target_ms
     {
@@ -2676,11 +2684,39 @@ mod tests {
         assert_eq!(gain(&o), GAIN_PER_TOL * c.adapt().gain_step_pct);
         o.approach_rpm_s = hard - 500.0;
         assert_eq!(gain(&o), 0.0);
-        // Not after a phase limit, and not where the cell's value is 50000 (never).
+        // Between the plan and 0.9 × T5: neither rule, the trim at its reference teaches
+        // nothing.
         o.approach_rpm_s = hard + 500.0;
-        o.timeout = true;
-        assert!(gain(&o) <= 0.0);
+        o.sp_ms = 215;
+        assert_eq!(gain(&o), 0.0);
+        // A trim past its tolerance above the reference says the gain is high already: its
+        // step toward more pressure is held, and nothing toward less.
+        o.sp_ms = 200;
+        let a = *c.adapt();
+        o.sp_trim_bar = (us.sp_trim_ref_pct[0] + 2.0 * a.sp_tol_pct) / 100.0;
+        assert_eq!(gain(&o), 0.0);
+        // A trim far below it keeps its own, larger step toward less.
+        o.sp_trim_bar = (us.sp_trim_ref_pct[0] - 3.0 * a.sp_tol_low_pct) / 100.0;
+        assert!(gain(&o) > GAIN_PER_TOL * a.gain_step_pct, "{}", gain(&o));
+        o.sp_trim_bar = us.sp_trim_ref_pct[0] / 100.0;
+        // A phase that ran into T5 (the slip left SyncSlip after synchronism): its step toward
+        // more pressure stands.
+        (o.sp_ms, o.timeout, o.sp_timeout) = (200, true, true);
+        assert!(gain(&o) < 0.0);
+        // After another phase limit, nothing toward less.
+        o.sp_timeout = false;
+        assert_eq!(gain(&o), 0.0);
         o.timeout = false;
+        // A late fill (a flare) is no hard lock-up's to answer.
+        o.flare_rpm = 3.0 * us.flare_tol_rpm;
+        assert_eq!(gain(&o), 0.0);
+        o.flare_rpm = 4.0;
+        // The high-load cell: never.
+        o.load = 1.0;
+        o.throttle_pct = 50.0;
+        assert_eq!(on_axis(&us.sync_rate_rpm_s, 1.0), 50_000.0);
+        (o.load, o.throttle_pct) = (0.0, 30.0);
+        // Another upshift: never.
         o.upshift = Some(Upshift::D2D3);
         let d2d3 = *c.adapt_shift(Upshift::D2D3);
         o.sp_trim_bar = d2d3.sp_trim_ref_pct[0] / 100.0;
@@ -2696,32 +2732,43 @@ mod tests {
             .gear(calibration_map::Gear::D4)
             .map_or(0.0, |g| abs(g.ratio))
             * 1000.0;
-        // The slip falls 2 rpm/ms for 100 ms, then 8 rpm/ms over the phase's last 30 ms.
-        let slip = |k: u32| {
-            if k < 100 {
-                400.0 - 2.0 * k as f32
-            } else {
-                200.0 - 8.0 * (k - 100) as f32
-            }
+        // The slip (rpm) at `t_ms` into the speed phase: 2 rpm/ms for 95 ms, 4 rpm/ms for
+        // 10 ms, then 12 rpm/ms down to SyncSlip's 30 rpm at 115 ms — 8000 rpm/s over the last
+        // 20 ms (12000 over the last 10, 5667 over 30).
+        let slip = |t_ms: u32| match t_ms {
+            0..95 => 380.0 - 2.0 * t_ms as f32,
+            95..105 => 190.0 - 4.0 * (t_ms - 95) as f32,
+            _ => 150.0 - 12.0 * (t_ms - 105) as f32,
         };
-        for (end, want) in [(Phase::ShiftEnd, 8000.0), (Phase::RapidRamp, 0.0)] {
+        let run = |period_ms: u32, speed_ms: u32, end: Phase| {
+            let at = |shift, phase, t| Seen {
+                dt_ms: period_ms,
+                ..seen(shift, phase, t, 30.0, 0.0)
+            };
             let mut m = Monitor::default();
-            for _ in 0..500 {
-                m.tick(&c, &seen(Some(info), Phase::Fill, 2000.0, 30.0, 0.0));
+            for _ in 0..500 / period_ms {
+                m.tick(&c, &at(Some(info), Phase::Fill, 2000.0));
             }
-            for _ in 0..60 {
-                m.tick(&c, &seen(Some(info), Phase::Torque, 2000.0, 30.0, 0.0));
+            for _ in 0..60 / period_ms {
+                m.tick(&c, &at(Some(info), Phase::Torque, 2000.0));
             }
-            for k in 0..130 {
-                let t = new_rpm + slip(k);
-                m.tick(&c, &seen(Some(info), Phase::Speed, t, 30.0, 0.0));
+            let first = 115 - speed_ms;
+            for k in 0..=speed_ms / period_ms {
+                let t = new_rpm + slip(first + k * period_ms);
+                m.tick(&c, &at(Some(info), Phase::Speed, t));
             }
-            m.tick(&c, &seen(Some(info), end, new_rpm, 30.0, 0.0));
-            let o = m
-                .tick(&c, &seen(None, Phase::Idle, new_rpm, 30.0, 0.0))
-                .unwrap();
-            assert!((o.approach_rpm_s - want).abs() < 1.0, "{end:?}: {o:?}");
-        }
+            m.tick(&c, &at(Some(info), end, new_rpm));
+            m.tick(&c, &at(None, Phase::Idle, new_rpm)).unwrap()
+        };
+        let o = run(1, 115, Phase::ShiftEnd);
+        assert!((o.approach_rpm_s - 8000.0).abs() < 1.0, "{o:?}");
+        // At a 10 ms task, over the same 20 ms.
+        let o = run(10, 110, Phase::ShiftEnd);
+        assert!((o.approach_rpm_s - 8000.0).abs() < 1.0, "{o:?}");
+        // Closed by T5's rapid ramp: still mid-change, nothing read; and a phase shorter than
+        // the span reads nothing either.
+        assert_eq!(run(1, 115, Phase::RapidRamp).approach_rpm_s, 0.0);
+        assert_eq!(run(1, 15, Phase::ShiftEnd).approach_rpm_s, 0.0);
     }
 
     /// A reading whose error repeats every revolution of the shaft, as a tone wheel's pitch

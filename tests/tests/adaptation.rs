@@ -738,6 +738,8 @@ mod props {
             // The high-load share: the axis points, between them, beyond them, not a number.
             prop_oneof![Just(0.0f32), Just(1.0f32), 0.0f32..1.0, reading()],
             reading(),
+            // The lock-up's approach, and whether the phase ran into T5.
+            (reading(), any::<bool>()),
         )
             .prop_map(
                 |(
@@ -746,6 +748,7 @@ mod props {
                     (sp, to, ab, fo, band),
                     load,
                     end,
+                    (approach, sp_to),
                 )| {
                     Observation {
                         upshift: Some(U),
@@ -768,6 +771,8 @@ mod props {
                         timeout: to,
                         aborted: ab,
                         flared_out: fo,
+                        approach_rpm_s: approach,
+                        sp_timeout: sp_to,
                         ..Observation::default()
                     }
                 },
@@ -783,8 +788,10 @@ mod props {
             let mut cal = Calibration::default();
             cal.adapt[0].throttle_window_pct = [0.0, 100.0];
             // Every upshift learning in both load cells (at any share, and beyond them).
+            // And the lock-up's rules acting in both cells.
             for s in cal.adapt_shift.iter_mut() {
                 s.enabled = [1.0; 2];
+                s.sync_rate_rpm_s = [7000.0; 2];
             }
             let a = *cal.adapt();
             let mut l = Learned::ZERO;
