@@ -2712,10 +2712,7 @@ mod tests {
         assert_eq!(gain(&o), 0.0);
         o.flare_rpm = 4.0;
         // The high-load cell: never.
-        o.load = 1.0;
-        o.throttle_pct = 50.0;
         assert_eq!(on_axis(&us.sync_rate_rpm_s, 1.0), 50_000.0);
-        (o.load, o.throttle_pct) = (0.0, 30.0);
         // Another upshift: never.
         o.upshift = Some(Upshift::D2D3);
         let d2d3 = *c.adapt_shift(Upshift::D2D3);
