@@ -87,6 +87,27 @@ const APPROACH_MS: u32 = 20;
 const APPROACH_TICKS: usize = APPROACH_MS as usize + 1;
 // The bounds `approach_rate` clamps to are ordered (clamp's one panic, ruled out when compiling).
 const _: () = assert!(APPROACH_TICKS >= 2);
+/// Span of a one-way-clutch speed phase's start over which the slip's growth is read (ms):
+/// the turbine leaving the old gear accelerates from rest, so the time it ran before the
+/// phase saw it is twice the slip at the start over that rate.
+const LAG_RATE_MS: u32 = 10;
+/// The longest such lag read (ms): past it the slip hardly grew, and the reading says only
+/// that the speed change hung.
+const LAG_MAX_MS: f32 = 100.0;
+
+/// How long the speed change ran before the phase saw it (ms): from the slip against the old
+/// gear at the phase's start and at least [`LAG_RATE_MS`] later, as a slip growing at a steady
+/// acceleration from zero gives it — twice the first over the rate between them. 0 on a slip
+/// that did not grow or is not a number.
+fn detection_lag_ms(from_rpm: f32, to_rpm: f32, span_ms: u32) -> f32 {
+    let rate_rpm_per_ms = (to_rpm - from_rpm) / span_ms.max(1) as f32;
+    let lag = 2.0 * from_rpm.max(0.0) / rate_rpm_per_ms;
+    if rate_rpm_per_ms > 0.0 && lag.is_finite() {
+        lag.min(LAG_MAX_MS)
+    } else {
+        0.0
+    }
+}
 
 /// The slip's fall over the last [`APPROACH_MS`] of `slips` (one per `period_ms`; the first
 /// tick at or past it at periods that do not divide it), in rpm/s; 0 unless the whole span is
@@ -257,6 +278,10 @@ const TIMEOUT_STEP_SHARE: f32 = 0.5;
 /// A speed phase longer than this share of T5 says the on-coming carries less per bar than
 /// believed.
 const SP_SLOW_SHARE: f32 = 0.9;
+/// A one-way-clutch upshift's ratio change (its phase timer plus the lag before the phase saw
+/// it) longer than this share of T5 is slow too: the sum reads the evaluation's t_sp to a few
+/// ms but spreads by ±10 (D1D2 at 15 %, p5–p95), and T5 stands at t_sp's goal.
+const CHANGE_SLOW_SHARE: f32 = 0.95;
 /// How near T5 a speed phase with its confirmation of synchronism may come before a hard
 /// lock-up no longer holds the gain's step toward more pressure (ms).
 const SYNC_CONFIRM_MARGIN_MS: f32 = 2.0;
@@ -313,6 +338,10 @@ pub struct Observation {
     /// locks up, which the driveline answers with a swing of the turbine against the car. 0 if
     /// the phase did not end in synchronism.
     pub approach_rpm_s: f32,
+    /// How long the turbine had been leaving the old gear when the speed phase saw it, on an
+    /// upshift whose off-going is the one-way clutch (ms; 0 on the others, where the phase
+    /// begins with the hand-over): the phase timer plus this is the ratio change's length.
+    pub sp_lag_ms: f32,
     /// Speed-phase target SPOC1TrgTm and limit T5 (ms).
     pub sp_target_ms: f32,
     pub sp_hold_ms: f32,
@@ -770,7 +799,20 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // neither slow nor fast and teach nothing.
     let tol_low = a.sp_tol_low_pct.max(0.5).min(tol);
     let trim_pct = o.sp_trim_pct().unwrap_or(trim_ref);
-    let slow = long && (o.sp_timeout || trim_pct >= trim_ref - tol);
+    // Where the off-going is the one-way clutch the ratio change begins before the phase sees
+    // it, by more at light load (D1D2: 24 ms at 15 %, 16 at 30 %; the phase timer alone on a
+    // clutch-to-clutch upshift, whose lag reads 0). Past CHANGE_SLOW_SHARE of T5 it is slow
+    // too, unless the trim asks the gain toward less pressure (below the reference by
+    // AdptSpTrimTolLo): there the torque phase took the reaction early — too much pressure —
+    // and the turbine drifted off the old gear before the speed phase began (seed 3's D1D2
+    // #8 at 15 %: lag 40–100 ms, trim −3 %; its gain stepped toward less pressure brings
+    // t_sp 260 → 240 ms).
+    let change_ms = o.sp_ms as f32 + o.sp_lag_ms;
+    let limit_ms = o.sp_hold_ms.max(o.sp_target_ms);
+    let change_long =
+        o.sp_ms > 0 && o.sp_target_ms > 0.0 && change_ms > CHANGE_SLOW_SHARE * limit_ms;
+    let slow = (long && (o.sp_timeout || trim_pct >= trim_ref - tol))
+        || (change_long && trim_pct >= trim_ref - tol_low);
     let slow_step = -a.gain_step_pct * GAIN_PER_TOL;
     if o.flared_out {
         // Taken back on a flare after a slow speed phase, with none in the fill and torque
@@ -909,6 +951,16 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         } else if trim <= trim_ref + tol {
             dg = dg.max(GAIN_PER_TOL * a.gain_step_pct);
         }
+    }
+    // A ratio change past SP_SLOW_SHARE of T5 is near slow: no step toward less pressure,
+    // unless the trim is below its reference by more than AdptSpTrimTol (the loop took
+    // pressure off all along). Between the two shares and trims the gain rests: a slow step
+    // that left the trim just under its guard was stepped back by the trim's step toward less
+    // pressure on the next shift, and the two took turns (D1D2 at 30 % before this band, seeds
+    // 1–4: 8–18 of 64 units a population alternating ±0.25 … 0.75 % over shifts 10–20).
+    if dg > 0.0 && o.sp_ms > 0 && trim_pct >= trim_ref - tol && change_ms > SP_SLOW_SHARE * limit_ms
+    {
+        dg = 0.0;
     }
     // A lock-up already as hard as the driveline takes (the slip's approach to synchronism
     // past AdptSyncRate): no step toward more pressure, which would make it harder still —
@@ -1171,6 +1223,9 @@ struct Active {
     phase_start_ms: u32,
     /// The speed phase's latest slips against the new gear (rpm), one per tick.
     slips: Deque<f32, APPROACH_TICKS>,
+    /// The slip against the old gear at the speed phase's start (rpm), kept until the lag is
+    /// read (None: not a one-way-clutch upshift, or read).
+    lag_from_rpm: Option<f32>,
     reached_end: bool,
     /// The torque phase's 20 ms slopes, the latest [`TP_SLOPES`] (rpm/s), and how many
     /// windows it had: its last quarter is read when it ends.
@@ -1273,6 +1328,7 @@ impl Monitor {
             phase: s.phase,
             phase_start_ms: 0,
             slips: Deque::new(),
+            lag_from_rpm: None,
             reached_end: false,
             tp_slopes_rpm_s: Deque::new(),
             tp_windows: 0,
@@ -1321,6 +1377,18 @@ impl Active {
             self.phase_start_ms = self.t_ms;
         }
         let old_rpm = cal.gear(self.info.from).map_or(0.0, |g| abs(g.ratio)) * s.output_rpm;
+        if s.phase == Phase::Speed && o.upshift.is_some_and(|u| u.off_going().is_none()) {
+            let slip = old_rpm - s.turbine_rpm;
+            let span_ms = self.t_ms.saturating_sub(self.phase_start_ms);
+            match self.lag_from_rpm {
+                None if span_ms == 0 => self.lag_from_rpm = Some(slip),
+                Some(from) if span_ms >= LAG_RATE_MS => {
+                    o.sp_lag_ms = detection_lag_ms(from, slip, span_ms);
+                    self.lag_from_rpm = None;
+                }
+                _ => {}
+            }
+        }
         if matches!(s.phase, Phase::Fill | Phase::Torque) {
             o.flare_rpm = o.flare_rpm.max(s.turbine_rpm - old_rpm);
         }
@@ -2766,6 +2834,107 @@ mod tests {
         // the span reads nothing either.
         assert_eq!(run(1, 115, Phase::RapidRamp).approach_rpm_s, 0.0);
         assert_eq!(run(1, 15, Phase::ShiftEnd).approach_rpm_s, 0.0);
+    }
+
+    #[test]
+    fn the_lag_is_how_long_the_turbine_had_been_leaving_the_old_gear_when_the_phase_saw_it() {
+        let c = cal();
+        let d1d2 = ShiftInfo {
+            kind: ShiftKind::PowerOnUpshift,
+            from: calibration_map::Gear::D1,
+            to: calibration_map::Gear::D2,
+            off_going: None,
+            on_coming: Some(Element::B1),
+        };
+        let old_rpm = c
+            .gear(calibration_map::Gear::D1)
+            .map_or(0.0, |g| abs(g.ratio))
+            * 1000.0;
+        // The one-way clutch lets go at 0 ms and the slip grows at 0.1 rpm/ms² to SPDetSlip's
+        // 20 rpm at 20 ms, where the phase sees it, then on at the 2 rpm/ms it had reached:
+        // twice 20 rpm over 2 rpm/ms is the 20 ms it ran unseen. `grow` scales the slip's rate
+        // in the phase (a hang: the slip hardly grows).
+        let slip = |t_ms: u32, grow: f32| {
+            let t = t_ms as f32;
+            if t_ms <= 20 {
+                0.05 * t * t
+            } else {
+                20.0 + 2.0 * grow * (t - 20.0)
+            }
+        };
+        let run = |info: ShiftInfo, period_ms: u32, grow: f32| {
+            let at = |shift, phase, t| Seen {
+                dt_ms: period_ms,
+                ..seen(shift, phase, t, 15.0, 0.0)
+            };
+            let mut m = Monitor::default();
+            for _ in 0..500 / period_ms {
+                m.tick(&c, &at(Some(info), Phase::Fill, old_rpm));
+            }
+            for k in 0..20 / period_ms {
+                let t = old_rpm - slip(k * period_ms, grow);
+                m.tick(&c, &at(Some(info), Phase::Torque, t));
+            }
+            for k in 0..=100 / period_ms {
+                let t = old_rpm - slip(20 + k * period_ms, grow);
+                m.tick(&c, &at(Some(info), Phase::Speed, t));
+            }
+            m.tick(&c, &at(Some(info), Phase::ShiftEnd, old_rpm - 300.0));
+            m.tick(&c, &at(None, Phase::Idle, old_rpm - 300.0)).unwrap()
+        };
+        for period_ms in [1, 10] {
+            let o = run(d1d2, period_ms, 1.0);
+            assert!((o.sp_lag_ms - 20.0).abs() < 0.01, "{period_ms} ms: {o:?}");
+        }
+        // A slip that hardly grows reads the longest lag; one that does not grow, none.
+        assert_eq!(run(d1d2, 1, 0.01).sp_lag_ms, LAG_MAX_MS);
+        assert_eq!(run(d1d2, 1, 0.0).sp_lag_ms, 0.0);
+        // A clutch-to-clutch upshift's phase begins with the hand-over: no lag is read.
+        assert_eq!(run(d3d4(), 1, 1.0).sp_lag_ms, 0.0);
+    }
+
+    #[test]
+    fn a_one_way_clutch_shift_s_ratio_change_is_its_phase_and_the_lag_before_it() {
+        // D1D2's part-load set: SPOC1TrgTm 208 ms, T5 247 ms; slow past 0.95 × T5 (234.65 ms)
+        // for the ratio change, near slow past 0.9 × T5 (222.3 ms).
+        let c = cal();
+        let us = *c.adapt_shift(Upshift::D1D2);
+        let a = *c.adapt();
+        let trim_ref = us.sp_trim_ref_pct[0];
+        let mut o = clean();
+        o.upshift = Some(Upshift::D1D2);
+        o.throttle_pct = 15.0;
+        (o.sp_target_ms, o.sp_hold_ms) = (208.0, 247.0);
+        let gain = |o: &Observation, trim_pct: f32, lag_ms: f32| {
+            let o = Observation {
+                sp_trim_bar: trim_pct / 100.0,
+                sp_lag_ms: lag_ms,
+                ..*o
+            };
+            learn(&mut zero(), &o, &c).gain_pct
+        };
+        // On plan by the phase timer, 241 ms by the ratio change, the trim at its reference:
+        // slow, the gain toward more pressure; without the lag, nothing.
+        o.sp_ms = 206;
+        assert!(gain(&o, trim_ref, 35.0) < 0.0);
+        assert_eq!(gain(&o, trim_ref, 0.0), 0.0);
+        // The trim below its reference by more than AdptSpTrimTolLo asks for less pressure:
+        // with the ratio change slow the gain rests, unless the trim is below it by more than
+        // AdptSpTrimTol (the torque phase took the reaction early and the turbine drifted).
+        let between = trim_ref - 0.5 * (a.sp_tol_low_pct + a.sp_tol_pct);
+        assert!(gain(&o, between, 0.0) > 0.0);
+        assert_eq!(gain(&o, between, 35.0), 0.0);
+        let far = trim_ref - 2.0 * a.sp_tol_pct;
+        assert!(gain(&o, far, 35.0) > 0.0);
+        // Near slow (228 ms): no step toward less pressure with the trim within AdptSpTrimTol
+        // of its reference, and none toward more.
+        assert_eq!(gain(&o, between, 22.0), 0.0);
+        assert_eq!(gain(&o, trim_ref, 22.0), 0.0);
+        assert!(gain(&o, far, 22.0) > 0.0);
+        // Past 0.9 × T5 by the timer alone the old rule holds: slow with the trim within
+        // AdptSpTrimTol below its reference.
+        o.sp_ms = 224;
+        assert!(gain(&o, between, 0.0) < 0.0);
     }
 
     /// A reading whose error repeats every revolution of the shaft, as a tone wheel's pitch

@@ -1214,7 +1214,8 @@ fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
             "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "tp_dip_rpm_s": o.tp_dip_rpm_s,
             "tp_end_dip_rpm_s": o.tp_end_dip_rpm_s,
             "flare_rpm": o.flare_rpm, "fast_sag_rpm": o.fast_sag_rpm, "sp_ms": o.sp_ms,
-            "approach_rpm_s": o.approach_rpm_s, "sp_target_ms": o.sp_target_ms,
+            "approach_rpm_s": o.approach_rpm_s, "sp_lag_ms": o.sp_lag_ms,
+            "sp_target_ms": o.sp_target_ms,
             "sp_trim_pct": o.sp_trim_pct(), "timeout": o.timeout,
         })),
     })

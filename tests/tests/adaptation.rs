@@ -738,8 +738,8 @@ mod props {
             // The high-load share: the axis points, between them, beyond them, not a number.
             prop_oneof![Just(0.0f32), Just(1.0f32), 0.0f32..1.0, reading()],
             reading(),
-            // The lock-up's approach, and whether the phase ran into T5.
-            (reading(), any::<bool>()),
+            // The lock-up's approach, whether the phase ran into T5, and the lag before it.
+            (reading(), any::<bool>(), reading()),
         )
             .prop_map(
                 |(
@@ -748,7 +748,7 @@ mod props {
                     (sp, to, ab, fo, band),
                     load,
                     end,
-                    (approach, sp_to),
+                    (approach, sp_to, lag),
                 )| {
                     Observation {
                         upshift: Some(U),
@@ -773,6 +773,7 @@ mod props {
                         flared_out: fo,
                         approach_rpm_s: approach,
                         sp_timeout: sp_to,
+                        sp_lag_ms: lag,
                         ..Observation::default()
                     }
                 },
