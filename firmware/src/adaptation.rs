@@ -95,14 +95,17 @@ const LAG_RATE_MS: u32 = 10;
 /// that the speed change hung.
 const LAG_MAX_MS: f32 = 100.0;
 
-/// How long the speed change ran before the phase saw it (ms): from the slip against the old
-/// gear at the phase's start and at least [`LAG_RATE_MS`] later, as a slip growing at a steady
-/// acceleration from zero gives it — twice the first over the rate between them. 0 on a slip
-/// that did not grow or is not a number.
+/// How long the speed change ran before the phase saw it (ms), from the slip against the old
+/// gear at the phase's start and at least [`LAG_RATE_MS`] later: twice the first over the
+/// rate between them, the slip's rate at the phase's start read as its mean over that span —
+/// exact for a slip that grew at a steady acceleration from zero to the phase's start and at
+/// the rate it had reached after (a steadier acceleration reads short: 16 ms for 20). At most
+/// [`LAG_MAX_MS`]; 0 on a slip that did not grow, a start at or below the old gear, or one not
+/// a number.
 fn detection_lag_ms(from_rpm: f32, to_rpm: f32, span_ms: u32) -> f32 {
     let rate_rpm_per_ms = (to_rpm - from_rpm) / span_ms.max(1) as f32;
     let lag = 2.0 * from_rpm.max(0.0) / rate_rpm_per_ms;
-    if rate_rpm_per_ms > 0.0 && lag.is_finite() {
+    if rate_rpm_per_ms > 0.0 && !lag.is_nan() {
         lag.min(LAG_MAX_MS)
     } else {
         0.0
@@ -807,10 +810,19 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // and the turbine drifted off the old gear before the speed phase began (seed 3's D1D2
     // #8 at 15 %: lag 40–100 ms, trim −3 %; its gain stepped toward less pressure brings
     // t_sp 260 → 240 ms).
-    let change_ms = o.sp_ms as f32 + o.sp_lag_ms;
+    // Read on a one-way-clutch upshift only, and within the monitor's bounds.
+    let lag_ms = if u.off_going().is_none() && o.sp_lag_ms.is_finite() {
+        clamp(o.sp_lag_ms, 0.0, LAG_MAX_MS)
+    } else {
+        0.0
+    };
+    let change_ms = o.sp_ms as f32 + lag_ms;
     let limit_ms = o.sp_hold_ms.max(o.sp_target_ms);
-    let change_long =
-        o.sp_ms > 0 && o.sp_target_ms > 0.0 && change_ms > CHANGE_SLOW_SHARE * limit_ms;
+    let timed = o.sp_ms > 0 && o.sp_target_ms > 0.0;
+    let change_long = timed && change_ms > CHANGE_SLOW_SHARE * limit_ms;
+    // Near slow (below): past SP_SLOW_SHARE of T5, the trim not below its reference by more
+    // than AdptSpTrimTol.
+    let near_slow = timed && trim_pct >= trim_ref - tol && change_ms > SP_SLOW_SHARE * limit_ms;
     let slow = (long && (o.sp_timeout || trim_pct >= trim_ref - tol))
         || (change_long && trim_pct >= trim_ref - tol_low);
     let slow_step = -a.gain_step_pct * GAIN_PER_TOL;
@@ -954,12 +966,13 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     }
     // A ratio change past SP_SLOW_SHARE of T5 is near slow: no step toward less pressure,
     // unless the trim is below its reference by more than AdptSpTrimTol (the loop took
-    // pressure off all along). Between the two shares and trims the gain rests: a slow step
-    // that left the trim just under its guard was stepped back by the trim's step toward less
-    // pressure on the next shift, and the two took turns (D1D2 at 30 % before this band, seeds
-    // 1–4: 8–18 of 64 units a population alternating ±0.25 … 0.75 % over shifts 10–20).
-    if dg > 0.0 && o.sp_ms > 0 && trim_pct >= trim_ref - tol && change_ms > SP_SLOW_SHARE * limit_ms
-    {
+    // pressure off all along). So past it, with the trim between AdptSpTrimTol and
+    // AdptSpTrimTolLo below its reference, the gain rests: a slow step that left the trim just
+    // under its guard was stepped back by the trim's step toward less pressure on the next
+    // shift, and the two took turns (D1D2 at 30 % before this band, seeds 1–4: 8–18 of 64 units
+    // a population alternating ±0.25 … 0.75 % over shifts 10–20). On a clutch-to-clutch
+    // upshift (no lag) a phase this long with such a trim is slow already.
+    if dg > 0.0 && near_slow {
         dg = 0.0;
     }
     // A lock-up already as hard as the driveline takes (the slip's approach to synchronism
@@ -974,12 +987,13 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     if dg < 0.0 && hard && !o.sp_timeout && confirmed_ms < o.sp_hold_ms - SYNC_CONFIRM_MARGIN_MS {
         dg = 0.0;
     }
-    // And on a phase that kept its plan (no longer than SPOC1TrgTm, no limit), a fill not late
-    // and a trim not past its tolerance above the reference (the loop adding pressure says the
-    // gain is high already), half a step toward less: the lock-up's swing is the goal the
-    // unit misses first.
+    // And on a phase that kept its plan (no longer than SPOC1TrgTm, no limit) with a ratio
+    // change not near slow, a fill not late and a trim not past its tolerance above the
+    // reference (the loop adding pressure says the gain is high already), half a step toward
+    // less: the lock-up's swing is the goal the unit misses first.
     if hard
         && !long
+        && !near_slow
         && !o.timeout
         && late <= 0.0
         && trim_pct <= trim_ref + tol
@@ -1381,7 +1395,7 @@ impl Active {
             let slip = old_rpm - s.turbine_rpm;
             let span_ms = self.t_ms.saturating_sub(self.phase_start_ms);
             match self.lag_from_rpm {
-                None if span_ms == 0 => self.lag_from_rpm = Some(slip),
+                _ if span_ms == 0 => self.lag_from_rpm = Some(slip),
                 Some(from) if span_ms >= LAG_RATE_MS => {
                     o.sp_lag_ms = detection_lag_ms(from, slip, span_ms);
                     self.lag_from_rpm = None;
@@ -2851,46 +2865,62 @@ mod tests {
             .map_or(0.0, |g| abs(g.ratio))
             * 1000.0;
         // The one-way clutch lets go at 0 ms and the slip grows at 0.1 rpm/ms² to SPDetSlip's
-        // 20 rpm at 20 ms, where the phase sees it, then on at the 2 rpm/ms it had reached:
-        // twice 20 rpm over 2 rpm/ms is the 20 ms it ran unseen. `grow` scales the slip's rate
-        // in the phase (a hang: the slip hardly grows).
+        // 20 rpm at 20 ms, where the phase sees it; then by 1 rpm/ms for 5 ms, 3 for 5 and 6
+        // after: 2 rpm/ms over the phase's first 10 ms, and twice 20 rpm over it is the 20 ms
+        // the slip ran unseen (over 5 ms it would read 40 ms, over 20 ms 10). `grow` scales the
+        // slip's growth in the phase (a hang: it hardly grows).
         let slip = |t_ms: u32, grow: f32| {
             let t = t_ms as f32;
-            if t_ms <= 20 {
-                0.05 * t * t
-            } else {
-                20.0 + 2.0 * grow * (t - 20.0)
-            }
-        };
-        let run = |info: ShiftInfo, period_ms: u32, grow: f32| {
-            let at = |shift, phase, t| Seen {
-                dt_ms: period_ms,
-                ..seen(shift, phase, t, 15.0, 0.0)
+            let over = match t_ms {
+                0..=20 => return 0.05 * t * t,
+                21..=25 => t - 20.0,
+                26..=30 => 5.0 + 3.0 * (t - 25.0),
+                _ => 20.0 + 6.0 * (t - 30.0),
             };
-            let mut m = Monitor::default();
-            for _ in 0..500 / period_ms {
-                m.tick(&c, &at(Some(info), Phase::Fill, old_rpm));
-            }
-            for k in 0..20 / period_ms {
-                let t = old_rpm - slip(k * period_ms, grow);
-                m.tick(&c, &at(Some(info), Phase::Torque, t));
-            }
-            for k in 0..=100 / period_ms {
-                let t = old_rpm - slip(20 + k * period_ms, grow);
-                m.tick(&c, &at(Some(info), Phase::Speed, t));
-            }
-            m.tick(&c, &at(Some(info), Phase::ShiftEnd, old_rpm - 300.0));
-            m.tick(&c, &at(None, Phase::Idle, old_rpm - 300.0)).unwrap()
+            20.0 + grow * over
         };
+        let run =
+            |info: ShiftInfo, period_ms: u32, grow: f32, speed_ms: u32, nan_at_start: bool| {
+                let at = |shift, phase, t| Seen {
+                    dt_ms: period_ms,
+                    ..seen(shift, phase, t, 15.0, 0.0)
+                };
+                let mut m = Monitor::default();
+                for _ in 0..500 / period_ms {
+                    m.tick(&c, &at(Some(info), Phase::Fill, old_rpm));
+                }
+                for k in 0..20 / period_ms {
+                    let t = old_rpm - slip(k * period_ms, grow);
+                    m.tick(&c, &at(Some(info), Phase::Torque, t));
+                }
+                for k in 0..=speed_ms / period_ms {
+                    let t = if nan_at_start && k == 0 {
+                        f32::NAN
+                    } else {
+                        old_rpm - slip(20 + k * period_ms, grow)
+                    };
+                    m.tick(&c, &at(Some(info), Phase::Speed, t));
+                }
+                m.tick(&c, &at(Some(info), Phase::ShiftEnd, old_rpm - 300.0));
+                m.tick(&c, &at(None, Phase::Idle, old_rpm - 300.0)).unwrap()
+            };
+        let lag = |period_ms, grow, speed_ms| run(d1d2, period_ms, grow, speed_ms, false).sp_lag_ms;
         for period_ms in [1, 10] {
-            let o = run(d1d2, period_ms, 1.0);
-            assert!((o.sp_lag_ms - 20.0).abs() < 0.01, "{period_ms} ms: {o:?}");
+            assert!(
+                (lag(period_ms, 1.0, 100) - 20.0).abs() < 0.01,
+                "{period_ms} ms"
+            );
         }
-        // A slip that hardly grows reads the longest lag; one that does not grow, none.
-        assert_eq!(run(d1d2, 1, 0.01).sp_lag_ms, LAG_MAX_MS);
-        assert_eq!(run(d1d2, 1, 0.0).sp_lag_ms, 0.0);
+        // At a 4 ms task the first tick at or past 10 ms is at 12 ms: 32 rpm over it, 15 ms.
+        assert!((lag(4, 1.0, 100) - 15.0).abs() < 0.01);
+        // A slip that hardly grows reads the longest lag; one that does not grow, a phase
+        // shorter than the span and a start that is not a number, none.
+        assert_eq!(lag(1, 0.01, 100), LAG_MAX_MS);
+        assert_eq!(lag(1, 0.0, 100), 0.0);
+        assert_eq!(lag(1, 1.0, 5), 0.0);
+        assert_eq!(run(d1d2, 1, 1.0, 100, true).sp_lag_ms, 0.0);
         // A clutch-to-clutch upshift's phase begins with the hand-over: no lag is read.
-        assert_eq!(run(d3d4(), 1, 1.0).sp_lag_ms, 0.0);
+        assert_eq!(run(d3d4(), 1, 1.0, 100, false).sp_lag_ms, 0.0);
     }
 
     #[test]
@@ -2931,10 +2961,35 @@ mod tests {
         assert_eq!(gain(&o, between, 22.0), 0.0);
         assert_eq!(gain(&o, trim_ref, 22.0), 0.0);
         assert!(gain(&o, far, 22.0) > 0.0);
+        // The slow share pinned: 233 ms is near slow, 236 slow.
+        assert_eq!(gain(&o, trim_ref, 27.0), 0.0);
+        assert!(gain(&o, trim_ref, 30.0) < 0.0);
+        // A lock-up as hard as AdptSyncRate on a phase timer on plan takes half a step toward
+        // less pressure — not with the ratio change near slow.
+        let hard = Observation {
+            approach_rpm_s: us.sync_rate_rpm_s[0] + 500.0,
+            ..o
+        };
+        assert!(gain(&hard, trim_ref, 0.0) > 0.0);
+        assert_eq!(gain(&hard, trim_ref, 22.0), 0.0);
         // Past 0.9 × T5 by the timer alone the old rule holds: slow with the trim within
         // AdptSpTrimTol below its reference.
         o.sp_ms = 224;
         assert!(gain(&o, between, 0.0) < 0.0);
+        // A lag on a clutch-to-clutch upshift is no reading: its phase begins with the
+        // hand-over.
+        let d2d3 = Observation {
+            upshift: Some(Upshift::D2D3),
+            sp_ms: 206,
+            ..o
+        };
+        let d2d3_between = c.adapt_shift(Upshift::D2D3).sp_trim_ref_pct[0]
+            - 0.5 * (a.sp_tol_low_pct + a.sp_tol_pct);
+        assert!(gain(&d2d3, d2d3_between, 0.0) > 0.0);
+        assert_eq!(
+            gain(&d2d3, d2d3_between, 35.0),
+            gain(&d2d3, d2d3_between, 0.0)
+        );
     }
 
     /// A reading whose error repeats every revolution of the shaft, as a tone wheel's pitch

@@ -866,6 +866,12 @@ pub fn adapt_cmd(
         s.settled
     ));
     t.push_str(&format!(
+        "  an offset alternating over the last ten shifts (its step reversed {} times or more): {} of {samples} samples{}\n",
+        crate::search::adapt::REVERSALS,
+        s.alternating.len(),
+        unit_list(&s.alternating)
+    ));
+    t.push_str(&format!(
         "  learned at the last shift: fill time {:+.0}..{:+.0} ms, kiss point {:+.3}..{:+.3} bar, torque gain {:+.1}..{:+.1} %\n",
         s.fill_time_ms.0, s.fill_time_ms.1, s.kiss_bar.0, s.kiss_bar.1, s.gain_pct.0, s.gain_pct.1
     ));
@@ -968,12 +974,14 @@ pub fn adapt_drive_cmd(
             by(&s.all_goals)
         ));
         t.push_str(&format!(
-            "    worse at the last drive on a Table 5 goal met at the first: {} of {samples}{}; not judged (not reached, or no speed phase): {} at the first drive, {} at the last; offsets settled: {} of {samples}\n",
+            "    worse at the last drive on a Table 5 goal met at the first: {} of {samples}{}; not judged (not reached, or no speed phase): {} at the first drive, {} at the last; offsets settled: {} of {samples}; alternating: {}{}\n",
             lost.len(),
             units_and_goals(&lost),
             unjudged(seqs, 0),
             unjudged(seqs, cycles - 1),
-            s.settled
+            s.settled,
+            s.alternating.len(),
+            unit_list(&s.alternating)
         ));
         let lost = s.table5_regressions_unadapted();
         t.push_str(&format!(
@@ -1076,6 +1084,18 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
         .filter(|(_, _, _, s)| s.settled < samples)
         .map(|(u, t, _, s)| format!("{} {t} % {} of {samples}", u.name(), s.settled))
         .collect();
+    let alternating: Vec<String> = cells
+        .iter()
+        .filter(|(_, _, _, s)| !s.alternating.is_empty())
+        .map(|(u, t, _, s)| {
+            format!(
+                "{} {t} % {} of {samples}{}",
+                u.name(),
+                s.alternating.len(),
+                unit_list(&s.alternating)
+            )
+        })
+        .collect();
     if common.json {
         let per: Vec<Value> = cells
             .iter()
@@ -1144,9 +1164,24 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
         "every unit's offsets settled over the last five shifts: {}\n",
         list(&unsettled)
     ));
+    // Not one of the targets (the convergence is the settled check): what it passes.
+    t.push_str(&format!(
+        "no offset alternating over the last ten shifts (its step reversed {} times or more): {}\n",
+        crate::search::adapt::REVERSALS,
+        list(&alternating)
+    ));
     t.push_str(&format!("runs saved to {}\n", runs.display()));
     out.commit()?;
     Ok(t)
+}
+
+/// " (#k, #k, …)" for a list of samples; empty for none.
+fn unit_list(r: &[usize]) -> String {
+    if r.is_empty() {
+        return String::new();
+    }
+    let each: Vec<String> = r.iter().map(|k| format!("#{k}")).collect();
+    format!(" ({})", each.join(", "))
 }
 
 /// " (#k: goal, goal; …)" for a list of samples and the goals each lost; empty for none.

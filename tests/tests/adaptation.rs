@@ -607,6 +607,12 @@ fn every_power_on_upshift_at_15_30_and_50_percent_learns_toward_the_targets_ci_s
                 s.regressions_unadapted
             );
             assert_eq!(s.settled, 16, "{cell}");
+            if u == Upshift::D1D2 {
+                // No offset whose step reverses three times over the last ten shifts: the
+                // ratio change's slow rule and its near-slow band (at 30 %, 2 of 16 before,
+                // the gain taken back and forth between the slow rule and the trim's step).
+                assert!(s.alternating.is_empty(), "{cell}: {:?}", s.alternating);
+            }
             if units == 0.0 {
                 // Out of reach: nothing learned, nothing moved.
                 for c in seqs.iter().flat_map(|q| &q.cycles) {

@@ -350,6 +350,11 @@ pub struct Summary {
     /// Samples whose offsets settled over the last five shifts (each offset's range there
     /// within one step size, or its steps shrinking).
     pub settled: usize,
+    /// Samples an offset of which alternates: its steps over the last ten shifts reversed
+    /// direction [`REVERSALS`] times or more — a limit cycle (two rules taking turns) or a
+    /// walk on the readings' noise, either of which the settled check passes when it stays
+    /// within one step size.
+    pub alternating: Vec<usize>,
     /// Learned offsets at the last shift: smallest and largest over the samples, of the
     /// upshift's fill time (its oil band), its on-coming's kiss point and gain.
     pub fill_time_ms: (f32, f32),
@@ -396,6 +401,33 @@ pub fn settled(u: Upshift, s: &Sequence, cal: &Calibration) -> bool {
         let d: Vec<f32> = v.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
         let shrinking = d.windows(2).all(|w| w[1] <= w[0] + 1e-6);
         within || shrinking
+    })
+}
+
+/// Shifts over which [`alternating`] counts reversals.
+const ALTERNATION_SHIFTS: usize = 10;
+/// Reversals of an offset's step over them from which it alternates.
+pub const REVERSALS: usize = 3;
+
+/// How often the steps of `v` reverse direction (steps of no more than 1e-6 skipped: a shift
+/// that taught nothing neither continues nor reverses a direction).
+fn reversals(v: &[f32]) -> usize {
+    let steps: Vec<f32> = v
+        .windows(2)
+        .map(|w| w[1] - w[0])
+        .filter(|d| d.abs() > 1e-6)
+        .collect();
+    steps.windows(2).filter(|d| d[0] * d[1] < 0.0).count()
+}
+
+/// Whether an offset's steps reversed [`REVERSALS`] times or more over the last
+/// [`ALTERNATION_SHIFTS`] shifts the monitor saw.
+pub fn alternating(u: Upshift, s: &Sequence) -> bool {
+    let seen: Vec<[f32; 3]> = s.cycles.iter().filter_map(|c| offsets(u, c)).collect();
+    let tail = &seen[seen.len().saturating_sub(ALTERNATION_SHIFTS + 1)..];
+    (0..3).any(|q| {
+        let v: Vec<f32> = tail.iter().map(|o| o[q]).collect();
+        reversals(&v) >= REVERSALS
     })
 }
 
@@ -507,6 +539,9 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
         regressions,
         regressions_unadapted,
         settled: seqs.iter().filter(|s| settled(u, s, cal)).count(),
+        alternating: (0..seqs.len())
+            .filter(|&k| alternating(u, &seqs[k]))
+            .collect(),
         fill_time_ms: fix(range(0)),
         kiss_bar: fix(range(1)),
         gain_pct: fix(range(2)),
@@ -516,6 +551,23 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_offset_alternates_when_its_steps_reverse_three_times_whatever_their_size() {
+        // D1D2's gain at 30 % before the ratio change was read (seed 1's #25): −9.69, −10.19,
+        // −9.94, −10.44, −10.19, −9.88, −10.38: within one step (4 %), so settled, and
+        // reversing four times.
+        assert_eq!(
+            reversals(&[-9.69, -10.19, -9.94, -10.44, -10.19, -9.88, -10.38]),
+            4
+        );
+        // A walk one way, with rests, never reverses; a single return reverses once.
+        assert_eq!(reversals(&[0.0, 1.0, 1.0, 2.0, 2.0, 3.5]), 0);
+        assert_eq!(reversals(&[0.0, 1.0, 2.0, 2.0, 1.5, 1.5]), 1);
+        // Rests between the reversals do not hide them.
+        assert_eq!(reversals(&[0.0, 0.5, 0.5, 0.0, 0.0, 0.5, 0.5, 0.0]), 3);
+        assert_eq!(reversals(&[]), 0);
+    }
 
     #[test]
     fn wear_moves_friction_down_and_fill_volume_up_linearly_over_the_sequence() {
