@@ -349,15 +349,22 @@ pub fn adaptation(a: &crate::mil::Adaptation) -> String {
     let mut s = format!("adaptation: started from {}\n", adapt_source(a.source));
     for (t, o, st) in &a.steps {
         let Some(u) = st.upshift else { continue };
+        let trim = o
+            .sp_trim_pct()
+            .map_or("none".to_string(), |x| format!("{x:+.1} %"));
         let seen = format!(
             "fast-fill dip {:.0}, kiss dip {:.0}, torque-phase dip {:.0}, hand-over's end {:.0} \
-             rpm/s, flare {:.0}, fast-fill sag {:.0} rpm",
+             rpm/s, flare {:.0}, fast-fill sag {:.0} rpm; speed phase {} ms (lag before it \
+             {:.0} ms), trim {trim}, approach {:.0} rpm/s",
             o.fast_dip_rpm_s,
             o.kiss_dip_rpm_s,
             o.tp_dip_rpm_s,
             o.tp_end_dip_rpm_s,
             o.flare_rpm,
-            o.fast_sag_rpm
+            o.fast_sag_rpm,
+            o.sp_ms,
+            o.sp_lag_ms,
+            o.approach_rpm_s
         );
         match st.skipped {
             Some(why) => s.push_str(&format!(
