@@ -88,8 +88,8 @@ const APPROACH_TICKS: usize = APPROACH_MS as usize + 1;
 // The bounds `approach_rate` clamps to are ordered (clamp's one panic, ruled out when compiling).
 const _: () = assert!(APPROACH_TICKS >= 2);
 /// Span of a one-way-clutch speed phase's start over which the slip's growth is read (ms):
-/// the turbine leaving the old gear accelerates from rest, so the time it ran before the
-/// phase saw it is twice the slip at the start over that rate.
+/// the turbine leaves the old gear from rest, so the time it ran before the phase saw it is
+/// about twice the slip at the start over that rate (`detection_lag_ms`).
 const LAG_RATE_MS: u32 = 10;
 /// The longest such lag read (ms): past it the slip hardly grew, and the reading says only
 /// that the speed change hung.
@@ -99,7 +99,7 @@ const LAG_MAX_MS: f32 = 100.0;
 /// gear at the phase's start and at least [`LAG_RATE_MS`] later: twice the first over the
 /// rate between them, the slip's rate at the phase's start read as its mean over that span —
 /// exact for a slip that grew at a steady acceleration from zero to the phase's start and at
-/// the rate it had reached after (a steadier acceleration reads short: 16 ms for 20). At most
+/// the rate it had reached after (one that kept accelerating reads short: 16 ms for 20). At most
 /// [`LAG_MAX_MS`]; 0 on a slip that did not grow, a start at or below the old gear, or one not
 /// a number.
 fn detection_lag_ms(from_rpm: f32, to_rpm: f32, span_ms: u32) -> f32 {
