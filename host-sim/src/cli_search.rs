@@ -974,7 +974,7 @@ pub fn adapt_drive_cmd(
             by(&s.all_goals)
         ));
         t.push_str(&format!(
-            "    worse at the last drive on a Table 5 goal met at the first: {} of {samples}{}; not judged (not reached, or no speed phase): {} at the first drive, {} at the last; offsets settled: {} of {samples}; alternating: {}{}\n",
+            "    worse at the last drive on a Table 5 goal met at the first: {} of {samples}{}; not judged (not reached, or no speed phase): {} at the first drive, {} at the last; offsets settled: {} of {samples}; alternating: {} of {samples}{}\n",
             lost.len(),
             units_and_goals(&lost),
             unjudged(seqs, 0),

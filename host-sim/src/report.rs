@@ -351,20 +351,24 @@ pub fn adaptation(a: &crate::mil::Adaptation) -> String {
         let Some(u) = st.upshift else { continue };
         let trim = o
             .sp_trim_pct()
-            .map_or("none".to_string(), |x| format!("{x:+.1} %"));
+            .map_or("not read".to_string(), |x| format!("{x:+.1} %"));
+        let speed = if o.sp_ms == 0 {
+            "no speed phase".to_string()
+        } else {
+            format!(
+                "speed phase {} ms (lag before it {:.0} ms), trim {trim}, approach {:.0} rpm/s",
+                o.sp_ms, o.sp_lag_ms, o.approach_rpm_s
+            )
+        };
         let seen = format!(
             "fast-fill dip {:.0}, kiss dip {:.0}, torque-phase dip {:.0}, hand-over's end {:.0} \
-             rpm/s, flare {:.0}, fast-fill sag {:.0} rpm; speed phase {} ms (lag before it \
-             {:.0} ms), trim {trim}, approach {:.0} rpm/s",
+             rpm/s, flare {:.0}, fast-fill sag {:.0} rpm; {speed}",
             o.fast_dip_rpm_s,
             o.kiss_dip_rpm_s,
             o.tp_dip_rpm_s,
             o.tp_end_dip_rpm_s,
             o.flare_rpm,
-            o.fast_sag_rpm,
-            o.sp_ms,
-            o.sp_lag_ms,
-            o.approach_rpm_s
+            o.fast_sag_rpm
         );
         match st.skipped {
             Some(why) => s.push_str(&format!(

@@ -385,7 +385,8 @@ pub fn settled(u: Upshift, s: &Sequence, cal: &Calibration) -> bool {
     }
     let a = cal.adapt();
     let steps = [a.fill_step_ms, a.kiss_step_bar, a.gain_step_pct];
-    // Over the last six cycles whose shift the monitor saw.
+    // Over the last six cycles, those whose shift the monitor saw (a drive that did not reach
+    // the upshift reads none).
     let tail: Vec<[f32; 3]> = s.cycles[n - 6..]
         .iter()
         .filter_map(|c| offsets(u, c))
@@ -567,6 +568,8 @@ mod tests {
         // Rests between the reversals do not hide them.
         assert_eq!(reversals(&[0.0, 0.5, 0.5, 0.0, 0.0, 0.5, 0.5, 0.0]), 3);
         assert_eq!(reversals(&[]), 0);
+        // Steps of a millionth or less neither continue nor reverse a direction.
+        assert_eq!(reversals(&[0.0, 5.0, 4.999_999_5, 5.0]), 0);
     }
 
     #[test]
