@@ -573,6 +573,44 @@ mod tests {
     }
 
     #[test]
+    fn alternation_is_read_over_the_last_ten_shifts_the_monitor_saw() {
+        let u = Upshift::D1D2;
+        // A cycle with D1D2's gain at `gain_pct`, seen by the monitor or not.
+        let cycle = |gain_pct: f32, seen: bool| {
+            let mut learned = Learned::ZERO;
+            *u.pick_mut(&mut learned.cell[0].gain_pct) = gain_pct;
+            Cycle {
+                indicators: Err("not run".to_string()),
+                observation: None,
+                step: seen.then(Step::default),
+                learned,
+                share: 0.0,
+            }
+        };
+        let of = |cycles: Vec<Cycle>| Sequence {
+            plant: PlantVariation::default(),
+            cycles,
+            unadapted_last: None,
+        };
+        let seq = |gains: &[f32]| of(gains.iter().map(|g| cycle(*g, true)).collect());
+        // Over the last eleven readings two reversals; the twelfth from the end would add a
+        // third.
+        let window = [
+            0.0, 0.0, 0.0, 0.0, 2.0, 1.0, 2.0, 3.0, 2.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0,
+        ];
+        assert!(!alternating(u, &seq(&window)));
+        // Back and forth all along: four reversals over them.
+        assert!(alternating(u, &seq(&window[4..8].repeat(3))));
+        // The shifts the monitor did not see are skipped, not read: a walk one way with unseen
+        // shifts between (whose offsets read zero) does not alternate.
+        let walk: Vec<Cycle> = (0..16)
+            .flat_map(|k| [cycle(k as f32, true), cycle(0.0, false)])
+            .collect();
+        assert!(!alternating(u, &of(walk)));
+        assert!(!alternating(u, &of(Vec::new())));
+    }
+
+    #[test]
     fn wear_moves_friction_down_and_fill_volume_up_linearly_over_the_sequence() {
         let p = PlantVariation {
             mu_scale: Some(1.1),
