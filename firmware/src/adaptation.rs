@@ -789,9 +789,9 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let flare = excess(o.flare_rpm, us.flare_tol_rpm.max(1.0));
     // A speed phase that ran to T5, or near it: the element carries less per bar than
     // believed; one gain step down.
-    let long = o.sp_ms > 0
-        && o.sp_target_ms > 0.0
-        && (o.sp_timeout || o.sp_ms as f32 > SP_SLOW_SHARE * o.sp_hold_ms.max(o.sp_target_ms));
+    let timed = o.sp_ms > 0 && o.sp_target_ms > 0.0;
+    let limit_ms = o.sp_hold_ms.max(o.sp_target_ms);
+    let long = timed && (o.sp_timeout || o.sp_ms as f32 > SP_SLOW_SHARE * limit_ms);
     // For the torque gain, a phase that came near T5 is not slow while the loop took pressure
     // off all along (a trim far below the reference): the element carried more per bar than
     // believed, and the feed-forward the loop fought is what stretched the phase (D5D6 at 30 %
@@ -803,22 +803,19 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let tol_low = a.sp_tol_low_pct.max(0.5).min(tol);
     let trim_pct = o.sp_trim_pct().unwrap_or(trim_ref);
     // Where the off-going is the one-way clutch the ratio change begins before the phase sees
-    // it, by more at light load (D1D2: 24 ms at 15 %, 16 at 30 %; the phase timer alone on a
-    // clutch-to-clutch upshift, whose lag reads 0). Past CHANGE_SLOW_SHARE of T5 it is slow
-    // too, unless the trim asks the gain toward less pressure (below the reference by
-    // AdptSpTrimTolLo): there the torque phase took the reaction early — too much pressure —
-    // and the turbine drifted off the old gear before the speed phase began (seed 3's D1D2
-    // #8 at 15 %: lag 40–100 ms, trim −3 %; its gain stepped toward less pressure brings
-    // t_sp 260 → 240 ms).
-    // Read on a one-way-clutch upshift only, and within the monitor's bounds.
+    // it, by more at light load (D1D2: 24 ms at 15 %, 16 at 30 %; the lag is read there only,
+    // within the monitor's bounds, and the phase timer alone is the change elsewhere). Past
+    // CHANGE_SLOW_SHARE of T5 it is slow too, unless the trim asks the gain toward less
+    // pressure (below the reference by AdptSpTrimTolLo): there the torque phase took the
+    // reaction early — too much pressure — and the turbine drifted off the old gear before the
+    // speed phase began (seed 3's D1D2 #8 at 15 %: lag 40–100 ms, trim −3 %; its gain stepped
+    // toward less pressure brings t_sp 260 → 240 ms).
     let lag_ms = if u.off_going().is_none() && o.sp_lag_ms.is_finite() {
         clamp(o.sp_lag_ms, 0.0, LAG_MAX_MS)
     } else {
         0.0
     };
     let change_ms = o.sp_ms as f32 + lag_ms;
-    let limit_ms = o.sp_hold_ms.max(o.sp_target_ms);
-    let timed = o.sp_ms > 0 && o.sp_target_ms > 0.0;
     let change_long = timed && change_ms > CHANGE_SLOW_SHARE * limit_ms;
     // Near slow (below): past SP_SLOW_SHARE of T5, the trim not below its reference by more
     // than AdptSpTrimTol.

@@ -744,8 +744,14 @@ mod props {
             // The high-load share: the axis points, between them, beyond them, not a number.
             prop_oneof![Just(0.0f32), Just(1.0f32), 0.0f32..1.0, reading()],
             reading(),
-            // The lock-up's approach, whether the phase ran into T5, and the lag before it.
-            (reading(), any::<bool>(), reading()),
+            // The lock-up's approach, whether the phase ran into T5, the lag before it, and the
+            // upshift (D1D2's one-way clutch reads the lag, the others ignore it).
+            (
+                reading(),
+                any::<bool>(),
+                reading(),
+                proptest::sample::select(Upshift::ALL.to_vec()),
+            ),
         )
             .prop_map(
                 |(
@@ -754,10 +760,10 @@ mod props {
                     (sp, to, ab, fo, band),
                     load,
                     end,
-                    (approach, sp_to, lag),
+                    (approach, sp_to, lag, upshift),
                 )| {
                     Observation {
-                        upshift: Some(U),
+                        upshift: Some(upshift),
                         band,
                         load,
                         oil_temp_degc: oil,
