@@ -6,11 +6,12 @@
 //! - the **fill** runs from the shift command to the controller's torque-phase start (nothing
 //!   is meant to happen in the driveline before it);
 //! - the **torque phase** from there until the off-going element carries nothing any more —
-//!   its torque handed over (below 2 % of what it carried at the torque phase's start) or its
-//!   clamping gone (chamber at or below its return spring; for D1D2 the one-way clutch
-//!   unlocked), whichever comes first;
-//! - the **speed phase** from the off-going's release (its clamping gone) until the on-coming
-//!   element locks (synchronism).
+//!   its torque handed over (below 2 % of what it carried at the torque phase's start), its
+//!   slip for good begun (the ratio changes from there) or its clamping gone (chamber at or
+//!   below its return spring; for D1D2 the one-way clutch unlocked), whichever comes first;
+//! - the **speed phase** from the off-going's release (its clamping gone for good: its last
+//!   release before the on-coming locks — a one-way clutch can overrun and catch again while
+//!   the on-coming takes the reaction) until the on-coming element locks (synchronism).
 //!
 //! Definitions:
 //! - **t_delay** (ms): shift command → the off-going's release.
@@ -433,33 +434,57 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
     let og = span.info.off_going;
     // The off-going lets go when it does — an early grab of the on-coming can overrun the
     // one-way clutch in the fill.
-    let release = w
+    let first_release = w
         .iter()
         .position(|s| !off_going_engaged(s, og))
         .unwrap_or(w.len() - 1);
+    let lock = span.info.on_coming.and_then(|e| {
+        samples
+            .get(span.start + first_release..=span.end)?
+            .iter()
+            .position(|s| *e.pick(&s.mode) == Mode::Locked)
+            .map(|k| span.start + first_release + k)
+    });
+    let lock = lock.unwrap_or(span.end);
+    // It has let go for good at its last release before the lock-up: a one-way clutch whose
+    // torque crosses zero while the on-coming takes the reaction overruns and catches again
+    // (the turbine a few rpm off the old gear and back), and while it holds the old gear the
+    // ratio has not begun to change.
+    let release = (first_release..(lock - span.start).min(w.len()))
+        .rev()
+        .find(|&k| off_going_engaged(&w[k], og))
+        .map_or(first_release, |k| k + 1);
+    let (r_old, r_new) = (ratio(cal, span.info.from), ratio(cal, span.info.to));
     let dwell = ((TORQUE_GONE_DWELL_S / dt).round() as usize).max(1);
     let transfer_end = match og {
         Some(e) if *e.pick(&w[tp].torque_nm) >= TORQUE_TO_HAND_OVER_NM => {
             let gone = (TORQUE_GONE * *e.pick(&w[tp].torque_nm)).max(TORQUE_GONE_MIN_NM);
             let below = |s: &Sample| *e.pick(&s.torque_nm) <= gone || !off_going_engaged(s, og);
+            // Or its slip for good toward the new gear: the speed phase has begun, and the
+            // output shaft feels its inertia torque (one that slips from its last lock on,
+            // before its release, with the turbine on the new gear's side of the old gear's
+            // speed as it lets go; a flare is the hand-over still under way). Without this the
+            // window hangs on the torque's last newton-metre: D2D3's #45 (seed 3, 15 %, wear
+            // 5 %) hands over to 0.3 N·m in one shift and to 1.8 the next, and its Δω_out read
+            // 0.8 and 9.1 rpm.
+            let toward_new = w
+                .get(release)
+                .is_some_and(|s| (s.output_rpm * r_old - s.turbine_rpm) * (r_old - r_new) > 0.0);
+            let slipping = (tp..release)
+                .rev()
+                .find(|&k| *e.pick(&w[k].mode) == Mode::Locked)
+                .filter(|_| toward_new)
+                .map_or(release, |k| k + 1);
             (tp..w.len())
                 .find(|&k| w.get(k..k + dwell).is_some_and(|r| r.iter().all(below)))
                 .unwrap_or(release)
+                .min(slipping)
                 .min(release.max(tp))
         }
         _ => release,
     };
     // At least two samples in the torque-phase window.
     let transfer_end = transfer_end.max(tp + 1).min(w.len() - 1);
-    let lock = span.info.on_coming.and_then(|e| {
-        samples
-            .get(span.start + release..=span.end)?
-            .iter()
-            .position(|s| *e.pick(&s.mode) == Mode::Locked)
-            .map(|k| span.start + release + k)
-    });
-    let lock = lock.unwrap_or(span.end);
-    let (r_old, r_new) = (ratio(cal, span.info.from), ratio(cal, span.info.to));
     let upshift = r_new < r_old;
     // The car's speed at the output shaft's side of the final drive: wheel speed × i_fd.
     let car = |s: &Sample| s.wheel_output_rpm;

@@ -98,7 +98,7 @@ pub fn table(title: &str, i: &Indicators) -> String {
     );
     let _ = writeln!(
         s,
-        "  (dw_Turb-OG against the turbine's pre-shift trend: {:.3} rpm; torque phase {:.0} ms, until the off-going's torque is handed over)",
+        "  (dw_Turb-OG against the turbine's pre-shift trend: {:.3} rpm; torque phase {:.0} ms, until the off-going has handed its torque over or begun to slip)",
         i.turbine_og_trend_rpm, i.torque_phase_ms
     );
     let _ = writeln!(

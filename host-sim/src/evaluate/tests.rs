@@ -344,6 +344,140 @@ fn a_flare_after_the_release_counts_for_delta_omega_turb_og() {
     assert!(!i.goals().turbine_og_rpm);
 }
 
+/// The synthetic D2→D3 whose off-going keeps 5 % of its torque (above the 2 % that says handed
+/// over) until it slips at 1.48 s and lets go at 1.5, the output shaft surging 400 rpm/s from
+/// the slip on (the speed phase's inertia torque), its ratio moving toward the new gear's: the
+/// torque phase ends as the slip begins, and the surge is the speed phase's, not Δω_out's. The
+/// same slip as a flare (the turbine rising) is the hand-over still under way.
+#[test]
+fn the_torque_phase_ends_when_the_off_going_begins_to_slip_for_good() {
+    let b1 = Element::B1.index();
+    let mut samples = synthetic();
+    for s in &mut samples {
+        let t = s.t_s;
+        if (1.3..1.5).contains(&t) {
+            s.torque_nm[b1] = 5.0 + 95.0 * (1.5 - t) / 0.2;
+        }
+        if (1.48..1.5).contains(&t) {
+            s.mode[b1] = Mode::Slipping;
+        }
+        if (1.48..1.75).contains(&t) {
+            s.output_rpm += 400.0 * (t - 1.48).min(0.02);
+        }
+        // The ratio moves toward the new gear's from the slip on.
+        s.turbine_rpm = if (1.48..1.75).contains(&t) {
+            s.output_rpm * (R2 + (R3 - R2) * (t - 1.48) / 0.27)
+        } else {
+            turbine(s)
+        };
+    }
+    let i = evaluate_all(&samples);
+    assert!(
+        (i.torque_phase_ms - 180.0).abs() <= 1.0,
+        "torque phase {}",
+        i.torque_phase_ms
+    );
+    // The swing alone (4 rpm; the window ends a tenth of its period short, which tilts the
+    // line a little), not the surge's 8 rpm on top.
+    assert!(
+        (i.output_pp_rpm - 4.0).abs() < 0.3,
+        "output pp {}",
+        i.output_pp_rpm
+    );
+    // t_sp still runs from the release.
+    assert!((i.t_sp_ms - 250.0).abs() <= 1.0, "t_sp {}", i.t_sp_ms);
+    for s in &mut samples {
+        // The turbine 40 rpm above the old gear as the off-going lets go.
+        if (1.48..1.51).contains(&s.t_s) {
+            s.turbine_rpm = s.output_rpm * R2 + 2000.0 * (s.t_s - 1.48);
+        }
+    }
+    let flare = evaluate_all(&samples);
+    assert!(
+        (flare.torque_phase_ms - 200.0).abs() <= 1.0,
+        "torque phase {}",
+        flare.torque_phase_ms
+    );
+}
+
+/// A D1→D2 commanded at 1.0 s whose one-way clutch overruns as B1 takes the reaction (its
+/// torque crossing zero: the turbine 10 rpm below the old gear at 1.32 s) and catches again
+/// at 1.34, then lets go for good at 1.45; the ratio moves to D2's by 1.70, where B1 locks.
+/// The ratio changes from 1.45 only: t_sp 250 ms, t_delay 450 ms, and the dip before, with
+/// the clutch holding again after it, is the torque phase's (Δω_Turb-OG −10 rpm).
+#[test]
+fn a_one_way_clutch_that_overruns_and_catches_again_has_not_released() {
+    let r1 = ratio(&Calibration::DEFAULT, Gear::D1);
+    let info = ShiftInfo {
+        kind: ShiftKind::PowerOnUpshift,
+        from: Gear::D1,
+        to: Gear::D2,
+        off_going: None,
+        on_coming: Some(Element::B1),
+    };
+    let b1 = Element::B1.index();
+    let samples: Vec<Sample> = (0..3000)
+        .map(|k| {
+            let t = (k + 1) as f64 * 1e-3;
+            let mut s = sample(t);
+            s.gear = Gear::D1;
+            s.target_gear = Gear::D1;
+            s.wheel_output_rpm = 300.0 + 50.0 * t;
+            s.output_rpm = s.wheel_output_rpm;
+            let in_shift = (1.0..2.0).contains(&t);
+            s.phase = match t {
+                _ if !in_shift => Phase::Idle,
+                t if t < 1.2 => Phase::Fill,
+                t if t < 1.5 => Phase::Torque,
+                t if t < 1.7 => Phase::Speed,
+                t if t < 1.75 => Phase::ShiftEnd,
+                _ => Phase::RapidRamp,
+            };
+            s.shift = in_shift.then_some(info);
+            s.owc_locked = !((1.30..1.34).contains(&t) || t >= 1.45);
+            s.stroked[b1] = t >= 1.15;
+            s.mode[b1] = match t {
+                t if t < 1.15 => Mode::Open,
+                t if t < 1.70 => Mode::Slipping,
+                _ => Mode::Locked,
+            };
+            let old = s.wheel_output_rpm * r1;
+            s.turbine_rpm = match t {
+                t if (1.30..1.34).contains(&t) => {
+                    old - 10.0 * (std::f64::consts::PI * (t - 1.30) / 0.04).sin()
+                }
+                t if t < 1.45 => old,
+                t if t < 1.70 => s.wheel_output_rpm * (r1 + (R2 - r1) * (t - 1.45) / 0.25),
+                _ => s.wheel_output_rpm * R2,
+            };
+            s
+        })
+        .collect();
+    let i = evaluate_all(&samples);
+    assert!((i.t_sp_ms - 250.0).abs() <= 1.0, "t_sp {}", i.t_sp_ms);
+    assert!(
+        (i.t_delay_ms - 450.0).abs() <= 1.0,
+        "t_delay {}",
+        i.t_delay_ms
+    );
+    // A second reading of the same start, from the speeds alone: the last sample at the old
+    // gear's speed before synchronism.
+    let left = samples
+        .iter()
+        .filter(|s| s.t_s < 1.70 && (s.turbine_rpm - s.wheel_output_rpm * r1).abs() < 0.5)
+        .map(|s| s.t_s)
+        .fold(0.0, f64::max);
+    assert!(
+        ((1.70 - left) * 1e3 - i.t_sp_ms).abs() <= 1.5,
+        "the speeds say the ratio left the old gear at {left} s"
+    );
+    assert!(
+        (i.turbine_og_rpm + 10.0).abs() < 0.1,
+        "og {}",
+        i.turbine_og_rpm
+    );
+}
+
 #[test]
 fn the_jerk_filter_passes_dc_and_stops_high_frequencies() {
     let n = 4000;
