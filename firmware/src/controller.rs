@@ -46,6 +46,11 @@ const TIE_UP_SLOWING_SHARE: f32 = 0.1;
 /// Time constant of the output-speed derivative the tie-up check reads (ms): long enough to
 /// average the tone wheel's pitch errors, short against a tie-up.
 const OUTPUT_RATE_TC_MS: f32 = 20.0;
+/// A speed phase that reached T5 with the turbine still far from the new gear's speed, but
+/// closing on it fast enough to get there within this (ms), has an on-coming with capacity:
+/// the rapid ramp finishes the shift. Only a turbine that stays up (or rises) is an on-coming
+/// without capacity, to be taken back.
+const T5_CLOSING_MS: f32 = 50.0;
 
 /// The TCU shift controller.
 ///
@@ -144,6 +149,10 @@ struct Diag {
     /// Filtered derivative of the output speed (rpm/s) and the speed it was taken from.
     output_rate: LowPass,
     output_prev_rpm: Option<f32>,
+    /// The turbine's approach to the new gear's speed in the speed phase (rpm/s, filtered as
+    /// the output's rate; > 0 closing) and the gap it was taken from.
+    closing_rate: LowPass,
+    gap_prev_rpm: Option<f32>,
     memory: FaultMemory,
 }
 
@@ -231,6 +240,8 @@ impl Controller {
                     output_ref_rpm: None,
                     output_rate: LowPass::new(OUTPUT_RATE_TC_MS, period_ms),
                     output_prev_rpm: None,
+                    closing_rate: LowPass::new(OUTPUT_RATE_TC_MS, period_ms),
+                    gap_prev_rpm: None,
                     memory: FaultMemory::default(),
                 },
             },
@@ -742,14 +753,40 @@ impl State {
             },
             _ => false,
         };
-        // A speed phase that ran into T5 far from synchronism: if the turbine never left the
-        // old gear's speed, the off-going holds (a tie-up); otherwise the on-coming has no
-        // capacity.
+        // The turbine closing on the new gear's speed in the speed phase (and the tick T5
+        // ends it on).
+        let closing_rpm_s = match self.shift {
+            Some(s)
+                if signals_ok
+                    && matches!(s.phase, Phase::Speed | Phase::ShiftEnd | Phase::RapidRamp) =>
+            {
+                let gap = abs(c.turbine_rpm - speed_of(s.info.to));
+                let r = self
+                    .diag
+                    .gap_prev_rpm
+                    .map_or(0.0, |p| (p - gap) * 1000.0 / dt.max(1) as f32);
+                self.diag.gap_prev_rpm = Some(gap);
+                self.diag.closing_rate.step(r)
+            }
+            _ => {
+                self.diag.gap_prev_rpm = None;
+                self.diag.closing_rate.reset();
+                0.0
+            }
+        };
+        // A speed phase that ran into T5 far from synchronism and not closing on it: if the
+        // turbine never left the old gear's speed, the off-going holds (a tie-up); otherwise
+        // the on-coming has no capacity. One still closing fast (D1D2 at 50 %: 180 rpm off,
+        // falling at 10 000 rpm/s, B1 carrying 640 N·m) has capacity: the rapid ramp locks it.
         let (unsynced, stayed) = match self.shift {
-            Some(s) if signals_ok && self.t5_hit => (
-                abs(c.turbine_rpm - speed_of(s.info.to)) > pl.flare_rpm,
-                abs(c.turbine_rpm - speed_of(s.info.from)) <= pl.flare_rpm,
-            ),
+            Some(s) if signals_ok && self.t5_hit => {
+                let gap = abs(c.turbine_rpm - speed_of(s.info.to));
+                let closes = gap <= closing_rpm_s * T5_CLOSING_MS / 1000.0;
+                (
+                    gap > pl.flare_rpm && !closes,
+                    abs(c.turbine_rpm - speed_of(s.info.from)) <= pl.flare_rpm,
+                )
+            }
             _ => (false, false),
         };
         self.t5_hit = false;

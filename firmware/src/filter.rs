@@ -36,6 +36,11 @@ impl LowPass {
         self.y = from.y;
     }
 
+    /// Forgets its state: the next sample passes through.
+    pub fn reset(&mut self) {
+        self.y = None;
+    }
+
     /// Filters one sample (finite in, finite out).
     pub fn step(&mut self, x: f32) -> f32 {
         let y = match self.y {

@@ -162,6 +162,38 @@ fn a_speed_phase_that_never_synchronises_ends_at_t5() {
     assert_eq!(back, er_start as usize, "on the tick after T5");
 }
 
+/// T5 far from synchronism: the turbine 318 rpm above D3's speed but falling at 10 600 rpm/s
+/// (its fall began 190 ms into the speed phase) has an on-coming with capacity — 30 ms from
+/// synchronism, within T5_CLOSING_MS: the rapid ramp finishes the shift into D3, no fault. The
+/// same gap closing at 2 400 rpm/s (145 ms away) is an on-coming without it: taken back to D2.
+#[test]
+fn a_speed_phase_at_t5_still_closing_fast_is_finished_not_taken_back() {
+    let (old, new) = (700.0 * D2_RATIO, 700.0 * D3_RATIO);
+    let run = |from_ms: u32, over_ms: u32| {
+        let mut sp_t0 = None;
+        run_d2d3(1, move |t, o| {
+            if o.phase >= Phase::Speed {
+                let t0 = *sp_t0.get_or_insert(t);
+                let x = (t - t0).saturating_sub(from_ms) as f32 / over_ms as f32;
+                old + (new - old) * x.min(1.0)
+            } else {
+                old
+            }
+        })
+    };
+    let late_and_fast = run(190, 90);
+    assert!(late_and_fast
+        .iter()
+        .any(|o| o.timeout == Some(Timeout::SpeedPhase)));
+    assert!(late_and_fast.iter().all(|o| o.fallback == Fallback::None));
+    assert_eq!(late_and_fast.last().unwrap().gear, Gear::D3);
+    let slow = run(0, 395);
+    assert!(slow.iter().any(|o| o.timeout == Some(Timeout::SpeedPhase)));
+    let last = slow.last().unwrap();
+    assert_eq!(last.fallback, Fallback::LimpHome(Fault::ShiftFlare));
+    assert_eq!(last.gear, Gear::D2, "back in the old gear");
+}
+
 #[test]
 fn a_synchronised_speed_phase_goes_through_shift_end() {
     // The turbine follows the speed phase down to the new gear's speed in 150 ms.

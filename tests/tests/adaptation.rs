@@ -198,8 +198,10 @@ fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_
     // torque-phase dips read 106–148 rpm/s — the larger output-torque step at high load, not a
     // bite. Against the part-load cell's 130 rpm/s several of them read as a late fill and step
     // C3's kiss point up, and at 50 % the kiss-dip tolerance (60) hardly pulls it back: the
-    // on-coming drags against B1 and Δω_Turb-OG, met at shift 1 (−27.5 rpm), ends at −40.8
-    // (kiss point +0.13 bar). With the high-load cell's 150: −28.3 rpm (+0.09 bar). Both
+    // on-coming drags against B1 and Δω_Turb-OG, met at shift 1 (−27.5 rpm), ends at −31.2
+    // (kiss point +0.10 bar; −40.8 and +0.13 before a speed phase at T5 that still closed on
+    // synchronism was finished instead of taken back). With the high-load cell's 150: −27.1 rpm
+    // (+0.08 bar; −28.3, +0.09 before). Both
     // without the hand-over's end read (AdptTpEndTol off), which since steps C3's gain up on
     // this unit and hides the kiss point's walk (−27.7 rpm with 130 in both cells), and without
     // a dip read as a late fill for certain (AdptBiteSure off), which since moves the fill time
@@ -223,8 +225,10 @@ fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_
         og_one < -30.0,
         "130 in both cells: Δω_Turb-OG {og_one} rpm, kiss {kiss_one} bar"
     );
+    // At least one more step of a tolerance's worth (AdptKpStep's 0.04 bar, half per
+    // tolerance).
     assert!(
-        kiss_one >= kiss + 0.03,
+        kiss_one >= kiss + 0.015,
         "C3 kiss point {kiss} bar against {kiss_one} bar"
     );
 }
