@@ -47,9 +47,10 @@ const TIE_UP_SLOWING_SHARE: f32 = 0.1;
 /// average the tone wheel's pitch errors, short against a tie-up.
 const OUTPUT_RATE_TC_MS: f32 = 20.0;
 /// A speed phase that reached T5 with the turbine still far from the new gear's speed, but
-/// closing on it fast enough to get there within this (ms), has an on-coming with capacity:
-/// the rapid ramp finishes the shift. Only a turbine that stays up (or rises) is an on-coming
-/// without capacity, to be taken back.
+/// closing on it fast enough to get there within this (ms) at its filtered rate, has an
+/// on-coming with capacity: the rapid ramp finishes the shift. One that would not get there
+/// within it is taken back as an on-coming without capacity. Checked once, at T5: an on-coming
+/// that stalls later is the in-gear ratio check's (RatioMismatch).
 const T5_CLOSING_MS: f32 = 50.0;
 
 /// The TCU shift controller.
@@ -753,13 +754,11 @@ impl State {
             },
             _ => false,
         };
-        // The turbine closing on the new gear's speed in the speed phase (and the tick T5
-        // ends it on).
+        // The turbine closing on the new gear's speed, from the fill's end on (the tick after
+        // T5, when it is read, is a power-on upshift's rapid ramp and a power-on downshift's
+        // hand-over).
         let closing_rpm_s = match self.shift {
-            Some(s)
-                if signals_ok
-                    && matches!(s.phase, Phase::Speed | Phase::ShiftEnd | Phase::RapidRamp) =>
-            {
+            Some(s) if signals_ok && s.phase > Phase::Fill => {
                 let gap = abs(c.turbine_rpm - speed_of(s.info.to));
                 let r = self
                     .diag

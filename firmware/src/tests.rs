@@ -163,9 +163,11 @@ fn a_speed_phase_that_never_synchronises_ends_at_t5() {
 }
 
 /// T5 far from synchronism: the turbine 318 rpm above D3's speed but falling at 10 600 rpm/s
-/// (its fall began 190 ms into the speed phase) has an on-coming with capacity — 30 ms from
-/// synchronism, within T5_CLOSING_MS: the rapid ramp finishes the shift into D3, no fault. The
-/// same gap closing at 2 400 rpm/s (145 ms away) is an on-coming without it: taken back to D2.
+/// (its fall began 190 ms into the speed phase) has an on-coming with capacity — about 35 ms
+/// from synchronism as the controller sees it (its speed filter lags), within T5_CLOSING_MS:
+/// the rapid ramp finishes the shift into D3, no fault. Falling at 5 600 rpm/s from 150 ms on
+/// (about 70 ms away) or at 2 400 rpm/s all along (145 ms away) it is an on-coming without
+/// capacity: taken back to D2.
 #[test]
 fn a_speed_phase_at_t5_still_closing_fast_is_finished_not_taken_back() {
     let (old, new) = (700.0 * D2_RATIO, 700.0 * D3_RATIO);
@@ -187,11 +189,17 @@ fn a_speed_phase_at_t5_still_closing_fast_is_finished_not_taken_back() {
         .any(|o| o.timeout == Some(Timeout::SpeedPhase)));
     assert!(late_and_fast.iter().all(|o| o.fallback == Fallback::None));
     assert_eq!(late_and_fast.last().unwrap().gear, Gear::D3);
-    let slow = run(0, 395);
-    assert!(slow.iter().any(|o| o.timeout == Some(Timeout::SpeedPhase)));
-    let last = slow.last().unwrap();
-    assert_eq!(last.fallback, Fallback::LimpHome(Fault::ShiftFlare));
-    assert_eq!(last.gear, Gear::D2, "back in the old gear");
+    for (from_ms, over_ms) in [(150, 170), (0, 395)] {
+        let slow = run(from_ms, over_ms);
+        assert!(slow.iter().any(|o| o.timeout == Some(Timeout::SpeedPhase)));
+        let last = slow.last().unwrap();
+        assert_eq!(
+            last.fallback,
+            Fallback::LimpHome(Fault::ShiftFlare),
+            "{over_ms} ms from {from_ms}"
+        );
+        assert_eq!(last.gear, Gear::D2, "back in the old gear");
+    }
 }
 
 #[test]

@@ -455,21 +455,25 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
         .find(|&k| off_going_engaged(&w[k], og))
         .map_or(first_release, |k| k + 1);
     let (r_old, r_new) = (ratio(cal, span.info.from), ratio(cal, span.info.to));
+    let upshift = r_new < r_old;
     let dwell = ((TORQUE_GONE_DWELL_S / dt).round() as usize).max(1);
     let transfer_end = match og {
         Some(e) if *e.pick(&w[tp].torque_nm) >= TORQUE_TO_HAND_OVER_NM => {
             let gone = (TORQUE_GONE * *e.pick(&w[tp].torque_nm)).max(TORQUE_GONE_MIN_NM);
             let below = |s: &Sample| *e.pick(&s.torque_nm) <= gone || !off_going_engaged(s, og);
-            // Or its slip for good toward the new gear: the speed phase has begun, and the
-            // output shaft feels its inertia torque (one that slips from its last lock on,
-            // before its release, with the turbine on the new gear's side of the old gear's
-            // speed as it lets go; a flare is the hand-over still under way). Without this the
-            // window hangs on the torque's last newton-metre: D2D3's #45 (seed 3, 15 %, wear
-            // 5 %) hands over to 0.3 N·m in one shift and to 1.8 the next, and its Δω_out read
-            // 0.8 and 9.1 rpm.
-            let toward_new = w
-                .get(release)
-                .is_some_and(|s| (s.output_rpm * r_old - s.turbine_rpm) * (r_old - r_new) > 0.0);
+            // Or, in an upshift (its hand-over comes first), its slip for good toward the new
+            // gear: the speed phase has begun, and the output shaft feels its inertia torque
+            // (one that slips from its last lock on, before its release, with the turbine on
+            // the new gear's side of the old gear's speed as it lets go; a flare is the
+            // hand-over still under way). The output shaft, not the car, is the reference
+            // here: turbine − n_out·i_old is the off-going's slip itself, whatever the
+            // half-shafts do. Without this the window hangs on the torque's last newton-metre:
+            // D2D3's #45 (seed 3, 15 %, wear 5 %) hands over to 0.3 N·m in one shift and to 1.8
+            // the next, and its Δω_out read 0.8 and 9.1 rpm. (A power-on downshift slips its
+            // off-going first and hands over at the end: its window stays as it was.)
+            let toward_new = upshift
+                && w.get(release)
+                    .is_some_and(|s| s.output_rpm * r_old - s.turbine_rpm > 0.0);
             let slipping = (tp..release)
                 .rev()
                 .find(|&k| *e.pick(&w[k].mode) == Mode::Locked)
@@ -485,7 +489,6 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
     };
     // At least two samples in the torque-phase window.
     let transfer_end = transfer_end.max(tp + 1).min(w.len() - 1);
-    let upshift = r_new < r_old;
     // The car's speed at the output shaft's side of the final drive: wheel speed × i_fd.
     let car = |s: &Sample| s.wheel_output_rpm;
     let pre: Vec<&Sample> = samples

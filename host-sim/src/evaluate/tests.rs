@@ -37,6 +37,20 @@ fn sample(t: f64) -> Sample {
     }
 }
 
+/// The controller's phase at `t` of a shift commanded at 1.0 s and over at 2.0 s: the fill,
+/// torque phase, speed phase and shift end each until its `ends` (s), the rapid ramp after.
+fn phase_at(t: f64, ends: [f64; 4]) -> Phase {
+    let [fill, torque, speed, shift_end] = ends;
+    match t {
+        _ if !(1.0..2.0).contains(&t) => Phase::Idle,
+        t if t < fill => Phase::Fill,
+        t if t < torque => Phase::Torque,
+        t if t < speed => Phase::Speed,
+        t if t < shift_end => Phase::ShiftEnd,
+        _ => Phase::RapidRamp,
+    }
+}
+
 fn bump(t: f64, c: f64, w: f64) -> f64 {
     (-(t - c).powi(2) / (2.0 * w * w)).exp()
 }
@@ -70,14 +84,7 @@ fn synthetic() -> Vec<Sample> {
             s.output_rpm = s.wheel_output_rpm + swing;
             s.accel_m_s2 = 1.0 - 0.3 * bump(t, 1.15, 0.02);
             let in_shift = (1.0..2.0).contains(&t);
-            s.phase = match t {
-                _ if !in_shift => Phase::Idle,
-                t if t < 1.3 => Phase::Fill,
-                t if t < 1.5 => Phase::Torque,
-                t if t < 1.75 => Phase::Speed,
-                t if t < 1.8 => Phase::ShiftEnd,
-                _ => Phase::RapidRamp,
-            };
+            s.phase = phase_at(t, [1.3, 1.5, 1.75, 1.8]);
             s.shift = in_shift.then_some(info);
             let b1 = Element::B1.index();
             let c3 = Element::C3.index();
@@ -114,6 +121,14 @@ fn turbine(s: &Sample) -> f64 {
     } else {
         s.output_rpm * R3 - 40.0 * bump(t, 1.85, 0.02)
     }
+}
+
+/// `got` within `tol` of `want`, named in the failure.
+fn assert_near(what: &str, got: f64, want: f64, tol: f64) {
+    assert!(
+        (got - want).abs() <= tol,
+        "{what} {got}, want {want} ± {tol}"
+    );
 }
 
 fn evaluate_all(samples: &[Sample]) -> Indicators {
@@ -372,20 +387,12 @@ fn the_torque_phase_ends_when_the_off_going_begins_to_slip_for_good() {
         };
     }
     let i = evaluate_all(&samples);
-    assert!(
-        (i.torque_phase_ms - 180.0).abs() <= 1.0,
-        "torque phase {}",
-        i.torque_phase_ms
-    );
+    assert_near("torque_phase_ms", i.torque_phase_ms, 180.0, 1.0);
     // The swing alone (4 rpm; the window ends a tenth of its period short, which tilts the
     // line a little), not the surge's 8 rpm on top.
-    assert!(
-        (i.output_pp_rpm - 4.0).abs() < 0.3,
-        "output pp {}",
-        i.output_pp_rpm
-    );
+    assert_near("output_pp_rpm", i.output_pp_rpm, 4.0, 0.3);
     // t_sp still runs from the release.
-    assert!((i.t_sp_ms - 250.0).abs() <= 1.0, "t_sp {}", i.t_sp_ms);
+    assert_near("t_sp_ms", i.t_sp_ms, 250.0, 1.0);
     for s in &mut samples {
         // The turbine 40 rpm above the old gear as the off-going lets go.
         if (1.48..1.51).contains(&s.t_s) {
@@ -393,11 +400,7 @@ fn the_torque_phase_ends_when_the_off_going_begins_to_slip_for_good() {
         }
     }
     let flare = evaluate_all(&samples);
-    assert!(
-        (flare.torque_phase_ms - 200.0).abs() <= 1.0,
-        "torque phase {}",
-        flare.torque_phase_ms
-    );
+    assert_near("torque_phase_ms", flare.torque_phase_ms, 200.0, 1.0);
 }
 
 /// A D1→D2 commanded at 1.0 s whose one-way clutch overruns as B1 takes the reaction (its
@@ -425,14 +428,7 @@ fn a_one_way_clutch_that_overruns_and_catches_again_has_not_released() {
             s.wheel_output_rpm = 300.0 + 50.0 * t;
             s.output_rpm = s.wheel_output_rpm;
             let in_shift = (1.0..2.0).contains(&t);
-            s.phase = match t {
-                _ if !in_shift => Phase::Idle,
-                t if t < 1.2 => Phase::Fill,
-                t if t < 1.5 => Phase::Torque,
-                t if t < 1.7 => Phase::Speed,
-                t if t < 1.75 => Phase::ShiftEnd,
-                _ => Phase::RapidRamp,
-            };
+            s.phase = phase_at(t, [1.2, 1.5, 1.7, 1.75]);
             s.shift = in_shift.then_some(info);
             s.owc_locked = !((1.30..1.34).contains(&t) || t >= 1.45);
             s.stroked[b1] = t >= 1.15;
@@ -454,12 +450,10 @@ fn a_one_way_clutch_that_overruns_and_catches_again_has_not_released() {
         })
         .collect();
     let i = evaluate_all(&samples);
-    assert!((i.t_sp_ms - 250.0).abs() <= 1.0, "t_sp {}", i.t_sp_ms);
-    assert!(
-        (i.t_delay_ms - 450.0).abs() <= 1.0,
-        "t_delay {}",
-        i.t_delay_ms
-    );
+    assert_near("t_sp_ms", i.t_sp_ms, 250.0, 1.0);
+    assert_near("t_delay_ms", i.t_delay_ms, 450.0, 1.0);
+    // The torque phase runs to that release too (the clutch holds the old gear until then).
+    assert_near("torque_phase_ms", i.torque_phase_ms, 250.0, 1.0);
     // A second reading of the same start, from the speeds alone: the last sample at the old
     // gear's speed before synchronism.
     let left = samples
@@ -467,15 +461,13 @@ fn a_one_way_clutch_that_overruns_and_catches_again_has_not_released() {
         .filter(|s| s.t_s < 1.70 && (s.turbine_rpm - s.wheel_output_rpm * r1).abs() < 0.5)
         .map(|s| s.t_s)
         .fold(0.0, f64::max);
-    assert!(
-        ((1.70 - left) * 1e3 - i.t_sp_ms).abs() <= 1.5,
-        "the speeds say the ratio left the old gear at {left} s"
+    assert_near(
+        "t_sp from the speeds alone",
+        (1.70 - left) * 1e3,
+        i.t_sp_ms,
+        1.5,
     );
-    assert!(
-        (i.turbine_og_rpm + 10.0).abs() < 0.1,
-        "og {}",
-        i.turbine_og_rpm
-    );
+    assert_near("turbine_og_rpm", i.turbine_og_rpm, -10.0, 0.1);
 }
 
 #[test]
