@@ -403,6 +403,61 @@ fn the_torque_phase_ends_when_the_off_going_begins_to_slip_for_good() {
     assert_near("torque_phase_ms", flare.torque_phase_ms, 200.0, 1.0);
 }
 
+/// A power-on D3→D2 commanded at 1.0 s slips its off-going first: C3 slips from 1.2 s (its
+/// speed phase, the turbine rising to D2's speed by 1.5) while it still carries 60 N·m, then
+/// hands that over to B1 by 1.7 and lets go. The slip toward the new gear is the downshift's
+/// speed phase, not the end of a hand-over: its torque-phase window runs from 1.2 until C3's
+/// torque is gone, not one sample.
+#[test]
+fn a_power_on_downshift_s_early_slip_does_not_end_its_torque_phase() {
+    let info = ShiftInfo {
+        kind: ShiftKind::PowerOnDownshift,
+        from: Gear::D3,
+        to: Gear::D2,
+        off_going: Some(Element::C3),
+        on_coming: Some(Element::B1),
+    };
+    let (b1, c3) = (Element::B1.index(), Element::C3.index());
+    let samples: Vec<Sample> = (0..3000)
+        .map(|k| {
+            let t = (k + 1) as f64 * 1e-3;
+            let mut s = sample(t);
+            s.wheel_output_rpm = 600.0 + 50.0 * t;
+            s.output_rpm = s.wheel_output_rpm;
+            let in_shift = (1.0..2.0).contains(&t);
+            s.phase = match t {
+                _ if !in_shift => Phase::Idle,
+                t if t < 1.2 => Phase::Fill,
+                t if t < 1.5 => Phase::Speed,
+                t if t < 1.7 => Phase::Torque,
+                _ => Phase::RapidRamp,
+            };
+            s.shift = in_shift.then_some(info);
+            s.mode[c3] = match t {
+                t if t <= 1.2 => Mode::Locked,
+                t if t < 1.7 => Mode::Slipping,
+                _ => Mode::Open,
+            };
+            s.torque_nm[c3] = if t < 1.5 {
+                60.0
+            } else {
+                (60.0 * (1.7 - t) / 0.2).max(0.0)
+            };
+            s.stroked[b1] = t >= 1.15;
+            s.mode[b1] = if t < 1.5 { Mode::Open } else { Mode::Locked };
+            let x = ((t - 1.2) / 0.3).clamp(0.0, 1.0);
+            s.turbine_rpm = s.output_rpm * (R3 + (R2 - R3) * x);
+            s
+        })
+        .collect();
+    let i = evaluate_all(&samples);
+    assert!(
+        i.torque_phase_ms > 400.0,
+        "torque phase {} ms",
+        i.torque_phase_ms
+    );
+}
+
 /// A D1→D2 commanded at 1.0 s whose one-way clutch overruns as B1 takes the reaction (its
 /// torque crossing zero: the turbine 10 rpm below the old gear at 1.32 s) and catches again
 /// at 1.34, then lets go for good at 1.45; the ratio moves to D2's by 1.70, where B1 locks.
