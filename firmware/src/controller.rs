@@ -150,8 +150,8 @@ struct Diag {
     /// Filtered derivative of the output speed (rpm/s) and the speed it was taken from.
     output_rate: LowPass,
     output_prev_rpm: Option<f32>,
-    /// The turbine's approach to the new gear's speed in the speed phase (rpm/s, filtered as
-    /// the output's rate; > 0 closing) and the gap it was taken from.
+    /// The turbine's approach to the new gear's speed from a shift's fill's end on (rpm/s,
+    /// filtered as the output's rate; > 0 closing) and the gap it was taken from.
     closing_rate: LowPass,
     gap_prev_rpm: Option<f32>,
     memory: FaultMemory,

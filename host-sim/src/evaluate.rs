@@ -6,9 +6,10 @@
 //! - the **fill** runs from the shift command to the controller's torque-phase start (nothing
 //!   is meant to happen in the driveline before it);
 //! - the **torque phase** from there until the off-going element carries nothing any more —
-//!   its torque handed over (below 2 % of what it carried at the torque phase's start), its
-//!   slip for good begun (the ratio changes from there) or its clamping gone (chamber at or
-//!   below its return spring; for D1D2 the one-way clutch unlocked), whichever comes first;
+//!   its torque handed over (below 2 % of what it carried at the torque phase's start), in an
+//!   upshift its slip for good toward the new gear begun (the ratio changes from there), or its
+//!   clamping gone for good (chamber at or below its return spring; for D1D2 the one-way
+//!   clutch's last release, below), whichever comes first;
 //! - the **speed phase** from the off-going's release (its clamping gone for good: its last
 //!   release before the on-coming locks — a one-way clutch can overrun and catch again while
 //!   the on-coming takes the reaction) until the on-coming element locks (synchronism).
@@ -450,7 +451,7 @@ pub fn evaluate(samples: &[Sample], span: &ShiftSpan, cal: &Calibration) -> Opti
     // torque crosses zero while the on-coming takes the reaction overruns and catches again
     // (the turbine a few rpm off the old gear and back), and while it holds the old gear the
     // ratio has not begun to change.
-    let release = (first_release..(lock - span.start).min(w.len()))
+    let release = (first_release..lock - span.start)
         .rev()
         .find(|&k| off_going_engaged(&w[k], og))
         .map_or(first_release, |k| k + 1);
