@@ -513,6 +513,22 @@ calibration_table! {
         /// unit worse that was not before (1: 97 and 72 %, but units worse on a phase limit
         /// with wear on D4D5).
         sp_tol_low_pct: f32 => Pct "AdptSpTrimTolLo", Kind::Value, range [0.0, 100.0], default [2.0];
+        /// A one-way-clutch upshift whose ratio change began more than this before its speed
+        /// phase saw it (ms; the lag read from the slip's growth, at most 100, so 100 is never),
+        /// on a phase that kept its plan (SPOC1TrgTm) with no limit, had its on-coming take the
+        /// whole reaction before the torque phase's ramp planned it: the kiss pressure presses
+        /// the plates — a spring weaker than drawn — where at part load the output hardly shows
+        /// it. The kiss point steps down as on a pressing kiss dip. D1D2 at 15 %, 64 units × 20
+        /// shifts, seeds 1–4: the lag's median is 22 ms; units of springs 0.15–0.19 bar weak
+        /// and μ +4…+20 % read 47–100 ms, their kiss points stepped up on their late fills'
+        /// bites, Δω_Turb-OG −31…−36 rpm (seed 4's #29 with wear: t_sp 271–450 ms, worse than
+        /// unadapted, as seed 2's #46 with wear). 50: both meet every goal from shift 7, D1D2 at
+        /// 15 % meets Table 5 on 100 % of the units at shift 20 on every seed (97–98 % before),
+        /// at 30 % (median lag 11 ms) and on every other upshift nothing changes. 40 settles
+        /// fewer (seed 3: 61 against 63 of 64); 65 leaves seed 3's share at 98 %. Read past its
+        /// plan too, a slowly growing slip's long lag (μ −16…−19 %, fills 140–170 ms late) took
+        /// strong springs' kiss points down to −0.11 bar.
+        lag_press_ms: f32 => Ms "AdptLagPress", Kind::Value, range [10.0, 100.0], default [50.0];
     }
 
     /// Adaptation per upshift: whether its shifts teach, and what the monitor's readings mean

@@ -18,6 +18,8 @@
 //! - the **fast-fill sag**: the turbine below the old gear's speed in the fast fill and the
 //!   kiss stage's start — the on-coming gripped at FP and the off-going slipped (too long);
 //! - the **speed phase**: its length against T5 and the closed loop's trim — the torque gain;
+//!   where the off-going is a one-way clutch, also how long the ratio change ran before the
+//!   phase saw it (the **lag**: past AdptLagPress the kiss pressure pressed the plates);
 //! - the **approach**: the slip's fall toward synchronism at the speed phase's end — how hard
 //!   the on-coming locks up (past AdptSyncRate, no gain step toward more pressure, and on a
 //!   phase on plan half a step toward less).
@@ -883,9 +885,20 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let late = bite.max(flare);
     // Kiss point: it decides whether the kiss stage finishes the stroke (too low, the spring
     // pushes the piston back) and whether it then presses the plates (too high).
-    let mut dkp = if pressing > 0.0 {
+    // Or a one-way-clutch upshift's ratio change began long before the speed phase saw it
+    // (past AdptLagPress): the on-coming took the reaction in the kiss stage, which at part
+    // load the output hardly shows. Only on a phase that kept its plan with no limit: a slip
+    // that grows slowly (low friction, a fill late by 150 ms) reads a long lag too, and there
+    // it stepped the kiss points of strong springs down (0.16–0.18 bar strong, to −0.11 bar).
+    let on_plan = !o.timeout && o.sp_ms > 0 && o.sp_ms as f32 <= o.sp_target_ms;
+    let lag_pressing = if on_plan {
+        excess(lag_ms, a.lag_press_ms.max(1.0))
+    } else {
+        0.0
+    };
+    let mut dkp = if pressing > 0.0 || lag_pressing > 0.0 {
         // The drag is small beside the dips of a fill's timing: at least half a step.
-        step_of(pressing.max(1.0), a.kiss_step_bar)
+        step_of(pressing.max(lag_pressing).max(1.0), a.kiss_step_bar)
     } else if late > 0.0 || fell_back > 0.0 {
         step_of(-late.max(fell_back).max(0.5), a.kiss_step_bar)
     } else {
@@ -2987,6 +3000,62 @@ mod tests {
             gain(&d2d3, d2d3_between, 35.0),
             gain(&d2d3, d2d3_between, 0.0)
         );
+    }
+
+    #[test]
+    fn a_ratio_change_begun_long_before_its_speed_phase_steps_the_kiss_point_down() {
+        // D1D2 at 15 %, the phase on plan: B1 took the reaction in the kiss stage when the
+        // turbine had been leaving the old gear for more than AdptLagPress (50 ms) as the
+        // phase saw it. Seed 4's #29 read 54–100 ms, its spring 0.18 bar weak.
+        let c = cal();
+        let a = *c.adapt();
+        let mut o = clean();
+        o.upshift = Some(Upshift::D1D2);
+        o.throttle_pct = 15.0;
+        (o.sp_target_ms, o.sp_hold_ms, o.sp_ms) = (208.0, 247.0, 180);
+        // The fast fill clear of the plates (#29: 10–39 rpm/s).
+        o.fast_dip_rpm_s = 20.0;
+        let kiss = |o: &Observation, lag_ms: f32| {
+            let o = Observation {
+                sp_lag_ms: lag_ms,
+                ..*o
+            };
+            learn(&mut zero(), &o, &c).kiss_bar
+        };
+        assert_eq!(a.lag_press_ms, 50.0);
+        // Past it, half a step down, as on a pressing kiss dip (at least half a step).
+        assert_eq!(kiss(&o, 75.0), -0.5 * a.kiss_step_bar);
+        assert_eq!(kiss(&o, 100.0), -0.5 * a.kiss_step_bar);
+        // A lag up to it (D1D2's median at 15 % is 21 ms), or one that is not a number, says
+        // nothing.
+        assert_eq!(kiss(&o, 50.0), 0.0);
+        assert_eq!(kiss(&o, 21.0), 0.0);
+        assert_eq!(kiss(&o, f32::NAN), 0.0);
+        // Nor on a phase past its plan (SPOC1TrgTm) or one that ran into a limit: a slip that
+        // grows slowly reads a long lag as well.
+        let slow = Observation { sp_ms: 228, ..o };
+        assert_eq!(kiss(&slow, 75.0), kiss(&slow, 0.0));
+        let limit = Observation { timeout: true, ..o };
+        assert_eq!(kiss(&limit, 75.0), kiss(&limit, 0.0));
+        // It wins over a late fill's bite, which would step the kiss point up: the bite of a
+        // pressing kiss stage is no stroke left to finish (the fill time still grows on it).
+        let bite = Observation {
+            tp_dip_rpm_s: 2.0 * c.adapt_shift(Upshift::D1D2).tp_dip_tol_rpm_s[0],
+            ..o
+        };
+        assert!(kiss(&bite, 0.0) > 0.0);
+        assert!(kiss(&bite, 75.0) < 0.0);
+        let with_bite = Observation {
+            sp_lag_ms: 75.0,
+            ..bite
+        };
+        assert!(learn(&mut zero(), &with_bite, &c).fill_time_ms > 0.0);
+        // A clutch-to-clutch upshift reads no lag: its phase begins with the hand-over.
+        let d2d3 = Observation {
+            upshift: Some(Upshift::D2D3),
+            ..o
+        };
+        assert_eq!(kiss(&d2d3, 75.0), 0.0);
     }
 
     /// A reading whose error repeats every revolution of the shaft, as a tone wheel's pitch
