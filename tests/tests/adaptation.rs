@@ -149,6 +149,38 @@ fn last_of(n: usize, throttle: f64, values: &str, shifts: usize) -> (f64, Learne
 }
 
 #[test]
+fn a_weak_spring_s_ratio_change_begun_in_the_kiss_stage_teaches_b1_s_kiss_point_down() {
+    // Unit #29 of seed 4's 64 at D1D2's 15 %: spring 0.18 bar weak, μ +12 %, the torque
+    // estimate 9 % low, fill volume +9 %, 40 °C. Its fill is late for the first shifts and the
+    // torque phase reads bites, which step B1's kiss point up; with its weak spring the kiss
+    // stage then presses 0.55 bar above it, B1 takes the reaction there, and the turbine drifts
+    // off first gear 50–100 ms before the speed phase sees it — the lag. Read as a pressing
+    // kiss stage (AdptLagPress, 50 ms), B1's kiss point steps down and every goal holds from
+    // shift 7. Measured at shift 10: kiss point −0.08 bar, Δω_Turb-OG −26.3 rpm, t_sp 224 ms;
+    // with the lag never read (100) +0.07 bar and −34.9 rpm (t_sp 227 ms; with wear 5 % the
+    // same unit's t_sp crawled to 271–450 ms).
+    let at_ten = |values: &str| {
+        let cal = calibration_map::values::parse("test", values).unwrap();
+        let plant = &variations(64, 4)[29];
+        let s = sequence(Upshift::D1D2, Drive::at(15.0), &cal, plant, 10, Wear::NONE);
+        let c = s.cycles.last().unwrap();
+        let ind = c.indicators.as_ref().unwrap();
+        let kiss = *Element::B1.pick(&c.learned.cell[0].kiss_bar);
+        (ind.turbine_og_rpm, ind.t_sp_ms, kiss)
+    };
+    let (og, t_sp, kiss) = at_ten("");
+    let (og_never, t_sp_never, kiss_never) = at_ten("scmwf_ms_AdptLagPress = 100\n");
+    assert!(
+        og.abs() < 30.0 && t_sp <= 250.0 && kiss < -0.05,
+        "default: Δω_Turb-OG {og} rpm, t_sp {t_sp} ms, kiss point {kiss} bar"
+    );
+    assert!(
+        og_never < -30.0 && kiss_never > 0.0,
+        "never read: Δω_Turb-OG {og_never} rpm, t_sp {t_sp_never} ms, kiss point {kiss_never} bar"
+    );
+}
+
+#[test]
 fn an_on_coming_stronger_than_believed_learns_its_gain_before_the_hand_over_ties_up() {
     // Unit #40 of the 64 (seed 1): cold oil (29 °C), μ +2 %, the torque estimate 6 % high. C3
     // takes more than the new gear needs at the hand-over's end, B1 slips with ≈ 30 N·m the
