@@ -3026,7 +3026,7 @@ mod tests {
         // Past it, half a step down, as on a pressing kiss dip (at least half a step).
         assert_eq!(kiss(&o, 75.0), -0.5 * a.kiss_step_bar);
         assert_eq!(kiss(&o, 100.0), -0.5 * a.kiss_step_bar);
-        // A lag up to it (D1D2's median at 15 % is 21 ms), or one that is not a number, says
+        // A lag up to it (D1D2's median at 15 % is 22 ms), or one that is not a number, says
         // nothing.
         assert_eq!(kiss(&o, 50.0), 0.0);
         assert_eq!(kiss(&o, 21.0), 0.0);
