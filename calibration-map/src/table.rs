@@ -142,7 +142,7 @@ pub const LOAD_AXIS: &str = "scmwf_pct_AdptLoadAxis";
 const SET_CURVE: Kind = Kind::Curve { axis: SET_AXIS };
 /// The Table 2 sets' load points.
 pub const SET_AXIS: &str = "scmwf_pct_UpLoadAxis";
-/// The two-point axes over throttle: a curve over either may be written as one number, its
+/// The load axes over throttle: a curve over either may be written as one number, its
 /// value at every load.
 pub const LOAD_AXES: [&str; 2] = [SET_AXIS, LOAD_AXIS];
 
@@ -488,15 +488,21 @@ calibration_table! {
         /// (AdptShift group) were calibrated in.
         throttle_window_pct: [f32; 2] => Pct "AdptThrWin", Kind::Axis,
             range [0.0, 100.0], default [[10.0, 60.0]];
-        /// Load cells of the learned offsets (throttle, %): at or below the first point a
-        /// shift runs on, and learns in, the part-load cell alone, at or above the second the
-        /// high-load cell; between them on the two cells' offsets interpolated by throttle
-        /// (in 1/16 steps), each cell learning its weight's share of the step. Each cell keeps
-        /// its own fill times, kiss points and gains: what a unit learns at 30 % leaves units
-        /// of low friction slower at 50 % (D4D5: 12 of 64 worse on t_sp), learnt at 50 %
-        /// itself none. The points are where the cells' thresholds were measured.
-        load_axis_pct: [f32; 2] => Pct "AdptLoadAxis", Kind::Axis,
-            range [0.0, 100.0], default [[30.0, 50.0]];
+        /// Load cells of the learned offsets (throttle, %): light, part and high load. At or
+        /// below the first point a shift runs on, and learns in, the light-load cell alone, at
+        /// the second the part-load cell, at or above the third the high-load cell; between two
+        /// points on their cells' offsets interpolated by throttle (in 1/16 steps of the span),
+        /// each cell learning its weight's share of the step. Each cell keeps its own fill
+        /// times, kiss points and gains: what a unit learns at 30 % leaves units of low
+        /// friction slower at 50 % (D4D5: 12 of 64 worse on t_sp), learnt at 50 % itself none;
+        /// and D1D2's gain learned at 15 % is not 30 %'s (median at shift 20 −2 against +4 %,
+        /// 64 units, seeds 1–4): one cell for both left a unit driven at both throttles worse
+        /// than unadapted on 20 of 512 sequences at 30 %, 4 with the light-load cell. The
+        /// points are where the cells' thresholds were measured; the light-load cell's are the
+        /// part-load values (15 % was measured against them), so that a shift at any one of
+        /// 15, 30 and 50 % learns exactly as with two cells.
+        load_axis_pct: [f32; 3] => Pct "AdptLoadAxis", Kind::Axis,
+            range [0.0, 100.0], default [[15.0, 30.0, 50.0]];
         /// A trim above the reference by more than this teaches the torque gain down, toward
         /// more pressure per N·m (%); and a speed phase near T5 is slow for the gain unless
         /// its trim was below the reference by more than this.
@@ -548,8 +554,8 @@ calibration_table! {
         /// 50 %: 14 → 95, 34 → 100, 59 → 100 % by shift 10, none worse on a Table 5 goal).
         /// On for D2D3 at high load, where off 14 of 64 units flare out of every D2→D3 at 50 %
         /// into limp-home.
-        enabled: [f32; 2] => Factor "AdptShiftOn", LOAD_CURVE, range [0.0, 1.0],
-            default [[0.5, 0.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0], [1.0, 1.0]];
+        enabled: [f32; 3] => Factor "AdptShiftOn", LOAD_CURVE, range [0.0, 1.0],
+            default [[0.5, 0.5, 0.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0], [1.0, 1.0, 1.0]];
         /// Fall of the output-shaft slope (20 ms windows) below its pre-shift level during the
         /// fast fill (rpm/s): from the first value the piston touched the plates at the fast
         /// fill's end, beyond the second it pressed them at FP — the fast fill is too long.
@@ -580,8 +586,8 @@ calibration_table! {
         /// Δω_Turb-OG read 7–79 rpm/s (median 45), those missing it 76–87 (30 %, shift 1). With
         /// 15 that set's Table 5 at shift 10 / 20 falls from 95 / 95 to 86 / 80 % (64 units, 30
         /// %), 7 units worse.
-        kiss_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptKissDipTol", LOAD_CURVE, range [1.0, 2000.0],
-            default [[65.0, 15.0], [15.0, 35.0], [15.0, 60.0], [60.0, 60.0], [100.0, 100.0]];
+        kiss_dip_tol_rpm_s: [f32; 3] => RpmPerS "AdptKissDipTol", LOAD_CURVE, range [1.0, 2000.0],
+            default [[65.0, 65.0, 15.0], [15.0, 15.0, 35.0], [15.0, 15.0, 60.0], [60.0, 60.0, 60.0], [100.0, 100.0, 100.0]];
         /// The same fall from which the piston is at the plates when the kiss stage ends
         /// (rpm/s): the fill is complete, and the fill time is not probed further — a fast
         /// fill probed closer to the touch only lets the on-coming drag sooner against the
@@ -626,8 +632,8 @@ calibration_table! {
         /// is read, and between the load points the bound rises with the kiss-dip tolerance.
         /// Not AdptKissTouch's curve: that one stops the fill-time probe, which at high load
         /// should stop at the touch (9.5), where this one must not hide late fills.
-        bite_touch_rpm_s: [f32; 2] => RpmPerS "AdptBiteTouch", LOAD_CURVE, range [0.0, 2000.0],
-            default [[9.5, 15.0], [9.5, 35.0], [9.5, 60.0], [9.5, 60.0], [9.5, 100.0]];
+        bite_touch_rpm_s: [f32; 3] => RpmPerS "AdptBiteTouch", LOAD_CURVE, range [0.0, 2000.0],
+            default [[9.5, 9.5, 15.0], [9.5, 9.5, 35.0], [9.5, 9.5, 60.0], [9.5, 9.5, 60.0], [9.5, 9.5, 100.0]];
         /// Largest fall of the output-shaft slope in the torque phase below its slope at the
         /// kiss stage's end (rpm/s): a filled piston takes the torque along the ramp, one still
         /// stroking when the torque phase began bites with the pressure already past its kiss
@@ -638,8 +644,8 @@ calibration_table! {
         /// time: C3's kiss point +0.04 bar at shift 1, +0.13 at shift 20; Δω_Turb-OG −27.5 →
         /// −40.8 rpm; with 150 +0.09 bar and −28.3 rpm). 150: Table 5 at shift 10 / 20 70 / 66 → 73 / 72 %
         /// (seeds 2, 3: 78 / 70 → 81 / 78, 69 / 62 → 73 / 70), units worse 1, 2, 3 → 0, 1, 2.
-        tp_dip_tol_rpm_s: [f32; 2] => RpmPerS "AdptTpDipTol", LOAD_CURVE, range [1.0, 5000.0],
-            default [[130.0, 130.0], [130.0, 150.0], [130.0, 130.0], [130.0, 130.0], [160.0, 160.0]];
+        tp_dip_tol_rpm_s: [f32; 3] => RpmPerS "AdptTpDipTol", LOAD_CURVE, range [1.0, 5000.0],
+            default [[130.0, 130.0, 130.0], [130.0, 130.0, 150.0], [130.0, 130.0, 130.0], [130.0, 130.0, 130.0], [160.0, 160.0, 160.0]];
         /// The torque-phase dip (the same reading) from which a bite is taken for a late fill's
         /// (rpm/s, per load cell): on a fast fill that stopped clear of the plates the fill time
         /// takes the whole step, not a quarter — the volume was larger than believed, and the
@@ -659,8 +665,8 @@ calibration_table! {
         /// 97 / 95 / 98 %). 5000 (never) where no value is certain: bites beyond 1.5 ×
         /// AdptTpDipTol were late on D3D4 at 15 / 30 % on 1 of 15 and 7 of 22 shifts, on D4D5
         /// at 30 / 50 % on 15 of 18 and 24 of 34; D5D6 and D1D2 read too few.
-        bite_sure_rpm_s: [f32; 2] => RpmPerS "AdptBiteSure", LOAD_CURVE, range [1.0, 5000.0],
-            default [[5000.0, 5000.0], [195.0, 155.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
+        bite_sure_rpm_s: [f32; 3] => RpmPerS "AdptBiteSure", LOAD_CURVE, range [1.0, 5000.0],
+            default [[5000.0, 5000.0, 5000.0], [195.0, 195.0, 155.0], [5000.0, 5000.0, 5000.0], [5000.0, 5000.0, 5000.0], [5000.0, 5000.0, 5000.0]];
         /// The torque-phase dip (the same reading) from which a fill whose fast fill pressed the
         /// plates (past AdptFastDip's second value) and whose kiss stage ended clear of them
         /// (below AdptBiteTouch) fell back (rpm/s, per load cell): the spring pushed the piston
@@ -676,8 +682,8 @@ calibration_table! {
         /// units, seeds 1–4, with AdptBiteSure 150: 94 / 94 / 94 / 92 against 95 / 94 / 95 / 95
         /// %). Without it (5000), as the defaults are otherwise: 92 / 92 / 94 / 89 against 95 /
         /// 94 / 95 / 94 %. The other upshifts: 5000 (never), not measured.
-        fall_back_dip_rpm_s: [f32; 2] => RpmPerS "AdptFallBack", LOAD_CURVE, range [1.0, 5000.0],
-            default [[5000.0, 5000.0], [280.0, 240.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
+        fall_back_dip_rpm_s: [f32; 3] => RpmPerS "AdptFallBack", LOAD_CURVE, range [1.0, 5000.0],
+            default [[5000.0, 5000.0, 5000.0], [280.0, 280.0, 240.0], [5000.0, 5000.0, 5000.0], [5000.0, 5000.0, 5000.0], [5000.0, 5000.0, 5000.0]];
         /// Fall of the output-shaft slope at the hand-over's end — its lowest 20 ms slope over
         /// the torque phase's last quarter — below the level before the shift (rpm/s), from
         /// which the on-coming took more than the input torque and pulled the gear set against
@@ -699,8 +705,8 @@ calibration_table! {
         /// as now, Table 5 at shift 10 on 64 units, seeds 1–4: that rule 89 / 88 / 86 / 91 %,
         /// this one 95 / 94 / 95 / 95 %; the whole step up to the trim's tolerance (measured
         /// before AdptBiteSure) ran 4 units of seed 3 into T5.
-        tp_end_tol_rpm_s: [f32; 2] => RpmPerS "AdptTpEndTol", LOAD_CURVE, range [1.0, 5000.0],
-            default [[5000.0, 5000.0], [5000.0, 148.0], [5000.0, 5000.0], [5000.0, 5000.0], [5000.0, 5000.0]];
+        tp_end_tol_rpm_s: [f32; 3] => RpmPerS "AdptTpEndTol", LOAD_CURVE, range [1.0, 5000.0],
+            default [[5000.0, 5000.0, 5000.0], [5000.0, 5000.0, 148.0], [5000.0, 5000.0, 5000.0], [5000.0, 5000.0, 5000.0], [5000.0, 5000.0, 5000.0]];
         /// The slip's fall toward synchronism over the speed phase's last 20 ms (rpm/s, read
         /// on a phase that synchronised) from which the lock-up is as hard as the driveline
         /// takes, per load cell: no gain step toward more pressure (unless T5 fired or the
@@ -714,8 +720,8 @@ calibration_table! {
         /// no longer worse on Δω_Turb-SP, seed 1's #45 meets every goal at 40 shifts; every
         /// other cell the same. At 15 % D1D2 reads 3 500–5 800. 50000 (never) where the swing
         /// binds no goal (D1D2 at 50 % learns nothing).
-        sync_rate_rpm_s: [f32; 2] => RpmPerS "AdptSyncRate", LOAD_CURVE, range [1.0, 50000.0],
-            default [[7000.0, 50000.0], [50000.0, 50000.0], [50000.0, 50000.0], [50000.0, 50000.0], [50000.0, 50000.0]];
+        sync_rate_rpm_s: [f32; 3] => RpmPerS "AdptSyncRate", LOAD_CURVE, range [1.0, 50000.0],
+            default [[7000.0, 7000.0, 50000.0], [50000.0, 50000.0, 50000.0], [50000.0, 50000.0, 50000.0], [50000.0, 50000.0, 50000.0], [50000.0, 50000.0, 50000.0]];
         /// Turbine above the old gear's speed during the fill and torque phase that says the
         /// off-going let go before the on-coming could take the torque (rpm). D5D6's units that
         /// meet every goal reach 15 rpm.
@@ -737,8 +743,8 @@ calibration_table! {
         /// was −1.25 / 2.35 %). D1D2's part-load set: 5 %, above its population's median (3 % at
         /// 30 %, shift 1; with 3 that set's Table 5 at shift 10 / 20 is 91 / 88 % against 95 /
         /// 95, with −2 59 / 47 % and 13 units worse).
-        sp_trim_ref_pct: [f32; 2] => Pct "AdptSpTrimRef", LOAD_CURVE, range [-50.0, 50.0],
-            default [[5.0, -2.0], [10.0, 8.5], [4.0, 3.0], [31.0, 21.0], [5.75, 8.0]];
+        sp_trim_ref_pct: [f32; 3] => Pct "AdptSpTrimRef", LOAD_CURVE, range [-50.0, 50.0],
+            default [[5.0, 5.0, -2.0], [10.0, 10.0, 8.5], [4.0, 4.0, 3.0], [31.0, 31.0, 21.0], [5.75, 5.75, 8.0]];
     }
 }
 

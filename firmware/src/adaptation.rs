@@ -55,10 +55,10 @@ use heapless::Deque;
 pub const BANDS: usize = 3;
 pub const BAND_NAMES: [&str; BANDS] = ["Cold", "Warm", "Hot"];
 /// Load cells of the learned offsets (AdptLoadAxis's points), and their names.
-pub const LOADS: usize = 2;
-pub const LOAD_NAMES: [&str; LOADS] = ["PartLoad", "HighLoad"];
+pub const LOADS: usize = 3;
+pub const LOAD_NAMES: [&str; LOADS] = ["LightLoad", "PartLoad", "HighLoad"];
 /// The same in words, for text.
-pub const LOAD_WORDS: [&str; LOADS] = ["part load", "high load"];
+pub const LOAD_WORDS: [&str; LOADS] = ["light load", "part load", "high load"];
 /// The output slope's pre-shift level is taken over the whole revolutions nearest this (ms)
 /// before the shift began, or over the fill's first this long where they are not kept (the
 /// piston is still stroking, nothing in the driveline has changed yet).
@@ -410,11 +410,10 @@ impl Learned {
 
     /// [`Learned::at`], to change.
     fn at_mut(&mut self, load: usize) -> &mut Cell {
-        let [part, high] = &mut self.cell;
-        if load == 1 {
-            high
-        } else {
-            part
+        let [first, rest @ ..] = &mut self.cell;
+        match load.checked_sub(1).and_then(|k| rest.get_mut(k)) {
+            Some(c) => c,
+            None => first,
         }
     }
 
@@ -450,23 +449,23 @@ impl Learned {
     /// The offsets at high-load share `load`: each cell's weighted by [`weights`] (the step
     /// memory and shift counts are the nearest cell's: they are not applied).
     pub fn mixed(&self, load: f32) -> Cell {
-        let [c0, c1] = &self.cell;
         let mut m = *self.at(nearest(load));
-        let mix = |out: &mut [f32], x: &[f32], y: &[f32]| {
-            for ((v, a), b) in out.iter_mut().zip(x).zip(y) {
-                *v = on_axis(&[*a, *b], load);
+        m.fill_time_ms = [[0.0; BANDS]; 5];
+        m.kiss_bar = [0.0; 5];
+        m.gain_pct = [0.0; 5];
+        for (c, w) in self.cell.iter().zip(weights(load)) {
+            for (row, x) in m.fill_time_ms.iter_mut().zip(&c.fill_time_ms) {
+                for (v, a) in row.iter_mut().zip(x) {
+                    *v += w * a;
+                }
             }
-        };
-        for ((row, x), y) in m
-            .fill_time_ms
-            .iter_mut()
-            .zip(&c0.fill_time_ms)
-            .zip(&c1.fill_time_ms)
-        {
-            mix(row, x, y);
+            for (v, a) in m.kiss_bar.iter_mut().zip(&c.kiss_bar) {
+                *v += w * a;
+            }
+            for (v, a) in m.gain_pct.iter_mut().zip(&c.gain_pct) {
+                *v += w * a;
+            }
         }
-        mix(&mut m.kiss_bar, &c0.kiss_bar, &c1.kiss_bar);
-        mix(&mut m.gain_pct, &c0.gain_pct, &c1.gain_pct);
         m
     }
 }
@@ -616,11 +615,15 @@ pub fn band(a: &AdaptCal, t_degc: f32) -> usize {
 /// at most this many times across the axis.
 const LOAD_SHARE_STEPS: f32 = 16.0;
 
-/// The high-load cell's share at throttle `throttle_pct`: 0 at or below AdptLoadAxis's
-/// part-load point, 1 at or above its high-load point, linear between (rounded to 1/16); 0 for
-/// a reading that is not a number.
+/// Where throttle `throttle_pct` stands on AdptLoadAxis, in cells: k at its k-th point (0 at
+/// or below the first, LOADS − 1 at or above the last), linear between two points (rounded to
+/// 1/16 of the span); 0 for a reading that is not a number.
 pub fn load_share(a: &AdaptCal, throttle_pct: f32) -> f32 {
-    share_on(a.load_axis_pct, throttle_pct)
+    let p = a.load_axis_pct;
+    p.iter()
+        .zip(p.iter().skip(1))
+        .map(|(lo, hi)| share_on([*lo, *hi], throttle_pct))
+        .sum()
 }
 
 /// The high-load point's share at `throttle_pct` on a two-point load axis (AdptLoadAxis,
@@ -638,28 +641,31 @@ pub fn share_on(axis: [f32; 2], throttle_pct: f32) -> f32 {
     ((x * LOAD_SHARE_STEPS + 0.5) as u32) as f32 / LOAD_SHARE_STEPS
 }
 
-/// The cell a high-load share is nearest (part load at an even share): where a shift is filed
-/// for the host's per-cell figures and its step reported.
+/// The cell a position on the load axis is nearest (the lower at an even share): where a
+/// shift is filed for the host's per-cell figures and its step reported.
 pub fn load(a: &AdaptCal, throttle_pct: f32) -> usize {
     nearest(load_share(a, throttle_pct))
 }
 
-/// [`load`] of a share.
+/// [`load`] of a position.
 pub fn nearest(load: f32) -> usize {
-    usize::from(load > 0.5)
+    (1..LOADS).filter(|k| load > *k as f32 - 0.5).count()
 }
 
-/// Each cell's weight at high-load share `load` (clamped to 0…1; not a number: part load).
+/// Each cell's weight at position `load` on the load axis (clamped to the axis; not a
+/// number: the first cell): linear between the two cells it lies between, 0 elsewhere.
 pub fn weights(load: f32) -> [f32; LOADS] {
-    let h = clamp(load, 0.0, 1.0);
-    [1.0 - h, h]
+    let x = clamp(load, 0.0, (LOADS - 1) as f32);
+    let mut w = [0.0; LOADS];
+    for (k, wk) in w.iter_mut().enumerate() {
+        *wk = (1.0 - abs(x - k as f32)).max(0.0);
+    }
+    w
 }
 
-/// A curve over AdptLoadAxis at high-load share `load`: its points interpolated.
+/// A curve over AdptLoadAxis at position `load`: its points interpolated.
 fn on_axis(v: &[f32; LOADS], load: f32) -> f32 {
-    let [w0, w1] = weights(load);
-    let [v0, v1] = *v;
-    w0 * v0 + w1 * v1
+    weights(load).iter().zip(v).map(|(w, x)| w * x).sum()
 }
 
 /// What one shift taught.
@@ -719,8 +725,8 @@ fn step_of(error_tols: f32, max: f32) -> f32 {
 /// bounded step).
 pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     let a = cal.adapt();
-    // Not a number: part load (clamp's low end), as `weights` has it.
-    let load = clamp(o.load, 0.0, 1.0);
+    // Not a number: the first cell (clamp's low end), as `weights` has it.
+    let load = clamp(o.load, 0.0, (LOADS - 1) as f32);
     let mut s = Step {
         upshift: o.upshift,
         band: o.band,
@@ -1524,11 +1530,11 @@ pub const IMAGE_LEN: usize = HEADER_LEN + PAYLOAD_LEN;
 /// layout is recognised as foreign.
 pub const LAYOUT_ID: u32 = crc32::update(
     crc32::INIT,
-    b"cell[2] { fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct_per_upshift[5] f32; memory[5][3] f32; shifts[5] u32 }",
+    b"cell[3] { fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct_per_upshift[5] f32; memory[5][3] f32; shifts[5] u32 }",
 );
 const _: () = assert!(IMAGE_LEN <= ADAPT_REGION_SIZE);
-// The layout id's text names two cells.
-const _: () = assert!(LOADS == 2);
+// The layout id's text names three cells.
+const _: () = assert!(LOADS == 3);
 
 /// Byte offsets in the region (for the A2L and tools): the write counter, and each learned
 /// value by load cell, upshift, oil band and element index.
@@ -1881,10 +1887,13 @@ mod tests {
         let s = learn(&mut zero(), &o, &c);
         assert!(s.fill_time_ms < 0.0 && s.kiss_bar > 0.0, "{s:?}");
         assert_eq!(s.gain_pct, 0.0, "{s:?}");
+        // At its limit in the light- and part-load cells, not at high load.
         let mut at_limit = zero();
-        *Upshift::D2D3
-            .on_coming()
-            .pick_mut(&mut at_limit.cell[0].kiss_bar) = a.kiss_limit_bar;
+        for k in [0, 1] {
+            *Upshift::D2D3
+                .on_coming()
+                .pick_mut(&mut at_limit.cell[k].kiss_bar) = a.kiss_limit_bar;
+        }
         let s = learn(&mut at_limit, &o, &c);
         assert_eq!((s.fill_time_ms, s.kiss_bar), (0.0, 0.0), "{s:?}");
         assert!(s.gain_pct < 0.0, "{s:?}");
@@ -1901,14 +1910,14 @@ mod tests {
         // Between the load points each cell goes by its own kiss point: the part-load cell at
         // the limit keeps its fill time and steps its gain, the high-load cell steps back.
         let mut between = o;
-        between.load = 0.5;
+        between.load = 1.5;
         let mut l = at_limit;
         learn(&mut l, &between, &c);
         let ft = |k: usize| Upshift::D2D3.pick(&l.cell[k].fill_time_ms)[o.band];
         let g = |k: usize| *Upshift::D2D3.pick(&l.cell[k].gain_pct);
-        assert_eq!(ft(0), 0.0);
-        assert!(g(0) < 0.0, "{l:?}");
-        assert!(ft(1) < 0.0 && g(1) == 0.0, "{l:?}");
+        assert_eq!(ft(1), 0.0);
+        assert!(g(1) < 0.0, "{l:?}");
+        assert!(ft(2) < 0.0 && g(2) == 0.0, "{l:?}");
         // Without the flare the same dip at the limit is an overfill as before.
         o.flare_rpm = 0.0;
         let s = learn(&mut at_limit.clone(), &o, &c);
@@ -2039,7 +2048,7 @@ mod tests {
             (
                 |o| {
                     o.upshift = Some(Upshift::D1D2);
-                    o.load = 1.0;
+                    o.load = 2.0;
                 },
                 Skip::UpshiftOff,
             ),
@@ -2058,13 +2067,15 @@ mod tests {
         let mut o = clean();
         o.tp_dip_rpm_s = 900.0;
         assert_eq!(learn(&mut zero(), &o, &off).skipped, Some(Skip::Disabled));
-        // The switch is a curve: D1D2's [0.5, 0] teaches at the part-load point and below, and
-        // not a quarter of the way to the high-load point (35 %).
-        assert_eq!(c.adapt_shift(Upshift::D1D2).enabled, [0.5, 0.0]);
+        // The switch is a curve: D1D2's [0.5, 0.5, 0] teaches at the part-load point and below,
+        // and not a quarter of the way to the high-load point (35 %).
+        assert_eq!(c.adapt_shift(Upshift::D1D2).enabled, [0.5, 0.5, 0.0]);
         o.upshift = Some(Upshift::D1D2);
-        o.load = 0.0;
-        assert_eq!(learn(&mut zero(), &o, &c).skipped, None);
-        o.load = 0.25;
+        for load in [0.0, 0.5, 1.0] {
+            o.load = load;
+            assert_eq!(learn(&mut zero(), &o, &c).skipped, None);
+        }
+        o.load = 1.25;
         let mut l = Learned::ZERO;
         let s = learn(&mut l, &o, &c);
         assert_eq!(s.skipped, Some(Skip::UpshiftOff));
@@ -2263,35 +2274,40 @@ mod tests {
     fn a_shift_at_an_axis_point_learns_in_its_cell_and_leaves_the_other() {
         let c = cal();
         let a = *c.adapt();
-        // AdptLoadAxis 30 / 50 %: the part-load cell alone at and below 30 %, the high-load
-        // one at and above 50 %, both between (1/16 steps); nearest at 40 %: part load.
+        // AdptLoadAxis 15 / 30 / 50 %: the light-load cell alone at and below 15 %, the
+        // part-load one at 30 %, the high-load one at and above 50 %, the two either side
+        // between (1/16 steps of each span); nearest at 40 %: part load.
         for (thr, share) in [
+            (10.0, 0.0),
             (15.0, 0.0),
-            (30.0, 0.0),
-            (35.0, 0.25),
-            (40.0, 0.5),
-            (41.0, 0.5625),
-            (50.0, 1.0),
-            (100.0, 1.0),
+            (22.5, 0.5),
+            (30.0, 1.0),
+            (35.0, 1.25),
+            (40.0, 1.5),
+            (41.0, 1.5625),
+            (50.0, 2.0),
+            (100.0, 2.0),
             (f32::NAN, 0.0),
-            (f32::INFINITY, 1.0),
+            (f32::INFINITY, 2.0),
         ] {
             assert_eq!(load_share(&a, thr), share, "{thr} %");
         }
-        assert_eq!((load(&a, 40.0), load(&a, 41.0)), (0, 1));
-        assert_eq!(weights(0.25), [0.75, 0.25]);
-        assert_eq!(weights(f32::NAN), [1.0, 0.0]);
+        assert_eq!((load(&a, 40.0), load(&a, 41.0)), (1, 2));
+        assert_eq!((load(&a, 22.5), load(&a, 23.0)), (0, 1));
+        assert_eq!(weights(1.25), [0.0, 0.75, 0.25]);
+        assert_eq!(weights(0.5), [0.5, 0.5, 0.0]);
+        assert_eq!(weights(f32::NAN), [1.0, 0.0, 0.0]);
         let mut o = clean();
         o.upshift = Some(Upshift::D3D4);
         o.throttle_pct = 50.0;
-        o.load = 1.0;
+        o.load = 2.0;
         o.fast_dip_rpm_s = 400.0;
         let mut l = zero();
         let s = learn(&mut l, &o, &c);
-        assert_eq!(s.load, 1);
+        assert_eq!(s.load, 2);
         assert!(s.fill_time_ms < 0.0, "{s:?}");
-        assert!(*Upshift::D3D4.pick(&l.cell[1].fill_time_ms) != [0.0; BANDS]);
-        assert_eq!(l.cell[0], Cell::ZERO);
+        assert!(*Upshift::D3D4.pick(&l.cell[2].fill_time_ms) != [0.0; BANDS]);
+        assert_eq!((l.cell[0], l.cell[1]), (Cell::ZERO, Cell::ZERO));
     }
 
     #[test]
@@ -2303,7 +2319,7 @@ mod tests {
         // reference of 8.5, inside AdptSpTrimTolLo: the speed phase alone teaches nothing).
         let high = |end: f32, trim_pct: f32| {
             let mut o = clean();
-            o.load = 1.0;
+            o.load = 2.0;
             o.throttle_pct = 50.0;
             o.sp_trim_bar = trim_pct / 100.0;
             o.tp_end_dip_rpm_s = end;
@@ -2340,7 +2356,7 @@ mod tests {
         // Nothing measured; and at part load, where no value separates (5000).
         assert_eq!(gain(&high(f32::NAN, 7.5)), 0.0);
         let mut part = high(200.0, 7.5);
-        part.load = 0.0;
+        part.load = 1.0;
         part.throttle_pct = 30.0;
         part.sp_trim_bar = 0.09;
         assert_eq!(gain(&part), 0.0);
@@ -2382,7 +2398,7 @@ mod tests {
         o.kiss_dip_rpm_s = 30.0;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar < 0.0, "{s:?}");
-        o.load = 1.0;
+        o.load = 2.0;
         o.throttle_pct = 50.0;
         let s = learn(&mut zero(), &o, &c);
         assert_eq!(s.kiss_bar, 0.0, "{s:?}");
@@ -2392,45 +2408,45 @@ mod tests {
         o.tp_dip_rpm_s = 140.0;
         let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar > 0.0, "{s:?}");
-        o.load = 1.0;
+        o.load = 2.0;
         o.throttle_pct = 50.0;
         let s = learn(&mut zero(), &o, &c);
         assert_eq!(s.kiss_bar, 0.0, "{s:?}");
-        // An upshift off in one cell only learns in the other.
+        // An upshift off in one cell only learns in the others.
         let mut c1 = c;
-        c1.adapt_shift[1].enabled = [1.0, 0.0];
+        c1.adapt_shift[1].enabled = [1.0, 1.0, 0.0];
         let mut o = clean();
-        o.load = 1.0;
+        o.load = 2.0;
         o.throttle_pct = 50.0;
         o.fast_dip_rpm_s = 400.0;
         assert_eq!(learn(&mut zero(), &o, &c1).skipped, Some(Skip::UpshiftOff));
-        o.load = 0.0;
+        o.load = 1.0;
         o.throttle_pct = 30.0;
         assert_eq!(learn(&mut zero(), &o, &c1).skipped, None);
         // Between the points the switch reads as a curve: on from halfway towards the cell
         // that learns, and then only that cell takes its share.
-        o.load = 0.75;
+        o.load = 1.75;
         o.throttle_pct = 45.0;
         assert_eq!(learn(&mut zero(), &o, &c1).skipped, Some(Skip::UpshiftOff));
-        o.load = 0.25;
+        o.load = 1.25;
         o.throttle_pct = 35.0;
         let mut l = zero();
         let s = learn(&mut l, &o, &c1);
-        assert_eq!((s.skipped, s.load), (None, 0), "{s:?}");
-        assert_ne!(l.cell[0], Cell::ZERO);
-        assert_eq!(l.cell[1], Cell::ZERO);
-        // A share that is not a number is part load's; one beyond the cells, the last's.
+        assert_eq!((s.skipped, s.load), (None, 1), "{s:?}");
+        assert_ne!(l.cell[1], Cell::ZERO);
+        assert_eq!((l.cell[0], l.cell[2]), (Cell::ZERO, Cell::ZERO));
+        // A share that is not a number is the first cell's; one beyond the cells, the last's.
         o.load = f32::NAN;
         o.throttle_pct = 30.0;
         let mut l = zero();
         assert_eq!(learn(&mut l, &o, &c).load, 0);
         assert_ne!(l.cell[0], Cell::ZERO);
-        assert_eq!(l.cell[1], Cell::ZERO);
+        assert_eq!((l.cell[1], l.cell[2]), (Cell::ZERO, Cell::ZERO));
         for beyond in [7.0, f32::INFINITY] {
             o.load = beyond;
             let mut l = zero();
-            assert_eq!(learn(&mut l, &o, &c).load, 1);
-            assert_eq!(l.cell[0], Cell::ZERO);
+            assert_eq!(learn(&mut l, &o, &c).load, 2);
+            assert_eq!((l.cell[0], l.cell[1]), (Cell::ZERO, Cell::ZERO));
         }
     }
 
@@ -2449,9 +2465,9 @@ mod tests {
         let s = learn(&mut zero(), &o, &c);
         assert_eq!((s.kiss_bar, s.fill_time_ms), (0.0, 0.0), "{s:?}");
         // At high load the kiss dip of late fills reaches the same values: the dip is read.
-        o.load = 1.0;
+        o.load = 2.0;
         o.throttle_pct = 50.0;
-        o.tp_dip_rpm_s = 2.0 * us.tp_dip_tol_rpm_s[1];
+        o.tp_dip_rpm_s = 2.0 * us.tp_dip_tol_rpm_s[2];
         let s = learn(&mut zero(), &o, &c);
         assert!(s.kiss_bar > 0.0, "{s:?}");
         // A kiss dip that is not a number hides nothing.
@@ -2476,7 +2492,7 @@ mod tests {
         let sure = learn(&mut zero(), &o, &c);
         // The same reading with no value certain (AdptBiteSure 5000): a quarter as fast.
         let mut never = c;
-        never.adapt_shift[1].bite_sure_rpm_s = [5000.0; 2];
+        never.adapt_shift[1].bite_sure_rpm_s = [5000.0; 3];
         let unsure = learn(&mut zero(), &o, &never);
         assert!(unsure.fill_time_ms > 0.0, "{unsure:?}");
         assert!(
@@ -2503,14 +2519,14 @@ mod tests {
         // past it is a late fill as often as not there, and fills left late stay late for many
         // shifts. Between the tolerance and it, a quarter.
         let mut high = o;
-        high.load = 1.0;
+        high.load = 2.0;
         high.throttle_pct = 50.0;
-        high.tp_dip_rpm_s = us.bite_sure_rpm_s[1] + 5.0;
-        assert!(us.bite_sure_rpm_s[1] - us.tp_dip_tol_rpm_s[1] <= 5.0);
+        high.tp_dip_rpm_s = us.bite_sure_rpm_s[2] + 5.0;
+        assert!(us.bite_sure_rpm_s[2] - us.tp_dip_tol_rpm_s[2] <= 5.0);
         let a = learn(&mut zero(), &high, &c).fill_time_ms;
         let b = learn(&mut zero(), &high, &never).fill_time_ms;
         assert!(b > 0.0 && (a - 4.0 * b).abs() < 1e-4, "{a} {b}");
-        high.tp_dip_rpm_s = us.bite_sure_rpm_s[1] - 2.0;
+        high.tp_dip_rpm_s = us.bite_sure_rpm_s[2] - 2.0;
         assert!(quarter(&high));
     }
 
@@ -2519,7 +2535,8 @@ mod tests {
     ) {
         let c = cal();
         let us = *c.adapt_shift(Upshift::D2D3);
-        let [part, high] = us.fall_back_dip_rpm_s;
+        let [light, part, high] = us.fall_back_dip_rpm_s;
+        assert_eq!(light, part);
         // The fast fill pressed the plates (an overfill), the kiss stage's end clear of them,
         // and the torque phase's dip just past AdptFallBack (280 at part load): the spring
         // pushed the piston back in the kiss stage.
@@ -2537,7 +2554,7 @@ mod tests {
         assert_eq!(s.kiss_bar, 0.0, "{s:?}");
         // At high load its own value (240).
         let mut h = o;
-        h.load = 1.0;
+        h.load = 2.0;
         h.throttle_pct = 50.0;
         h.tp_dip_rpm_s = high + 5.0;
         assert!(learn(&mut zero(), &h, &c).kiss_bar > 0.0);
@@ -2564,7 +2581,7 @@ mod tests {
         d34.tp_dip_rpm_s = 1000.0;
         assert_eq!(
             c.adapt_shift(Upshift::D3D4).fall_back_dip_rpm_s,
-            [5000.0; 2]
+            [5000.0; 3]
         );
         assert_eq!(learn(&mut zero(), &d34, &c).kiss_bar, 0.0);
     }
@@ -2804,7 +2821,7 @@ mod tests {
         assert_eq!(gain(&o), 0.0);
         o.flare_rpm = 4.0;
         // The high-load cell: never.
-        assert_eq!(on_axis(&us.sync_rate_rpm_s, 1.0), 50_000.0);
+        assert_eq!(on_axis(&us.sync_rate_rpm_s, 2.0), 50_000.0);
         // Another upshift: never.
         o.upshift = Some(Upshift::D2D3);
         let d2d3 = *c.adapt_shift(Upshift::D2D3);

@@ -504,28 +504,33 @@ fn between_shifts_the_shifts_run_on_the_load_cells_of_the_throttle() {
     use crate::adaptation::{encode_region, AdaptSource, Learned};
     let mut l = Learned::ZERO;
     l.cell[0].kiss_bar[2] = 0.05;
-    l.cell[1].kiss_bar[2] = 0.1;
+    l.cell[2].kiss_bar[2] = 0.1;
     let mut c = controller(1);
     assert_eq!(
         c.load_adaptation(&encode_region(&l, 1)),
         AdaptSource::Flash { writes: 1 }
     );
-    // Rolling in second at light throttle, clear of the shift lines: the part-load cell.
+    // Rolling in second at light throttle, clear of the shift lines: the light-load cell.
     c.assume_engaged(Gear::D2);
     let d2 = 2.996295;
     let part = l.apply(c.calibration(), 0, 0.0);
-    let high = l.apply(c.calibration(), 0, 1.0);
+    let high = l.apply(c.calibration(), 0, 2.0);
     assert_ne!(part, high);
     c.step(&rolling(400.0, 400.0 * d2, 10.0));
-    assert_eq!(*c.effective_calibration(), part, "the part-load cell");
-    // At 50 %: the high-load cell's kiss point; at 40 % halfway between (AdptLoadAxis 30 /
-    // 50 %); back at 10 %, the part-load one.
+    assert_eq!(*c.effective_calibration(), part, "the light-load cell");
+    // At 50 %: the high-load cell's kiss point; at 40 % halfway between it and the part-load
+    // cell's (AdptLoadAxis 15 / 30 / 50 %; nothing learned there); back at 10 %, the light-load
+    // one.
     c.step(&rolling(400.0, 400.0 * d2, 50.0));
     assert_eq!(*c.effective_calibration(), high, "the high-load cell");
     c.step(&rolling(400.0, 400.0 * d2, 40.0));
     let kiss = c.effective_calibration().element[2].kiss_pressure_bar;
     let base = c.calibration().element[2].kiss_pressure_bar;
-    assert!((kiss - base - 0.075).abs() < 1e-6, "{kiss} bar");
+    assert!((kiss - base - 0.05).abs() < 1e-6, "{kiss} bar");
     c.step(&rolling(400.0, 400.0 * d2, 10.0));
-    assert_eq!(*c.effective_calibration(), part, "the part-load cell again");
+    assert_eq!(
+        *c.effective_calibration(),
+        part,
+        "the light-load cell again"
+    );
 }

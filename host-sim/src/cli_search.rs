@@ -965,11 +965,15 @@ pub fn adapt_drive_cmd(
             .adapt_shift(*u)
             .enabled
             .map(|x| if x >= 0.5 { "on" } else { "off" });
+        let learns = firmware::adaptation::LOAD_WORDS
+            .iter()
+            .zip(on)
+            .map(|(load, on)| format!("{load} {on}"))
+            .collect::<Vec<_>>()
+            .join(", ");
         t.push_str(&format!(
-            "  {} (learns: part load {}, high load {})\n    Table 5's four met, by drive:{}\n    every goal met, by drive:{}\n",
+            "  {} (learns: {learns})\n    Table 5's four met, by drive:{}\n    every goal met, by drive:{}\n",
             u.name(),
-            on[0],
-            on[1],
             by(&s.table5),
             by(&s.all_goals)
         ));

@@ -452,7 +452,7 @@ fn adapt_and_adapt_drive_save_every_shift_they_ran() {
     assert_eq!(lines[6]["run"], 1);
     assert_eq!(lines[6]["cycle"], 3);
     assert_eq!(lines[6]["throttle_pct"], 50.0);
-    assert_eq!(lines[6]["learned"]["load"], 1, "50 % is the high-load cell");
+    assert_eq!(lines[6]["learned"]["load"], 2, "50 % is the high-load cell");
     assert_eq!(lines[7]["run"], 1);
     assert_eq!(lines[7]["cycle"], 3);
     assert_eq!(lines[7]["unadapted_reference"], true);

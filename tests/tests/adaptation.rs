@@ -28,7 +28,7 @@ fn unit(fill_volume_scale: f64) -> PlantVariation {
 
 /// D2D3's learned fill time in oil band `band` at part load (30 %, where these tests drive).
 fn fill_time(l: &Learned, band: usize) -> f32 {
-    U.pick(&l.cell[0].fill_time_ms)[band]
+    U.pick(&l.cell[1].fill_time_ms)[band]
 }
 
 #[test]
@@ -123,7 +123,7 @@ fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
     for c in &s.cycles {
         assert!(c.all_goals(), "{:?}", c.indicators);
     }
-    let l = s.cycles.last().unwrap().learned.cell[0];
+    let l = s.cycles.last().unwrap().learned.cell[1];
     assert!(l
         .fill_time_ms
         .iter()
@@ -192,7 +192,7 @@ fn an_on_coming_stronger_than_believed_learns_its_gain_before_the_hand_over_ties
     // tolerance (AdptSpTrimTolLo = 4) +2.0 % and −34.9 rpm.
     let at_ten = |values: &str| {
         let (og, l) = last_of(40, 30.0, values, 10);
-        (og, *Upshift::D2D3.pick(&l.cell[0].gain_pct))
+        (og, *Upshift::D2D3.pick(&l.cell[1].gain_pct))
     };
     let (og, gain) = at_ten("");
     let (og_sym, gain_sym) = at_ten("scmwf_pct_AdptSpTrimTolLo = 4\n");
@@ -217,7 +217,7 @@ fn a_fill_whose_kiss_stage_ended_at_the_plates_is_not_read_late_from_the_torque_
         (og, fill_time(&l, 0))
     };
     let (og, ft) = at_ten("");
-    let (og_read, ft_read) = at_ten("scmwf_rpmps_D2D3AdptBiteTouch = [2000, 2000]\n");
+    let (og_read, ft_read) = at_ten("scmwf_rpmps_D2D3AdptBiteTouch = [2000, 2000, 2000]\n");
     assert!(og.abs() < 30.0, "default: Δω_Turb-OG {og} rpm");
     assert!(og_read < -30.0, "every dip read: Δω_Turb-OG {og_read} rpm");
     assert!(ft < ft_read, "fill time {ft} ms against {ft_read} ms");
@@ -240,15 +240,15 @@ fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_
     // by the whole step on the dips just past 150: this test holds the dip's tolerance on its
     // own.
     const END_AND_SURE_OFF: &str =
-        "scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000]\nscmwf_rpmps_D2D3AdptBiteSure = [5000, 5000]\n";
+        "scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000, 5000]\nscmwf_rpmps_D2D3AdptBiteSure = [5000, 5000, 5000]\n";
     let (og_first, _) = last_of(48, 50.0, "", 1);
     assert!(og_first.abs() < 30.0, "shift 1: Δω_Turb-OG {og_first} rpm");
     let at_twenty = |values: &str| {
         let (og, l) = last_of(48, 50.0, &format!("{END_AND_SURE_OFF}{values}"), 20);
-        (og, *Element::C3.pick(&l.cell[1].kiss_bar))
+        (og, *Element::C3.pick(&l.cell[2].kiss_bar))
     };
     let (og, kiss) = at_twenty("");
-    let (og_one, kiss_one) = at_twenty("scmwf_rpmps_D2D3AdptTpDipTol = [130, 130]\n");
+    let (og_one, kiss_one) = at_twenty("scmwf_rpmps_D2D3AdptTpDipTol = [130, 130, 130]\n");
     assert!(
         og.abs() < 30.0,
         "default: Δω_Turb-OG {og} rpm, kiss {kiss} bar"
@@ -275,10 +275,10 @@ fn at_high_load_a_hand_over_whose_end_pulls_the_output_down_learns_the_gain_towa
     // Δω_Turb-OG meets its goal; without it (5000 in both cells) it does not.
     let at_ten = |values: &str| {
         let (og, l) = last_of(20, 50.0, values, 10);
-        (og, *Upshift::D2D3.pick(&l.cell[1].gain_pct))
+        (og, *Upshift::D2D3.pick(&l.cell[2].gain_pct))
     };
     let (og, gain) = at_ten("");
-    let (og_off, gain_off) = at_ten("scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000]\n");
+    let (og_off, gain_off) = at_ten("scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000, 5000]\n");
     assert!(
         og.abs() < 30.0,
         "default: Δω_Turb-OG {og} rpm, C3 gain {gain} %"
@@ -363,8 +363,10 @@ fn a_kickdown_or_a_sensor_fault_during_the_shift_teaches_nothing() {
 fn a_corrupted_adaptation_region_gives_zero_offsets_the_reason_and_the_flashed_calibration() {
     let cal = Calibration::default();
     let mut l = Learned::ZERO;
-    *U.pick_mut(&mut l.cell[0].fill_time_ms) = [40.0; 3];
-    l.cell[0].kiss_bar[Element::C3.index()] = 0.2;
+    for k in [0, 1] {
+        *U.pick_mut(&mut l.cell[k].fill_time_ms) = [40.0; 3];
+        l.cell[k].kiss_bar[Element::C3.index()] = 0.2;
+    }
     let good = encode_region(&l, 5);
     let mut bad = good;
     bad[30] ^= 0x01;
@@ -398,7 +400,7 @@ fn the_region_a_drive_cycle_writes_is_where_the_next_one_starts() {
     let second = run(&s, Some(&first.adaptation.region));
     assert_eq!(second.adaptation.source, AdaptSource::Flash { writes: 1 });
     assert_eq!(
-        U.pick(&second.adaptation.learned.cell[0].shifts),
+        U.pick(&second.adaptation.learned.cell[1].shifts),
         &2,
         "both cycles' shifts counted"
     );
@@ -436,7 +438,7 @@ fn d4d5s_kiss_dip_no_longer_jumps_with_the_fill_time_ci_size() {
     // its own angle, D2D3's tolerance teaches D4D5 as its own does. Measured (16 samples, 10
     // cycles), both: Table 5's four 7 → 16 of 16, every goal 6 → 16, no sample worse.
     let share = |values: &str| ci_population(Upshift::D4D5, 30.0, values);
-    let borrow = "scmwf_rpmps_D4D5AdptKissDipTol = [15, 15]\n";
+    let borrow = "scmwf_rpmps_D4D5AdptKissDipTol = [15, 15, 15]\n";
     let own = share("");
     let borrowed = share(borrow);
     // The values file does reach the tolerance (and the default is not it already).
@@ -446,8 +448,8 @@ fn d4d5s_kiss_dip_no_longer_jumps_with_the_fill_time_ci_size() {
             .adapt_shift(Upshift::D4D5)
             .kiss_dip_tol_rpm_s
     };
-    assert_eq!(tol(borrow), [15.0, 15.0]);
-    assert_eq!(tol(""), [60.0, 60.0]);
+    assert_eq!(tol(borrow), [15.0, 15.0, 15.0]);
+    assert_eq!(tol(""), [60.0, 60.0, 60.0]);
     for s in [&own, &borrowed] {
         assert!(s.table5[9] >= 15.0 / 16.0, "{:?}", s.table5);
         assert!(s.all_goals[9] >= 14.0 / 16.0, "{:?}", s.all_goals);
@@ -496,7 +498,11 @@ fn at_high_load_d3d4_d4d5_and_d5d6_learn_in_their_own_cell_ci_size() {
         s.table5
     );
     assert!(s.table5_regressions().is_empty(), "{:?}", s.regressions);
-    let (off, cal) = ci_sequences(Upshift::D3D4, 50.0, "scmwf_fac_D3D4AdptShiftOn = [1, 0]\n");
+    let (off, cal) = ci_sequences(
+        Upshift::D3D4,
+        50.0,
+        "scmwf_fac_D3D4AdptShiftOn = [1, 1, 0]\n",
+    );
     for c in off.iter().flat_map(|s| &s.cycles) {
         assert_eq!(
             c.step.and_then(|s| s.skipped),
@@ -568,9 +574,9 @@ fn at_high_load_d2d3_s_late_fills_and_weak_springs_are_learned_within_ten_shifts
     let before = ci_population(
         Upshift::D2D3,
         50.0,
-        "scmwf_rpmps_D2D3AdptBiteSure = [5000, 5000]\n\
-         scmwf_rpmps_D2D3AdptKissDipTol = [15, 60]\n\
-         scmwf_rpmps_D2D3AdptBiteTouch = [9.5, 60]\n",
+        "scmwf_rpmps_D2D3AdptBiteSure = [5000, 5000, 5000]\n\
+         scmwf_rpmps_D2D3AdptKissDipTol = [15, 15, 60]\n\
+         scmwf_rpmps_D2D3AdptBiteTouch = [9.5, 9.5, 60]\n",
     );
     assert!(on.table5[9] >= 15.0 / 16.0, "{:?}", on.table5);
     assert!(on.regressions.is_empty(), "{:?}", on.regressions);
@@ -777,8 +783,15 @@ mod props {
                 any::<bool>(),
                 0usize..3,
             ),
-            // The high-load share: the axis points, between them, beyond them, not a number.
-            prop_oneof![Just(0.0f32), Just(1.0f32), 0.0f32..1.0, reading()],
+            // The position on the load axis: its points, between them, beyond them, not a
+            // number.
+            prop_oneof![
+                Just(0.0f32),
+                Just(1.0f32),
+                Just(2.0f32),
+                0.0f32..2.0,
+                reading()
+            ],
             reading(),
             // The lock-up's approach, whether the phase ran into T5, the lag before it, and the
             // upshift (D1D2's one-way clutch reads the lag, the others ignore it).
@@ -836,11 +849,11 @@ mod props {
         fn offsets_stay_within_their_limits(obs in proptest::collection::vec(observation(), 1..60)) {
             let mut cal = Calibration::default();
             cal.adapt[0].throttle_window_pct = [0.0, 100.0];
-            // Every upshift learning in both load cells (at any share, and beyond them).
-            // And the lock-up's rules acting in both cells.
+            // Every upshift learning in every load cell (at any share, and beyond them).
+            // And the lock-up's rules acting in every cell.
             for s in cal.adapt_shift.iter_mut() {
-                s.enabled = [1.0; 2];
-                s.sync_rate_rpm_s = [7000.0; 2];
+                s.enabled = [1.0; 3];
+                s.sync_rate_rpm_s = [7000.0; 3];
             }
             let a = *cal.adapt();
             let mut l = Learned::ZERO;

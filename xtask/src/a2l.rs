@@ -517,10 +517,11 @@ mod tests {
     #[test]
     fn the_learned_values_lie_in_the_adaptation_region_where_the_codec_puts_them() {
         let mut l = adaptation::Learned::ZERO;
-        l.cell[1].fill_time_ms[3][2] = 7.5;
-        l.cell[0].kiss_bar[4] = -0.25;
-        l.cell[1].kiss_bar[4] = 0.125;
-        l.cell[0].shifts[0] = 9;
+        l.cell[2].fill_time_ms[3][2] = 7.5;
+        l.cell[0].kiss_bar[4] = 0.5;
+        l.cell[1].kiss_bar[4] = -0.25;
+        l.cell[2].kiss_bar[4] = 0.125;
+        l.cell[1].shifts[0] = 9;
         let region = adaptation::encode_region(&l, 4);
         let at = |name: &str| {
             let e = adaptation_entries()
@@ -539,6 +540,7 @@ mod tests {
             f32::from_le_bytes(at("scmwf_ms_D4D5AdptFtHotPartLoad")),
             0.0
         );
+        assert_eq!(f32::from_le_bytes(at("scmwf_bar_B2AdptKpLightLoad")), 0.5);
         assert_eq!(f32::from_le_bytes(at("scmwf_bar_B2AdptKpPartLoad")), -0.25);
         assert_eq!(f32::from_le_bytes(at("scmwf_bar_B2AdptKpHighLoad")), 0.125);
         assert_eq!(

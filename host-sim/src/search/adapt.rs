@@ -747,6 +747,36 @@ mod tests {
     }
 
     #[test]
+    fn d1d2_at_15_and_at_30_percent_learn_each_in_a_cell_of_its_own() {
+        // D1D2's gain learned at 15 % is not the one 30 % needs (its population's median at
+        // shift 20: -2 against +4 %). With the light-load cell, a unit driven at both throttles
+        // shifts at each exactly as one driven at that throttle alone. Seed 3's #25 (spring
+        // weak, μ high): sharing one cell, its 30 % lock-up went past Δω_Turb-SP's goal.
+        let p = &crate::search::robust::variations(64, 3)[25];
+        let cal = Calibration::default();
+        let run = |d: Drive| sequence(Upshift::D1D2, d, &cal, p, 6, Wear::NONE);
+        for (main, other) in [(30.0, 15.0), (15.0, 30.0)] {
+            let alone = run(Drive::at(main));
+            let mixed = run(Drive {
+                also_at: Some(other),
+                ..Drive::at(main)
+            });
+            for k in 0..6 {
+                assert_eq!(
+                    alone.cycles[k].indicators, mixed.cycles[k].indicators,
+                    "{main} % beside {other} %, shift {k}"
+                );
+            }
+            let cell = |thr: f64| firmware::adaptation::load(cal.adapt(), thr as f32);
+            assert_ne!(cell(main), cell(other));
+            assert_ne!(
+                mixed.cycles[5].learned.at(cell(other)),
+                &firmware::adaptation::Cell::ZERO
+            );
+        }
+    }
+
+    #[test]
     fn what_a_unit_learns_at_one_load_leaves_its_shifts_at_the_other_as_they_were() {
         // D3D4 learns in both load cells; a unit of low friction and a strong spring learns in
         // every cycle at both loads.
@@ -777,8 +807,8 @@ mod tests {
             }
             // The other load learned in its own cell.
             let l = mixed.cycles[3].learned;
-            assert_ne!(l.cell[0], firmware::adaptation::Cell::ZERO, "{main}");
             assert_ne!(l.cell[1], firmware::adaptation::Cell::ZERO, "{main}");
+            assert_ne!(l.cell[2], firmware::adaptation::Cell::ZERO, "{main}");
             assert_eq!(alone.cycles[3].learned.at(load(&alone)), l.at(load(&alone)));
         }
     }
