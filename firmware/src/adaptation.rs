@@ -295,8 +295,9 @@ const SYNC_CONFIRM_MARGIN_MS: f32 = 2.0;
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Observation {
     pub upshift: Option<Upshift>,
-    /// The oil-temperature band and the high-load cell's share (0 at AdptLoadAxis's part-load
-    /// point and below, 1 at its high-load point and above: [`load_share`]) the shift ran on.
+    /// The oil-temperature band and the position on AdptLoadAxis (0 at its light-load point and
+    /// below, 1 at its part-load point, 2 at its high-load point and above: [`load_share`]) the
+    /// shift ran on.
     pub band: usize,
     pub load: f32,
     pub oil_temp_degc: f32,
@@ -417,8 +418,8 @@ impl Learned {
         }
     }
 
-    /// The calibration a shift in oil band `band` at high-load share `load` runs on: `base`
-    /// with the cells' offsets interpolated by that share ([`load_share`]) added, each result
+    /// The calibration a shift in oil band `band` at load-axis position `load` runs on: `base`
+    /// with the cells' offsets interpolated there ([`load_share`]) added, each result
     /// kept inside its parameter's declared range. At an axis point, that cell's alone.
     pub fn apply(&self, base: &Calibration, band: usize, load: f32) -> Calibration {
         let mut c = *base;
@@ -431,7 +432,7 @@ impl Learned {
         self.mixed(load).apply_to(c, band);
     }
 
-    /// Per upshift, at high-load share `load`: its on-coming's learned gain over the one
+    /// Per upshift, at load-axis position `load`: its on-coming's learned gain over the one
     /// [`Learned::apply`] gives the element (1 where the two are the same, and with the
     /// adaptation off). A power-on upshift's on-coming runs on the element's gain × this.
     pub fn on_coming_trims(&self, cal: &Calibration, load: f32) -> [f32; 5] {
@@ -446,25 +447,24 @@ impl Learned {
         trims
     }
 
-    /// The offsets at high-load share `load`: each cell's weighted by [`weights`] (the step
+    /// The offsets at load-axis position `load`: each cell's weighted by [`weights`] (the step
     /// memory and shift counts are the nearest cell's: they are not applied).
     pub fn mixed(&self, load: f32) -> Cell {
+        fn add(sum: &mut [f32], x: &[f32], w: f32) {
+            for (v, a) in sum.iter_mut().zip(x) {
+                *v += w * a;
+            }
+        }
         let mut m = *self.at(nearest(load));
         m.fill_time_ms = [[0.0; BANDS]; 5];
         m.kiss_bar = [0.0; 5];
         m.gain_pct = [0.0; 5];
         for (c, w) in self.cell.iter().zip(weights(load)) {
             for (row, x) in m.fill_time_ms.iter_mut().zip(&c.fill_time_ms) {
-                for (v, a) in row.iter_mut().zip(x) {
-                    *v += w * a;
-                }
+                add(row, x, w);
             }
-            for (v, a) in m.kiss_bar.iter_mut().zip(&c.kiss_bar) {
-                *v += w * a;
-            }
-            for (v, a) in m.gain_pct.iter_mut().zip(&c.gain_pct) {
-                *v += w * a;
-            }
+            add(&mut m.kiss_bar, &c.kiss_bar, w);
+            add(&mut m.gain_pct, &c.gain_pct, w);
         }
         m
     }
@@ -610,7 +610,7 @@ pub fn band(a: &AdaptCal, t_degc: f32) -> usize {
     }
 }
 
-/// Steps of the high-load share per unit: the share is rounded to them, so that a throttle
+/// Steps of a load share per span between two points: the share is rounded to them, so that a throttle
 /// held steady between shifts keeps the shifts' calibration, and one that wanders rebuilds it
 /// at most this many times across the axis.
 const LOAD_SHARE_STEPS: f32 = 16.0;
@@ -626,8 +626,8 @@ pub fn load_share(a: &AdaptCal, throttle_pct: f32) -> f32 {
         .sum()
 }
 
-/// The high-load point's share at `throttle_pct` on a two-point load axis (AdptLoadAxis,
-/// UpLoadAxis): 0 at or below its first point, 1 at or above its second, linear between
+/// The second point's share at `throttle_pct` between two points of a load axis (UpLoadAxis,
+/// or a span of AdptLoadAxis): 0 at or below its first point, 1 at or above its second, linear between
 /// (rounded to 1/16); 0 for a reading that is not a number.
 pub fn share_on(axis: [f32; 2], throttle_pct: f32) -> f32 {
     let [lo, hi] = axis;
@@ -1200,7 +1200,7 @@ pub struct Seen {
     pub output_rpm: f32,
     pub throttle_pct: f32,
     pub oil_temp_degc: f32,
-    /// The oil band and high-load share the shifts' calibration was built for this tick.
+    /// The oil band and load-axis position the shifts' calibration was built for this tick.
     pub band: usize,
     pub load: f32,
     /// The Table 2 sets' high-load share (UpLoadAxis) the shift runs on.

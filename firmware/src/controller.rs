@@ -75,7 +75,7 @@ struct Adaptation {
     learned: Learned,
     source: AdaptSource,
     monitor: Monitor,
-    /// Oil band and high-load share `eff` was built for.
+    /// Oil band and load-axis position (AdptLoadAxis) `eff` was built for.
     band: usize,
     load: f32,
     /// The Table 2 sets' high-load share (UpLoadAxis) the next or present shift runs on.
@@ -395,7 +395,7 @@ impl Controller {
         self.refresh_effective(true, c.oil_temp_degc, c.throttle_pct);
     }
 
-    /// Rebuilds the shifts' calibration if the offsets, the oil band or the high-load share
+    /// Rebuilds the shifts' calibration if the offsets, the oil band or the load-axis position
     /// changed.
     /// Band and share are read from this tick's oil and throttle readings if within the
     /// sensors' ranges (a controller started just before a shift has no checked reading yet),

@@ -84,7 +84,7 @@ pub struct Cycle {
     /// What the controller measured and learned in this cycle's shift.
     pub observation: Option<Observation>,
     pub step: Option<Step>,
-    /// The offsets at the end of the cycle, and the high-load share of the cycle's shift (its
+    /// The offsets at the end of the cycle, and the load-axis position of the cycle's shift (its
     /// throttle's, [`firmware::adaptation::load_share`]: known whether or not the shift taught).
     pub learned: Learned,
     pub share: f32,
