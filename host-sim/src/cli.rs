@@ -65,13 +65,13 @@ pub struct TraceFiles<'a> {
 }
 
 impl TraceFiles<'_> {
-    fn all(&self) -> impl Iterator<Item = &Path> {
+    pub(crate) fn all(&self) -> impl Iterator<Item = &Path> {
         [self.plot, self.csv, self.mdf].into_iter().flatten()
     }
 }
 
 /// The outputs of a traced run, checked against its inputs before any work.
-fn trace_outputs(inputs: &[Option<&Path>], files: TraceFiles<'_>) -> Result<Outputs> {
+pub(crate) fn trace_outputs(inputs: &[Option<&Path>], files: TraceFiles<'_>) -> Result<Outputs> {
     let mut out = Outputs::new();
     for i in inputs {
         out.input(*i);
@@ -90,22 +90,22 @@ pub fn read_adaptation(path: &Path) -> Result<Vec<u8>> {
 }
 
 /// Renders the plot, the CSV and the MDF4 file, then writes all or none.
-fn write_trace(
+pub(crate) fn write_trace(
     mut out: Outputs,
-    run: &Run,
+    samples: &[crate::mil::Sample],
     title: &str,
     cal: &Calibration,
     files: TraceFiles<'_>,
 ) -> Result<()> {
     if let Some(path) = files.plot {
-        out.stage(path, plot::fig15(&run.samples, title)?);
+        out.stage(path, plot::fig15(samples, title)?);
     }
     if let Some(path) = files.csv {
-        out.stage(path, report::csv(&run.samples));
+        out.stage(path, report::csv(samples));
     }
     if let Some(path) = files.mdf {
         let comment = crate::mdf::calibration_comment(title, cal);
-        out.stage(path, crate::mdf::trace(&run.samples, &comment)?);
+        out.stage(path, crate::mdf::trace(samples, &comment)?);
     }
     out.commit()
 }
@@ -165,7 +165,7 @@ pub fn shift(
     let cal = load_values(values_file)?;
     let (run, ind) = run_shift(u, throttle, cal, period_ms)?;
     let title = format!("{} power-on upshift at {throttle} % throttle", u.name());
-    write_trace(out, &run, &title, &cal, files)?;
+    write_trace(out, &run.samples, &title, &cal, files)?;
     if as_json {
         let mut v = report::json(&ind);
         v["shift"] = json!(u.name());
@@ -295,7 +295,7 @@ pub fn run(
             crate::hexfile::encode_at(ADAPT_BASE_ADDRESS, &run.adaptation.region),
         );
     }
-    write_trace(out, &run, &scenario.name, &cal, files)?;
+    write_trace(out, &run.samples, &scenario.name, &cal, files)?;
     let spans = shifts(&run.samples);
     let mut items = Vec::new();
     let mut text = format!(

@@ -11,7 +11,7 @@ use crate::evaluate::Indicators;
 use crate::limits::{at_most, read_input, MAX_BUDGET, MAX_SAMPLES, MAX_SWEEP_POINTS};
 use crate::outfile::Outputs;
 use crate::search::adapt::{
-    drive_population, population, summarise as summarise_adapt, Drive, Wear,
+    drive_population, population, summarise as summarise_adapt, trace_cycle, Drive, Wear,
 };
 use crate::search::campaign::Campaign;
 use crate::search::optimize::{optimize_in, Aggregate, Optimum};
@@ -124,6 +124,166 @@ fn check_samples(samples: usize) -> Result<()> {
         return Err("--samples 0: at least one plant sample is needed".into());
     }
     at_most("--samples", samples, MAX_SAMPLES, "plant samples")
+}
+
+/// `host-sim shift`'s unit of a population and its learning before the shift.
+#[derive(Clone, Copy, Debug)]
+pub struct UnitShift {
+    /// Plant sample of `robust`'s and `adapt`'s draw (`None`: the nominal unit).
+    pub unit: Option<usize>,
+    pub samples: usize,
+    pub seed: u64,
+    /// Learning shifts before the traced one.
+    pub adapted: usize,
+    /// The sequence the wear is spread over (`None`: `adapted` + 1, the traced shift its last).
+    pub shifts: Option<usize>,
+    pub wear_pct: f64,
+}
+
+impl UnitShift {
+    /// Whether anything differs from the nominal unit, unadapted.
+    pub fn asked(&self) -> bool {
+        self.unit.is_some() || self.adapted > 0 || self.shifts.is_some() || self.wear_pct != 0.0
+    }
+}
+
+/// `host-sim shift --unit N --adapted K …`: the shift of cycle K + 1 of `adapt`'s sequence for
+/// plant sample N (the same run as there), with its trace, the offsets it ran on, what it
+/// taught, and the same shift on an erased region beside it.
+pub fn unit_shift(
+    name: &str,
+    throttle: f64,
+    values: Option<&Path>,
+    as_json: bool,
+    files: crate::cli::TraceFiles<'_>,
+    w: UnitShift,
+) -> Result<String> {
+    let u = parse_upshift(name)?;
+    check_throttle(throttle)?;
+    check_samples(w.samples)?;
+    if let Some(n) = w.unit {
+        if n >= w.samples {
+            return Err(format!(
+                "--unit {n}: the draw has units 0..={} (--samples {})",
+                w.samples - 1,
+                w.samples
+            ));
+        }
+    }
+    at_most(
+        "--adapted",
+        w.adapted,
+        MAX_ADAPT_SHIFTS - 1,
+        "learning shifts",
+    )?;
+    let shifts = w.shifts.unwrap_or(w.adapted + 1);
+    check_cycles("--shifts", shifts, "shift")?;
+    if shifts <= w.adapted {
+        return Err(format!(
+            "--shifts {shifts}: the sequence must reach the traced shift, after --adapted {} (at least {})",
+            w.adapted,
+            w.adapted + 1
+        ));
+    }
+    let wear = check_wear(w.wear_pct)?;
+    let out = crate::cli::trace_outputs(&[values], files)?;
+    let cal = load_values(values)?;
+    let plant = match w.unit {
+        Some(n) => variations(w.samples, w.seed)
+            .into_iter()
+            .nth(n)
+            .ok_or("no such unit")?,
+        None => crate::scenario::PlantVariation::default(),
+    };
+    let t = trace_cycle(u, throttle, &cal, &plant, w.adapted, shifts, wear);
+    let ind = t.cycle.indicators.clone()?;
+    let who = match w.unit {
+        Some(n) => format!("unit #{n} of {} (seed {})", w.samples, w.seed),
+        None => "the nominal unit".to_string(),
+    };
+    let title = format!(
+        "{} power-on upshift at {throttle} % throttle, {who}, shift {} of {shifts} (wear {} % over them)",
+        u.name(),
+        w.adapted + 1,
+        w.wear_pct
+    );
+    crate::cli::write_trace(out, &t.samples, &title, &cal, files)?;
+    let ran = t.ran_on.mixed(t.cycle.share);
+    let band = t.cycle.step.map(|s| s.band);
+    let ran_on = json!({
+        "fill_time_ms": band.and_then(|b| u.pick(&ran.fill_time_ms).get(b).copied()),
+        "band": band,
+        "kiss_bar": u.on_coming().pick(&ran.kiss_bar),
+        "gain_pct": u.pick(&ran.gain_pct),
+    });
+    if as_json {
+        let mut v = report::json(&ind);
+        v["shift"] = json!(u.name());
+        v["throttle_pct"] = json!(throttle);
+        v["unit"] = json!(w.unit);
+        v["seed"] = json!(w.seed);
+        v["samples"] = json!(w.samples);
+        v["adapted_shifts"] = json!(w.adapted);
+        v["shifts"] = json!(shifts);
+        v["wear_pct"] = json!(w.wear_pct);
+        v["plant"] = json!(t.plant);
+        v["ran_on"] = ran_on;
+        v["learned"] = learned_json(u, &t.cycle);
+        v["unadapted"] = match &t.unadapted {
+            Ok(i) => report::json(i),
+            Err(e) => json!({ "error": e }),
+        };
+        return Ok(serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n");
+    }
+    let src = values.map_or("built-in defaults".to_string(), |p| p.display().to_string());
+    let mut text = report::table(&format!("{title} (calibration: {src})"), &ind);
+    let p = &t.plant;
+    text.push_str(&format!(
+        "  the unit: friction x{:.3}, return springs {:+.3} bar, fill volume x{:.3}, torque estimate {:+.1} %, oil {:.1} degC, tone wheels at {:.3} turns\n",
+        p.mu_scale.unwrap_or(1.0),
+        p.spring_offset_bar.unwrap_or(0.0),
+        p.fill_volume_scale.unwrap_or(1.0),
+        100.0 * p.torque_estimate_error.unwrap_or(0.0),
+        p.oil_temp_degc.unwrap_or(crate::plant::params::PlantParams::default().hydraulics.oil_temp_degc),
+        p.tone_wheel_turns.unwrap_or(0.0),
+    ));
+    text.push_str(&format!(
+        "  ran on, after {} learning shifts: fill time {} ms, {} kiss point {:+.3} bar, gain {:+.2} %\n",
+        w.adapted,
+        band.and_then(|b| u.pick(&ran.fill_time_ms).get(b).copied())
+            .map_or("-".to_string(), |x| format!("{x:+.2}")),
+        u.on_coming().name(),
+        u.on_coming().pick(&ran.kiss_bar),
+        u.pick(&ran.gain_pct),
+    ));
+    text.push_str(&match t.cycle.step {
+        Some(st) => match st.skipped {
+            Some(why) => format!("  taught nothing: {}\n", why.name()),
+            None => format!(
+                "  taught: fill time {:+.2} ms, kiss point {:+.3} bar, gain {:+.2} %\n",
+                st.fill_time_ms, st.kiss_bar, st.gain_pct
+            ),
+        },
+        None => "  the monitor saw no power-on upshift\n".to_string(),
+    });
+    text.push_str(&match &t.unadapted {
+        Ok(i) => {
+            let g = i.goals();
+            format!(
+                "  unadapted (the same shift on an erased region): t_sp {:.0} ms, dw_Turb-OG {:.2} rpm, dw_out {:.2} rpm, dw_Turb-SP {:.1} rpm; Table 5 {}\n",
+                i.t_sp_ms,
+                i.turbine_og_rpm,
+                i.output_pp_rpm,
+                i.turbine_sp_rpm,
+                if g.table5() { "met" } else { "not met" }
+            )
+        }
+        Err(e) => format!("  unadapted: {e}\n"),
+    });
+    for f in files.all() {
+        text.push_str(&format!("  wrote {}\n", f.display()));
+    }
+    Ok(text)
 }
 
 fn indicator_fields(i: &Indicators) -> Value {

@@ -43,6 +43,25 @@ enum Command {
         /// Write the trace as MDF4 (CANape, INCA, asammdf).
         #[arg(long)]
         mdf: Option<PathBuf>,
+        /// Run it on plant sample N of `robust`'s and `adapt`'s draw (--samples, --seed)
+        /// instead of the nominal unit.
+        #[arg(long)]
+        unit: Option<usize>,
+        #[arg(long, default_value_t = 64)]
+        samples: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Run it after this many learning shifts, each on a fresh start with the region the
+        /// last wrote: the shift of `adapt`'s cycle K + 1 (0: unadapted).
+        #[arg(long, default_value_t = 0)]
+        adapted: usize,
+        /// The sequence the wear is spread over (default: --adapted + 1, the traced shift its
+        /// last; `adapt`'s --shifts to trace one of its middle shifts).
+        #[arg(long)]
+        shifts: Option<usize>,
+        /// Wear over that sequence (%): friction down and fill volume up by this much.
+        #[arg(long, default_value_t = 0.0)]
+        wear: f64,
     },
     /// Step-size convergence: the same shift at plant steps of 1, 0.5, 0.25 and 0.1 ms, every
     /// indicator against the finest.
@@ -521,18 +540,43 @@ fn main() -> ExitCode {
             plot,
             csv,
             mdf,
-        } => cli::shift(
-            &shift,
-            throttle,
-            values.as_deref(),
-            period_ms,
-            json,
-            cli::TraceFiles {
+            unit,
+            samples,
+            seed,
+            adapted,
+            shifts,
+            wear,
+        } => {
+            let files = cli::TraceFiles {
                 plot: plot.as_deref(),
                 csv: csv.as_deref(),
                 mdf: mdf.as_deref(),
-            },
-        ),
+            };
+            let w = host_sim::cli_search::UnitShift {
+                unit,
+                samples,
+                seed,
+                adapted,
+                shifts,
+                wear_pct: wear,
+            };
+            if !w.asked() {
+                cli::shift(&shift, throttle, values.as_deref(), period_ms, json, files)
+            } else if period_ms != 1 {
+                Err(format!(
+                    "--period-ms {period_ms}: a unit's learning shifts run at the 1 ms task (as `adapt`)"
+                ))
+            } else {
+                host_sim::cli_search::unit_shift(
+                    &shift,
+                    throttle,
+                    values.as_deref(),
+                    json,
+                    files,
+                    w,
+                )
+            }
+        }
         Command::Converge {
             shift,
             throttle,

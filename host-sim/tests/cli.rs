@@ -482,6 +482,117 @@ fn adapt_and_adapt_drive_save_every_shift_they_ran() {
 }
 
 #[test]
+fn shift_of_one_unit_after_learning_is_adapt_s_own_run_with_its_trace() {
+    // Unit #2 of a 4-unit draw, D3D4 at 50 %, 3 shifts with wear 5 %: `shift --unit 2
+    // --adapted K --shifts 3 --wear 5` is `adapt`'s cycle K + 1 of that unit, the same run.
+    let d = scratch("unit-shift");
+    let common = ["--throttle", "50", "--samples", "4", "--seed", "2"];
+    let mut a = vec!["adapt", "--shift", "D3D4", "--shifts", "3", "--wear", "5"];
+    a.extend(common);
+    a.extend(["--runs", "a.jsonl", "--quiet"]);
+    let o = host_sim(&a, &d);
+    assert!(o.status.success(), "{}", err(&o));
+    let runs: Vec<serde_json::Value> = fs::read_to_string(d.join("a.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .filter(|v: &serde_json::Value| v["run"] == 2)
+        .collect();
+    for k in [0usize, 2] {
+        let k_s = k.to_string();
+        let mut s = vec!["shift", "D3D4", "--unit", "2", "--adapted", &k_s];
+        s.extend(common);
+        s.extend(["--shifts", "3", "--wear", "5", "--json", "--csv", "t.csv"]);
+        let o = host_sim(&s, &d);
+        assert!(o.status.success(), "{}", err(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let cycle = &runs[k];
+        assert_eq!(cycle["cycle"], k + 1);
+        for key in [
+            "t_sp_ms",
+            "turbine_og_rpm",
+            "output_pp_rpm",
+            "turbine_sp_rpm",
+        ] {
+            assert_eq!(v[key], cycle[key], "{key} at shift {}", k + 1);
+        }
+        assert_eq!(v["learned"]["gain_pct"], cycle["learned"]["gain_pct"]);
+        // The unit `adapt` drew (its runs file keeps the unworn sample; `shift` the cycle's).
+        for key in [
+            "spring_offset_bar",
+            "oil_temp_degc",
+            "torque_estimate_error",
+        ] {
+            assert_eq!(v["plant"][key], cycle["plant"][key], "{key}");
+        }
+        assert_eq!(v["adapted_shifts"], k);
+        // Shift 1 runs on nothing learned, and its unadapted twin is itself.
+        if k == 0 {
+            assert_eq!(v["ran_on"]["gain_pct"], 0.0);
+            assert_eq!(v["unadapted"]["turbine_og_rpm"], v["turbine_og_rpm"]);
+        }
+        // The last shift's unadapted twin is the reference `adapt` saved.
+        if k == 2 {
+            let reference = &runs[3];
+            assert_eq!(reference["unadapted_reference"], true);
+            assert_eq!(
+                v["unadapted"]["turbine_og_rpm"],
+                reference["turbine_og_rpm"]
+            );
+        }
+        // The shift's trace, from the settled drive before it to its end (1 ms lines).
+        let csv = fs::read_to_string(d.join("t.csv")).unwrap();
+        assert!(csv.starts_with("t_s,") && csv.lines().count() > 1500);
+    }
+    // The text names the unit, what it ran on and what it taught.
+    let o = host_sim(
+        &[
+            "shift",
+            "D3D4",
+            "--throttle",
+            "50",
+            "--unit",
+            "2",
+            "--samples",
+            "4",
+            "--adapted",
+            "2",
+        ],
+        &d,
+    );
+    assert!(o.status.success(), "{}", err(&o));
+    let out = String::from_utf8(o.stdout).unwrap();
+    for want in [
+        "unit #2 of 4 (seed 1)",
+        "ran on, after 2 learning shifts",
+        "taught",
+        "unadapted",
+    ] {
+        assert!(out.contains(want), "{want}:\n{out}");
+    }
+    // Refused, naming the value and what is allowed, nothing written.
+    for (args, want) in [
+        (
+            vec!["--unit", "4", "--samples", "4"],
+            "--unit 4: the draw has units 0..=3",
+        ),
+        (
+            vec!["--adapted", "3", "--shifts", "3"],
+            "--shifts 3: the sequence must reach",
+        ),
+        (vec!["--adapted", "1", "--wear", "60"], "--wear 60"),
+        (vec!["--unit", "0", "--period-ms", "10"], "--period-ms 10"),
+    ] {
+        let mut s = vec!["shift", "D3D4", "--csv", "x.csv"];
+        s.extend(args);
+        let o = host_sim(&s, &d);
+        assert!(!o.status.success());
+        assert!(err(&o).contains(want), "{want}: {}", err(&o));
+        assert!(!d.join("x.csv").exists());
+    }
+}
+
+#[test]
 fn adapt_table_runs_every_upshift_at_each_throttle_and_reads_the_targets_off() {
     // 1 unit × 3 cycles of each of the five upshifts at 30 and 50 %, judged at shift 2: ten
     // cells, each with its unadapted reference, all in one runs file; a row per cell and the

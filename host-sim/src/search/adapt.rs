@@ -13,6 +13,7 @@ use serde::Serialize;
 
 use crate::batch::{Prepared, ShiftCase};
 use crate::evaluate::{Indicators, GOAL_NAMES};
+use crate::mil::Sample;
 use crate::plant::params::PlantParams;
 use crate::scenario::{PlantVariation, Scenario};
 
@@ -195,6 +196,71 @@ pub fn sequence(
         plant: plant.clone(),
         cycles,
         unadapted_last,
+    }
+}
+
+/// One shift of a sequence looked at closely ([`trace_cycle`]).
+#[derive(Clone, Debug)]
+pub struct Traced {
+    /// The shift's trace, tick by tick.
+    pub samples: Vec<Sample>,
+    /// The cycle as [`sequence`] has it: indicators, what the monitor measured and what the
+    /// shift taught, the offsets after it.
+    pub cycle: Cycle,
+    /// The offsets the shift started on: what the cycles before it wrote.
+    pub ran_on: Learned,
+    /// The same shift on an erased region: the unit, its wear and tone-wheel angle, nothing
+    /// learned.
+    pub unadapted: Result<Indicators, String>,
+    /// The plant of that cycle (worn, its tone wheels at that cycle's angle).
+    pub plant: PlantVariation,
+}
+
+/// Cycle `k` (0-based) of [`sequence`]'s `shifts` cycles of upshift `u` at `throttle` on one
+/// plant sample, with its trace: the cycles before it learn and write the region as there, so
+/// the shift and its indicators are that cycle's, and the cycles after it are not run.
+pub fn trace_cycle(
+    u: Upshift,
+    throttle: f64,
+    cal: &Calibration,
+    plant: &PlantVariation,
+    k: usize,
+    shifts: usize,
+    wear: Wear,
+) -> Traced {
+    let at = |j: usize| {
+        Prepared::new(
+            ShiftCase {
+                plant: cycle_plant(plant, wear, j, shifts),
+                ..ShiftCase::new(u, throttle)
+            },
+            *cal,
+        )
+    };
+    let mut region = [ERASED; ADAPT_REGION_SIZE];
+    for j in 0..k {
+        let (_, mut l) = at(j).trace_adapted(cal, Some(&region));
+        l.controller.write_adaptation(&mut region);
+    }
+    let p = at(k);
+    let ran_on = firmware::adaptation::decode_region(&region, cal.adapt()).0;
+    let (samples, l) = p.trace_adapted(cal, Some(&region));
+    let indicators = p.evaluate(&samples, cal);
+    let (log, _) = p.trace_adapted(cal, Some(&[ERASED; ADAPT_REGION_SIZE]));
+    let unadapted = p.evaluate(&log, cal);
+    let last = l.controller.last_adaptation().copied();
+    Traced {
+        samples,
+        cycle: Cycle {
+            indicators,
+            observation: last.map(|x| x.0),
+            step: last.map(|x| x.1),
+            learned: *l.controller.learned(),
+            share: firmware::adaptation::load_share(cal.adapt(), throttle as f32),
+        },
+        ran_on,
+        unadapted,
+        plant: cycle_plant(plant, wear, k, shifts),
     }
 }
 
