@@ -1022,8 +1022,9 @@ pub fn adapt_cmd(
         units_and_goals(&s.regressions_unadapted)
     ));
     t.push_str(&format!(
-        "  offsets settled over the last five shifts: {} of {samples} samples\n",
-        s.settled
+        "  offsets settled over the last five shifts: {} of {samples} samples{}\n",
+        s.settled,
+        approach_note(&s)
     ));
     t.push_str(&format!(
         "  an offset alternating over the last ten shifts (its step reversed {} times or more): {} of {samples} samples{}\n",
@@ -1138,12 +1139,13 @@ pub fn adapt_drive_cmd(
             by(&s.all_goals)
         ));
         t.push_str(&format!(
-            "    worse at the last drive on a Table 5 goal met at the first: {} of {samples}{}; not judged (not reached, or no speed phase): {} at the first drive, {} at the last; offsets settled: {} of {samples}; alternating: {} of {samples}{}\n",
+            "    worse at the last drive on a Table 5 goal met at the first: {} of {samples}{}; not judged (not reached, or no speed phase): {} at the first drive, {} at the last; offsets settled: {} of {samples}{}; alternating: {} of {samples}{}\n",
             lost.len(),
             units_and_goals(&lost),
             unjudged(seqs, 0),
             unjudged(seqs, cycles - 1),
             s.settled,
+            approach_note(s),
             s.alternating.len(),
             unit_list(&s.alternating)
         ));
@@ -1246,7 +1248,14 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
     let unsettled: Vec<String> = cells
         .iter()
         .filter(|(_, _, _, s)| s.settled < samples)
-        .map(|(u, t, _, s)| format!("{} {t} % {} of {samples}", u.name(), s.settled))
+        .map(|(u, t, _, s)| {
+            format!(
+                "{} {t} % {} of {samples}{}",
+                u.name(),
+                s.settled,
+                approach_note(s)
+            )
+        })
         .collect();
     let alternating: Vec<String> = cells
         .iter()
@@ -1340,6 +1349,34 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
 }
 
 /// " (#k, #k, …)" for a list of samples; empty for none.
+/// " (approaching, every step one way: #…; not one way: #…)" for the units not settled;
+/// empty when every unit settled.
+fn approach_note(s: &crate::search::adapt::Summary) -> String {
+    let list = |v: Vec<usize>| {
+        v.iter()
+            .map(|k| format!("#{k}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let (one_way, other): (Vec<usize>, Vec<usize>) =
+        s.unsettled.iter().partition(|k| s.approaching.contains(k));
+    let mut parts = Vec::new();
+    if !one_way.is_empty() {
+        parts.push(format!(
+            "still approaching, every step one way: {}",
+            list(one_way)
+        ));
+    }
+    if !other.is_empty() {
+        parts.push(format!("not one way: {}", list(other)));
+    }
+    if parts.is_empty() {
+        String::new()
+    } else {
+        format!(" ({})", parts.join("; "))
+    }
+}
+
 fn unit_list(r: &[usize]) -> String {
     if r.is_empty() {
         return String::new();

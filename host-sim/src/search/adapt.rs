@@ -416,6 +416,11 @@ pub struct Summary {
     /// Samples whose offsets settled over the last five shifts (each offset's range there
     /// within one step size, or its steps shrinking).
     pub settled: usize,
+    /// The samples not settled; of them, those whose every offset not settled stepped one way
+    /// only over the last five shifts: an approach still under way, no limit cycle (the
+    /// convergence target's parenthesis), which a longer sequence settles or not.
+    pub unsettled: Vec<usize>,
+    pub approaching: Vec<usize>,
     /// Samples an offset of which alternates: its steps over the last ten shifts reversed
     /// direction [`REVERSALS`] times or more — a limit cycle (two rules taking turns) or a
     /// walk on the readings' noise, either of which the settled check passes when it stays
@@ -445,19 +450,39 @@ fn offsets(u: Upshift, c: &Cycle) -> Option<[f32; 3]> {
 
 /// Whether every offset settled over the last five cycles.
 pub fn settled(u: Upshift, s: &Sequence, cal: &Calibration) -> bool {
+    settling(u, s, cal).iter().all(|q| q.settled)
+}
+
+/// Not [`settled`], and every offset that did not settle stepped one way only over the last
+/// five cycles (steps of no more than 1e-6 skipped).
+pub fn approaching(u: Upshift, s: &Sequence, cal: &Calibration) -> bool {
+    let q = settling(u, s, cal);
+    !q.iter().all(|q| q.settled) && q.iter().all(|q| q.settled || q.one_way)
+}
+
+/// One offset over the last five cycles: settled, and whether its steps went one way only.
+#[derive(Clone, Copy, Debug)]
+struct Settling {
+    settled: bool,
+    one_way: bool,
+}
+
+/// [`Settling`] per offset (fill time, kiss point, gain); settled with fewer than six cycles.
+fn settling(u: Upshift, s: &Sequence, cal: &Calibration) -> [Settling; 3] {
     let n = s.cycles.len();
     if n < 6 {
-        return true;
+        return [Settling {
+            settled: true,
+            one_way: true,
+        }; 3];
     }
     let a = cal.adapt();
     let steps = [a.fill_step_ms, a.kiss_step_bar, a.gain_step_pct];
-    // Over the last six cycles, those whose shift the monitor saw (a drive that did not reach
-    // the upshift reads none).
     let tail: Vec<[f32; 3]> = s.cycles[n - 6..]
         .iter()
         .filter_map(|c| offsets(u, c))
         .collect();
-    (0..3).all(|q| {
+    core::array::from_fn(|q| {
         let v: Vec<f32> = tail.iter().map(|o| o[q]).collect();
         let (lo, hi) = v
             .iter()
@@ -465,9 +490,14 @@ pub fn settled(u: Upshift, s: &Sequence, cal: &Calibration) -> bool {
                 (a.min(*x), b.max(*x))
             });
         let within = hi - lo <= steps[q] + 1e-6;
-        let d: Vec<f32> = v.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
-        let shrinking = d.windows(2).all(|w| w[1] <= w[0] + 1e-6);
-        within || shrinking
+        let d: Vec<f32> = v.windows(2).map(|w| w[1] - w[0]).collect();
+        let shrinking = d.windows(2).all(|w| w[1].abs() <= w[0].abs() + 1e-6);
+        let moved: Vec<f32> = d.iter().copied().filter(|x| x.abs() > 1e-6).collect();
+        let one_way = moved.iter().all(|x| *x > 0.0) || moved.iter().all(|x| *x < 0.0);
+        Settling {
+            settled: within || shrinking,
+            one_way,
+        }
     })
 }
 
@@ -606,6 +636,12 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
         regressions,
         regressions_unadapted,
         settled: seqs.iter().filter(|s| settled(u, s, cal)).count(),
+        unsettled: (0..seqs.len())
+            .filter(|&k| !settled(u, &seqs[k], cal))
+            .collect(),
+        approaching: (0..seqs.len())
+            .filter(|&k| approaching(u, &seqs[k], cal))
+            .collect(),
         alternating: (0..seqs.len())
             .filter(|&k| alternating(u, &seqs[k]))
             .collect(),
@@ -674,6 +710,42 @@ mod tests {
             .collect();
         assert!(!alternating(u, &of(walk)));
         assert!(!alternating(u, &of(Vec::new())));
+    }
+
+    #[test]
+    fn an_unsettled_offset_still_approaching_steps_one_way() {
+        let u = Upshift::D5D6;
+        let cal = Calibration::default();
+        let step = cal.adapt().gain_step_pct;
+        let seq = |gains: &[f32]| Sequence {
+            plant: PlantVariation::default(),
+            cycles: gains
+                .iter()
+                .map(|g| {
+                    let mut learned = Learned::ZERO;
+                    *u.pick_mut(&mut learned.cell[0].gain_pct) = *g;
+                    Cycle {
+                        indicators: Err("not run".to_string()),
+                        observation: None,
+                        step: Some(Step::default()),
+                        learned,
+                        share: 0.0,
+                    }
+                })
+                .collect(),
+            unadapted_last: None,
+        };
+        // Seed 1's D5D6 #51 at 30 %: its gain up 1.8 % every other shift, 15.7 → 21.1 % over
+        // the last six — beyond one step (4 %), the steps not shrinking, all one way.
+        let walk = seq(&[13.9, 15.7, 15.7, 17.5, 17.5, 19.3, 19.3, 21.1]);
+        assert!(!settled(u, &walk, &cal) && approaching(u, &walk, &cal));
+        // A return past one step is not one way.
+        let back = seq(&[0.0, 0.0, 0.0, 3.0, 6.0, 9.0, 4.0, 0.0]);
+        assert!(!settled(u, &back, &cal) && !approaching(u, &back, &cal));
+        // Settled is neither; too short a sequence is settled.
+        let flat = seq(&[5.0, 5.0, 5.0 + step, 5.0, 5.0, 5.0 + step, 5.0]);
+        assert!(settled(u, &flat, &cal) && !approaching(u, &flat, &cal));
+        assert!(settled(u, &seq(&[0.0, 9.0, 18.0]), &cal));
     }
 
     #[test]
