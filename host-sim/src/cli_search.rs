@@ -129,21 +129,29 @@ fn check_samples(samples: usize) -> Result<()> {
 /// `host-sim shift`'s unit of a population and its learning before the shift.
 #[derive(Clone, Copy, Debug)]
 pub struct UnitShift {
-    /// Plant sample of `robust`'s and `adapt`'s draw (`None`: the nominal unit).
+    /// Plant sample of `robust`'s and `adapt`'s draw (`None`: the nominal unit), of a draw of
+    /// `samples` (64) with `seed` (1).
     pub unit: Option<usize>,
-    pub samples: usize,
-    pub seed: u64,
+    pub samples: Option<usize>,
+    pub seed: Option<u64>,
     /// Learning shifts before the traced one.
     pub adapted: usize,
     /// The sequence the wear is spread over (`None`: `adapted` + 1, the traced shift its last).
     pub shifts: Option<usize>,
-    pub wear_pct: f64,
+    /// Wear over it (%; `None`: 5, `adapt`'s default).
+    pub wear_pct: Option<f64>,
 }
 
 impl UnitShift {
-    /// Whether anything differs from the nominal unit, unadapted.
+    /// Whether a unit or learning was asked for (else the nominal unit, unadapted; the draw's
+    /// and the wear's options alone are refused by [`unit_shift`]).
     pub fn asked(&self) -> bool {
-        self.unit.is_some() || self.adapted > 0 || self.shifts.is_some() || self.wear_pct != 0.0
+        self.unit.is_some()
+            || self.adapted > 0
+            || self.shifts.is_some()
+            || self.samples.is_some()
+            || self.seed.is_some()
+            || self.wear_pct.is_some()
     }
 }
 
@@ -160,13 +168,30 @@ pub fn unit_shift(
 ) -> Result<String> {
     let u = parse_upshift(name)?;
     check_throttle(throttle)?;
-    check_samples(w.samples)?;
-    if let Some(n) = w.unit {
-        if n >= w.samples {
+    if w.unit.is_none() {
+        if let Some(flag) = [w.samples.map(|_| "--samples"), w.seed.map(|_| "--seed")]
+            .into_iter()
+            .flatten()
+            .next()
+        {
             return Err(format!(
-                "--unit {n}: the draw has units 0..={} (--samples {})",
-                w.samples - 1,
-                w.samples
+                "{flag} picks the draw of --unit N: give --unit too"
+            ));
+        }
+    }
+    if w.wear_pct.is_some() && w.adapted == 0 && w.shifts.is_none() {
+        return Err(
+            "--wear is spread over the learning shifts: give --adapted K or --shifts M too".into(),
+        );
+    }
+    let (samples, seed) = (w.samples.unwrap_or(64), w.seed.unwrap_or(1));
+    let wear_pct = w.wear_pct.unwrap_or(5.0);
+    check_samples(samples)?;
+    if let Some(n) = w.unit {
+        if n >= samples {
+            return Err(format!(
+                "--unit {n}: the draw has units 0..={} (--samples {samples})",
+                samples - 1
             ));
         }
     }
@@ -185,11 +210,11 @@ pub fn unit_shift(
             w.adapted + 1
         ));
     }
-    let wear = check_wear(w.wear_pct)?;
+    let wear = check_wear(wear_pct)?;
     let out = crate::cli::trace_outputs(&[values], files)?;
     let cal = load_values(values)?;
     let plant = match w.unit {
-        Some(n) => variations(w.samples, w.seed)
+        Some(n) => variations(samples, seed)
             .into_iter()
             .nth(n)
             .ok_or("no such unit")?,
@@ -198,14 +223,14 @@ pub fn unit_shift(
     let t = trace_cycle(u, throttle, &cal, &plant, w.adapted, shifts, wear);
     let ind = t.cycle.indicators.clone()?;
     let who = match w.unit {
-        Some(n) => format!("unit #{n} of {} (seed {})", w.samples, w.seed),
+        Some(n) => format!("unit #{n} of {samples} (seed {seed})"),
         None => "the nominal unit".to_string(),
     };
     let title = format!(
         "{} power-on upshift at {throttle} % throttle, {who}, shift {} of {shifts} (wear {} % over them)",
         u.name(),
         w.adapted + 1,
-        w.wear_pct
+        wear_pct
     );
     crate::cli::write_trace(out, &t.samples, &title, &cal, files)?;
     let ran = t.ran_on.mixed(t.cycle.share);
@@ -221,11 +246,11 @@ pub fn unit_shift(
         v["shift"] = json!(u.name());
         v["throttle_pct"] = json!(throttle);
         v["unit"] = json!(w.unit);
-        v["seed"] = json!(w.seed);
-        v["samples"] = json!(w.samples);
+        v["seed"] = json!(seed);
+        v["samples"] = json!(samples);
         v["adapted_shifts"] = json!(w.adapted);
         v["shifts"] = json!(shifts);
-        v["wear_pct"] = json!(w.wear_pct);
+        v["wear_pct"] = json!(wear_pct);
         v["plant"] = json!(t.plant);
         v["ran_on"] = ran_on;
         v["learned"] = learned_json(u, &t.cycle);
@@ -1348,8 +1373,7 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
     Ok(t)
 }
 
-/// " (#k, #k, …)" for a list of samples; empty for none.
-/// " (approaching, every step one way: #…; not one way: #…)" for the units not settled;
+/// " (still approaching, every step one way: #…; not one way: #…)" for the units not settled;
 /// empty when every unit settled.
 fn approach_note(s: &crate::search::adapt::Summary) -> String {
     let list = |v: Vec<usize>| {
@@ -1377,6 +1401,7 @@ fn approach_note(s: &crate::search::adapt::Summary) -> String {
     }
 }
 
+/// " (#k, #k, …)" for a list of samples; empty for none.
 fn unit_list(r: &[usize]) -> String {
     if r.is_empty() {
         return String::new();

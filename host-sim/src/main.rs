@@ -47,10 +47,12 @@ enum Command {
         /// instead of the nominal unit.
         #[arg(long)]
         unit: Option<usize>,
-        #[arg(long, default_value_t = 64)]
-        samples: usize,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
+        /// With --unit: the draw's size [default: 64].
+        #[arg(long)]
+        samples: Option<usize>,
+        /// With --unit: the draw's seed [default: 1].
+        #[arg(long)]
+        seed: Option<u64>,
         /// Run it after this many learning shifts, each on a fresh start with the region the
         /// last wrote: the shift of `adapt`'s cycle K + 1 (0: unadapted).
         #[arg(long, default_value_t = 0)]
@@ -59,9 +61,10 @@ enum Command {
         /// last; `adapt`'s --shifts to trace one of its middle shifts).
         #[arg(long)]
         shifts: Option<usize>,
-        /// Wear over that sequence (%): friction down and fill volume up by this much.
-        #[arg(long, default_value_t = 0.0)]
-        wear: f64,
+        /// With --adapted or --shifts: wear over that sequence (%), friction down and fill
+        /// volume up by this much [default: 5, as `adapt`'s].
+        #[arg(long, allow_negative_numbers = true)]
+        wear: Option<f64>,
     },
     /// Step-size convergence: the same shift at plant steps of 1, 0.5, 0.25 and 0.1 ms, every
     /// indicator against the finest.
@@ -564,7 +567,7 @@ fn main() -> ExitCode {
                 cli::shift(&shift, throttle, values.as_deref(), period_ms, json, files)
             } else if period_ms != 1 {
                 Err(format!(
-                    "--period-ms {period_ms}: a unit's learning shifts run at the 1 ms task (as `adapt`)"
+                    "--period-ms {period_ms}: must be 1 with --unit, --adapted or --shifts (a unit's learning shifts run at the 1 ms task, as `adapt`'s)"
                 ))
             } else {
                 host_sim::cli_search::unit_shift(

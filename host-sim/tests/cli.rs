@@ -498,7 +498,7 @@ fn shift_of_one_unit_after_learning_is_adapt_s_own_run_with_its_trace() {
         .map(|l| serde_json::from_str(l).unwrap())
         .filter(|v: &serde_json::Value| v["run"] == 2)
         .collect();
-    for k in [0usize, 2] {
+    for k in [0usize, 1, 2] {
         let k_s = k.to_string();
         let mut s = vec!["shift", "D3D4", "--unit", "2", "--adapted", &k_s];
         s.extend(common);
@@ -570,6 +570,25 @@ fn shift_of_one_unit_after_learning_is_adapt_s_own_run_with_its_trace() {
     ] {
         assert!(out.contains(want), "{want}:\n{out}");
     }
+    // Without --wear, 5 % as `adapt`'s: shift 3 of its default-wear run is --adapted 2
+    // --shifts 3 with no --wear.
+    let mut s = vec![
+        "shift",
+        "D3D4",
+        "--unit",
+        "2",
+        "--adapted",
+        "2",
+        "--shifts",
+        "3",
+    ];
+    s.extend(common);
+    s.push("--json");
+    let o = host_sim(&s, &d);
+    assert!(o.status.success(), "{}", err(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["wear_pct"], 5.0);
+    assert_eq!(v["turbine_og_rpm"], runs[2]["turbine_og_rpm"]);
     // Refused, naming the value and what is allowed, nothing written.
     for (args, want) in [
         (
@@ -581,7 +600,20 @@ fn shift_of_one_unit_after_learning_is_adapt_s_own_run_with_its_trace() {
             "--shifts 3: the sequence must reach",
         ),
         (vec!["--adapted", "1", "--wear", "60"], "--wear 60"),
-        (vec!["--unit", "0", "--period-ms", "10"], "--period-ms 10"),
+        (vec!["--adapted", "1", "--wear", "-1"], "--wear -1"),
+        (
+            vec!["--unit", "0", "--period-ms", "10"],
+            "--period-ms 10: must be 1",
+        ),
+        (
+            vec!["--samples", "0"],
+            "--samples picks the draw of --unit N",
+        ),
+        (vec!["--seed", "3"], "--seed picks the draw of --unit N"),
+        (
+            vec!["--wear", "5"],
+            "--wear is spread over the learning shifts",
+        ),
     ] {
         let mut s = vec!["shift", "D3D4", "--csv", "x.csv"];
         s.extend(args);

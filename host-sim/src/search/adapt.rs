@@ -420,6 +420,7 @@ pub struct Summary {
     /// only over the last five shifts: an approach still under way, no limit cycle (the
     /// convergence target's parenthesis), which a longer sequence settles or not.
     pub unsettled: Vec<usize>,
+    /// Of [`Summary::unsettled`], those approaching one way ([`approaching`]).
     pub approaching: Vec<usize>,
     /// Samples an offset of which alternates: its steps over the last ten shifts reversed
     /// direction [`REVERSALS`] times or more — a limit cycle (two rules taking turns) or a
@@ -735,7 +736,7 @@ mod tests {
                 .collect(),
             unadapted_last: None,
         };
-        // Seed 1's D5D6 #51 at 30 %: its gain up 1.8 % every other shift, 15.7 → 21.1 % over
+        // Seed 1's D5D6 #51 at 30 %: its gain up 1.8 % on every other shift, 15.7 → 21.1 % over
         // the last six — beyond one step (4 %), the steps not shrinking, all one way.
         let walk = seq(&[13.9, 15.7, 15.7, 17.5, 17.5, 19.3, 19.3, 21.1]);
         assert!(!settled(u, &walk, &cal) && approaching(u, &walk, &cal));
