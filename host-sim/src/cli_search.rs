@@ -1376,12 +1376,7 @@ pub fn adapt_table_cmd(spec: &AdaptTable<'_>, common: &Common) -> Result<String>
 /// " (still approaching, every step one way: #…; not one way: #…)" for the units not settled;
 /// empty when every unit settled.
 fn approach_note(s: &crate::search::adapt::Summary) -> String {
-    let list = |v: Vec<usize>| {
-        v.iter()
-            .map(|k| format!("#{k}"))
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
+    let list = |v: Vec<usize>| units(&v);
     let (one_way, other): (Vec<usize>, Vec<usize>) =
         s.unsettled.iter().partition(|k| s.approaching.contains(k));
     let mut parts = Vec::new();
@@ -1406,8 +1401,13 @@ fn unit_list(r: &[usize]) -> String {
     if r.is_empty() {
         return String::new();
     }
+    format!(" ({})", units(r))
+}
+
+/// "#k, #k, …".
+fn units(r: &[usize]) -> String {
     let each: Vec<String> = r.iter().map(|k| format!("#{k}")).collect();
-    format!(" ({})", each.join(", "))
+    each.join(", ")
 }
 
 /// " (#k: goal, goal; …)" for a list of samples and the goals each lost; empty for none.

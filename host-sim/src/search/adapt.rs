@@ -137,6 +137,27 @@ impl Drive {
     }
 }
 
+/// Cycle `k`'s shift of `u` at `throttle` of a sequence of `n` on one plant sample: the one
+/// construction [`sequence`] and [`trace_cycle`] share, so that a traced cycle is the
+/// sequence's own.
+fn cycle_case(
+    u: Upshift,
+    throttle: f64,
+    cal: &Calibration,
+    plant: &PlantVariation,
+    wear: Wear,
+    k: usize,
+    n: usize,
+) -> Prepared {
+    Prepared::new(
+        ShiftCase {
+            plant: cycle_plant(plant, wear, k, n),
+            ..ShiftCase::new(u, throttle)
+        },
+        *cal,
+    )
+}
+
 /// Runs `shifts` drive cycles of a forced upshift on one plant sample.
 pub fn sequence(
     u: Upshift,
@@ -150,15 +171,7 @@ pub fn sequence(
     let mut cycles = Vec::with_capacity(shifts);
     let mut unadapted_last = None;
     for k in 0..shifts {
-        let at = |throttle: f64| {
-            Prepared::new(
-                ShiftCase {
-                    plant: cycle_plant(plant, wear, k, shifts),
-                    ..ShiftCase::new(u, throttle)
-                },
-                *cal,
-            )
-        };
+        let at = |throttle: f64| cycle_case(u, throttle, cal, plant, wear, k, shifts);
         // The other load's upshift of the same drive cycle, learning (its controller writes
         // the region as the cycle's shift will start on it).
         if let Some(t) = drive.also_at {
@@ -228,15 +241,7 @@ pub fn trace_cycle(
     shifts: usize,
     wear: Wear,
 ) -> Traced {
-    let at = |j: usize| {
-        Prepared::new(
-            ShiftCase {
-                plant: cycle_plant(plant, wear, j, shifts),
-                ..ShiftCase::new(u, throttle)
-            },
-            *cal,
-        )
-    };
+    let at = |j: usize| cycle_case(u, throttle, cal, plant, wear, j, shifts);
     let mut region = [ERASED; ADAPT_REGION_SIZE];
     for j in 0..k {
         let (_, mut l) = at(j).trace_adapted(cal, Some(&region));
@@ -627,6 +632,9 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
             })
     };
     let fix = |r: (f32, f32)| if r.0.is_finite() { r } else { (0.0, 0.0) };
+    let unsettled: Vec<usize> = (0..seqs.len())
+        .filter(|&k| !settled(u, &seqs[k], cal))
+        .collect();
     Summary {
         samples,
         shifts,
@@ -636,10 +644,8 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
         per_goal_last: per_goal(shifts.saturating_sub(1)),
         regressions,
         regressions_unadapted,
-        settled: seqs.iter().filter(|s| settled(u, s, cal)).count(),
-        unsettled: (0..seqs.len())
-            .filter(|&k| !settled(u, &seqs[k], cal))
-            .collect(),
+        settled: seqs.len() - unsettled.len(),
+        unsettled,
         approaching: (0..seqs.len())
             .filter(|&k| approaching(u, &seqs[k], cal))
             .collect(),
