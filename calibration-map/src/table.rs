@@ -461,6 +461,16 @@ calibration_table! {
         /// above the second — fill speed follows viscosity, so each band learns its own.
         oil_band_degc: [f32; 2] => DegC "AdptOilBand", Kind::Axis,
             range [-40.0, 150.0], default [[45.0, 75.0]];
+        /// Oil temperature below which a hand-over's end that pulls teaches its oil band's
+        /// off-going release (°C): cold oil slows the off-going's exhaust; in warmer oil the
+        /// pull is the on-coming's gain or the torque estimate's, and the release crept on it.
+        release_oil_max_degc: f32 => DegC "AdptRelOilMax", Kind::Value,
+            range [-40.0, 150.0], default [45.0];
+        /// Learned release offset at most, below the kiss point (bar; at most AdptKpLim): the
+        /// hand-over's end reads the off-going's late release weakly (a cold unit's pull is
+        /// 135 ± 20 rpm/s against AdptTpEndTol's 148 whatever its spring), so the offset walks
+        /// on the reading's noise; past 0.1 bar the lead cost more than it mended.
+        release_limit_bar: f32 => Bar "AdptRelLim", Kind::Value, range [0.0, 1.0], default [0.1];
         /// Largest throttle change during a shift that still teaches (%): a tip-in or tip-out
         /// changes the torque the fill and hand-over were sized for.
         throttle_band_pct: f32 => Pct "AdptThrBand", Kind::Value, range [0.0, 50.0], default [5.0];

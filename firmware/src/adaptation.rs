@@ -12,8 +12,8 @@
 //! - the **torque-phase dip**: its deepest fall in the torque phase — a piston still stroking
 //!   when the torque phase began bites with a step (the fill was short);
 //! - the **hand-over's end**: the lowest slope over the torque phase's last quarter — an
-//!   on-coming taking more than the input torque pulls the gear set against the off-going
-//!   (the gain, where the speed phase cannot see it);
+//!   on-coming taking more than the input torque pulls the gear set against an off-going that
+//!   still holds (the gain, where the speed phase cannot see it, and the off-going's release);
 //! - the **flare**: the turbine above the old gear's speed — the off-going let go first;
 //! - the **fast-fill sag**: the turbine below the old gear's speed in the fast fill and the
 //!   kiss stage's start — the on-coming gripped at FP and the off-going slipped (too long);
@@ -30,13 +30,16 @@
 //! fill time per upshift and oil-temperature band, kiss point per element (a spring belongs to
 //! the element, a fill's speed to the upshift's oil path and viscosity), torque gain per
 //! upshift on its on-coming (two upshifts that share an on-coming run it at other pressures
-//! and torque shares; elsewhere the element runs on the lowest of its upshifts' gains). Only a
+//! and torque shares; elsewhere the element runs on the lowest of its upshifts' gains), and per
+//! clutch-to-clutch upshift how far below its kiss point the off-going's ramp ends (the
+//! release; the element's kiss point is its own upshifts' to fill to). Only a
 //! shift fit to teach does: adaptation and its upshift on in
 //! a load cell it runs on, no fault, throttle steady and within its window, oil within its
 //! window, the shift finished; a shift that ran into a limit teaches only a conservative step, one taken
 //! back on a flare a bounded step of the flare's (and of the gain after a speed phase run to T5).
 //!
-//! The offsets reach the shifts through [`Learned::apply_to`], on the controller's own copy of
+//! The offsets reach the shifts through [`Learned::apply_to`] (and the per-upshift gains and
+//! releases through [`Learned::trims`]), on the controller's own copy of
 //! the flashed calibration, taken over only between shifts (with the oil band and high-load
 //! share of the moment). The flashed calibration itself is
 //! never written; the offsets live in their own flash region ([`encode_region`],
@@ -390,8 +393,34 @@ pub struct Cell {
     /// A step against the last one halves the share, one along it lets it grow back: the
     /// offsets settle instead of cycling about the boundary the measurements see.
     pub memory: [[f32; 3]; 5],
+    /// Per clutch-to-clutch upshift and oil band, how far below its off-going's kiss point the
+    /// off-going's torque-phase ramp ends (bar, ≤ 0): where the hand-over's end pulled the gear
+    /// set against an off-going that still held, the off-going lets go sooner in this upshift,
+    /// without moving the element's kiss point that its own upshifts fill to. Per band: the
+    /// exhaust's lag is the oil's (cold oil, a slow chamber), and only oil below
+    /// AdptRelOilMax teaches it.
+    pub release_bar: [[f32; BANDS]; 5],
     /// Shifts learned from, per upshift.
     pub shifts: [u32; 5],
+}
+
+/// What a shift takes from the learned offsets beside the calibration they are applied to:
+/// per upshift, its on-coming's gain over the element's and its off-going's release offset.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Trims {
+    /// Its on-coming's learned gain over the one the calibration gives the element (1: the
+    /// same).
+    pub gain: [f32; 5],
+    /// [`Cell::release_bar`] in the shift's oil band (bar, ≤ 0).
+    pub release_bar: [f32; 5],
+}
+
+impl Trims {
+    /// Nothing learned.
+    pub const NONE: Trims = Trims {
+        gain: [1.0; 5],
+        release_bar: [0.0; 5],
+    };
 }
 
 impl Learned {
@@ -439,10 +468,16 @@ impl Learned {
         self.mixed(load).on_coming_trims(cal)
     }
 
-    /// [`Learned::apply_to`] and [`Learned::on_coming_trims`] from one mix of the cells.
-    pub fn apply_with_trims(&self, c: &mut Calibration, band: usize, load: f32) -> [f32; 5] {
+    /// Per upshift, in oil band `band` at load-axis position `load`:
+    /// [`Learned::on_coming_trims`] and the off-going's release offset.
+    pub fn trims(&self, cal: &Calibration, band: usize, load: f32) -> Trims {
+        self.mixed(load).trims(cal, band)
+    }
+
+    /// [`Learned::apply_to`] and [`Learned::trims`] from one mix of the cells.
+    pub fn apply_with_trims(&self, c: &mut Calibration, band: usize, load: f32) -> Trims {
         let m = self.mixed(load);
-        let trims = m.on_coming_trims(c);
+        let trims = m.trims(c, band);
         m.apply_to(c, band);
         trims
     }
@@ -459,8 +494,12 @@ impl Learned {
         m.fill_time_ms = [[0.0; BANDS]; 5];
         m.kiss_bar = [0.0; 5];
         m.gain_pct = [0.0; 5];
+        m.release_bar = [[0.0; BANDS]; 5];
         for (c, w) in self.cell.iter().zip(weights(load)) {
             for (row, x) in m.fill_time_ms.iter_mut().zip(&c.fill_time_ms) {
+                add(row, x, w);
+            }
+            for (row, x) in m.release_bar.iter_mut().zip(&c.release_bar) {
                 add(row, x, w);
             }
             add(&mut m.kiss_bar, &c.kiss_bar, w);
@@ -476,6 +515,7 @@ impl Cell {
         kiss_bar: [0.0; 5],
         gain_pct: [0.0; 5],
         memory: [[0.0; 3]; 5],
+        release_bar: [[0.0; BANDS]; 5],
         shifts: [0; 5],
     };
 
@@ -489,6 +529,11 @@ impl Cell {
             && self.kiss_bar.iter().all(|x| ok(*x, a.kiss_limit_bar))
             && self.gain_pct.iter().all(|x| ok(*x, a.gain_limit_pct))
             && self.memory.iter().flatten().all(|x| ok(*x, 1.0))
+            && self
+                .release_bar
+                .iter()
+                .flatten()
+                .all(|x| ok(*x, a.release_limit_bar.min(a.kiss_limit_bar)) && *x <= 0.0)
     }
 
     /// [`Learned::on_coming_trims`] for this cell.
@@ -505,6 +550,21 @@ impl Cell {
             }
         }
         out
+    }
+
+    /// [`Learned::trims`] for this cell.
+    fn trims(&self, cal: &Calibration, band: usize) -> Trims {
+        if cal.adapt().enabled < 0.5 {
+            return Trims::NONE;
+        }
+        let mut release_bar = [0.0; 5];
+        for (r, per_band) in release_bar.iter_mut().zip(&self.release_bar) {
+            *r = per_band.get(band).copied().unwrap_or(0.0);
+        }
+        Trims {
+            gain: self.on_coming_trims(cal),
+            release_bar,
+        }
     }
 
     /// [`Learned::apply_to`] for this cell.
@@ -677,6 +737,8 @@ pub struct Step {
     pub fill_time_ms: f32,
     pub kiss_bar: f32,
     pub gain_pct: f32,
+    /// The off-going's release offset (bar).
+    pub release_bar: f32,
     /// Why nothing was learned, if so.
     pub skipped: Option<Skip>,
 }
@@ -764,6 +826,7 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
         report: s.load,
         probe: false,
         spent_flare_gain: None,
+        release_bar: 0.0,
     };
     let [oil_lo, oil_hi] = a.oil_window_degc;
     let [thr_lo, thr_hi] = a.throttle_window_pct;
@@ -1018,6 +1081,18 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     {
         dg = dg.max(GAIN_PER_TOL * a.gain_step_pct);
     }
+    // The off-going still held as the hand-over ended (the gear set pulled against it): in
+    // this upshift and oil band it lets go sooner, half a step at least — in oil colder than
+    // AdptRelOilMax only. Cold oil slows the off-going's exhaust after its ramp; warmer, a
+    // pull is the gain's or the torque estimate's, and read as the release it crept on the
+    // reading's noise (D2D3 at 50 % with every band learning: median −0.04 bar by shift 40,
+    // following the torque estimate's error more than the spring).
+    if pulling && o.oil_temp_degc < a.release_oil_max_degc {
+        l.release_bar = step_of(
+            excess(o.tp_end_dip_rpm_s, tp_end_tol_rpm_s.max(1.0)).max(1.0),
+            a.kiss_step_bar,
+        );
+    }
     if o.timeout && flare <= 0.0 {
         // A shift that hit a limit says little about how far the fill is off: only its sign,
         // by a fraction of a step (unless it flared, above).
@@ -1049,6 +1124,8 @@ struct Teach<'a> {
     /// its limit, no fill-time step down and, unless the gain's own step is toward less
     /// pressure, this gain step (toward more pressure).
     spent_flare_gain: Option<f32>,
+    /// The off-going's release step (bar): down on a pulling hand-over's end.
+    release_bar: f32,
 }
 
 impl Teach<'_> {
@@ -1090,7 +1167,18 @@ impl Teach<'_> {
                     scaled[2] = scaled[2].min(g * w);
                 }
             }
-            let r = apply_step(cell, o, a, u, scaled, flared, s);
+            let mut r = apply_step(cell, o, a, u, scaled, flared, s);
+            // The release: down by its step's share; back up on a flare by the kiss point's
+            // step (the off-going let go too soon), never above the kiss point.
+            let up = if flared { r.kiss_bar.max(0.0) } else { 0.0 };
+            if u.off_going().is_some() {
+                if let Some(rel) = u.pick_mut(&mut cell.release_bar).get_mut(o.band) {
+                    let lim = a.release_limit_bar.min(a.kiss_limit_bar);
+                    let new = clamp(*rel + self.release_bar * w + up, -lim, 0.0);
+                    r.release_bar = new - *rel;
+                    *rel = new;
+                }
+            }
             if k == self.report || !got {
                 out = r;
                 got = true;
@@ -1521,16 +1609,16 @@ impl Active {
 /// over header and payload.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"SADP");
 pub const HEADER_LEN: usize = 20;
-/// Payload: per load cell, fill times (5 × 3), kiss points (5), gains (5), step memory (5 × 3)
-/// as f32 and shift counts (5) as u32.
-const CELL_WORDS: usize = 5 * BANDS + 5 + 5 + 5 * 3 + 5;
+/// Payload: per load cell, fill times (5 × 3), kiss points (5), gains (5), step memory (5 × 3),
+/// release offsets (5 × 3) as f32 and shift counts (5) as u32.
+const CELL_WORDS: usize = 5 * BANDS + 5 + 5 + 5 * 3 + 5 * BANDS + 5;
 pub const PAYLOAD_LEN: usize = 4 * LOADS * CELL_WORDS;
 pub const IMAGE_LEN: usize = HEADER_LEN + PAYLOAD_LEN;
 /// Layout id: CRC-32 of the payload's description, so that a region written by another
 /// layout is recognised as foreign.
 pub const LAYOUT_ID: u32 = crc32::update(
     crc32::INIT,
-    b"cell[3] { fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct_per_upshift[5] f32; memory[5][3] f32; shifts[5] u32 }",
+    b"cell[3] { fill_time_ms[5][3] f32; kiss_bar[5] f32; gain_pct_per_upshift[5] f32; memory[5][3] f32; release_bar[5][3] f32; shifts[5] u32 }",
 );
 const _: () = assert!(IMAGE_LEN <= ADAPT_REGION_SIZE);
 // The layout id's text names three cells.
@@ -1556,8 +1644,19 @@ pub const fn kiss_offset(load: usize, element: usize) -> usize {
 pub const fn gain_offset(load: usize, upshift: usize) -> usize {
     word_offset(load, (5 * BANDS + 5).saturating_add(upshift))
 }
+pub const fn release_offset(load: usize, upshift: usize, band: usize) -> usize {
+    word_offset(
+        load,
+        (5 * BANDS + 5 + 5 + 5 * 3)
+            .saturating_add(upshift.saturating_mul(BANDS))
+            .saturating_add(band),
+    )
+}
 pub const fn shifts_offset(load: usize, upshift: usize) -> usize {
-    word_offset(load, (5 * BANDS + 5 + 5 + 5 * 3).saturating_add(upshift))
+    word_offset(
+        load,
+        (5 * BANDS + 5 + 5 + 5 * 3 + 5 * BANDS).saturating_add(upshift),
+    )
 }
 const _: () = assert!(shifts_offset(LOADS - 1, 4) + 4 == IMAGE_LEN);
 
@@ -1627,6 +1726,7 @@ fn words(l: &Learned) -> [u32; PAYLOAD_LEN / 4] {
             .chain(c.kiss_bar.iter())
             .chain(c.gain_pct.iter())
             .chain(c.memory.iter().flatten())
+            .chain(c.release_bar.iter().flatten())
             .map(|x| x.to_bits())
             .chain(c.shifts.iter().copied())
     });
@@ -1647,6 +1747,7 @@ fn from_words(w: &[u32; PAYLOAD_LEN / 4]) -> Learned {
             .chain(c.kiss_bar.iter_mut())
             .chain(c.gain_pct.iter_mut())
             .chain(c.memory.iter_mut().flatten())
+            .chain(c.release_bar.iter_mut().flatten())
         {
             *x = f32::from_bits(it.next().unwrap_or(0));
         }
@@ -2360,6 +2461,108 @@ mod tests {
         part.throttle_pct = 30.0;
         part.sp_trim_bar = 0.09;
         assert_eq!(gain(&part), 0.0);
+    }
+
+    /// The off-going still held as the hand-over ended, in oil colder than AdptRelOilMax: in
+    /// this upshift and oil band its ramp ends lower (half a kiss step a tolerance past
+    /// AdptTpEndTol, more further out, at most a whole step), whatever the gain does; in warmer
+    /// oil nothing; a flare takes it back up by the kiss point's step, never above the kiss
+    /// point; the element's kiss point, which its own upshifts fill to, stays.
+    #[test]
+    fn a_cold_hand_over_whose_end_pulls_against_the_off_going_lets_it_go_sooner_in_that_band() {
+        let c = cal();
+        let a = c.adapt();
+        let (kp, lim) = (a.kiss_step_bar, a.release_limit_bar);
+        assert!(lim <= a.kiss_limit_bar);
+        assert_eq!(
+            a.release_oil_max_degc, a.oil_band_degc[0],
+            "the cold band learns"
+        );
+        let at = |oil_degc: f32, end: f32, trim_pct: f32| {
+            let mut o = clean();
+            o.load = 2.0;
+            o.throttle_pct = 50.0;
+            o.sp_trim_bar = trim_pct / 100.0;
+            o.tp_end_dip_rpm_s = end;
+            o.oil_temp_degc = oil_degc;
+            o.band = band(a, oil_degc);
+            o
+        };
+        let high = |end: f32, trim_pct: f32| at(30.0, end, trim_pct);
+        let release = |l: &Learned| Upshift::D2D3.pick(&l.cell[2].release_bar)[0];
+        let mut l = zero();
+        assert_eq!(learn(&mut l, &high(100.0, 7.5), &c).release_bar, 0.0);
+        assert_eq!(release(&l), 0.0, "inside AdptTpEndTol: nothing");
+        // 200 rpm/s is 0.35 of a tolerance past 148: half a step. The gain steps too.
+        let s = learn(&mut l, &high(200.0, 7.5), &c);
+        assert!((s.release_bar + 0.5 * kp).abs() < 1e-6, "{s:?}");
+        assert!((release(&l) + 0.5 * kp).abs() < 1e-6);
+        assert!(s.gain_pct > 0.0);
+        // Only in the cold band, and only D2D3's.
+        assert_eq!(
+            Upshift::D2D3.pick(&l.cell[2].release_bar)[1..],
+            [0.0; BANDS - 1]
+        );
+        let trims = |l: &Learned, b: usize| l.trims(&c, b, 2.0).release_bar;
+        assert!((Upshift::D2D3.pick(&trims(&l, 0)) + 0.5 * kp).abs() < 1e-6);
+        assert_eq!(
+            trims(&l, 1),
+            [0.0; 5],
+            "a warm shift runs on the warm band's"
+        );
+        // The same pull in oil at or above AdptRelOilMax teaches the gain but no release.
+        for oil in [a.release_oil_max_degc, 60.0, 90.0] {
+            let mut warm = zero();
+            let s = learn(&mut warm, &at(oil, 200.0, 7.5), &c);
+            assert!(s.gain_pct > 0.0 && s.release_bar == 0.0, "{oil} °C: {s:?}");
+            assert_eq!(warm.cell[2].release_bar, [[0.0; BANDS]; 5]);
+        }
+        // With the speed phase's trim past its tolerance (its own gain step down): still.
+        let s = learn(&mut l, &high(200.0, 13.0), &c);
+        assert!(s.gain_pct < 0.0 && s.release_bar < 0.0, "{s:?}");
+        // Far past: a whole step at most; and never past AdptRelLim.
+        let mut far = zero();
+        assert!((learn(&mut far, &high(5000.0, 7.5), &c).release_bar + kp).abs() < 1e-6);
+        for _ in 0..40 {
+            learn(&mut far, &high(5000.0, 7.5), &c);
+        }
+        assert!((release(&far) + lim).abs() < 1e-6);
+        assert!(far.within(a));
+        assert_eq!(
+            far.cell[2].kiss_bar, [0.0; 5],
+            "the elements' kiss points stay"
+        );
+        // A flare (the off-going let go too soon) takes it back up with the kiss point, to
+        // zero at most.
+        let mut flare = high(100.0, 7.5);
+        flare.flare_rpm = 60.0;
+        let before = release(&l);
+        let s = learn(&mut l, &flare, &c);
+        assert!(s.kiss_bar > 0.0 && s.release_bar > 0.0, "{s:?}");
+        assert!((release(&l) - (before + s.kiss_bar).min(0.0)).abs() < 1e-6);
+        for _ in 0..10 {
+            learn(&mut l, &flare, &c);
+        }
+        assert_eq!(release(&l), 0.0);
+        // Not measured, a late fill's bite, or an upshift with no off-going: nothing.
+        let mut late = high(200.0, 7.5);
+        late.tp_dip_rpm_s = 400.0;
+        for o in [high(f32::NAN, 7.5), late] {
+            assert_eq!(learn(&mut zero(), &o, &c).release_bar, 0.0, "{o:?}");
+        }
+        let mut d1d2 = high(5000.0, 7.5);
+        d1d2.upshift = Some(Upshift::D1D2);
+        let mut l = zero();
+        learn(&mut l, &d1d2, &c);
+        assert_eq!(l.cell[2].release_bar, [[0.0; BANDS]; 5]);
+        // A region holding a release above the kiss point is not this firmware's.
+        let mut bad = zero();
+        bad.cell[1].release_bar[1][2] = 0.05;
+        assert!(!bad.within(a));
+        // Nor one past AdptRelLim.
+        let mut deep = zero();
+        deep.cell[0].release_bar[2][0] = -(lim + 0.01);
+        assert!(!deep.within(a));
     }
 
     #[test]

@@ -2,7 +2,9 @@
 
 use calibration_map::{Calibration, Element, Gear};
 
-use crate::adaptation::{self, AdaptReset, AdaptSource, Learned, Monitor, Observation, Seen, Step};
+use crate::adaptation::{
+    self, AdaptReset, AdaptSource, Learned, Monitor, Observation, Seen, Step, Trims,
+};
 use crate::diagnosis::{Debounce, FaultMemory, FreezeFrame};
 use crate::filter::LowPass;
 use crate::io::{CalSource, Fallback, Fault, Inputs, Outputs, Phase, Selector, ShiftKind, Timeout};
@@ -80,8 +82,9 @@ struct Adaptation {
     load: f32,
     /// The Table 2 sets' high-load share (UpLoadAxis) the next or present shift runs on.
     set_load: f32,
-    /// Per upshift, its on-coming's learned gain over the element's in `eff`.
-    on_coming_trim: [f32; 5],
+    /// Per upshift, its on-coming's learned gain over the element's in `eff`, and its
+    /// off-going's release offset.
+    trims: Trims,
     /// `eff` is behind `learned`.
     stale: bool,
     /// `learned` differs from the region: written at the end of the drive cycle.
@@ -189,7 +192,7 @@ impl Controller {
                 band,
                 load,
                 set_load: adaptation::share_on(cal.shift_ctl().set_load_axis_pct, 0.0),
-                on_coming_trim: learned.on_coming_trims(&cal, load),
+                trims: learned.trims(&cal, band, load),
                 stale: false,
                 dirty: false,
                 writes: 0,
@@ -417,7 +420,7 @@ impl Controller {
         self.ad.set_load = adaptation::share_on(self.cal.shift_ctl().set_load_axis_pct, throttle);
         if force || self.ad.stale || b != self.ad.band || k != self.ad.load {
             self.eff = self.cal;
-            self.ad.on_coming_trim = self.ad.learned.apply_with_trims(&mut self.eff, b, k);
+            self.ad.trims = self.ad.learned.apply_with_trims(&mut self.eff, b, k);
             self.ad.band = b;
             self.ad.load = k;
             self.ad.stale = false;
@@ -432,7 +435,7 @@ impl Controller {
         }
         let out = self
             .st
-            .step(&self.eff, self.ad.set_load, self.ad.on_coming_trim, inputs);
+            .step(&self.eff, self.ad.set_load, self.ad.trims, inputs);
         let c = self.st.last_clean;
         let seen = Seen {
             shift: out.shift,
@@ -999,13 +1002,7 @@ impl State {
         }
     }
 
-    fn step(
-        &mut self,
-        cal: &Calibration,
-        load: f32,
-        on_coming_trim: [f32; 5],
-        inputs: &Inputs,
-    ) -> Outputs {
+    fn step(&mut self, cal: &Calibration, load: f32, trims: Trims, inputs: &Inputs) -> Outputs {
         self.time_ms = self.time_ms.saturating_add(self.period_ms);
         let c = self.clean(cal, inputs);
         self.last_clean = c;
@@ -1021,7 +1018,7 @@ impl State {
             turbine_torque_nm,
             engine_torque_nm: c.engine_torque_nm,
             load,
-            on_coming_trim,
+            trims,
         };
 
         // A signal fault holds the gear (or runs on a substitute) while it lasts; a slip, a

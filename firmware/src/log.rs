@@ -61,13 +61,14 @@ pub fn fault(_f: Fault, _reaction: Fallback) {}
 pub fn adaptation(s: &crate::adaptation::Step) {
     match (s.upshift, s.skipped) {
         (Some(u), None) => defmt::info!(
-            "adapt {=str} band {=usize} load {=usize}: fill {=f32} ms, kiss {=f32} bar, gain {=f32} %",
+            "adapt {=str} band {=usize} load {=usize}: fill {=f32} ms, kiss {=f32} bar, gain {=f32} %, release {=f32} bar",
             u.name(),
             s.band,
             s.load,
             s.fill_time_ms,
             s.kiss_bar,
-            s.gain_pct
+            s.gain_pct,
+            s.release_bar
         ),
         (Some(u), Some(why)) => defmt::info!(
             "adapt {=str}: nothing learned ({=str})",

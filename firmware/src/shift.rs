@@ -18,6 +18,7 @@
 
 use calibration_map::{Calibration, Element, Gear, Upshift, UpshiftCal};
 
+use crate::adaptation::Trims;
 use crate::io::{Phase, ShiftInfo, ShiftKind, Timeout};
 use crate::math::{abs, approach, clamp, interp, smoothstep, smoothstep_slope};
 
@@ -58,9 +59,9 @@ pub struct Tick<'a> {
     /// The Table 2 sets' high-load share (UpLoadAxis), read before the shift and held through
     /// it: each set is a curve over the axis's two load points.
     pub load: f32,
-    /// Per upshift, its on-coming's learned torque gain over the element's in `cal`
-    /// ([`crate::adaptation::Learned::on_coming_trims`]; 1: the same).
-    pub on_coming_trim: [f32; 5],
+    /// Per upshift, its on-coming's learned torque gain over the element's in `cal` and its
+    /// off-going's release offset ([`crate::adaptation::Learned::trims`]).
+    pub trims: Trims,
 }
 
 impl Tick<'_> {
@@ -178,6 +179,9 @@ pub struct Shift {
     /// The on-coming's torque gain (N·m/bar): an upshift's own learned one on its Table 2
     /// upshift's on-coming, else the element's.
     oc_gain_nm_per_bar: f32,
+    /// Where the off-going's torque-phase ramp ends against its kiss point (bar, ≤ 0): a
+    /// power-on upshift's learned release offset, else 0.
+    og_release_bar: f32,
     /// Speed-phase integrator (bar).
     pi_bar: f32,
     /// Turbine speed minus the new gear's speed when the speed phase began (rpm): the
@@ -267,10 +271,16 @@ impl Shift {
         let set = Set::at(t.cal.upshift(table), t.set_share(kind));
         let oc_gain_nm_per_bar = oc.map_or(1.0, |e| match kind {
             ShiftKind::PowerOnUpshift | ShiftKind::PowerOffUpshift if e == table.on_coming() => {
-                t.gain(e) * *table.pick(&t.on_coming_trim)
+                t.gain(e) * *table.pick(&t.trims.gain)
             }
             _ => t.gain(e),
         });
+        let og_release_bar = match kind {
+            ShiftKind::PowerOnUpshift if og == table.off_going() => {
+                clamp(*table.pick(&t.trims.release_bar), -1.0, 0.0)
+            }
+            _ => 0.0,
+        };
         Shift {
             info: ShiftInfo {
                 kind,
@@ -292,6 +302,7 @@ impl Shift {
             og_rate1: 0.0,
             tp_ms: set.tp_time_ms,
             oc_gain_nm_per_bar,
+            og_release_bar,
             pi_bar: 0.0,
             sp_dev0_rpm: 0.0,
             eng_dev0_rpm: 0.0,
@@ -468,7 +479,7 @@ impl Shift {
             Phase::Torque => {
                 let progress = match self.info.off_going {
                     Some(og) => {
-                        let kiss = t.kiss(og);
+                        let kiss = t.kiss(og) + self.og_release_bar;
                         self.og_bar = if power_on {
                             two_ramps(
                                 self.og_bar,
@@ -592,7 +603,7 @@ impl Shift {
         self.enter(Phase::Torque);
         self.tp_ms = self.torque_phase_ms(t);
         if let Some(og) = self.info.off_going {
-            let kiss = t.kiss(og);
+            let kiss = t.kiss(og) + self.og_release_bar;
             self.og_hold_bar = self.og_hold(t, og).max(kiss);
             self.og_bar = self.og_hold_bar;
             self.og_mid_bar = kiss + 0.5 * (self.og_hold_bar - kiss);
@@ -1004,7 +1015,7 @@ mod tests {
             turbine_torque_nm: input_torque_nm,
             engine_torque_nm: input_torque_nm,
             load: 0.0,
-            on_coming_trim: [1.0; 5],
+            trims: Trims::NONE,
         }
     }
 
@@ -1136,7 +1147,7 @@ mod tests {
     fn an_upshift_s_on_coming_runs_on_its_own_gain_another_on_coming_on_the_element_s() {
         let cal = Calibration::DEFAULT;
         let mut t = tick(&cal, 40.0);
-        *Upshift::D1D2.pick_mut(&mut t.on_coming_trim) = 1.25;
+        *Upshift::D1D2.pick_mut(&mut t.trims.gain) = 1.25;
         let b1 = t.gain(Element::B1);
         let up = Shift::start(ShiftKind::PowerOnUpshift, Gear::D1, Gear::D2, &t);
         assert_eq!(up.oc_gain_nm_per_bar, b1 * 1.25);
@@ -1150,10 +1161,33 @@ mod tests {
         assert_eq!(off.oc_gain_nm_per_bar, b1 * 1.25);
         // A skip-shift D2→D4 borrows D2D3's set, but its on-coming is C2, not D2D3's C3: the
         // element's gain, whatever D2D3 learned.
-        *Upshift::D2D3.pick_mut(&mut t.on_coming_trim) = 1.5;
+        *Upshift::D2D3.pick_mut(&mut t.trims.gain) = 1.5;
         let skip = Shift::start(ShiftKind::PowerOnUpshift, Gear::D2, Gear::D4, &t);
         assert_eq!(skip.info.on_coming, Some(Element::C2));
         assert_eq!(skip.oc_gain_nm_per_bar, t.gain(Element::C2));
+    }
+
+    /// A power-on upshift's off-going ramps to its kiss point plus the upshift's learned
+    /// release offset (never above the kiss point); a power-off upshift's to the kiss point.
+    #[test]
+    fn a_power_on_upshift_s_off_going_ramps_to_its_learned_release() {
+        let cal = Calibration::DEFAULT;
+        let mut t = tick(&cal, 40.0);
+        *Upshift::D2D3.pick_mut(&mut t.trims.release_bar) = -0.1;
+        let mut on = Shift::start(ShiftKind::PowerOnUpshift, Gear::D2, Gear::D3, &t);
+        assert_eq!(on.og_release_bar, -0.1);
+        on.start_torque_phase(&t);
+        let kiss = t.kiss(Element::B1);
+        let hold = on.og_hold_bar;
+        assert!((on.og_mid_bar - (kiss - 0.1 + 0.5 * (hold - (kiss - 0.1)))).abs() < 1e-5);
+        let off = Shift::start(ShiftKind::PowerOffUpshift, Gear::D2, Gear::D3, &t);
+        assert_eq!(off.og_release_bar, 0.0);
+        // Another upshift's offset is not this one's; a positive one reads as none.
+        let d3d4 = Shift::start(ShiftKind::PowerOnUpshift, Gear::D3, Gear::D4, &t);
+        assert_eq!(d3d4.og_release_bar, 0.0);
+        *Upshift::D2D3.pick_mut(&mut t.trims.release_bar) = 0.2;
+        let up = Shift::start(ShiftKind::PowerOnUpshift, Gear::D2, Gear::D3, &t);
+        assert_eq!(up.og_release_bar, 0.0);
     }
 
     #[test]

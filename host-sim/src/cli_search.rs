@@ -235,11 +235,16 @@ pub fn unit_shift(
     crate::cli::write_trace(out, &t.samples, &title, &cal, files)?;
     let ran = t.ran_on.mixed(t.cycle.share);
     let band = t.cycle.step.map(|s| s.band);
+    // The off-going's learned release in the shift's band (none on D1D2's one-way clutch).
+    let release = u
+        .off_going()
+        .and_then(|_| band.and_then(|b| u.pick(&ran.release_bar).get(b).copied()));
     let ran_on = json!({
         "fill_time_ms": band.and_then(|b| u.pick(&ran.fill_time_ms).get(b).copied()),
         "band": band,
         "kiss_bar": u.on_coming().pick(&ran.kiss_bar),
         "gain_pct": u.pick(&ran.gain_pct),
+        "release_bar": release,
     });
     if as_json {
         let mut v = report::json(&ind);
@@ -273,20 +278,24 @@ pub fn unit_shift(
         p.tone_wheel_turns.unwrap_or(0.0),
     ));
     text.push_str(&format!(
-        "  ran on, after {} learning shifts: fill time {} ms, {} kiss point {:+.3} bar, gain {:+.2} %\n",
+        "  ran on, after {} learning shifts: fill time {} ms, {} kiss point {:+.3} bar, gain {:+.2} %{}\n",
         w.adapted,
         band.and_then(|b| u.pick(&ran.fill_time_ms).get(b).copied())
             .map_or("-".to_string(), |x| format!("{x:+.2}")),
         u.on_coming().name(),
         u.on_coming().pick(&ran.kiss_bar),
         u.pick(&ran.gain_pct),
+        match (u.off_going(), release) {
+            (Some(og), Some(r)) => format!(", {} release {r:+.3} bar", og.name()),
+            _ => String::new(),
+        },
     ));
     text.push_str(&match t.cycle.step {
         Some(st) => match st.skipped {
             Some(why) => format!("  taught nothing: {}\n", why.name()),
             None => format!(
-                "  taught: fill time {:+.2} ms, kiss point {:+.3} bar, gain {:+.2} %\n",
-                st.fill_time_ms, st.kiss_bar, st.gain_pct
+                "  taught: fill time {:+.2} ms, kiss point {:+.3} bar, gain {:+.2} %, release {:+.3} bar\n",
+                st.fill_time_ms, st.kiss_bar, st.gain_pct, st.release_bar
             ),
         },
         None => "  the monitor saw no power-on upshift\n".to_string(),
@@ -1058,8 +1067,9 @@ pub fn adapt_cmd(
         unit_list(&s.alternating)
     ));
     t.push_str(&format!(
-        "  learned at the last shift: fill time {:+.0}..{:+.0} ms, kiss point {:+.3}..{:+.3} bar, torque gain {:+.1}..{:+.1} %\n",
-        s.fill_time_ms.0, s.fill_time_ms.1, s.kiss_bar.0, s.kiss_bar.1, s.gain_pct.0, s.gain_pct.1
+        "  learned at the last shift: fill time {:+.0}..{:+.0} ms, kiss point {:+.3}..{:+.3} bar, torque gain {:+.1}..{:+.1} %, off-going release {:+.3}..{:+.3} bar\n",
+        s.fill_time_ms.0, s.fill_time_ms.1, s.kiss_bar.0, s.kiss_bar.1, s.gain_pct.0, s.gain_pct.1,
+        s.release_bar.0, s.release_bar.1
     ));
     if let Some(p) = plot_path {
         t.push_str(&format!("wrote {}\n", p.display()));
@@ -1466,6 +1476,7 @@ fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
         "kiss_bar": e.pick(&l.kiss_bar),
         "off_going_kiss_bar": u.off_going().map(|g| *g.pick(&l.kiss_bar)),
         "gain_pct": u.pick(&l.gain_pct),
+        "release_bar": u.off_going().map(|_| u.pick(&l.release_bar)),
         "band": c.step.map(|s| s.band),
         "load": firmware::adaptation::nearest(c.share),
         "load_share": c.share,

@@ -340,6 +340,16 @@ pub fn learned_offsets(l: &firmware::adaptation::Learned) -> Vec<(String, f32, &
                 v.push((format!("{what} ({load})"), x, "%"));
             }
         }
+        for u in Upshift::ALL {
+            let Some(og) = u.off_going() else { continue };
+            for (x, band) in u.pick(&cell.release_bar).iter().zip(BAND_NAMES) {
+                if *x != 0.0 {
+                    let band = band.to_lowercase();
+                    let what = format!("{}'s release of {}", u.name(), og.name());
+                    v.push((format!("{what} ({band} oil, {load})"), *x, "bar"));
+                }
+            }
+        }
     }
     v
 }
@@ -377,7 +387,7 @@ pub fn adaptation(a: &crate::mil::Adaptation) -> String {
                 why.name()
             )),
             None => s.push_str(&format!(
-                "  {} ending {t:.3} s (oil {:.0} °C, {}): fill time {:+.1} ms, kiss point {:+.3} bar, torque gain {:+.1} %; {seen}\n",
+                "  {} ending {t:.3} s (oil {:.0} °C, {}): fill time {:+.1} ms, kiss point {:+.3} bar, torque gain {:+.1} %, release {:+.3} bar; {seen}\n",
                 u.name(),
                 o.oil_temp_degc,
                 firmware::adaptation::LOAD_WORDS
@@ -386,7 +396,8 @@ pub fn adaptation(a: &crate::mil::Adaptation) -> String {
                     .unwrap_or("?"),
                 st.fill_time_ms,
                 st.kiss_bar,
-                st.gain_pct
+                st.gain_pct,
+                st.release_bar
             )),
         }
     }
@@ -414,6 +425,7 @@ pub fn adaptation_json(a: &crate::mil::Adaptation) -> serde_json::Value {
             "skipped": st.skipped.map(|w| w.name()),
             "band": st.band, "load": st.load,
             "fill_time_ms": st.fill_time_ms, "kiss_bar": st.kiss_bar, "gain_pct": st.gain_pct,
+            "release_bar": st.release_bar,
             "observed": {
                 "oil_temp_degc": o.oil_temp_degc, "fast_dip_rpm_s": o.fast_dip_rpm_s,
                 "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "tp_dip_rpm_s": o.tp_dip_rpm_s,

@@ -624,6 +624,76 @@ fn shift_of_one_unit_after_learning_is_adapt_s_own_run_with_its_trace() {
     }
 }
 
+/// Seed 3's D2D3 #22 at 50 %: springs 0.18 bar weak, oil at 35 °C. Ramped to the kiss point
+/// it believes, its off-going B1 (chamber lagging its command by 0.3 bar in the cold oil) still
+/// holds 27 N·m as the speed phase begins and the turbine is pulled 30.8 rpm below the car's
+/// old-gear speed, past Table 5's 30 (unadapted: −21.95). The hand-over's end pulled on cold
+/// shifts, so the release learned: B1's ramp ends lower, it holds less as the phase begins,
+/// and Δω_Turb-OG meets its goal again. With AdptRelLim 0 (no release learned) the same unit
+/// misses it: the release is what mends it.
+#[test]
+fn a_cold_unit_whose_off_going_still_holds_as_the_speed_phase_begins_learns_to_release_it_sooner() {
+    let d = scratch("cold-release");
+    fs::write(d.join("norel.toml"), "scmwf_bar_AdptRelLim = 0\n").unwrap();
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "shift",
+            "D2D3",
+            "--throttle",
+            "50",
+            "--unit",
+            "22",
+            "--samples",
+            "64",
+            "--seed",
+            "3",
+            "--adapted",
+            "19",
+            "--wear",
+            "0",
+            "--json",
+            "--csv",
+            "t.csv",
+        ];
+        a.extend(extra);
+        let o = host_sim(&a, &d);
+        assert!(o.status.success(), "{}", err(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        // B1's torque on the first tick of the speed phase, from the plant's trace.
+        let csv = fs::read_to_string(d.join("t.csv")).unwrap();
+        let mut rows = csv.lines();
+        let head: Vec<&str> = rows.next().unwrap().split(',').collect();
+        let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+        let (phase, b1) = (col("phase"), col("B1_torque_nm"));
+        let held_nm = rows
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .find(|r| r[phase] == "SP")
+            .map(|r| r[b1].parse::<f64>().unwrap().abs())
+            .unwrap();
+        (v, held_nm)
+    };
+    let (v, held_nm) = run(&[]);
+    let (none, held_without_nm) = run(&["--values", "norel.toml"]);
+    assert!(v["plant"]["oil_temp_degc"].as_f64().unwrap() < 45.0);
+    let release = v["ran_on"]["release_bar"].as_f64().unwrap();
+    assert!((-0.1 - 1e-6..=-0.02).contains(&release), "{release}");
+    assert_eq!(none["ran_on"]["release_bar"], 0.0);
+    let og = |v: &serde_json::Value| v["turbine_og_rpm"].as_f64().unwrap();
+    // The unadapted twin is the same shift on an erased region either way.
+    assert_eq!(
+        v["unadapted"]["turbine_og_rpm"],
+        none["unadapted"]["turbine_og_rpm"]
+    );
+    assert!(og(&v["unadapted"]).abs() < 30.0);
+    assert!(og(&v).abs() < 30.0, "with the release: {}", og(&v));
+    assert!(og(&none) < -30.0, "without it: {}", og(&none));
+    // B1 let go sooner: it holds less as the speed phase begins (22 against 27 N·m).
+    assert!(
+        held_nm < held_without_nm - 2.0,
+        "{held_nm} against {held_without_nm}"
+    );
+}
+
 #[test]
 fn adapt_table_runs_every_upshift_at_each_throttle_and_reads_the_targets_off() {
     // 1 unit × 3 cycles of each of the five upshifts at 30 and 50 %, judged at shift 2: ten

@@ -106,6 +106,7 @@ pub fn adaptation_entries() -> Vec<AdaptEntry> {
     }];
     let ft = limit("fill_limit_ms");
     let (kp, g) = (limit("kiss_limit_bar"), limit("gain_limit_pct"));
+    let rel = limit("release_limit_bar");
     for (l, (load, in_words)) in adaptation::LOAD_NAMES
         .iter()
         .zip(adaptation::LOAD_WORDS)
@@ -138,6 +139,22 @@ pub fn adaptation_entries() -> Vec<AdaptEntry> {
                 min: -g,
                 max: g,
             });
+            for (b, band) in adaptation::BAND_NAMES.iter().enumerate() {
+                let Some(og) = u.off_going() else { break };
+                v.push(AdaptEntry {
+                    name: format!("scmwf_bar_{}AdptRel{band}{load}", u.name()),
+                    description: format!(
+                        "Learned release offset of {}'s off-going {}, {} oil, {in_words}: its torque-phase ramp ends this far below its kiss point (bar)",
+                        u.name(),
+                        og.name(),
+                        band.to_lowercase()
+                    ),
+                    address: at(adaptation::release_offset(l, k, b)),
+                    unit: Some(Unit::Bar),
+                    min: -rel,
+                    max: 0.0,
+                });
+            }
             v.push(AdaptEntry {
                 name: format!("scmwf_cnt_{}AdptShifts{load}", u.name()),
                 description: format!("{} shifts learned from at {in_words}", u.name()),

@@ -437,13 +437,15 @@ pub struct Summary {
     pub fill_time_ms: (f32, f32),
     pub kiss_bar: (f32, f32),
     pub gain_pct: (f32, f32),
+    /// Its off-going's release offset (0..0 on D1D2, which has none).
+    pub release_bar: (f32, f32),
 }
 
 /// The offsets a sequence's upshift moves: fill time in the shift's band, its on-coming's kiss
-/// point and its own gain on it, as its shifts run on them (the cells interpolated at the shift's
-/// throttle); `None` for a cycle whose shift the monitor did not see (a drive that did not
-/// reach it: no band to read the fill time in).
-fn offsets(u: Upshift, c: &Cycle) -> Option<[f32; 3]> {
+/// point, its own gain on it and its off-going's release offset in the shift's band, as its shifts run on them (the
+/// cells interpolated at the shift's throttle); `None` for a cycle whose shift the monitor did
+/// not see (a drive that did not reach it: no band to read the fill time in).
+fn offsets(u: Upshift, c: &Cycle) -> Option<[f32; OFFSETS]> {
     let e = u.on_coming();
     let band = c.step?.band;
     let l = c.learned.mixed(c.share);
@@ -451,8 +453,12 @@ fn offsets(u: Upshift, c: &Cycle) -> Option<[f32; 3]> {
         u.pick(&l.fill_time_ms).get(band).copied().unwrap_or(0.0),
         *e.pick(&l.kiss_bar),
         *u.pick(&l.gain_pct),
+        u.pick(&l.release_bar).get(band).copied().unwrap_or(0.0),
     ])
 }
+
+/// How many offsets [`offsets`] reads.
+const OFFSETS: usize = 4;
 
 /// Whether every offset settled over the last five cycles.
 pub fn settled(u: Upshift, s: &Sequence, cal: &Calibration) -> bool {
@@ -473,18 +479,23 @@ struct Settling {
     one_way: bool,
 }
 
-/// [`Settling`] per offset (fill time, kiss point, gain); settled with fewer than six cycles.
-fn settling(u: Upshift, s: &Sequence, cal: &Calibration) -> [Settling; 3] {
+/// [`Settling`] per offset (fill time, kiss point, gain, release); settled with fewer than six cycles.
+fn settling(u: Upshift, s: &Sequence, cal: &Calibration) -> [Settling; OFFSETS] {
     let n = s.cycles.len();
     if n < 6 {
         return [Settling {
             settled: true,
             one_way: true,
-        }; 3];
+        }; OFFSETS];
     }
     let a = cal.adapt();
-    let steps = [a.fill_step_ms, a.kiss_step_bar, a.gain_step_pct];
-    let tail: Vec<[f32; 3]> = s.cycles[n - 6..]
+    let steps = [
+        a.fill_step_ms,
+        a.kiss_step_bar,
+        a.gain_step_pct,
+        a.kiss_step_bar,
+    ];
+    let tail: Vec<[f32; OFFSETS]> = s.cycles[n - 6..]
         .iter()
         .filter_map(|c| offsets(u, c))
         .collect();
@@ -526,9 +537,9 @@ fn reversals(v: &[f32]) -> usize {
 /// Whether an offset's steps reversed [`REVERSALS`] times or more over the last
 /// [`ALTERNATION_SHIFTS`] shifts the monitor saw.
 pub fn alternating(u: Upshift, s: &Sequence) -> bool {
-    let seen: Vec<[f32; 3]> = s.cycles.iter().filter_map(|c| offsets(u, c)).collect();
+    let seen: Vec<[f32; OFFSETS]> = s.cycles.iter().filter_map(|c| offsets(u, c)).collect();
     let tail = &seen[seen.len().saturating_sub(ALTERNATION_SHIFTS + 1)..];
-    (0..3).any(|q| {
+    (0..OFFSETS).any(|q| {
         let v: Vec<f32> = tail.iter().map(|o| o[q]).collect();
         reversals(&v) >= REVERSALS
     })
@@ -655,6 +666,7 @@ pub fn summarise(u: Upshift, seqs: &[Sequence], cal: &Calibration) -> Summary {
         fill_time_ms: fix(range(0)),
         kiss_bar: fix(range(1)),
         gain_pct: fix(range(2)),
+        release_bar: fix(range(3)),
     }
 }
 
