@@ -462,8 +462,10 @@ calibration_table! {
         oil_band_degc: [f32; 2] => DegC "AdptOilBand", Kind::Axis,
             range [-40.0, 150.0], default [[45.0, 75.0]];
         /// Oil temperature below which a hand-over's end that pulls teaches its oil band's
-        /// off-going release (°C): cold oil slows the off-going's exhaust; in warmer oil the
-        /// pull is the on-coming's gain or the torque estimate's, and the release crept on it.
+        /// off-going release (°C; the release is kept per AdptOilBand band and used at every
+        /// temperature of its band, so this is best a band edge): cold oil slows the
+        /// off-going's exhaust; in warmer oil the pull is the on-coming's gain or the torque
+        /// estimate's, and the release crept on it.
         release_oil_max_degc: f32 => DegC "AdptRelOilMax", Kind::Value,
             range [-40.0, 150.0], default [45.0];
         /// Learned release offset at most, below the kiss point (bar; at most AdptKpLim): the

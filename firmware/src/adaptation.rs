@@ -31,8 +31,9 @@
 //! the element, a fill's speed to the upshift's oil path and viscosity), torque gain per
 //! upshift on its on-coming (two upshifts that share an on-coming run it at other pressures
 //! and torque shares; elsewhere the element runs on the lowest of its upshifts' gains), and per
-//! clutch-to-clutch upshift how far below its kiss point the off-going's ramp ends (the
-//! release; the element's kiss point is its own upshifts' to fill to). Only a
+//! clutch-to-clutch upshift and oil band how far below its kiss point the off-going's ramp
+//! ends (the release, stepped down only in oil below AdptRelOilMax: cold oil slows the
+//! exhaust; the element's kiss point is its own upshifts' to fill to). Only a
 //! shift fit to teach does: adaptation and its upshift on in
 //! a load cell it runs on, no fault, throttle steady and within its window, oil within its
 //! window, the shift finished; a shift that ran into a limit teaches only a conservative step, one taken
@@ -53,8 +54,8 @@ use crate::io::{Phase, ShiftInfo, ShiftKind};
 use crate::math::{abs, clamp};
 use heapless::Deque;
 
-/// Oil-temperature bands of the learned fill time, and their names (below AdptOilBand's first
-/// edge, between, above the second).
+/// Oil-temperature bands of the learned fill time and off-going release, and their names (below
+/// AdptOilBand's first edge, between, above the second).
 pub const BANDS: usize = 3;
 pub const BAND_NAMES: [&str; BANDS] = ["Cold", "Warm", "Hot"];
 /// Load cells of the learned offsets (AdptLoadAxis's points), and their names.
@@ -394,11 +395,12 @@ pub struct Cell {
     /// offsets settle instead of cycling about the boundary the measurements see.
     pub memory: [[f32; 3]; 5],
     /// Per clutch-to-clutch upshift and oil band, how far below its off-going's kiss point the
-    /// off-going's torque-phase ramp ends (bar, ≤ 0): where the hand-over's end pulled the gear
-    /// set against an off-going that still held, the off-going lets go sooner in this upshift,
-    /// without moving the element's kiss point that its own upshifts fill to. Per band: the
-    /// exhaust's lag is the oil's (cold oil, a slow chamber), and only oil below
-    /// AdptRelOilMax teaches it.
+    /// off-going's torque-phase ramp ends (bar, ≤ 0, at most AdptRelLim): where the hand-over's
+    /// end pulled the gear set against an off-going that still held, the off-going lets go
+    /// sooner in this upshift, without moving the element's kiss point that its own upshifts
+    /// fill to. Per band, as the fill time, and used at every temperature of its band: the
+    /// exhaust's lag is the oil's (cold oil, a slow chamber). Only a shift in oil below
+    /// AdptRelOilMax steps it down; a flare, at any temperature, back up.
     pub release_bar: [[f32; BANDS]; 5],
     /// Shifts learned from, per upshift.
     pub shifts: [u32; 5],
@@ -626,6 +628,8 @@ const FT_RANGE: (f32, f32) = range_of(UpshiftCal::ITEMS, "fill_fast_time_ms");
 const KP_RANGE: (f32, f32) = range_of(UpshiftCal::ITEMS, "fill_kiss_pressure_bar");
 const KISS_RANGE: (f32, f32) = range_of(ElementCal::ITEMS, "kiss_pressure_bar");
 const GAIN_RANGE: (f32, f32) = range_of(ElementCal::ITEMS, "torque_gain_nm_per_bar");
+/// The deepest release a shift takes (bar): AdptRelLim's largest allowed value.
+pub const RELEASE_MAX_BAR: f32 = range_of(AdaptCal::ITEMS, "release_limit_bar").1;
 
 /// The declared range of a field of a group (the widest range if the table has no such
 /// field; the tests check that each does).
@@ -737,7 +741,7 @@ pub struct Step {
     pub fill_time_ms: f32,
     pub kiss_bar: f32,
     pub gain_pct: f32,
-    /// The off-going's release offset (bar).
+    /// The off-going's release step (bar).
     pub release_bar: f32,
     /// Why nothing was learned, if so.
     pub skipped: Option<Skip>,
@@ -1168,9 +1172,11 @@ impl Teach<'_> {
                 }
             }
             let mut r = apply_step(cell, o, a, u, scaled, flared, s);
-            // The release: down by its step's share; back up on a flare by the kiss point's
-            // step (the off-going let go too soon), never above the kiss point.
-            let up = if flared { r.kiss_bar.max(0.0) } else { 0.0 };
+            // The release, in the shift's band: down by its step's share; back up on a flare
+            // by the kiss step the flare asked (the off-going let go too soon; asked, not
+            // applied: an on-coming kiss point at its limit takes no step, the release must),
+            // never above the kiss point.
+            let up = if flared { scaled[1].max(0.0) } else { 0.0 };
             if u.off_going().is_some() {
                 if let Some(rel) = u.pick_mut(&mut cell.release_bar).get_mut(o.band) {
                     let lim = a.release_limit_bar.min(a.kiss_limit_bar);
@@ -2298,6 +2304,8 @@ mod tests {
             c.kiss_bar[2] = 0.05 + 0.01 * k;
             c.gain_pct[2] = -4.0 - k;
             c.memory[1] = [0.5, -1.0, 0.25];
+            c.release_bar[1] = [-0.06, -0.01 * k, -0.02];
+            c.release_bar[4][2] = -0.1;
             c.shifts[1] = 17 + k as u32;
         }
         let r = encode_region(&l, 3);
@@ -2309,6 +2317,10 @@ mod tests {
             assert_eq!(f32_at(fill_time_offset(k, 1, 1)), c.fill_time_ms[1][1]);
             assert_eq!(f32_at(kiss_offset(k, 2)), c.kiss_bar[2]);
             assert_eq!(f32_at(gain_offset(k, 2)), c.gain_pct[2]);
+            for b in 0..BANDS {
+                assert_eq!(f32_at(release_offset(k, 1, b)), c.release_bar[1][b]);
+            }
+            assert_eq!(f32_at(release_offset(k, 4, 2)), c.release_bar[4][2]);
             assert_eq!(u32_at(shifts_offset(k, 1)), c.shifts[1]);
         }
         assert_eq!(u32_at(WRITES_OFFSET), 3);
@@ -2343,6 +2355,17 @@ mod tests {
             decode_region(&encode_region(&nan, 1), &a),
             zero(AdaptReset::OutOfRange)
         );
+        // A release above the kiss point, past AdptRelLim, or not a number: not this
+        // firmware's.
+        for x in [0.01, -(a.release_limit_bar + 0.01), f32::NAN] {
+            let mut rel = l;
+            rel.cell[2].release_bar[3][0] = x;
+            assert_eq!(
+                decode_region(&encode_region(&rel, 1), &a),
+                zero(AdaptReset::OutOfRange),
+                "{x}"
+            );
+        }
     }
 
     #[test]

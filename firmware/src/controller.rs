@@ -461,7 +461,11 @@ impl Controller {
         };
         if let Some(obs) = self.ad.monitor.tick(&self.eff, &seen) {
             let step = adaptation::learn(&mut self.ad.learned, &obs, &self.cal);
-            if step.fill_time_ms != 0.0 || step.kiss_bar != 0.0 || step.gain_pct != 0.0 {
+            if step.fill_time_ms != 0.0
+                || step.kiss_bar != 0.0
+                || step.gain_pct != 0.0
+                || step.release_bar != 0.0
+            {
                 self.ad.dirty = true;
                 self.ad.stale = true;
             }

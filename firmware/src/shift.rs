@@ -18,7 +18,7 @@
 
 use calibration_map::{Calibration, Element, Gear, Upshift, UpshiftCal};
 
-use crate::adaptation::Trims;
+use crate::adaptation::{Trims, RELEASE_MAX_BAR};
 use crate::io::{Phase, ShiftInfo, ShiftKind, Timeout};
 use crate::math::{abs, approach, clamp, interp, smoothstep, smoothstep_slope};
 
@@ -180,7 +180,8 @@ pub struct Shift {
     /// upshift's on-coming, else the element's.
     oc_gain_nm_per_bar: f32,
     /// Where the off-going's torque-phase ramp ends against its kiss point (bar, ≤ 0): a
-    /// power-on upshift's learned release offset, else 0.
+    /// power-on upshift's learned release offset (its own swap of elements, not a skip
+    /// shift's), else 0.
     og_release_bar: f32,
     /// Speed-phase integrator (bar).
     pi_bar: f32,
@@ -275,9 +276,18 @@ impl Shift {
             }
             _ => t.gain(e),
         });
+        // The upshift's own swap only: a skip shift (D2→D4 lets B1 go as D2D3 does) hands
+        // over to another on-coming and learns nothing of this release. Not a number: none.
         let og_release_bar = match kind {
-            ShiftKind::PowerOnUpshift if og == table.off_going() => {
-                clamp(*table.pick(&t.trims.release_bar), -1.0, 0.0)
+            ShiftKind::PowerOnUpshift
+                if og == table.off_going() && oc == Some(table.on_coming()) =>
+            {
+                let r = *table.pick(&t.trims.release_bar);
+                if r.is_finite() {
+                    clamp(r, -RELEASE_MAX_BAR, 0.0)
+                } else {
+                    0.0
+                }
             }
             _ => 0.0,
         };
@@ -1188,6 +1198,55 @@ mod tests {
         *Upshift::D2D3.pick_mut(&mut t.trims.release_bar) = 0.2;
         let up = Shift::start(ShiftKind::PowerOnUpshift, Gear::D2, Gear::D3, &t);
         assert_eq!(up.og_release_bar, 0.0);
+        // Not a number reads as none, not as the deepest release.
+        *Upshift::D2D3.pick_mut(&mut t.trims.release_bar) = f32::NAN;
+        let nan = Shift::start(ShiftKind::PowerOnUpshift, Gear::D2, Gear::D3, &t);
+        assert_eq!(nan.og_release_bar, 0.0);
+        // A skip shift D2→D4 lets B1 go as D2D3 does, but hands over to C2: not its release.
+        *Upshift::D2D3.pick_mut(&mut t.trims.release_bar) = -0.1;
+        let skip = Shift::start(ShiftKind::PowerOnUpshift, Gear::D2, Gear::D4, &t);
+        assert_eq!(skip.info.off_going, Some(Element::B1));
+        assert_eq!(skip.og_release_bar, 0.0);
+    }
+
+    /// Over the torque phase the off-going's command falls to its kiss point plus the release
+    /// and no further: the ramp's floor, and the hand-over's progress measured to it.
+    #[test]
+    fn the_off_going_s_torque_phase_ramp_ends_at_its_kiss_point_plus_the_release() {
+        let cal = Calibration::DEFAULT;
+        let lowest = |release_bar: f32| {
+            let mut t = tick(&cal, 40.0);
+            // The turbine at the old gear's speed: the speed phase begins at the hand-over.
+            t.output_rpm = t.turbine_rpm / cal.gear(Gear::D2).map_or(1.0, |g| g.ratio);
+            *Upshift::D2D3.pick_mut(&mut t.trims.release_bar) = release_bar;
+            let mut shift = Shift::start(ShiftKind::PowerOnUpshift, Gear::D2, Gear::D3, &t);
+            let mut low = f32::INFINITY;
+            let mut seen = false;
+            for _ in 0..3000 {
+                shift.step(&t);
+                match shift.phase {
+                    Phase::Torque => {
+                        seen = true;
+                        low = low.min(shift.og_bar);
+                    }
+                    Phase::Fill => {}
+                    _ => break,
+                }
+            }
+            assert!(seen && shift.phase == Phase::Speed, "{:?}", shift.phase);
+            low
+        };
+        let kiss = tick(&cal, 40.0).kiss(Element::B1);
+        assert!(
+            (lowest(0.0) - kiss).abs() < 1e-4,
+            "{} against {kiss}",
+            lowest(0.0)
+        );
+        assert!(
+            (lowest(-0.1) - (kiss - 0.1)).abs() < 1e-4,
+            "{}",
+            lowest(-0.1)
+        );
     }
 
     #[test]

@@ -539,6 +539,8 @@ mod tests {
         l.cell[1].kiss_bar[4] = -0.25;
         l.cell[2].kiss_bar[4] = 0.125;
         l.cell[1].shifts[0] = 9;
+        l.cell[2].release_bar[1][0] = -0.0625;
+        l.cell[1].release_bar[4][2] = -0.03125;
         let region = adaptation::encode_region(&l, 4);
         let at = |name: &str| {
             let e = adaptation_entries()
@@ -564,6 +566,22 @@ mod tests {
             u32::from_le_bytes(at("scmwf_cnt_D1D2AdptShiftsPartLoad")),
             9
         );
+        assert_eq!(
+            f32::from_le_bytes(at("scmwf_bar_D2D3AdptRelColdHighLoad")),
+            -0.0625
+        );
+        assert_eq!(
+            f32::from_le_bytes(at("scmwf_bar_D5D6AdptRelHotPartLoad")),
+            -0.03125
+        );
+        assert_eq!(
+            f32::from_le_bytes(at("scmwf_bar_D2D3AdptRelWarmHighLoad")),
+            0.0
+        );
+        // D1D2's off-going is a one-way clutch: no release.
+        assert!(!adaptation_entries()
+            .iter()
+            .any(|e| e.name.starts_with("scmwf_bar_D1D2AdptRel")));
         assert_eq!(u32::from_le_bytes(at("scmwf_cnt_AdptWrites")), 4);
     }
 
