@@ -747,6 +747,21 @@ pub struct Step {
     pub skipped: Option<Skip>,
 }
 
+impl Step {
+    /// Whether any offset moved: the region is to be written and the shifts' calibration
+    /// rebuilt. Every learned quantity counts, the release alone too.
+    pub fn moved(&self) -> bool {
+        [
+            self.fill_time_ms,
+            self.kiss_bar,
+            self.gain_pct,
+            self.release_bar,
+        ]
+        .iter()
+        .any(|x| *x != 0.0)
+    }
+}
+
 /// Why a shift taught nothing.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "defmt", derive(defmt::Format))]
@@ -2533,6 +2548,13 @@ mod tests {
             [0.0; 5],
             "a warm shift runs on the warm band's"
         );
+        // A step of the release alone moves the offsets (the region is written, the shifts'
+        // calibration rebuilt), as any other offset's does; a step of nothing does not.
+        let alone = Step {
+            release_bar: -0.5 * kp,
+            ..Step::default()
+        };
+        assert!(alone.moved() && !Step::default().moved());
         // The same pull in oil at or above AdptRelOilMax teaches the gain but no release.
         for oil in [a.release_oil_max_degc, 60.0, 90.0] {
             let mut warm = zero();

@@ -461,11 +461,7 @@ impl Controller {
         };
         if let Some(obs) = self.ad.monitor.tick(&self.eff, &seen) {
             let step = adaptation::learn(&mut self.ad.learned, &obs, &self.cal);
-            if step.fill_time_ms != 0.0
-                || step.kiss_bar != 0.0
-                || step.gain_pct != 0.0
-                || step.release_bar != 0.0
-            {
+            if step.moved() {
                 self.ad.dirty = true;
                 self.ad.stale = true;
             }
