@@ -463,15 +463,10 @@ impl Learned {
         self.mixed(load).apply_to(c, band);
     }
 
-    /// Per upshift, at load-axis position `load`: its on-coming's learned gain over the one
-    /// [`Learned::apply`] gives the element (1 where the two are the same, and with the
-    /// adaptation off). A power-on upshift's on-coming runs on the element's gain × this.
-    pub fn on_coming_trims(&self, cal: &Calibration, load: f32) -> [f32; 5] {
-        self.mixed(load).on_coming_trims(cal)
-    }
-
-    /// Per upshift, in oil band `band` at load-axis position `load`:
-    /// [`Learned::on_coming_trims`] and the off-going's release offset.
+    /// Per upshift, in oil band `band` at load-axis position `load`: its on-coming's learned
+    /// gain over the one [`Learned::apply`] gives the element (1 where the two are the same,
+    /// and with the adaptation off; a power-on upshift's on-coming runs on the element's gain ×
+    /// this) and the off-going's release offset.
     pub fn trims(&self, cal: &Calibration, band: usize, load: f32) -> Trims {
         self.mixed(load).trims(cal, band)
     }
@@ -538,7 +533,7 @@ impl Cell {
                 .all(|x| ok(*x, a.release_limit_bar.min(a.kiss_limit_bar)) && *x <= 0.0)
     }
 
-    /// [`Learned::on_coming_trims`] for this cell.
+    /// [`Trims::gain`] for this cell.
     fn on_coming_trims(&self, cal: &Calibration) -> [f32; 5] {
         let mut out = [1.0; 5];
         if cal.adapt().enabled < 0.5 {
@@ -2859,7 +2854,7 @@ mod tests {
             assert_eq!(gain(e), c.element(e).torque_gain_nm_per_bar);
         }
         // Each upshift's on-coming on its own gain: D1D2's B1 at +20 %, D5D6's at −10 %.
-        let trims = l.on_coming_trims(&c, 0.0);
+        let trims = l.trims(&c, 1, 0.0).gain;
         let own = |u: Upshift| gain(u.on_coming()) * *u.pick(&trims);
         assert!((own(Upshift::D1D2) - base * 1.2).abs() < 1e-3, "{trims:?}");
         assert_eq!(*Upshift::D5D6.pick(&trims), 1.0);
@@ -2867,8 +2862,8 @@ mod tests {
         // Off, nothing learned applies: the element's gain and no trim.
         let mut off = c;
         off.adapt[0].enabled = 0.0;
-        assert_eq!(l.on_coming_trims(&off, 0.0), [1.0; 5]);
-        assert_eq!(zero().on_coming_trims(&c, 0.5), [1.0; 5]);
+        assert_eq!(l.trims(&off, 1, 0.0).gain, [1.0; 5]);
+        assert_eq!(zero().trims(&c, 1, 0.5).gain, [1.0; 5]);
     }
 
     #[test]

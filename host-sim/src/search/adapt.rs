@@ -442,9 +442,10 @@ pub struct Summary {
 }
 
 /// The offsets a sequence's upshift moves: fill time in the shift's band, its on-coming's kiss
-/// point, its own gain on it and its off-going's release offset in the shift's band, as its shifts run on them (the
-/// cells interpolated at the shift's throttle); `None` for a cycle whose shift the monitor did
-/// not see (a drive that did not reach it: no band to read the fill time in).
+/// point, its own gain on it and its off-going's release offset in the shift's band, as its
+/// shifts run on them (the cells interpolated at the shift's throttle); `None` for a cycle whose
+/// shift the monitor did not see (a drive that did not reach it: no band to read the fill time
+/// in).
 fn offsets(u: Upshift, c: &Cycle) -> Option<[f32; OFFSETS]> {
     let e = u.on_coming();
     let band = c.step?.band;
@@ -479,7 +480,8 @@ struct Settling {
     one_way: bool,
 }
 
-/// [`Settling`] per offset (fill time, kiss point, gain, release); settled with fewer than six cycles.
+/// [`Settling`] per offset (fill time, kiss point, gain, release); settled with fewer than six
+/// cycles.
 fn settling(u: Upshift, s: &Sequence, cal: &Calibration) -> [Settling; OFFSETS] {
     let n = s.cycles.len();
     if n < 6 {
@@ -495,6 +497,8 @@ fn settling(u: Upshift, s: &Sequence, cal: &Calibration) -> [Settling; OFFSETS] 
         a.gain_step_pct,
         a.kiss_step_bar,
     ];
+    // Over the last six cycles, those whose shift the monitor saw (a drive that did not reach
+    // the upshift reads none).
     let tail: Vec<[f32; OFFSETS]> = s.cycles[n - 6..]
         .iter()
         .filter_map(|c| offsets(u, c))
