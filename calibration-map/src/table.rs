@@ -236,6 +236,16 @@ calibration_table! {
         /// at one load point only is read at the nearer point (a mode, not a rate to blend).
         tp_rate_nm_per_ms: [f32; 2] => NmPerMs "TPTrqRate", SET_CURVE,
             range [0.0, 20.0], default [[0.0, 0.0], [0.85, 0.85], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]];
+        /// Let-go wait in cold oil (ms; 0: none): below SPLetGoOilMax the off-going's command
+        /// drops to zero when the hand-over ends, and the on-coming holds its torque-phase
+        /// pressure this long before the speed phase's step. Why: cold oil slows the
+        /// off-going's exhaust, and a step taken at once pulls the turbine down while the
+        /// off-going still clamps — a tie-up at the speed phase's start (D2D3 at 50 %, 33 °C:
+        /// B1 still 22 N·m as the step begins, Δω_Turb-OG −31 rpm). Clutch-to-clutch upshifts
+        /// only, on their own swap. Off by default: measured on D2D3 at 10 ms it exposes an
+        /// adapted fill's tie-up the unadapted reference hid (docs/adaptation.md).
+        sp_let_go_ms: [f32; 2] => Ms "SPOGLetGoTm", SET_CURVE,
+            range [0.0, 50.0], default [[0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]];
     }
 
     /// Characteristics of each shift element as the controller believes them: torque-to-pressure
@@ -327,6 +337,10 @@ calibration_table! {
             range [0.0, 100.0], default [[30.0, 35.0]];
         /// Turbine drop below the old-gear speed that marks the start of the speed phase (rpm).
         sp_detect_rpm: f32 => Rpm "SPDetSlip", Kind::Value, range [5.0, 300.0], default [20.0];
+        /// Oil temperature below which a power-on upshift waits SPOGLetGoTm for its off-going
+        /// to let go (°C), read as the shift starts and held through it: the cold band's edge.
+        let_go_oil_max_degc: f32 => DegC "SPLetGoOilMax", Kind::Value,
+            range [-40.0, 150.0], default [45.0];
         /// Turbine within this of the new-gear speed counts as synchronised (rpm).
         sync_rpm: f32 => Rpm "SyncSlip", Kind::Value, range [2.0, 300.0], default [30.0];
         /// Time synchronised before the shift-end ramp (ms).

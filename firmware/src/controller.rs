@@ -1019,6 +1019,7 @@ impl State {
             engine_torque_nm: c.engine_torque_nm,
             load,
             trims,
+            oil_temp_degc: c.oil_temp_degc,
         };
 
         // A signal fault holds the gear (or runs on a substitute) while it lasts; a slip, a

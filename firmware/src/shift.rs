@@ -62,6 +62,8 @@ pub struct Tick<'a> {
     /// Per upshift, its on-coming's learned torque gain over the element's in `cal` and its
     /// off-going's release offset ([`crate::adaptation::Learned::trims`]).
     pub trims: Trims,
+    /// The oil temperature in use (°C): the sensor's, or the substitute while it is faulty.
+    pub oil_temp_degc: f32,
 }
 
 impl Tick<'_> {
@@ -125,6 +127,7 @@ struct Set {
     sp_target_ms: f32,
     tp_time_ms: f32,
     tp_rate_nm_per_ms: f32,
+    let_go_ms: f32,
 }
 
 impl Set {
@@ -152,6 +155,7 @@ impl Set {
             sp_target_ms: at(&u.sp_target_time_ms),
             tp_time_ms: at(&u.tp_time_ms),
             tp_rate_nm_per_ms: mode(&u.tp_rate_nm_per_ms),
+            let_go_ms: at(&u.sp_let_go_ms),
         }
     }
 }
@@ -183,6 +187,11 @@ pub struct Shift {
     /// power-on upshift's learned release offset (its own swap of elements, not a skip
     /// shift's), else 0.
     og_release_bar: f32,
+    /// The let-go wait this shift runs on (ms; SPOGLetGoTm in cold oil, else 0).
+    let_go_wait_ms: u32,
+    /// When the hand-over ended and the off-going was let go (`t_phase_ms`), while the
+    /// on-coming waits for it before the speed phase's step.
+    let_go_at_ms: Option<u32>,
     /// Speed-phase integrator (bar).
     pi_bar: f32,
     /// Turbine speed minus the new gear's speed when the speed phase began (rpm): the
@@ -291,6 +300,18 @@ impl Shift {
             }
             _ => 0.0,
         };
+        // Also the upshift's own swap only, and only in oil below SPLetGoOilMax (not a
+        // number: none).
+        let let_go_wait_ms = match kind {
+            ShiftKind::PowerOnUpshift
+                if og == table.off_going()
+                    && oc == Some(table.on_coming())
+                    && t.oil_temp_degc < t.cal.shift_ctl().let_go_oil_max_degc =>
+            {
+                ms(set.let_go_ms)
+            }
+            _ => 0,
+        };
         Shift {
             info: ShiftInfo {
                 kind,
@@ -313,6 +334,8 @@ impl Shift {
             tp_ms: set.tp_time_ms,
             oc_gain_nm_per_bar,
             og_release_bar,
+            let_go_wait_ms,
+            let_go_at_ms: None,
             pi_bar: 0.0,
             sp_dev0_rpm: 0.0,
             eng_dev0_rpm: 0.0,
@@ -533,8 +556,16 @@ impl Shift {
                 // off-going is released, or when the turbine already leaves the old gear.
                 let started = (n_old - t.turbine_rpm) * dir > c.sp_detect_rpm;
                 let handed_over = progress >= 1.0 && (share >= 1.0 || !power_on);
-                if handed_over || started {
-                    self.start_speed_phase(t);
+                if handed_over || started || self.let_go_at_ms.is_some() {
+                    // In cold oil the off-going is let go first and the on-coming holds what
+                    // it has taken until the off-going's exhaust has caught up: a step taken
+                    // at once pulls against an element that still clamps.
+                    let at = *self.let_go_at_ms.get_or_insert(self.t_phase_ms);
+                    if self.t_phase_ms.saturating_sub(at) >= self.let_go_wait_ms {
+                        self.start_speed_phase(t);
+                    } else {
+                        self.og_bar = 0.0;
+                    }
                 } else if self.t_phase_ms > ms(c.tp_max_ms) {
                     self.timeout = Some(Timeout::TorquePhase);
                     self.start_speed_phase(t);
@@ -1026,6 +1057,7 @@ mod tests {
             engine_torque_nm: input_torque_nm,
             load: 0.0,
             trims: Trims::NONE,
+            oil_temp_degc: 80.0,
         }
     }
 
@@ -1247,6 +1279,56 @@ mod tests {
             "{}",
             lowest(-0.1)
         );
+    }
+
+    #[test]
+    fn in_cold_oil_the_on_coming_waits_for_the_off_going_to_let_go_before_its_step() {
+        let mut cal = Calibration::DEFAULT;
+        cal.upshift[1].sp_let_go_ms = [10.0; 2];
+        // The ticks from the hand-over's end to the speed phase, the on-coming's highest
+        // command and the off-going's lowest over them, and the on-coming's pressure as the
+        // hand-over ended.
+        let run = |cal: &Calibration, oil_degc: f32, from: Gear, to: Gear| {
+            let mut t = tick(cal, 40.0);
+            t.oil_temp_degc = oil_degc;
+            // The turbine at the old gear's speed: the speed phase begins at the hand-over.
+            t.output_rpm = t.turbine_rpm / cal.gear(from).map_or(1.0, |g| g.ratio);
+            let mut shift = Shift::start(ShiftKind::PowerOnUpshift, from, to, &t);
+            let (mut waited, mut oc_hi, mut og_lo, mut oc_at) = (0, 0.0f32, f32::INFINITY, None);
+            for _ in 0..3000 {
+                shift.step(&t);
+                if shift.phase != Phase::Torque {
+                    if shift.phase != Phase::Fill {
+                        break;
+                    }
+                    continue;
+                }
+                if shift.let_go_at_ms.is_some() {
+                    waited += 1;
+                    oc_hi = oc_hi.max(shift.oc_bar);
+                    og_lo = og_lo.min(shift.og_bar);
+                    oc_at.get_or_insert(shift.oc_bar);
+                }
+            }
+            assert_eq!(shift.phase, Phase::Speed);
+            (waited, oc_hi, og_lo, oc_at.unwrap_or(0.0))
+        };
+        // Cold: ten ticks with the off-going's command at zero and the on-coming where the
+        // hand-over left it (the tick that ends the hand-over starts the wait).
+        let (waited, oc_hi, og_lo, oc_at) = run(&cal, 30.0, Gear::D2, Gear::D3);
+        assert_eq!(waited, 10);
+        assert_eq!(og_lo, 0.0);
+        assert!((oc_hi - oc_at).abs() < 1e-6, "{oc_hi} against {oc_at}");
+        // Warm, or the oil temperature not a number: the step at once, as without the wait.
+        for oil_degc in [45.0, 80.0, f32::NAN] {
+            assert_eq!(run(&cal, oil_degc, Gear::D2, Gear::D3).0, 0, "{oil_degc}");
+        }
+        // A skip shift (D2→D4 lets B1 go as D2D3 does) is not D2D3's swap; nor is another
+        // upshift's, which has its own curve (0 here).
+        assert_eq!(run(&cal, 30.0, Gear::D2, Gear::D4).0, 0);
+        assert_eq!(run(&cal, 30.0, Gear::D3, Gear::D4).0, 0);
+        // The default: no wait.
+        assert_eq!(run(&Calibration::DEFAULT, 30.0, Gear::D2, Gear::D3).0, 0);
     }
 
     #[test]

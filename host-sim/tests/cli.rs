@@ -1169,3 +1169,68 @@ fn a_campaign_report_is_one_page_whose_figures_are_the_commands_own() {
     );
     assert!(!d.join("r2.html").exists());
 }
+
+/// SPOGLetGoTm: seed 3's D2D3 #26 at 50 % with wear (33 °C, friction −19 % by shift 20, torque
+/// estimate +8.5 %), the unit the cold release alone does not mend. Its off-going B1 begins
+/// to slip before the hand-over's ramp ends, and the speed phase's step, taken at once, pulls
+/// the turbine down while B1's slow exhaust still clamps: Δω_Turb-OG −31 rpm at shift 20.
+/// With D2D3 waiting 10 ms in cold oil B1 carries less than half as much as the step begins
+/// and the goal is met (−21.8 rpm).
+#[test]
+fn in_cold_oil_an_on_coming_that_waits_for_the_off_going_to_let_go_pulls_no_tie_up() {
+    let d = scratch("let-go");
+    fs::write(
+        d.join("letgo.toml"),
+        "scmwf_ms_D2D3SPOGLetGoTm = [10.0, 10.0]\n",
+    )
+    .unwrap();
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "shift",
+            "D2D3",
+            "--throttle",
+            "50",
+            "--unit",
+            "26",
+            "--samples",
+            "64",
+            "--seed",
+            "3",
+            "--adapted",
+            "19",
+            "--wear",
+            "5",
+            "--json",
+            "--csv",
+            "t.csv",
+        ];
+        a.extend(extra);
+        let o = host_sim(&a, &d);
+        assert!(o.status.success(), "{}", err(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        // B1's torque on the first tick of the speed phase (the on-coming's step).
+        let csv = fs::read_to_string(d.join("t.csv")).unwrap();
+        let mut rows = csv.lines();
+        let head: Vec<&str> = rows.next().unwrap().split(',').collect();
+        let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+        let (phase, b1) = (col("phase"), col("B1_torque_nm"));
+        let held_nm = rows
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .find(|r| r[phase] == "SP")
+            .map(|r| r[b1].parse::<f64>().unwrap().abs())
+            .unwrap();
+        (v, held_nm)
+    };
+    let (at_once, held_at_once_nm) = run(&[]);
+    let (waited, held_nm) = run(&["--values", "letgo.toml"]);
+    assert!(at_once["plant"]["oil_temp_degc"].as_f64().unwrap() < 45.0);
+    let og = |v: &serde_json::Value| v["turbine_og_rpm"].as_f64().unwrap();
+    assert!(og(&at_once) < -30.0, "the step at once: {}", og(&at_once));
+    assert!(og(&waited).abs() < 30.0, "after the wait: {}", og(&waited));
+    assert!(
+        held_nm < 0.5 * held_at_once_nm,
+        "{held_nm} against {held_at_once_nm}"
+    );
+    // The wait is before the step: the speed phase still meets T5.
+    assert!(waited["t_sp_ms"].as_f64().unwrap() <= 250.0);
+}
