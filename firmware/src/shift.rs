@@ -300,11 +300,12 @@ impl Shift {
             }
             _ => 0.0,
         };
-        // Also the upshift's own swap only, and only in oil below SPLetGoOilMax (not a
-        // number: none).
+        // Also the upshift's own swap only, clutch-to-clutch only (a one-way clutch lets go by
+        // itself), and only in oil below SPLetGoOilMax (not a number: none).
         let let_go_wait_ms = match kind {
             ShiftKind::PowerOnUpshift
-                if og == table.off_going()
+                if og.is_some()
+                    && og == table.off_going()
                     && oc == Some(table.on_coming())
                     && t.oil_temp_degc < t.cal.shift_ctl().let_go_oil_max_degc =>
             {
@@ -1288,9 +1289,10 @@ mod tests {
         // The ticks from the hand-over's end to the speed phase, the on-coming's highest
         // command and the off-going's lowest over them, and the on-coming's pressure as the
         // hand-over ended.
-        let run = |cal: &Calibration, oil_degc: f32, from: Gear, to: Gear| {
+        let run_at = |cal: &Calibration, load: f32, oil_degc: f32, from: Gear, to: Gear| {
             let mut t = tick(cal, 40.0);
             t.oil_temp_degc = oil_degc;
+            t.load = load;
             // The turbine at the old gear's speed: the speed phase begins at the hand-over.
             t.output_rpm = t.turbine_rpm / cal.gear(from).map_or(1.0, |g| g.ratio);
             let mut shift = Shift::start(ShiftKind::PowerOnUpshift, from, to, &t);
@@ -1313,6 +1315,9 @@ mod tests {
             assert_eq!(shift.phase, Phase::Speed);
             (waited, oc_hi, og_lo, oc_at.unwrap_or(0.0))
         };
+        let run = |cal: &Calibration, oil_degc: f32, from: Gear, to: Gear| {
+            run_at(cal, 0.0, oil_degc, from, to)
+        };
         // Cold: ten ticks with the off-going's command at zero and the on-coming where the
         // hand-over left it (the tick that ends the hand-over starts the wait).
         let (waited, oc_hi, og_lo, oc_at) = run(&cal, 30.0, Gear::D2, Gear::D3);
@@ -1327,8 +1332,15 @@ mod tests {
         // upshift's, which has its own curve (0 here).
         assert_eq!(run(&cal, 30.0, Gear::D2, Gear::D4).0, 0);
         assert_eq!(run(&cal, 30.0, Gear::D3, Gear::D4).0, 0);
-        // The default: no wait.
-        assert_eq!(run(&Calibration::DEFAULT, 30.0, Gear::D2, Gear::D3).0, 0);
+        // Nor D1D2's, whose one-way clutch lets go by itself.
+        let mut owc = Calibration::DEFAULT;
+        owc.upshift[0].sp_let_go_ms = [10.0; 2];
+        assert_eq!(run(&owc, 30.0, Gear::D1, Gear::D2).0, 0);
+        // The default: D2D3 waits 10 ms at high load, not at part load.
+        let default = Calibration::DEFAULT;
+        assert_eq!(run_at(&default, 1.0, 30.0, Gear::D2, Gear::D3).0, 10);
+        assert_eq!(run_at(&default, 0.0, 30.0, Gear::D2, Gear::D3).0, 0);
+        assert_eq!(run_at(&default, 1.0, 80.0, Gear::D2, Gear::D3).0, 0);
     }
 
     #[test]

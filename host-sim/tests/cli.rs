@@ -630,11 +630,19 @@ fn shift_of_one_unit_after_learning_is_adapt_s_own_run_with_its_trace() {
 /// old-gear speed, past Table 5's 30 (unadapted: −21.95). The hand-over's end pulled on cold
 /// shifts, so the release learned: B1's ramp ends lower, it holds less as the phase begins,
 /// and Δω_Turb-OG meets its goal again. With AdptRelLim 0 (no release learned) the same unit
-/// misses it: the release is what mends it.
+/// misses it: the release is what mends it. Both without D2D3's high-load let-go wait
+/// (SPOGLetGoTm), which mends the same tie-up by itself: with it the unit reads −22.25 rpm
+/// with the release and without.
 #[test]
 fn a_cold_unit_whose_off_going_still_holds_as_the_speed_phase_begins_learns_to_release_it_sooner() {
     let d = scratch("cold-release");
-    fs::write(d.join("norel.toml"), "scmwf_bar_AdptRelLim = 0\n").unwrap();
+    let at_once = "scmwf_ms_D2D3SPOGLetGoTm = [0, 0]\n";
+    fs::write(d.join("rel.toml"), at_once).unwrap();
+    fs::write(
+        d.join("norel.toml"),
+        format!("{at_once}scmwf_bar_AdptRelLim = 0\n"),
+    )
+    .unwrap();
     let run = |extra: &[&str]| {
         let mut a = vec![
             "shift",
@@ -672,7 +680,7 @@ fn a_cold_unit_whose_off_going_still_holds_as_the_speed_phase_begins_learns_to_r
             .unwrap();
         (v, held_nm)
     };
-    let (v, held_nm) = run(&[]);
+    let (v, held_nm) = run(&["--values", "rel.toml"]);
     let (none, held_without_nm) = run(&["--values", "norel.toml"]);
     assert!(v["plant"]["oil_temp_degc"].as_f64().unwrap() < 45.0);
     let release = v["ran_on"]["release_bar"].as_f64().unwrap();
@@ -1174,14 +1182,14 @@ fn a_campaign_report_is_one_page_whose_figures_are_the_commands_own() {
 /// estimate +8.5 %), the unit the cold release alone does not mend. Its off-going B1 begins
 /// to slip before the hand-over's ramp ends, and the speed phase's step, taken at once, pulls
 /// the turbine down while B1's slow exhaust still clamps: Δω_Turb-OG −31 rpm at shift 20.
-/// With D2D3 waiting 10 ms in cold oil B1 carries less than half as much as the step begins
-/// and the goal is met (−21.8 rpm).
+/// With D2D3 waiting 10 ms in cold oil at high load (the default) B1 carries less than half as
+/// much as the step begins and the goal is met (−21.8 rpm).
 #[test]
 fn in_cold_oil_an_on_coming_that_waits_for_the_off_going_to_let_go_pulls_no_tie_up() {
     let d = scratch("let-go");
     fs::write(
-        d.join("letgo.toml"),
-        "scmwf_ms_D2D3SPOGLetGoTm = [10.0, 10.0]\n",
+        d.join("at-once.toml"),
+        "scmwf_ms_D2D3SPOGLetGoTm = [0.0, 0.0]\n",
     )
     .unwrap();
     let run = |extra: &[&str]| {
@@ -1221,8 +1229,8 @@ fn in_cold_oil_an_on_coming_that_waits_for_the_off_going_to_let_go_pulls_no_tie_
             .unwrap();
         (v, held_nm)
     };
-    let (at_once, held_at_once_nm) = run(&[]);
-    let (waited, held_nm) = run(&["--values", "letgo.toml"]);
+    let (waited, held_nm) = run(&[]);
+    let (at_once, held_at_once_nm) = run(&["--values", "at-once.toml"]);
     assert!(at_once["plant"]["oil_temp_degc"].as_f64().unwrap() < 45.0);
     let og = |v: &serde_json::Value| v["turbine_og_rpm"].as_f64().unwrap();
     assert!(og(&at_once) < -30.0, "the step at once: {}", og(&at_once));

@@ -140,6 +140,11 @@ fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
 
 /// Unit `n` of the 64 (seed 1), D2D3 forced at `throttle` for `shifts` drive cycles on the
 /// defaults with `values` on top, no wear: the last shift's Δω_Turb-OG and what it had learned.
+/// D2D3's high-load let-go wait off (SPOGLetGoTm): in cold oil it mends the tie-up at the
+/// speed phase's start that several tests below read a rule against, and with it the unit
+/// meets the goal with the rule and without. Those tests hold their rule on its own.
+const LET_GO_OFF: &str = "scmwf_ms_D2D3SPOGLetGoTm = [0, 0]\n";
+
 fn last_of(n: usize, throttle: f64, values: &str, shifts: usize) -> (f64, Learned) {
     let cal = calibration_map::values::parse("test", values).unwrap();
     let plant = &variations(64, 1)[n];
@@ -237,10 +242,11 @@ fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_
     // without the hand-over's end read (AdptTpEndTol off), which since steps C3's gain up on
     // this unit and hides the kiss point's walk (−27.7 rpm with 130 in both cells), and without
     // a dip read as a late fill for certain (AdptBiteSure off), which since moves the fill time
-    // by the whole step on the dips just past 150: this test holds the dip's tolerance on its
-    // own.
+    // by the whole step on the dips just past 150, and without the let-go wait, with which
+    // the unit meets the goal either way (−23.0 / −21.8 rpm): this test holds the dip's
+    // tolerance on its own.
     const END_AND_SURE_OFF: &str =
-        "scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000, 5000]\nscmwf_rpmps_D2D3AdptBiteSure = [5000, 5000, 5000]\n";
+        "scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000, 5000]\nscmwf_rpmps_D2D3AdptBiteSure = [5000, 5000, 5000]\nscmwf_ms_D2D3SPOGLetGoTm = [0, 0]\n";
     let (og_first, _) = last_of(48, 50.0, "", 1);
     assert!(og_first.abs() < 30.0, "shift 1: Δω_Turb-OG {og_first} rpm");
     let at_twenty = |values: &str| {
@@ -272,9 +278,10 @@ fn at_high_load_a_hand_over_whose_end_pulls_the_output_down_learns_the_gain_towa
     // last quarter falls past AdptTpEndTol (148 rpm/s below the level) while the speed phase's
     // trim stays below its reference — the speed phase alone teaches C3's gain too little for
     // the hand-over. Reading the hand-over's end, C3's gain is higher by shift 10 and
-    // Δω_Turb-OG meets its goal; without it (5000 in both cells) it does not.
+    // Δω_Turb-OG meets its goal; without it (5000 in both cells) it does not. Without the
+    // let-go wait: with it (the default) the unit meets the goal either way (−23.7 / −25.0 rpm).
     let at_ten = |values: &str| {
-        let (og, l) = last_of(20, 50.0, values, 10);
+        let (og, l) = last_of(20, 50.0, &format!("{LET_GO_OFF}{values}"), 10);
         (og, *Upshift::D2D3.pick(&l.cell[2].gain_pct))
     };
     let (og, gain) = at_ten("");
@@ -570,13 +577,20 @@ fn at_high_load_d2d3_s_late_fills_and_weak_springs_are_learned_within_ten_shifts
     // fast fill clear of the plates, and the kiss-dip tolerance 35 at high load: measured (16
     // samples, 10 cycles) Table 5's four 2 → 16 of 16, none worse; with AdptBiteSure never and
     // the tolerance 60 (as before) 2 → 13 (64 units: 95 against 92 % at shift 10, seed 1).
-    let on = ci_population(Upshift::D2D3, 50.0, "");
+    // Both without the let-go wait, which lifts the rules' absence to 15 of 16 too; with it
+    // (the default) 16 of 16, none worse.
+    let default = ci_population(Upshift::D2D3, 50.0, "");
+    assert!(default.table5[9] >= 15.0 / 16.0, "{:?}", default.table5);
+    assert!(default.regressions.is_empty(), "{:?}", default.regressions);
+    let on = ci_population(Upshift::D2D3, 50.0, LET_GO_OFF);
     let before = ci_population(
         Upshift::D2D3,
         50.0,
-        "scmwf_rpmps_D2D3AdptBiteSure = [5000, 5000, 5000]\n\
-         scmwf_rpmps_D2D3AdptKissDipTol = [15, 15, 60]\n\
-         scmwf_rpmps_D2D3AdptBiteTouch = [9.5, 9.5, 60]\n",
+        &format!(
+            "{LET_GO_OFF}scmwf_rpmps_D2D3AdptBiteSure = [5000, 5000, 5000]\n\
+             scmwf_rpmps_D2D3AdptKissDipTol = [15, 15, 60]\n\
+             scmwf_rpmps_D2D3AdptBiteTouch = [9.5, 9.5, 60]\n"
+        ),
     );
     assert!(on.table5[9] >= 15.0 / 16.0, "{:?}", on.table5);
     assert!(on.regressions.is_empty(), "{:?}", on.regressions);
