@@ -237,8 +237,9 @@ calibration_table! {
         tp_rate_nm_per_ms: [f32; 2] => NmPerMs "TPTrqRate", SET_CURVE,
             range [0.0, 20.0], default [[0.0, 0.0], [0.85, 0.85], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]];
         /// Let-go wait in cold oil (ms; 0: none): below SPLetGoOilMax the off-going's command
-        /// drops to zero when the hand-over ends, and the on-coming holds its torque-phase
-        /// pressure this long before the speed phase's step. Why: cold oil slows the
+        /// drops to zero when the hand-over ends (or TPMaxTm does), and the on-coming goes on
+        /// with its torque-phase command this long before the speed phase's step (whole task
+        /// ticks, rounded up; between UpLoadAxis's points interpolated). Why: cold oil slows the
         /// off-going's exhaust, and a step taken at once pulls the turbine down while the
         /// off-going still clamps — a tie-up at the speed phase's start (D2D3 at 50 %, 33 °C:
         /// B1 still 22 N·m as the step begins, Δω_Turb-OG −31 rpm). Clutch-to-clutch upshifts

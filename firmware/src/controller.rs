@@ -1096,8 +1096,9 @@ impl State {
             if let Some(s) = self.shift {
                 if hold {
                     // Signals lost mid-shift: up to the torque phase the old gear still holds,
-                    // so go back; later, finish onto the new gear.
-                    let back = s.phase <= Phase::Torque;
+                    // so go back; later — or once the off-going is let go ahead of the speed
+                    // phase, the on-coming alone holding the torque — finish onto the new gear.
+                    let back = s.phase <= Phase::Torque && !s.letting_go();
                     self.gear = if back { s.info.from } else { s.info.to };
                     (self.applied_last, self.released_last) = if back {
                         (None, None)

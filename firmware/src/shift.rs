@@ -557,19 +557,21 @@ impl Shift {
                 // off-going is released, or when the turbine already leaves the old gear.
                 let started = (n_old - t.turbine_rpm) * dir > c.sp_detect_rpm;
                 let handed_over = progress >= 1.0 && (share >= 1.0 || !power_on);
-                if handed_over || started || self.let_go_at_ms.is_some() {
-                    // In cold oil the off-going is let go first and the on-coming holds what
-                    // it has taken until the off-going's exhaust has caught up: a step taken
-                    // at once pulls against an element that still clamps.
+                let waiting = self.let_go_at_ms.is_some();
+                if !(handed_over || started || waiting) && self.t_phase_ms > ms(c.tp_max_ms) {
+                    self.timeout = Some(Timeout::TorquePhase);
+                }
+                if handed_over || started || waiting || self.timeout.is_some() {
+                    // In cold oil the off-going is let go first while the on-coming goes on
+                    // as in the torque phase, until the off-going's exhaust has caught up: a
+                    // step taken at once pulls against an element that still clamps. The
+                    // limit's way out too (TPMaxTm + SPOGLetGoTm at most).
                     let at = *self.let_go_at_ms.get_or_insert(self.t_phase_ms);
                     if self.t_phase_ms.saturating_sub(at) >= self.let_go_wait_ms {
                         self.start_speed_phase(t);
                     } else {
                         self.og_bar = 0.0;
                     }
-                } else if self.t_phase_ms > ms(c.tp_max_ms) {
-                    self.timeout = Some(Timeout::TorquePhase);
-                    self.start_speed_phase(t);
                 }
             }
             Phase::Speed | Phase::ShiftEnd => {
@@ -911,6 +913,12 @@ impl Shift {
     /// the kiss point (bar).
     pub fn speed_trim_bar(&self) -> (f32, f32) {
         (self.sp_trim_bar, self.sp_ff_bar)
+    }
+
+    /// The hand-over is done and the off-going let go: the on-coming alone holds the torque
+    /// while the speed phase's step waits (SPOGLetGoTm).
+    pub fn letting_go(&self) -> bool {
+        self.let_go_at_ms.is_some()
     }
 
     /// Time since the shift started (ms).
@@ -1286,17 +1294,30 @@ mod tests {
     fn in_cold_oil_the_on_coming_waits_for_the_off_going_to_let_go_before_its_step() {
         let mut cal = Calibration::DEFAULT;
         cal.upshift[1].sp_let_go_ms = [10.0; 2];
-        // The ticks from the hand-over's end to the speed phase, the on-coming's highest
-        // command and the off-going's lowest over them, and the on-coming's pressure as the
-        // hand-over ended.
-        let run_at = |cal: &Calibration, load: f32, oil_degc: f32, from: Gear, to: Gear| {
+        /// How the shift is run: its load share, the oil, the task period, and how far the
+        /// turbine sits below the old gear's speed (past SPDetSlip: the ratio change is seen
+        /// at the torque phase's first tick).
+        #[derive(Clone, Copy)]
+        struct Case {
+            load: f32,
+            oil_degc: f32,
+            dt_ms: u32,
+            below_rpm: f32,
+        }
+        const COLD: Case = Case {
+            load: 0.0,
+            oil_degc: 30.0,
+            dt_ms: 1,
+            below_rpm: 0.0,
+        };
+        // The ticks from the hand-over's end to the speed phase, the on-coming's command over
+        // them (lowest, highest) and the off-going's highest.
+        let run_at = |cal: &Calibration, c: Case, from: Gear, to: Gear| {
             let mut t = tick(cal, 40.0);
-            t.oil_temp_degc = oil_degc;
-            t.load = load;
-            // The turbine at the old gear's speed: the speed phase begins at the hand-over.
-            t.output_rpm = t.turbine_rpm / cal.gear(from).map_or(1.0, |g| g.ratio);
+            (t.oil_temp_degc, t.load, t.dt_ms) = (c.oil_degc, c.load, c.dt_ms);
+            t.output_rpm = (t.turbine_rpm + c.below_rpm) / cal.gear(from).map_or(1.0, |g| g.ratio);
             let mut shift = Shift::start(ShiftKind::PowerOnUpshift, from, to, &t);
-            let (mut waited, mut oc_hi, mut og_lo, mut oc_at) = (0, 0.0f32, f32::INFINITY, None);
+            let (mut waited, mut oc_lo, mut oc_hi, mut og_hi) = (0, f32::INFINITY, 0.0f32, 0.0f32);
             for _ in 0..3000 {
                 shift.step(&t);
                 if shift.phase != Phase::Torque {
@@ -1305,42 +1326,94 @@ mod tests {
                     }
                     continue;
                 }
-                if shift.let_go_at_ms.is_some() {
+                if shift.letting_go() {
                     waited += 1;
+                    oc_lo = oc_lo.min(shift.oc_bar);
                     oc_hi = oc_hi.max(shift.oc_bar);
-                    og_lo = og_lo.min(shift.og_bar);
-                    oc_at.get_or_insert(shift.oc_bar);
+                    og_hi = og_hi.max(shift.og_bar);
                 }
             }
             assert_eq!(shift.phase, Phase::Speed);
-            (waited, oc_hi, og_lo, oc_at.unwrap_or(0.0))
+            (waited, oc_lo, oc_hi, og_hi)
         };
         let run = |cal: &Calibration, oil_degc: f32, from: Gear, to: Gear| {
-            run_at(cal, 0.0, oil_degc, from, to)
+            run_at(cal, Case { oil_degc, ..COLD }, from, to).0
         };
-        // Cold: ten ticks with the off-going's command at zero and the on-coming where the
-        // hand-over left it (the tick that ends the hand-over starts the wait).
-        let (waited, oc_hi, og_lo, oc_at) = run(&cal, 30.0, Gear::D2, Gear::D3);
+        // Cold: ten 1 ms ticks with the off-going's command at zero on every one and the
+        // on-coming where the hand-over left it (the tick that ends the hand-over starts the
+        // wait; the input torque is constant here).
+        let (waited, oc_lo, oc_hi, og_hi) = run_at(&cal, COLD, Gear::D2, Gear::D3);
         assert_eq!(waited, 10);
-        assert_eq!(og_lo, 0.0);
-        assert!((oc_hi - oc_at).abs() < 1e-6, "{oc_hi} against {oc_at}");
+        assert_eq!(og_hi, 0.0);
+        assert!(oc_lo > 0.0 && oc_hi - oc_lo < 1e-6, "{oc_lo} … {oc_hi}");
+        // A hand-over cut short by the turbine leaving the old gear waits too, the on-coming
+        // going on with its share of the torque meanwhile.
+        let (waited, oc_lo, oc_hi, og_hi) = run_at(
+            &cal,
+            Case {
+                below_rpm: 50.0,
+                ..COLD
+            },
+            Gear::D2,
+            Gear::D3,
+        );
+        assert_eq!((waited, og_hi), (10, 0.0));
+        assert!(oc_hi > oc_lo, "{oc_lo} … {oc_hi}");
+        // At a 10 ms task the wait is one tick.
+        let ten_ms = Case { dt_ms: 10, ..COLD };
+        assert_eq!(run_at(&cal, ten_ms, Gear::D2, Gear::D3).0, 1);
         // Warm, or the oil temperature not a number: the step at once, as without the wait.
         for oil_degc in [45.0, 80.0, f32::NAN] {
-            assert_eq!(run(&cal, oil_degc, Gear::D2, Gear::D3).0, 0, "{oil_degc}");
+            assert_eq!(run(&cal, oil_degc, Gear::D2, Gear::D3), 0, "{oil_degc}");
         }
         // A skip shift (D2→D4 lets B1 go as D2D3 does) is not D2D3's swap; nor is another
         // upshift's, which has its own curve (0 here).
-        assert_eq!(run(&cal, 30.0, Gear::D2, Gear::D4).0, 0);
-        assert_eq!(run(&cal, 30.0, Gear::D3, Gear::D4).0, 0);
+        assert_eq!(run(&cal, 30.0, Gear::D2, Gear::D4), 0);
+        assert_eq!(run(&cal, 30.0, Gear::D3, Gear::D4), 0);
         // Nor D1D2's, whose one-way clutch lets go by itself.
         let mut owc = Calibration::DEFAULT;
         owc.upshift[0].sp_let_go_ms = [10.0; 2];
-        assert_eq!(run(&owc, 30.0, Gear::D1, Gear::D2).0, 0);
+        assert_eq!(run(&owc, 30.0, Gear::D1, Gear::D2), 0);
         // The default: D2D3 waits 10 ms at high load, not at part load.
         let default = Calibration::DEFAULT;
-        assert_eq!(run_at(&default, 1.0, 30.0, Gear::D2, Gear::D3).0, 10);
-        assert_eq!(run_at(&default, 0.0, 30.0, Gear::D2, Gear::D3).0, 0);
-        assert_eq!(run_at(&default, 1.0, 80.0, Gear::D2, Gear::D3).0, 0);
+        let high = Case { load: 1.0, ..COLD };
+        assert_eq!(run_at(&default, high, Gear::D2, Gear::D3).0, 10);
+        assert_eq!(run_at(&default, COLD, Gear::D2, Gear::D3).0, 0);
+        let warm_high = Case {
+            oil_degc: 80.0,
+            ..high
+        };
+        assert_eq!(run_at(&default, warm_high, Gear::D2, Gear::D3).0, 0);
+    }
+
+    #[test]
+    fn a_torque_phase_at_its_limit_lets_the_off_going_go_and_waits_too() {
+        // TPMaxTm shorter than the hand-over: the limit's way out goes through the same wait,
+        // so the phase lasts TPMaxTm + SPOGLetGoTm at most.
+        let mut cal = Calibration::DEFAULT;
+        cal.upshift[1].sp_let_go_ms = [10.0; 2];
+        if let Some(c) = cal.shift_ctl.first_mut() {
+            c.tp_max_ms = 50.0;
+        }
+        let mut t = tick(&cal, 40.0);
+        t.oil_temp_degc = 30.0;
+        t.output_rpm = t.turbine_rpm / cal.gear(Gear::D2).map_or(1.0, |g| g.ratio);
+        let mut shift = Shift::start(ShiftKind::PowerOnUpshift, Gear::D2, Gear::D3, &t);
+        let (mut fired, mut torque_ms) = (0, 0);
+        for _ in 0..3000 {
+            shift.step(&t);
+            fired += usize::from(shift.timeout == Some(Timeout::TorquePhase));
+            match shift.phase {
+                Phase::Fill => {}
+                Phase::Torque => torque_ms += 1,
+                _ => break,
+            }
+        }
+        assert_eq!(shift.phase, Phase::Speed);
+        assert_eq!(fired, 1);
+        // The tick that enters the phase, 50 ms to the limit (the 51st fires it and begins
+        // the wait), then 10 ms more before the step.
+        assert_eq!(torque_ms, 1 + 50 + 10);
     }
 
     #[test]

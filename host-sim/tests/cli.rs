@@ -1239,6 +1239,7 @@ fn in_cold_oil_an_on_coming_that_waits_for_the_off_going_to_let_go_pulls_no_tie_
         held_nm < 0.5 * held_at_once_nm,
         "{held_nm} against {held_at_once_nm}"
     );
-    // The wait is before the step: the speed phase still meets T5.
+    // t_sp runs from B1's physical release, so the wait's part after it counts: still within
+    // its Table 5 goal.
     assert!(waited["t_sp_ms"].as_f64().unwrap() <= 250.0);
 }

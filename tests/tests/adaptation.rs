@@ -257,7 +257,7 @@ fn at_high_load_an_on_time_fill_s_torque_phase_dip_does_not_walk_the_kiss_point_
     let (og_one, kiss_one) = at_twenty("scmwf_rpmps_D2D3AdptTpDipTol = [130, 130, 130]\n");
     assert!(
         og.abs() < 30.0,
-        "default: Δω_Turb-OG {og} rpm, kiss {kiss} bar"
+        "the rule on its own: Δω_Turb-OG {og} rpm, kiss {kiss} bar"
     );
     assert!(
         og_one < -30.0,
@@ -288,7 +288,7 @@ fn at_high_load_a_hand_over_whose_end_pulls_the_output_down_learns_the_gain_towa
     let (og_off, gain_off) = at_ten("scmwf_rpmps_D2D3AdptTpEndTol = [5000, 5000, 5000]\n");
     assert!(
         og.abs() < 30.0,
-        "default: Δω_Turb-OG {og} rpm, C3 gain {gain} %"
+        "the rule on its own: Δω_Turb-OG {og} rpm, C3 gain {gain} %"
     );
     assert!(
         og_off < -30.0,
