@@ -3,7 +3,7 @@
 mod common;
 
 use std::fs;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use common::{err, host_sim, ok_line, scratch};
 
@@ -624,6 +624,51 @@ fn shift_of_one_unit_after_learning_is_adapt_s_own_run_with_its_trace() {
     }
 }
 
+/// Seed 3's D2D3 unit `unit` at 50 % after 19 learning shifts (wear `wear` %), run in `d` with
+/// `extra` arguments: the JSON report and B1's torque on the first tick of the speed phase
+/// (the on-coming's step), from the plant's trace.
+fn seed_3_d2d3_at_50_after_19(
+    d: &Path,
+    unit: &str,
+    wear: &str,
+    extra: &[&str],
+) -> (serde_json::Value, f64) {
+    let mut a = vec![
+        "shift",
+        "D2D3",
+        "--throttle",
+        "50",
+        "--unit",
+        unit,
+        "--samples",
+        "64",
+        "--seed",
+        "3",
+        "--adapted",
+        "19",
+        "--wear",
+        wear,
+        "--json",
+        "--csv",
+        "t.csv",
+    ];
+    a.extend(extra);
+    let o = host_sim(&a, d);
+    assert!(o.status.success(), "{}", err(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let csv = fs::read_to_string(d.join("t.csv")).unwrap();
+    let mut rows = csv.lines();
+    let head: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let (phase, b1) = (col("phase"), col("B1_torque_nm"));
+    let held_nm = rows
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .find(|r| r[phase] == "SP")
+        .map(|r| r[b1].parse::<f64>().unwrap().abs())
+        .unwrap();
+    (v, held_nm)
+}
+
 /// Seed 3's D2D3 #22 at 50 %: springs 0.18 bar weak, oil at 35 °C. Ramped to the kiss point
 /// it believes, its off-going B1 (chamber lagging its command by 0.3 bar in the cold oil) still
 /// holds 27 N·m as the speed phase begins and the turbine is pulled 30.8 rpm below the car's
@@ -643,43 +688,7 @@ fn a_cold_unit_whose_off_going_still_holds_as_the_speed_phase_begins_learns_to_r
         format!("{at_once}scmwf_bar_AdptRelLim = 0\n"),
     )
     .unwrap();
-    let run = |extra: &[&str]| {
-        let mut a = vec![
-            "shift",
-            "D2D3",
-            "--throttle",
-            "50",
-            "--unit",
-            "22",
-            "--samples",
-            "64",
-            "--seed",
-            "3",
-            "--adapted",
-            "19",
-            "--wear",
-            "0",
-            "--json",
-            "--csv",
-            "t.csv",
-        ];
-        a.extend(extra);
-        let o = host_sim(&a, &d);
-        assert!(o.status.success(), "{}", err(&o));
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        // B1's torque on the first tick of the speed phase, from the plant's trace.
-        let csv = fs::read_to_string(d.join("t.csv")).unwrap();
-        let mut rows = csv.lines();
-        let head: Vec<&str> = rows.next().unwrap().split(',').collect();
-        let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
-        let (phase, b1) = (col("phase"), col("B1_torque_nm"));
-        let held_nm = rows
-            .map(|l| l.split(',').collect::<Vec<_>>())
-            .find(|r| r[phase] == "SP")
-            .map(|r| r[b1].parse::<f64>().unwrap().abs())
-            .unwrap();
-        (v, held_nm)
-    };
+    let run = |extra: &[&str]| seed_3_d2d3_at_50_after_19(&d, "22", "0", extra);
     let (v, held_nm) = run(&["--values", "rel.toml"]);
     let (none, held_without_nm) = run(&["--values", "norel.toml"]);
     assert!(v["plant"]["oil_temp_degc"].as_f64().unwrap() < 45.0);
@@ -1192,43 +1201,7 @@ fn in_cold_oil_an_on_coming_that_waits_for_the_off_going_to_let_go_pulls_no_tie_
         "scmwf_ms_D2D3SPOGLetGoTm = [0.0, 0.0]\n",
     )
     .unwrap();
-    let run = |extra: &[&str]| {
-        let mut a = vec![
-            "shift",
-            "D2D3",
-            "--throttle",
-            "50",
-            "--unit",
-            "26",
-            "--samples",
-            "64",
-            "--seed",
-            "3",
-            "--adapted",
-            "19",
-            "--wear",
-            "5",
-            "--json",
-            "--csv",
-            "t.csv",
-        ];
-        a.extend(extra);
-        let o = host_sim(&a, &d);
-        assert!(o.status.success(), "{}", err(&o));
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        // B1's torque on the first tick of the speed phase (the on-coming's step).
-        let csv = fs::read_to_string(d.join("t.csv")).unwrap();
-        let mut rows = csv.lines();
-        let head: Vec<&str> = rows.next().unwrap().split(',').collect();
-        let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
-        let (phase, b1) = (col("phase"), col("B1_torque_nm"));
-        let held_nm = rows
-            .map(|l| l.split(',').collect::<Vec<_>>())
-            .find(|r| r[phase] == "SP")
-            .map(|r| r[b1].parse::<f64>().unwrap().abs())
-            .unwrap();
-        (v, held_nm)
-    };
+    let run = |extra: &[&str]| seed_3_d2d3_at_50_after_19(&d, "26", "5", extra);
     let (waited, held_nm) = run(&[]);
     let (at_once, held_at_once_nm) = run(&["--values", "at-once.toml"]);
     assert!(at_once["plant"]["oil_temp_degc"].as_f64().unwrap() < 45.0);
