@@ -243,8 +243,9 @@ calibration_table! {
         /// off-going's exhaust, and a step taken at once pulls the turbine down while the
         /// off-going still clamps — a tie-up at the speed phase's start (D2D3 at 50 %, 33 °C:
         /// B1 still 22 N·m as the step begins, Δω_Turb-OG −31 rpm). Clutch-to-clutch upshifts
-        /// only (D1D2's is not read), on their own swap. D2D3 at high load 10 ms: over 8 × 64 units its Table 5 at
-        /// shift 10 rises on every population (95 → 98 % on seed 1). Its part load stays 0:
+        /// only (D1D2's is not read), on their own swap. D2D3 at high load 10 ms: over 8 × 64
+        /// units its Table 5 at shift 10 rises on every population (95 → 98 % on seed 1). Its
+        /// part load stays 0:
         /// there the wait mends the unadapted shift of a unit whose adapted fill-time probe
         /// ties up (seed 1's #43), which then reads worse than unadapted; the other upshifts
         /// lose at 10 ms (docs/adaptation.md).

@@ -285,33 +285,25 @@ impl Shift {
             }
             _ => t.gain(e),
         });
-        // The upshift's own swap only: a skip shift (D2→D4 lets B1 go as D2D3 does) hands
-        // over to another on-coming and learns nothing of this release. Not a number: none.
-        let og_release_bar = match kind {
-            ShiftKind::PowerOnUpshift
-                if og == table.off_going() && oc == Some(table.on_coming()) =>
-            {
-                let r = *table.pick(&t.trims.release_bar);
-                if r.is_finite() {
-                    clamp(r, -RELEASE_MAX_BAR, 0.0)
-                } else {
-                    0.0
-                }
-            }
-            _ => 0.0,
+        // The release and the let-go wait are the upshift's own swap's only: a skip shift
+        // (D2→D4 lets B1 go as D2D3 does) hands over to another on-coming.
+        let own_swap = kind == ShiftKind::PowerOnUpshift
+            && og == table.off_going()
+            && oc == Some(table.on_coming());
+        // Not a number: none.
+        let release = *table.pick(&t.trims.release_bar);
+        let og_release_bar = if own_swap && release.is_finite() {
+            clamp(release, -RELEASE_MAX_BAR, 0.0)
+        } else {
+            0.0
         };
-        // Also the upshift's own swap only, clutch-to-clutch only (a one-way clutch lets go by
-        // itself), and only in oil below SPLetGoOilMax (not a number: none).
-        let let_go_wait_ms = match kind {
-            ShiftKind::PowerOnUpshift
-                if og.is_some()
-                    && og == table.off_going()
-                    && oc == Some(table.on_coming())
-                    && t.oil_temp_degc < t.cal.shift_ctl().let_go_oil_max_degc =>
-            {
-                ms(set.let_go_ms)
-            }
-            _ => 0,
+        // Clutch-to-clutch only (a one-way clutch lets go by itself), and only in oil below
+        // SPLetGoOilMax (not a number: none).
+        let cold = t.oil_temp_degc < t.cal.shift_ctl().let_go_oil_max_degc;
+        let let_go_wait_ms = if own_swap && og.is_some() && cold {
+            ms(set.let_go_ms)
+        } else {
+            0
         };
         Shift {
             info: ShiftInfo {
