@@ -244,13 +244,16 @@ calibration_table! {
         /// off-going still clamps — a tie-up at the speed phase's start (D2D3 at 50 %, 33 °C:
         /// B1 still 22 N·m as the step begins, Δω_Turb-OG −31 rpm). Clutch-to-clutch upshifts
         /// only (D1D2's is not read), on their own swap. D2D3 at high load 10 ms: over 8 × 64
-        /// units its Table 5 at shift 10 rises on every population (95 → 98 % on seed 1). Its
-        /// part load stays 0:
-        /// there the wait mends the unadapted shift of a unit whose adapted fill-time probe
-        /// ties up (seed 1's #43), which then reads worse than unadapted; the other upshifts
-        /// lose at 10 ms (docs/adaptation.md).
+        /// units its Table 5 at shift 10 rises on every population (95 → 98 % on seed 1). At
+        /// part load 10 ms too, since the fill's tie-up is read (AdptTieTol; before, the wait
+        /// mended the unadapted shift of seed 1's #43 and not its adapted one, whose fill-time
+        /// probe tied up unseen): D2D3 at 30 %, Table 5 at shift 10 on 64 units, seeds 1–4, 98 /
+        /// 98 / 98 / 98 → 100 / 100 / 100 / 100 % (wear 5 %: 100 / 100 / 97 / 100 → 100 %
+        /// on all four; seeds 5 and 6, not looked at while choosing it, 100 / 94 → 100 / 100,
+        /// wear 5 % 100 / 98 → 100 / 100); whole drives at 30 % D2D3 94 → 100 % (wear 5 %: 95
+        /// → 98). The other upshifts lose at 10 ms (docs/adaptation.md).
         sp_let_go_ms: [f32; 2] => Ms "SPOGLetGoTm", SET_CURVE,
-            range [0.0, 50.0], default [[0.0, 0.0], [0.0, 10.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]];
+            range [0.0, 50.0], default [[0.0, 0.0], [10.0, 10.0], [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]];
     }
 
     /// Characteristics of each shift element as the controller believes them: torque-to-pressure
@@ -766,6 +769,34 @@ calibration_table! {
         /// (a step down moves them away from it).
         sag_tol_rpm: f32 => Rpm "AdptSagTol", Kind::Value, range [1.0, 500.0],
             default [15.0, 15.0, 15.0, 15.0, 20.0];
+        /// The fill's tie-up (rpm) from which the fill time is not probed further: the turbine's
+        /// fall below the car in the old gear during the fill, as the output shaft against the
+        /// line its pre-shift level draws shows it (the off-going holds, so the turbine is the
+        /// output times the old ratio; the car keeps its acceleration while the on-coming only
+        /// fills). A fast fill that reaches the plates as its stroke ends is answered by the
+        /// driveline after the fast-fill dip's window has closed, and its overshoot back has
+        /// cancelled by the kiss stage's end: neither dip sees it, this reading does. Against
+        /// the plant's Δω_Turb-OG on D2D3's fills that read 25 rpm or more (64 units × 20
+        /// shifts, seed 1, 15 / 30 / 50 %): the plant's −2 … +3.4 rpm off it (p10–p90; D4D5 at
+        /// 30 / 50 % +1 … +3). Seed 1's D2D3 #43 at 30 % (spring −0.2 bar, its kiss point learned
+        /// to it) probed 3.75 ms a shift from shift 14 on fast-fill dips of 68–72 rpm/s while
+        /// this read 13 → 22 → 25 → 30 → 32 → 37 and Δω_Turb-OG −18.3 → −37.5 rpm (−34.1
+        /// unadapted). D1D2's reads 11 rpm above the plant at 30 % (median; the line runs ahead
+        /// of a first gear whose converter's multiplication falls as the car gathers speed):
+        /// 5000, never.
+        fill_tie_touch_rpm: f32 => Rpm "AdptTieTouch", Kind::Value, range [1.0, 5000.0],
+            default [5000.0, 22.0, 22.0, 22.0, 22.0];
+        /// The fill's tie-up (the same reading, rpm) beyond which the fast fill pressed the
+        /// plates: the fill time steps down as on an overfill, unless the kiss dip says the kiss
+        /// pressure presses (the kiss point's step answers that). 22 / 26, two thirds and seven
+        /// eighths of Δω_Turb-OG's goal: D2D3 at 30 %, Table 5 at shift 10 on 64 units, seeds
+        /// 1–4, 97 / 95 / 95 / 98 → 98 / 98 / 98 / 98 % (wear 5 %: 98 / 100 / 97 / 100 → 100 /
+        /// 100 / 97 / 100), #43 −27.6 rpm at shift 20; the stop alone (AdptTieTol never) 97 / 98 /
+        /// 95 / 98, the step alone (AdptTieTouch never) 98 / 98 / 97 / 98; 20 / 25 and 24 / 28
+        /// within a unit of it. D3D4, D4D5 and D5D6 read past 22 on few fills, each of which another reading
+        /// answers already: their tables and drives are the same with 22 / 26 as without.
+        fill_tie_tol_rpm: f32 => Rpm "AdptTieTol", Kind::Value, range [1.0, 5000.0],
+            default [5000.0, 26.0, 26.0, 26.0, 26.0];
         /// The speed phase's mean closed-loop trim as a share of its feed-forward pressure on
         /// the units the calibration was made for (%; near the population's median at 30 and
         /// 50 % throttle, per load cell): the loop's own steady share (the DP8 ramp and the inertia

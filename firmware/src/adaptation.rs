@@ -17,6 +17,9 @@
 //! - the **flare**: the turbine above the old gear's speed — the off-going let go first;
 //! - the **fast-fill sag**: the turbine below the old gear's speed in the fast fill and the
 //!   kiss stage's start — the on-coming gripped at FP and the off-going slipped (too long);
+//! - the **fill's tie-up**: the output below the line its pre-shift level drew, times the old
+//!   ratio, over the fill — the turbine held back against the car while the off-going holds,
+//!   the fill's share of Δω_Turb-OG (a fast fill that reached the plates as its stroke ended);
 //! - the **speed phase**: its length against T5 and the closed loop's trim — the torque gain;
 //!   where the off-going is a one-way clutch, also how long the ratio change ran before the
 //!   phase saw it (the **lag**: past AdptLagPress the kiss pressure pressed the plates);
@@ -239,6 +242,13 @@ impl History {
         Some(sum / n.max(1) as f32)
     }
 
+    /// The mean of the readings over the whole revolution up to the latest, and how many
+    /// they are: the tone wheel's pitch errors cancel over it.
+    fn turn_mean(&self, dt_ms: u32) -> Option<(f32, usize)> {
+        let ticks = turn_ticks(self.ago(0)?, dt_ms.max(1), 0)?.max(1);
+        Some((self.mean_ago(0, ticks)?, ticks))
+    }
+
     /// The output's slope (rpm/s) over the whole revolutions nearest `want_ms` (at least one)
     /// up to the latest reading, if they are kept and span at most `most_ms` (`dt_ms` a tick).
     /// Each end is the mean of
@@ -325,6 +335,13 @@ pub struct Observation {
     /// stage's end (over the whole revolutions nearest [`HOLD_WINDOW_MS`], rpm/s).
     pub fast_dip_rpm_s: f32,
     pub kiss_dip_rpm_s: f32,
+    /// Largest fall of the turbine below the car in the old gear during the fill (rpm), as the
+    /// output shaft against its pre-shift line sees it: the off-going holds, so the turbine is
+    /// the output times the old ratio, and the car keeps its acceleration while the on-coming
+    /// only fills — a fill that reaches the plates shows as the driveline's answer here, and
+    /// this is the fill's share of the evaluation's Δω_Turb-OG. 0 where the line is not known
+    /// (the shaft too slow for a whole revolution before the shift).
+    pub fill_tie_rpm: f32,
     /// Largest turbine speed above the old gear's during the fill and torque phase (rpm).
     pub flare_rpm: f32,
     /// Largest turbine speed below the old gear's during the fill up to the kiss stage's last
@@ -934,9 +951,18 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // Or the turbine fell below the old gear in the fast fill: the on-coming gripped at FP
     // and the off-going slipped under it (at light load the output hardly shows it).
     let pressed_at_fp = excess(o.fast_dip_rpm_s, overfill.max(1.0));
-    let overfilled = pressed_at_fp.max(excess(o.fast_sag_rpm, us.sag_tol_rpm.max(1.0)));
     // The kiss pressure presses the plates: above the return spring by more than the seals.
     let pressing = excess(o.kiss_dip_rpm_s, kiss_dip_tol.max(1.0));
+    // Or the fill tied the turbine up against the car past AdptTieTol with the kiss pressure
+    // not pressing: the fast fill reached the plates.
+    let tied = if pressing > 0.0 {
+        0.0
+    } else {
+        excess(o.fill_tie_rpm, us.fill_tie_tol_rpm.max(1.0))
+    };
+    let overfilled = pressed_at_fp
+        .max(excess(o.fast_sag_rpm, us.sag_tol_rpm.max(1.0)))
+        .max(tied);
     // The piston still stroking when the torque phase began: it bites with the pressure past
     // its kiss point, and the driveline answers the step deeper than a ramp — read only on a
     // fill that showed no early sign (an on-coming already gripping deepens the torque phase's
@@ -1002,7 +1028,10 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     } else if late > 0.0 && pressing <= 0.0 {
         let share = if sure { 1.0 } else { 0.25 };
         share * step_of(-late.max(0.5), a.fill_step_ms)
-    } else if o.fast_dip_rpm_s < touch && pressing <= 0.0 && o.kiss_dip_rpm_s < us.kiss_touch_rpm_s
+    } else if o.fast_dip_rpm_s < touch
+        && pressing <= 0.0
+        && o.kiss_dip_rpm_s < us.kiss_touch_rpm_s
+        && o.fill_tie_rpm < us.fill_tie_touch_rpm
     {
         // Nothing wrong, the fast fill stopped clear of the plates, and the kiss stage did not
         // end at them: probe toward the touch, so that the fast fill takes up as much of the
@@ -1368,6 +1397,10 @@ struct Active {
     /// The output's slope over the whole revolutions before the shift began (None: not yet
     /// kept, or the shaft too slow): the level, free of the tone wheel's pitch errors.
     level_turns: Option<f32>,
+    /// The output's mean speed over the whole revolution up to the shift's first tick, and
+    /// that revolution's middle (ms on the shift's clock): with the level, the line the output
+    /// would follow with nothing engaging (None with no level over whole revolutions).
+    line_from: Option<(f32, f32)>,
 }
 
 impl Monitor {
@@ -1472,7 +1505,15 @@ impl Monitor {
                 LEVEL_WINDOW_MS,
                 self.quiet_ms.saturating_add(s.dt_ms.max(1)),
             ),
+            line_from: None,
         };
+        if act.level_turns.is_some() {
+            act.line_from = self.history.turn_mean(s.dt_ms).map(|(rpm, ticks)| {
+                // This tick is the shift's first, at one period on its clock.
+                let mid_ms = 1.0 - 0.5 * ticks.saturating_sub(1) as f32;
+                (rpm, mid_ms * s.dt_ms.max(1) as f32)
+            });
+        }
         act.update(cal, s, &self.history);
         self.active = Some(act);
     }
@@ -1546,6 +1587,11 @@ impl Active {
         if s.phase == Phase::Fill && self.t_ms <= sag_until {
             o.fast_sag_rpm = o.fast_sag_rpm.max(old_rpm - s.turbine_rpm);
         }
+        if let (Phase::Fill, Some((from_rpm, from_ms))) = (s.phase, self.line_from) {
+            let line_rpm = from_rpm + o.level_rpm_s * (self.t_ms as f32 - from_ms) * 1e-3;
+            let ratio = cal.gear(self.info.from).map_or(0.0, |g| abs(g.ratio));
+            o.fill_tie_rpm = o.fill_tie_rpm.max((line_rpm - s.output_rpm) * ratio);
+        }
         // The output's slopes come from speed differences over windows: they need no filter
         // to settle and average the tone wheel's pitch errors.
         let slope20 = self.window.tick(self.t_ms, s.output_rpm);
@@ -1613,6 +1659,7 @@ impl Active {
         let nan_free = |x: f32| if x.is_finite() { x } else { 0.0 };
         o.fast_dip_rpm_s = nan_free(o.fast_dip_rpm_s);
         o.kiss_dip_rpm_s = nan_free(o.kiss_dip_rpm_s);
+        o.fill_tie_rpm = nan_free(o.fill_tie_rpm);
         o.flare_rpm = nan_free(o.flare_rpm);
         o.fast_sag_rpm = nan_free(o.fast_sag_rpm);
         o.tp_dip_rpm_s = nan_free(o.tp_dip_rpm_s);
@@ -2147,6 +2194,115 @@ mod tests {
         assert_eq!(m.tick(&c, &bad), None);
         let o = m.tick(&c, &seen(Phase::Idle, 0.0, None)).unwrap();
         assert!(o.fast_sag_rpm.is_finite(), "{o:?}");
+    }
+
+    /// A D2D3 shift's fill as the monitor reads it after 300 ms on the pre-shift line (600 rpm
+    /// gaining 150 rpm/s, with a runout of 1 rpm twice per revolution): the output `dip(t)`
+    /// rpm below that line at fill tick `t`. Returns the fill's tie-up reading.
+    fn fill_tie_of(dip: &dyn Fn(u32) -> f32, history: bool) -> f32 {
+        let c = cal();
+        let u = c.upshift(Upshift::D2D3);
+        let fill_ms = crate::shift::ms(u.fill_fast_time_ms[0] + u.fill_kiss_time_ms[0]);
+        let info = ShiftInfo {
+            kind: ShiftKind::PowerOnUpshift,
+            from: Upshift::D2D3.from_gear(),
+            to: Upshift::D2D3.to_gear(),
+            off_going: Upshift::D2D3.off_going(),
+            on_coming: Some(Upshift::D2D3.on_coming()),
+        };
+        let ratio = c.gear(info.from).map_or(0.0, |g| g.ratio);
+        let line = |k: u32| {
+            let t_s = k as f32 / 1000.0;
+            let turns = 10.0 * t_s + 1.25 * t_s * t_s;
+            let angle = 2.0 * core::f32::consts::PI * turns;
+            600.0 + 150.0 * t_s + micromath::F32Ext::sin(2.0 * angle)
+        };
+        let at = |phase: Phase, shift: Option<ShiftInfo>, out_rpm: f32| {
+            let mut x = seen(shift, phase, out_rpm * ratio, 30.0, 0.0);
+            x.output_rpm = out_rpm;
+            x
+        };
+        let mut m = Monitor::default();
+        let from = if history { 0 } else { 300 };
+        for k in from..300 {
+            assert_eq!(m.tick(&c, &at(Phase::Idle, None, line(k))), None);
+        }
+        for t in 1..=fill_ms {
+            let x = at(
+                Phase::Fill,
+                Some(info),
+                line(t.saturating_add(300)) - dip(t),
+            );
+            assert_eq!(m.tick(&c, &x), None);
+        }
+        m.tick(
+            &c,
+            &at(Phase::Idle, None, line(fill_ms.saturating_add(301))),
+        )
+        .map_or(f32::NAN, |o| o.fill_tie_rpm)
+    }
+
+    #[test]
+    fn the_fill_s_tie_up_is_the_output_s_fall_below_its_pre_shift_line_times_the_old_ratio() {
+        let ratio = cal()
+            .gear(Upshift::D2D3.from_gear())
+            .map_or(0.0, |g| g.ratio);
+        // A fast fill at the plates: the output 8 rpm below its line at the worst, 40 ms
+        // wide, a little after the fast fill — 8 × the second gear's ratio at the turbine.
+        let bump = |t: u32| {
+            let x = (t as f32 - 250.0) / 20.0;
+            if x.abs() < 1.0 {
+                4.0 * (1.0 + micromath::F32Ext::cos(core::f32::consts::PI * x))
+            } else {
+                0.0
+            }
+        };
+        let tie = fill_tie_of(&bump, true);
+        // The runout's 1 rpm, cancelled in the line's start, not at the worst tick.
+        assert!(
+            (tie - 8.0 * ratio).abs() < 1.2 * ratio,
+            "{tie} against {}",
+            8.0 * ratio
+        );
+        // On its line the fill reads the runout alone.
+        let flat = fill_tie_of(&|_| 0.0, true);
+        assert!(flat < 1.2 * ratio, "{flat}");
+        // Without a whole revolution before the shift, no line and no reading.
+        assert_eq!(fill_tie_of(&bump, false), 0.0);
+    }
+
+    #[test]
+    fn a_fill_that_ties_the_turbine_up_stops_the_probe_and_past_its_tolerance_steps_down() {
+        let mut c = cal();
+        c.adapt_shift[1].fill_tie_touch_rpm = 22.0;
+        c.adapt_shift[1].fill_tie_tol_rpm = 26.0;
+        // Nothing else wrong, the fast fill clear of the plates: probed toward the touch.
+        let mut o = clean();
+        o.fast_dip_rpm_s = 50.0;
+        o.fill_tie_rpm = 15.0;
+        let probe = c.adapt_shift(Upshift::D2D3).fill_probe_ms;
+        assert_eq!(learn(&mut zero(), &o, &c).fill_time_ms, probe);
+        // Tied up past AdptTieTouch: no further.
+        o.fill_tie_rpm = 24.0;
+        assert_eq!(learn(&mut zero(), &o, &c).fill_time_ms, 0.0);
+        // Past AdptTieTol: shorter, as on an overfill (half a tolerance's step at least).
+        o.fill_tie_rpm = 30.0;
+        let s = learn(&mut zero(), &o, &c);
+        assert_eq!(s.fill_time_ms, -0.5 * GAIN_PER_TOL * c.adapt().fill_step_ms);
+        assert_eq!(s.kiss_bar, 0.0, "{s:?}");
+        // With the kiss pressure pressing the tie-up is the kiss point's: it steps, the fill
+        // time does not.
+        o.kiss_dip_rpm_s = 2.0 * c.adapt_shift(Upshift::D2D3).kiss_dip_tol_rpm_s[0];
+        let s = learn(&mut zero(), &o, &c);
+        assert!(s.kiss_bar < 0.0 && s.fill_time_ms == 0.0, "{s:?}");
+        // The same tie-up where the thresholds stand at 5000 (never): the probe goes on.
+        let mut never = c;
+        never.adapt_shift[1].fill_tie_touch_rpm = 5000.0;
+        never.adapt_shift[1].fill_tie_tol_rpm = 5000.0;
+        let mut o = clean();
+        o.fast_dip_rpm_s = 50.0;
+        o.fill_tie_rpm = 30.0;
+        assert_eq!(learn(&mut zero(), &o, &never).fill_time_ms, probe);
     }
 
     #[test]

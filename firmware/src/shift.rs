@@ -1366,11 +1366,11 @@ mod tests {
         let mut owc = Calibration::DEFAULT;
         owc.upshift[0].sp_let_go_ms = [10.0; 2];
         assert_eq!(run(&owc, 30.0, Gear::D1, Gear::D2), 0);
-        // The default: D2D3 waits 10 ms at high load, not at part load.
+        // The default: D2D3 waits 10 ms at high load and at part load.
         let default = Calibration::DEFAULT;
         let high = Case { load: 1.0, ..COLD };
         assert_eq!(run_at(&default, high, Gear::D2, Gear::D3).0, 10);
-        assert_eq!(run_at(&default, COLD, Gear::D2, Gear::D3).0, 0);
+        assert_eq!(run_at(&default, COLD, Gear::D2, Gear::D3).0, 10);
         let warm_high = Case {
             oil_degc: 80.0,
             ..high

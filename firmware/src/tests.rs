@@ -30,13 +30,23 @@ fn rolling(output_rpm: f32, turbine_rpm: f32, throttle: f32) -> Inputs {
 
 /// A forced D2→D3 at 30 % throttle; `turbine(t_ms, outputs)` scripts the turbine speed.
 /// Returns the outputs of every tick.
-fn run_d2d3(period_ms: u32, mut turbine: impl FnMut(u32, &Outputs) -> f32) -> Vec<Outputs> {
+fn run_d2d3(period_ms: u32, turbine: impl FnMut(u32, &Outputs) -> f32) -> Vec<Outputs> {
+    run_d2d3_in(period_ms, Inputs::default().oil_temp_degc, turbine)
+}
+
+/// The same in oil at `oil_degc`.
+fn run_d2d3_in(
+    period_ms: u32,
+    oil_degc: f32,
+    mut turbine: impl FnMut(u32, &Outputs) -> f32,
+) -> Vec<Outputs> {
     let mut c = controller(period_ms);
     c.assume_engaged(Gear::D2);
     let n_out = 700.0;
     let mut out = Vec::new();
     let mut last = c.step(&Inputs {
         gear_request: Some(Gear::D2),
+        oil_temp_degc: oil_degc,
         ..rolling(n_out, n_out * D2_RATIO, 30.0)
     });
     let mut t = 0;
@@ -44,6 +54,7 @@ fn run_d2d3(period_ms: u32, mut turbine: impl FnMut(u32, &Outputs) -> f32) -> Ve
         let n_t = turbine(t, &last);
         last = c.step(&Inputs {
             gear_request: Some(Gear::D3),
+            oil_temp_degc: oil_degc,
             ..rolling(n_out, n_t, 30.0)
         });
         out.push(last);
@@ -91,7 +102,8 @@ fn fill_is_fast_fill_then_kiss_point_on_the_on_coming() {
 
 #[test]
 fn torque_phase_ramps_the_off_going_out_and_the_on_coming_in() {
-    let log = run_d2d3(1, |_, _| 700.0 * D2_RATIO);
+    // In warm oil: no let-go wait after the ramps (SPOGLetGoTm is cold oil's, shift.rs).
+    let log = run_d2d3_in(1, 80.0, |_, _| 700.0 * D2_RATIO);
     let tp: Vec<&Outputs> = log.iter().filter(|o| o.phase == Phase::Torque).collect();
     assert!(!tp.is_empty());
     let b1: Vec<f32> = tp.iter().map(|o| o.pressure(Element::B1)).collect();

@@ -1483,7 +1483,7 @@ fn learned_json(u: Upshift, c: &crate::search::adapt::Cycle) -> Value {
         "skipped": c.step.and_then(|s| s.skipped).map(|s| s.name()),
         "observed": c.observation.map(|o| json!({
             "level_rpm_s": o.level_rpm_s, "fast_dip_rpm_s": o.fast_dip_rpm_s,
-            "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "tp_dip_rpm_s": o.tp_dip_rpm_s,
+            "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "fill_tie_rpm": o.fill_tie_rpm, "tp_dip_rpm_s": o.tp_dip_rpm_s,
             "tp_end_dip_rpm_s": o.tp_end_dip_rpm_s,
             "flare_rpm": o.flare_rpm, "fast_sag_rpm": o.fast_sag_rpm, "sp_ms": o.sp_ms,
             "approach_rpm_s": o.approach_rpm_s, "sp_lag_ms": o.sp_lag_ms,

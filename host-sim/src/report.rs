@@ -372,13 +372,14 @@ pub fn adaptation(a: &crate::mil::Adaptation) -> String {
         };
         let seen = format!(
             "fast-fill dip {:.0}, kiss dip {:.0}, torque-phase dip {:.0}, hand-over's end {:.0} \
-             rpm/s, flare {:.0}, fast-fill sag {:.0} rpm; {speed}",
+             rpm/s, flare {:.0}, fast-fill sag {:.0}, the fill's tie-up {:.0} rpm; {speed}",
             o.fast_dip_rpm_s,
             o.kiss_dip_rpm_s,
             o.tp_dip_rpm_s,
             o.tp_end_dip_rpm_s,
             o.flare_rpm,
-            o.fast_sag_rpm
+            o.fast_sag_rpm,
+            o.fill_tie_rpm
         );
         match st.skipped {
             Some(why) => s.push_str(&format!(
@@ -428,7 +429,7 @@ pub fn adaptation_json(a: &crate::mil::Adaptation) -> serde_json::Value {
             "release_bar": st.release_bar,
             "observed": {
                 "oil_temp_degc": o.oil_temp_degc, "fast_dip_rpm_s": o.fast_dip_rpm_s,
-                "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "tp_dip_rpm_s": o.tp_dip_rpm_s,
+                "kiss_dip_rpm_s": o.kiss_dip_rpm_s, "fill_tie_rpm": o.fill_tie_rpm, "tp_dip_rpm_s": o.tp_dip_rpm_s,
             "tp_end_dip_rpm_s": o.tp_end_dip_rpm_s,
                 "flare_rpm": o.flare_rpm, "fast_sag_rpm": o.fast_sag_rpm, "sp_ms": o.sp_ms,
                 "approach_rpm_s": o.approach_rpm_s, "sp_lag_ms": o.sp_lag_ms,

@@ -140,9 +140,9 @@ fn the_unit_the_calibration_was_made_on_stays_where_it_is() {
 
 /// Unit `n` of the 64 (seed 1), D2D3 forced at `throttle` for `shifts` drive cycles on the
 /// defaults with `values` on top, no wear: the last shift's Δω_Turb-OG and what it had learned.
-/// D2D3's high-load let-go wait off (SPOGLetGoTm): in cold oil it mends the tie-up at the
-/// speed phase's start that several tests below read a rule against, and with it the unit
-/// meets the goal with the rule and without. Those tests hold their rule on its own.
+/// D2D3's let-go wait off (SPOGLetGoTm): in cold oil it mends the tie-up at the speed
+/// phase's start that several tests below read a rule against, and with it the unit meets the
+/// goal with the rule and without. Those tests hold their rule on its own.
 const LET_GO_OFF: &str = "scmwf_ms_D2D3SPOGLetGoTm = [0, 0]\n";
 
 fn last_of(n: usize, throttle: f64, values: &str, shifts: usize) -> (f64, Learned) {
@@ -194,15 +194,22 @@ fn an_on_coming_stronger_than_believed_learns_its_gain_before_the_hand_over_ties
     // does see is its speed-phase trim, 6.4 % against D2D3's reference of 10 %: inside
     // AdptSpTrimTol (4) but not inside AdptSpTrimTolLo (2), toward less pressure per N·m.
     // Measured at shift 10: C3's gain +4.5 %, Δω_Turb-OG −27.5 rpm; with the symmetric
-    // tolerance (AdptSpTrimTolLo = 4) +2.0 % and −34.9 rpm.
+    // tolerance (AdptSpTrimTolLo = 4) +2.0 % and −34.9 rpm. The let-go wait at part load mends
+    // the hand-over's cold tie-up either way (−21.9 rpm with the symmetric tolerance): the rule
+    // is held with it off, and the default meets the goal too.
     let at_ten = |values: &str| {
         let (og, l) = last_of(40, 30.0, values, 10);
         (og, *Upshift::D2D3.pick(&l.cell[1].gain_pct))
     };
-    let (og, gain) = at_ten("");
-    let (og_sym, gain_sym) = at_ten("scmwf_pct_AdptSpTrimTolLo = 4\n");
-    assert!(og.abs() < 30.0, "default: Δω_Turb-OG {og} rpm");
+    let (og, gain) = at_ten(LET_GO_OFF);
+    let (og_sym, gain_sym) = at_ten(&format!("{LET_GO_OFF}scmwf_pct_AdptSpTrimTolLo = 4\n"));
+    assert!(og.abs() < 30.0, "the rule: Δω_Turb-OG {og} rpm");
     assert!(og_sym < -30.0, "symmetric: Δω_Turb-OG {og_sym} rpm");
+    let (og_default, _) = at_ten("");
+    assert!(
+        og_default.abs() < 30.0,
+        "default: Δω_Turb-OG {og_default} rpm"
+    );
     assert!(
         gain >= gain_sym + 1.0,
         "C3 gain {gain} % against {gain_sym} %"
@@ -216,15 +223,24 @@ fn a_fill_whose_kiss_stage_ended_at_the_plates_is_not_read_late_from_the_torque_
     // stage ends at the plates (kiss dip 12 rpm/s, above AdptBiteTouch's 9.5) and the torque
     // phase dips 143 rpm/s, past AdptTpDipTol's 130. Read as a bite, that stepped the kiss
     // point and the fill time up once more and shift 10 dragged: Δω_Turb-OG −31.4 rpm. With the
-    // kiss dip saying the stroke was done, nothing moves: −27.9 rpm.
+    // kiss dip saying the stroke was done, nothing moves: −27.9 rpm. The let-go wait at part
+    // load mends the drag either way (−22.1 rpm with every dip read): the rule is held with it
+    // off, and the default meets the goal too.
     let at_ten = |values: &str| {
         let (og, l) = last_of(2, 30.0, values, 10);
         (og, fill_time(&l, 0))
     };
-    let (og, ft) = at_ten("");
-    let (og_read, ft_read) = at_ten("scmwf_rpmps_D2D3AdptBiteTouch = [2000, 2000, 2000]\n");
-    assert!(og.abs() < 30.0, "default: Δω_Turb-OG {og} rpm");
+    let (og, ft) = at_ten(LET_GO_OFF);
+    let (og_read, ft_read) = at_ten(&format!(
+        "{LET_GO_OFF}scmwf_rpmps_D2D3AdptBiteTouch = [2000, 2000, 2000]\n"
+    ));
+    assert!(og.abs() < 30.0, "the rule: Δω_Turb-OG {og} rpm");
     assert!(og_read < -30.0, "every dip read: Δω_Turb-OG {og_read} rpm");
+    let (og_default, _) = at_ten("");
+    assert!(
+        og_default.abs() < 30.0,
+        "default: Δω_Turb-OG {og_default} rpm"
+    );
     assert!(ft < ft_read, "fill time {ft} ms against {ft_read} ms");
 }
 
