@@ -777,8 +777,9 @@ calibration_table! {
         /// driveline after the fast-fill dip's window has closed, and its overshoot back has
         /// cancelled by the kiss stage's end: neither dip sees it, this reading does. Against
         /// the plant's Δω_Turb-OG on D2D3's fills that read 25 rpm or more (64 units × 20
-        /// shifts, seed 1, 15 / 30 / 50 %): the plant's −2 … +3.4 rpm off it (p10–p90; D4D5 at
-        /// 30 / 50 % +1 … +3). Seed 1's D2D3 #43 at 30 % (spring −0.2 bar, its kiss point learned
+        /// shifts, seed 1): the plant's −0.8 … +3.4 rpm off it at 15 %, −1.7 … +3.4 at 30 %
+        /// (p10–p90), −2.1 … +13 at 50 %, where the torque phase deepens it further (D4D5 at 30
+        /// / 50 % +1 … +3). Seed 1's D2D3 #43 at 30 % (spring −0.2 bar, its kiss point learned
         /// to it) probed 3.75 ms a shift from shift 14 on fast-fill dips of 68–72 rpm/s while
         /// this read 13 → 22 → 25 → 30 → 32 → 37 and Δω_Turb-OG −18.3 → −37.5 rpm (−34.1
         /// unadapted). D1D2's reads 11 rpm above the plant at 30 % (median; the line runs ahead
@@ -788,8 +789,9 @@ calibration_table! {
             default [5000.0, 22.0, 22.0, 22.0, 22.0];
         /// The fill's tie-up (the same reading, rpm) beyond which the fast fill pressed the
         /// plates: the fill time steps down as on an overfill, unless the kiss dip says the kiss
-        /// pressure presses (the kiss point's step answers that). 22 / 26, two thirds and seven
-        /// eighths of Δω_Turb-OG's goal: D2D3 at 30 %, Table 5 at shift 10 on 64 units, seeds
+        /// pressure presses (the kiss point's step answers that) or the shift flared (an
+        /// off-going that slips lets the output fall below its line too). 22 / 26, about three
+        /// quarters and seven eighths of Δω_Turb-OG's goal: D2D3 at 30 %, Table 5 at shift 10 on 64 units, seeds
         /// 1–4, 97 / 95 / 95 / 98 → 98 / 98 / 98 / 98 % (wear 5 %: 98 / 100 / 97 / 100 → 100 /
         /// 100 / 97 / 100), #43 −27.6 rpm at shift 20; the stop alone (AdptTieTol never) 97 / 98 /
         /// 95 / 98, the step alone (AdptTieTouch never) 98 / 98 / 97 / 98; 20 / 25 and 24 / 28

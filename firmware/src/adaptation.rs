@@ -340,7 +340,8 @@ pub struct Observation {
     /// the output times the old ratio, and the car keeps its acceleration while the on-coming
     /// only fills — a fill that reaches the plates shows as the driveline's answer here, and
     /// this is the fill's share of the evaluation's Δω_Turb-OG. 0 where the line is not known
-    /// (the shaft too slow for a whole revolution before the shift).
+    /// (no level over whole revolutions: the shaft too slow for them, or the last shift ended
+    /// less than a revolution before).
     pub fill_tie_rpm: f32,
     /// Largest turbine speed above the old gear's during the fill and torque phase (rpm).
     pub flare_rpm: f32,
@@ -954,8 +955,9 @@ pub fn learn(l: &mut Learned, o: &Observation, cal: &Calibration) -> Step {
     // The kiss pressure presses the plates: above the return spring by more than the seals.
     let pressing = excess(o.kiss_dip_rpm_s, kiss_dip_tol.max(1.0));
     // Or the fill tied the turbine up against the car past AdptTieTol with the kiss pressure
-    // not pressing: the fast fill reached the plates.
-    let tied = if pressing > 0.0 {
+    // not pressing: the fast fill reached the plates. Not on a flare: an off-going that slips
+    // lets the output fall below its line too, and the reading assumes it holds.
+    let tied = if pressing > 0.0 || flare > 0.0 {
         0.0
     } else {
         excess(o.fill_tie_rpm, us.fill_tie_tol_rpm.max(1.0))
@@ -1397,10 +1399,26 @@ struct Active {
     /// The output's slope over the whole revolutions before the shift began (None: not yet
     /// kept, or the shaft too slow): the level, free of the tone wheel's pitch errors.
     level_turns: Option<f32>,
-    /// The output's mean speed over the whole revolution up to the shift's first tick, and
-    /// that revolution's middle (ms on the shift's clock): with the level, the line the output
-    /// would follow with nothing engaging (None with no level over whole revolutions).
-    line_from: Option<(f32, f32)>,
+    /// The line the output would follow with nothing engaging (None with no level over whole
+    /// revolutions).
+    line: Option<Line>,
+}
+
+/// A straight line of the output's speed through the mean over the whole revolution up to a
+/// shift's first tick, at the level's slope.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Line {
+    /// The mean (rpm), and that revolution's middle (ms on the shift's clock, whose first tick
+    /// is one period).
+    from_rpm: f32,
+    from_ms: f32,
+    rpm_per_s: f32,
+}
+
+impl Line {
+    fn at(&self, t_ms: u32) -> f32 {
+        self.from_rpm + self.rpm_per_s * (t_ms as f32 - self.from_ms) * 1e-3
+    }
 }
 
 impl Monitor {
@@ -1505,13 +1523,18 @@ impl Monitor {
                 LEVEL_WINDOW_MS,
                 self.quiet_ms.saturating_add(s.dt_ms.max(1)),
             ),
-            line_from: None,
+            line: None,
         };
-        if act.level_turns.is_some() {
-            act.line_from = self.history.turn_mean(s.dt_ms).map(|(rpm, ticks)| {
-                // This tick is the shift's first, at one period on its clock.
-                let mid_ms = 1.0 - 0.5 * ticks.saturating_sub(1) as f32;
-                (rpm, mid_ms * s.dt_ms.max(1) as f32)
+        if let Some(rpm_per_s) = act.level_turns {
+            act.line = self.history.turn_mean(s.dt_ms).map(|(from_rpm, ticks)| {
+                // This tick is the shift's first, at one period on its clock; the mean's
+                // readings go back one period each.
+                let mid_ticks = 1.0 - 0.5 * ticks.saturating_sub(1) as f32;
+                Line {
+                    from_rpm,
+                    from_ms: mid_ticks * s.dt_ms.max(1) as f32,
+                    rpm_per_s,
+                }
             });
         }
         act.update(cal, s, &self.history);
@@ -1587,10 +1610,11 @@ impl Active {
         if s.phase == Phase::Fill && self.t_ms <= sag_until {
             o.fast_sag_rpm = o.fast_sag_rpm.max(old_rpm - s.turbine_rpm);
         }
-        if let (Phase::Fill, Some((from_rpm, from_ms))) = (s.phase, self.line_from) {
-            let line_rpm = from_rpm + o.level_rpm_s * (self.t_ms as f32 - from_ms) * 1e-3;
+        if let (Phase::Fill, Some(line)) = (s.phase, self.line) {
             let ratio = cal.gear(self.info.from).map_or(0.0, |g| abs(g.ratio));
-            o.fill_tie_rpm = o.fill_tie_rpm.max((line_rpm - s.output_rpm) * ratio);
+            o.fill_tie_rpm = o
+                .fill_tie_rpm
+                .max((line.at(self.t_ms) - s.output_rpm) * ratio);
         }
         // The output's slopes come from speed differences over windows: they need no filter
         // to settle and average the tone wheel's pitch errors.
@@ -2196,10 +2220,11 @@ mod tests {
         assert!(o.fast_sag_rpm.is_finite(), "{o:?}");
     }
 
-    /// A D2D3 shift's fill as the monitor reads it after 300 ms on the pre-shift line (600 rpm
-    /// gaining 150 rpm/s, with a runout of 1 rpm twice per revolution): the output `dip(t)`
-    /// rpm below that line at fill tick `t`. Returns the fill's tie-up reading.
-    fn fill_tie_of(dip: &dyn Fn(u32) -> f32, history: bool) -> f32 {
+    /// A D2D3 shift's fill as the monitor reads it at a task of `dt_ms` after 300 ms on the
+    /// pre-shift line (600 rpm gaining `level` rpm/s, with a runout of 1 rpm twice per
+    /// revolution): the output `dip(t)` rpm below that line at `t` ms into the fill. Returns
+    /// the fill's tie-up reading (`history` false: the monitor starts with the shift).
+    fn fill_tie_of(dt_ms: u32, level: f32, dip: &dyn Fn(u32) -> f32, history: bool) -> f32 {
         let c = cal();
         let u = c.upshift(Upshift::D2D3);
         let fill_ms = crate::shift::ms(u.fill_fast_time_ms[0] + u.fill_kiss_time_ms[0]);
@@ -2211,35 +2236,33 @@ mod tests {
             on_coming: Some(Upshift::D2D3.on_coming()),
         };
         let ratio = c.gear(info.from).map_or(0.0, |g| g.ratio);
+        // At `k` ms; the shaft turns 10 rev/s at the start.
         let line = |k: u32| {
             let t_s = k as f32 / 1000.0;
-            let turns = 10.0 * t_s + 1.25 * t_s * t_s;
+            let turns = 10.0 * t_s + level / 120.0 * t_s * t_s;
             let angle = 2.0 * core::f32::consts::PI * turns;
-            600.0 + 150.0 * t_s + micromath::F32Ext::sin(2.0 * angle)
+            600.0 + level * t_s + micromath::F32Ext::sin(2.0 * angle)
         };
         let at = |phase: Phase, shift: Option<ShiftInfo>, out_rpm: f32| {
             let mut x = seen(shift, phase, out_rpm * ratio, 30.0, 0.0);
             x.output_rpm = out_rpm;
+            x.dt_ms = dt_ms;
             x
         };
         let mut m = Monitor::default();
         let from = if history { 0 } else { 300 };
-        for k in from..300 {
+        for k in (from..300).step_by(dt_ms as usize) {
             assert_eq!(m.tick(&c, &at(Phase::Idle, None, line(k))), None);
         }
-        for t in 1..=fill_ms {
-            let x = at(
-                Phase::Fill,
-                Some(info),
-                line(t.saturating_add(300)) - dip(t),
-            );
+        // The shift's first tick is one period on its clock, the next after the last idle one.
+        let clock = |t: u32| line(t.saturating_add(300).saturating_sub(dt_ms));
+        for t in (dt_ms..=fill_ms).step_by(dt_ms as usize) {
+            let x = at(Phase::Fill, Some(info), clock(t) - dip(t));
             assert_eq!(m.tick(&c, &x), None);
         }
-        m.tick(
-            &c,
-            &at(Phase::Idle, None, line(fill_ms.saturating_add(301))),
-        )
-        .map_or(f32::NAN, |o| o.fill_tie_rpm)
+        let end = fill_ms.saturating_add(dt_ms);
+        m.tick(&c, &at(Phase::Idle, None, clock(end)))
+            .map_or(f32::NAN, |o| o.fill_tie_rpm)
     }
 
     #[test]
@@ -2257,18 +2280,21 @@ mod tests {
                 0.0
             }
         };
-        let tie = fill_tie_of(&bump, true);
-        // The runout's 1 rpm, cancelled in the line's start, not at the worst tick.
-        assert!(
-            (tie - 8.0 * ratio).abs() < 1.2 * ratio,
-            "{tie} against {}",
-            8.0 * ratio
-        );
-        // On its line the fill reads the runout alone.
-        let flat = fill_tie_of(&|_| 0.0, true);
-        assert!(flat < 1.2 * ratio, "{flat}");
+        // The runout's 1 rpm (× the ratio at the turbine) is cancelled in the line's start,
+        // not at the worst tick; gaining speed or losing it (uphill), at a 1 or a 10 ms task.
+        for (dt_ms, level) in [(1, 150.0), (1, -150.0), (10, 150.0), (10, -150.0)] {
+            let tie = fill_tie_of(dt_ms, level, &bump, true);
+            assert!(
+                (tie - 8.0 * ratio).abs() < 1.1 * ratio,
+                "{dt_ms} ms, {level} rpm/s: {tie} against {}",
+                8.0 * ratio
+            );
+            // On its line the fill reads the runout alone.
+            let flat = fill_tie_of(dt_ms, level, &|_| 0.0, true);
+            assert!(flat < 1.1 * ratio, "{dt_ms} ms, {level} rpm/s: {flat}");
+        }
         // Without a whole revolution before the shift, no line and no reading.
-        assert_eq!(fill_tie_of(&bump, false), 0.0);
+        assert_eq!(fill_tie_of(1, 150.0, &bump, false), 0.0);
     }
 
     #[test]
@@ -2303,6 +2329,19 @@ mod tests {
         o.fast_dip_rpm_s = 50.0;
         o.fill_tie_rpm = 30.0;
         assert_eq!(learn(&mut zero(), &o, &never).fill_time_ms, probe);
+        // Nor on a flare: an off-going that slips lets the output fall below its line too, and
+        // the flare's own step (the fill up) stands.
+        let mut o = clean();
+        o.fill_tie_rpm = 30.0;
+        o.flare_rpm = 2.0 * c.adapt_shift(Upshift::D2D3).flare_tol_rpm;
+        assert!(learn(&mut zero(), &o, &c).fill_time_ms > 0.0);
+        // D1D2 does not read it: its line runs ahead of a first gear whose converter's
+        // multiplication falls as the car gathers speed (11 rpm at 30 %, docs/adaptation.md).
+        let d1d2 = Calibration::DEFAULT.adapt_shift(Upshift::D1D2);
+        assert_eq!(
+            (d1d2.fill_tie_touch_rpm, d1d2.fill_tie_tol_rpm),
+            (5000.0, 5000.0)
+        );
     }
 
     #[test]
