@@ -783,10 +783,17 @@ calibration_table! {
         /// to it) probed 3.75 ms a shift from shift 14 on fast-fill dips of 68–72 rpm/s while
         /// this read 13 → 22 → 25 → 30 → 32 → 37 and Δω_Turb-OG −18.3 → −37.5 rpm (−34.1
         /// unadapted). D1D2's reads 11 rpm above the plant at 30 % (median; the line runs ahead
-        /// of a first gear whose converter's multiplication falls as the car gathers speed):
-        /// 5000, never.
+        /// of a first gear whose converter's multiplication falls as the car gathers speed), and
+        /// there it tells a complete fill: 33 or more on 71 % of 4 205 on-time fills and 1.5 %
+        /// of 915 late ones (64 units × 20 shifts, seeds 1–4; at 15 % none reaches it). With 33
+        /// a D1D2 fill read complete is not probed further: at 30 % units worse than unadapted
+        /// 4 → 2 over seeds 1–4 × wear 0 / 5 (seed 2's #48, probed from on time to +80 ms,
+        /// Δω_Turb-OG −19.8 → −30.0 rpm at shift 20, now stopped at +50 ms and −26.8), settled
+        /// 62 → 64 of 64 on seed 1, Table 5 the same at shift 10 and up a unit at shift 20 on
+        /// two populations; every goal at shift 20 a unit either way (seeds 5 and 6: Table 5 the
+        /// same, every goal 92 / 94 / 91 / 89 → 92 / 94 / 88 / 88 %, fills left late).
         fill_tie_touch_rpm: f32 => Rpm "AdptTieTouch", Kind::Value, range [1.0, 5000.0],
-            default [5000.0, 22.0, 22.0, 22.0, 22.0];
+            default [33.0, 22.0, 22.0, 22.0, 22.0];
         /// The fill's tie-up (the same reading, rpm) beyond which the fast fill pressed the
         /// plates: the fill time steps down as on an overfill, unless the kiss dip says the kiss
         /// pressure presses (the kiss point's step answers that) or the shift flared (an

@@ -2335,13 +2335,27 @@ mod tests {
         o.fill_tie_rpm = 30.0;
         o.flare_rpm = 2.0 * c.adapt_shift(Upshift::D2D3).flare_tol_rpm;
         assert!(learn(&mut zero(), &o, &c).fill_time_ms > 0.0);
-        // D1D2 does not read it: its line runs ahead of a first gear whose converter's
-        // multiplication falls as the car gathers speed (11 rpm at 30 %, docs/adaptation.md).
+        // D1D2 steps nothing down on it: its line runs ahead of a first gear whose converter's
+        // multiplication falls as the car gathers speed (11 rpm at 30 %, docs/adaptation.md);
+        // only its probe stops, at a reading its complete fills give.
         let d1d2 = Calibration::DEFAULT.adapt_shift(Upshift::D1D2);
         assert_eq!(
             (d1d2.fill_tie_touch_rpm, d1d2.fill_tie_tol_rpm),
-            (5000.0, 5000.0)
+            (33.0, 5000.0)
         );
+        let o = Observation {
+            upshift: Some(Upshift::D1D2),
+            fast_dip_rpm_s: 50.0,
+            kiss_dip_rpm_s: 10.0,
+            ..clean()
+        };
+        let tied = |fill_tie_rpm: f32| Observation { fill_tie_rpm, ..o };
+        assert_eq!(
+            learn(&mut zero(), &tied(30.0), &c).fill_time_ms,
+            d1d2.fill_probe_ms
+        );
+        assert_eq!(learn(&mut zero(), &tied(40.0), &c).fill_time_ms, 0.0);
+        assert_eq!(learn(&mut zero(), &tied(400.0), &c).fill_time_ms, 0.0);
     }
 
     #[test]
