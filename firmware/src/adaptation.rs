@@ -2180,18 +2180,23 @@ mod tests {
         assert!(s.gain_pct > 0.0, "below by {gap} %: {s:?}");
     }
 
+    /// The power-on upshift `u` as the controller reports it under way.
+    fn power_on(u: Upshift) -> ShiftInfo {
+        ShiftInfo {
+            kind: ShiftKind::PowerOnUpshift,
+            from: u.from_gear(),
+            to: u.to_gear(),
+            off_going: u.off_going(),
+            on_coming: Some(u.on_coming()),
+        }
+    }
+
     #[test]
     fn the_fast_fill_sag_is_read_before_the_kiss_stage_s_last_window_only() {
         let c = cal();
         let u = c.upshift(Upshift::D2D3);
         let fill_ms = crate::shift::ms(u.fill_fast_time_ms[0] + u.fill_kiss_time_ms[0]);
-        let info = ShiftInfo {
-            kind: ShiftKind::PowerOnUpshift,
-            from: Upshift::D2D3.from_gear(),
-            to: Upshift::D2D3.to_gear(),
-            off_going: Upshift::D2D3.off_going(),
-            on_coming: Some(Upshift::D2D3.on_coming()),
-        };
+        let info = power_on(Upshift::D2D3);
         let old_rpm = c.gear(info.from).map_or(0.0, |g| g.ratio) * 1000.0;
         let seen = |phase: Phase, below_rpm: f32, shift: Option<ShiftInfo>| {
             seen(shift, phase, old_rpm - below_rpm, 30.0, 0.0)
@@ -2228,13 +2233,7 @@ mod tests {
         let c = cal();
         let u = c.upshift(Upshift::D2D3);
         let fill_ms = crate::shift::ms(u.fill_fast_time_ms[0] + u.fill_kiss_time_ms[0]);
-        let info = ShiftInfo {
-            kind: ShiftKind::PowerOnUpshift,
-            from: Upshift::D2D3.from_gear(),
-            to: Upshift::D2D3.to_gear(),
-            off_going: Upshift::D2D3.off_going(),
-            on_coming: Some(Upshift::D2D3.on_coming()),
-        };
+        let info = power_on(Upshift::D2D3);
         let ratio = c.gear(info.from).map_or(0.0, |g| g.ratio);
         // At `k` ms; the shaft turns 10 rev/s at the start.
         let line = |k: u32| {
