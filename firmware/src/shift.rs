@@ -254,10 +254,32 @@ impl Shift {
             (ShiftKind::PowerOnUpshift | ShiftKind::PowerOffUpshift, _) => {
                 let u = t.cal.upshift(table);
                 let at = |c: &[f32; 2]| calibration_map::on_load(c, t.set_share(kind));
+                let kp = at(&u.fill_kiss_pressure_bar);
+                // A kiss pressure above the spring is a torque the set presses the plates with
+                // (D1D2's part-load KP, 0.3 bar above B1's): an on-coming that carries more per
+                // bar than drawn (its upshift's learned gain) reaches it nearer its spring.
+                let kiss_bar = match oc {
+                    Some(e) if e == table.on_coming() => {
+                        let spring = t.kiss(e);
+                        let g = *table.pick(&t.trims.gain);
+                        // The learned gain stands within AdptGainLim; not a number: as drawn.
+                        let g = if g.is_finite() {
+                            clamp(g, 0.5, 2.0)
+                        } else {
+                            1.0
+                        };
+                        if kp > spring {
+                            spring + (kp - spring) / g
+                        } else {
+                            kp
+                        }
+                    }
+                    _ => kp,
+                };
                 Fill {
                     fast_bar: at(&u.fill_fast_pressure_bar),
                     fast_ms: ms(at(&u.fill_fast_time_ms)),
-                    kiss_bar: at(&u.fill_kiss_pressure_bar),
+                    kiss_bar,
                     kiss_ms: ms(at(&u.fill_kiss_time_ms)),
                 }
             }
@@ -1208,6 +1230,52 @@ mod tests {
         let skip = Shift::start(ShiftKind::PowerOnUpshift, Gear::D2, Gear::D4, &t);
         assert_eq!(skip.info.on_coming, Some(Element::C2));
         assert_eq!(skip.oc_gain_nm_per_bar, t.gain(Element::C2));
+    }
+
+    /// The kiss stage's pressure above the spring is a torque: an on-coming that carries more
+    /// per bar (its upshift's learned gain) gets less above its spring, one that carries less
+    /// gets more; a kiss pressure at or below the spring, and another upshift's on-coming, as
+    /// drawn.
+    #[test]
+    fn a_kiss_pressure_above_the_spring_presses_with_the_torque_drawn_at_the_learned_gain() {
+        let cal = Calibration::DEFAULT;
+        let u = cal.upshift(Upshift::D1D2);
+        let mut t = tick(&cal, 40.0);
+        let share = t.set_share(ShiftKind::PowerOnUpshift);
+        let kp = calibration_map::on_load(&u.fill_kiss_pressure_bar, share);
+        let spring = t.kiss(Element::B1);
+        assert!(
+            kp > spring + 0.1,
+            "D1D2's KP {kp} bar against B1's spring {spring}"
+        );
+        let kiss_at = |t: &Tick<'_>, from: Gear, to: Gear| {
+            Shift::start(ShiftKind::PowerOnUpshift, from, to, t)
+                .fill
+                .kiss_bar
+        };
+        assert!((kiss_at(&t, Gear::D1, Gear::D2) - kp).abs() < 1e-6);
+        for (g, want) in [(1.25, (kp - spring) / 1.25), (0.8, (kp - spring) / 0.8)] {
+            *Upshift::D1D2.pick_mut(&mut t.trims.gain) = g;
+            let got = kiss_at(&t, Gear::D1, Gear::D2) - spring;
+            assert!(
+                (got - want).abs() < 1e-6,
+                "gain ×{g}: {got} bar above the spring"
+            );
+        }
+        // Not a number: as drawn.
+        *Upshift::D1D2.pick_mut(&mut t.trims.gain) = f32::NAN;
+        assert!((kiss_at(&t, Gear::D1, Gear::D2) - kp).abs() < 1e-6);
+        // D5D6 (B1 too, its KP at B1's spring) and D2D3 (C3's) keep theirs whatever they learned.
+        *Upshift::D5D6.pick_mut(&mut t.trims.gain) = 1.25;
+        *Upshift::D2D3.pick_mut(&mut t.trims.gain) = 1.25;
+        for (u, from, to) in [
+            (Upshift::D5D6, Gear::D5, Gear::D6),
+            (Upshift::D2D3, Gear::D2, Gear::D3),
+        ] {
+            let drawn = calibration_map::on_load(&cal.upshift(u).fill_kiss_pressure_bar, share);
+            assert!(drawn <= t.kiss(u.on_coming()) + 1e-6, "{u:?}");
+            assert!((kiss_at(&t, from, to) - drawn).abs() < 1e-6, "{u:?}");
+        }
     }
 
     /// A power-on upshift's off-going ramps to its kiss point plus the upshift's learned
