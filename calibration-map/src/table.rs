@@ -175,8 +175,9 @@ calibration_table! {
         /// Kiss-point pressure KP held after the fast fill (bar): by default the on-coming
         /// element's return-spring pressure. Table 6 sweeps 0.8-2.0 bar. Above the spring
         /// (D1D2's part-load set: 1.5 against B1's 1.2) it presses the plates with a torque:
-        /// the part above the spring is divided by the upshift's learned gain, so that a unit
-        /// whose on-coming carries more per bar presses with the torque drawn (D1D2 at 30 %:
+        /// the part above the spring is divided by the upshift's learned gain over the flashed
+        /// one where that is above 1, so that a unit whose on-coming carries more per bar
+        /// presses with the torque drawn (D1D2 at 30 %:
         /// Table 5 at shift 10 on 64 units, seeds 1–4, 97 / 94 / 95 / 89 → 97 / 95 / 98 / 92 %,
         /// with wear 5 % 97 / 92 / 95 / 91 → 97 / 97 / 98 / 94 %; units worse than unadapted 2
         /// → 0; seeds 5 and 6, without / with wear, 91 / 91 / 89 / 89 → 94 / 95 / 94 / 94 %).

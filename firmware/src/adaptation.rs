@@ -431,6 +431,9 @@ pub struct Trims {
     /// Its on-coming's learned gain over the one the calibration gives the element (1: the
     /// same).
     pub gain: [f32; 5],
+    /// Its on-coming's learned gain over the flashed calibration's (1: the same): what the kiss
+    /// stage's pressure above the spring is divided by.
+    pub own_gain: [f32; 5],
     /// [`Cell::release_bar`] in the shift's oil band (bar, ≤ 0).
     pub release_bar: [f32; 5],
 }
@@ -439,6 +442,7 @@ impl Trims {
     /// Nothing learned.
     pub const NONE: Trims = Trims {
         gain: [1.0; 5],
+        own_gain: [1.0; 5],
         release_bar: [0.0; 5],
     };
 }
@@ -576,8 +580,13 @@ impl Cell {
         for (r, per_band) in release_bar.iter_mut().zip(&self.release_bar) {
             *r = per_band.get(band).copied().unwrap_or(0.0);
         }
+        let mut own_gain = [1.0; 5];
+        for (g, pct) in own_gain.iter_mut().zip(&self.gain_pct) {
+            *g = 1.0 + pct / 100.0;
+        }
         Trims {
             gain: self.on_coming_trims(cal),
+            own_gain,
             release_bar,
         }
     }
@@ -3067,11 +3076,35 @@ mod tests {
         assert!((own(Upshift::D1D2) - base * 1.2).abs() < 1e-3, "{trims:?}");
         assert_eq!(*Upshift::D5D6.pick(&trims), 1.0);
         assert_eq!(*Upshift::D3D4.pick(&trims), 1.0);
+        // Against the flashed gain (what the kiss stage's pressure above its spring is divided
+        // by), each upshift its own: ×1.2, ×0.9, ×1.06, whatever the element holds.
+        let own_gain = l.trims(&c, 1, 0.0).own_gain;
+        for (u, want) in [
+            (Upshift::D1D2, 1.2),
+            (Upshift::D5D6, 0.9),
+            (Upshift::D3D4, 1.06),
+        ] {
+            assert!(
+                (*u.pick(&own_gain) - want).abs() < 1e-6,
+                "{u:?}: {own_gain:?}"
+            );
+            assert!(
+                (gain(u.on_coming()) * *u.pick(&trims) - base_of(&c, u) * want).abs() < 1e-3,
+                "{u:?}"
+            );
+        }
         // Off, nothing learned applies: the element's gain and no trim.
         let mut off = c;
         off.adapt[0].enabled = 0.0;
         assert_eq!(l.trims(&off, 1, 0.0).gain, [1.0; 5]);
+        assert_eq!(l.trims(&off, 1, 0.0).own_gain, [1.0; 5]);
         assert_eq!(zero().trims(&c, 1, 0.5).gain, [1.0; 5]);
+        assert_eq!(zero().trims(&c, 1, 0.5).own_gain, [1.0; 5]);
+    }
+
+    /// The flashed gain of `u`'s on-coming (N·m/bar).
+    fn base_of(c: &Calibration, u: Upshift) -> f32 {
+        c.element(u.on_coming()).torque_gain_nm_per_bar
     }
 
     #[test]

@@ -257,14 +257,19 @@ impl Shift {
                 let kp = at(&u.fill_kiss_pressure_bar);
                 // A kiss pressure above the spring is a torque the set presses the plates with
                 // (D1D2's part-load KP, 0.3 bar above B1's): an on-coming that carries more per
-                // bar than drawn (its upshift's learned gain) reaches it nearer its spring.
+                // bar than drawn (its upshift's learned gain) reaches it nearer its spring. Never
+                // more above it: a gain learned below the drawn one is as often the torque
+                // estimate's error, which the kiss stage does not carry, and more kiss pressure
+                // presses toward a tie-up (raised, D1D2's units of low gain in whole drives tied
+                // up past the goal, 0 → 1 and 1 → 2 worse than unadapted).
                 let kiss_bar = match oc {
                     Some(e) if e == table.on_coming() => {
                         let spring = t.kiss(e);
-                        let g = *table.pick(&t.trims.gain);
-                        // The learned gain stands within AdptGainLim; not a number: as drawn.
+                        // Over the flashed gain (the element's own carries the lowest of its
+                        // upshifts'); within AdptGainLim; not a number: as drawn.
+                        let g = *table.pick(&t.trims.own_gain);
                         let g = if g.is_finite() {
-                            clamp(g, 0.5, 2.0)
+                            clamp(g, 1.0, 2.0)
                         } else {
                             1.0
                         };
@@ -1233,9 +1238,9 @@ mod tests {
     }
 
     /// The kiss stage's pressure above the spring is a torque: an on-coming that carries more
-    /// per bar (its upshift's learned gain) gets less above its spring, one that carries less
-    /// gets more; a kiss pressure at or below the spring, and another upshift's on-coming, as
-    /// drawn.
+    /// per bar (its upshift's learned gain over the flashed one) gets less above its spring (at
+    /// most half, the clamp); one that learned less, a kiss pressure at or below the spring, and
+    /// another upshift's on-coming, as drawn.
     #[test]
     fn a_kiss_pressure_above_the_spring_presses_with_the_torque_drawn_at_the_learned_gain() {
         let cal = Calibration::DEFAULT;
@@ -1254,8 +1259,9 @@ mod tests {
                 .kiss_bar
         };
         assert!((kiss_at(&t, Gear::D1, Gear::D2) - kp).abs() < 1e-6);
-        for (g, want) in [(1.25, (kp - spring) / 1.25), (0.8, (kp - spring) / 0.8)] {
-            *Upshift::D1D2.pick_mut(&mut t.trims.gain) = g;
+        let above = kp - spring;
+        for (g, want) in [(1.25, above / 1.25), (3.0, above / 2.0), (0.8, above)] {
+            *Upshift::D1D2.pick_mut(&mut t.trims.own_gain) = g;
             let got = kiss_at(&t, Gear::D1, Gear::D2) - spring;
             assert!(
                 (got - want).abs() < 1e-6,
@@ -1263,11 +1269,11 @@ mod tests {
             );
         }
         // Not a number: as drawn.
-        *Upshift::D1D2.pick_mut(&mut t.trims.gain) = f32::NAN;
+        *Upshift::D1D2.pick_mut(&mut t.trims.own_gain) = f32::NAN;
         assert!((kiss_at(&t, Gear::D1, Gear::D2) - kp).abs() < 1e-6);
         // D5D6 (B1 too, its KP at B1's spring) and D2D3 (C3's) keep theirs whatever they learned.
-        *Upshift::D5D6.pick_mut(&mut t.trims.gain) = 1.25;
-        *Upshift::D2D3.pick_mut(&mut t.trims.gain) = 1.25;
+        *Upshift::D5D6.pick_mut(&mut t.trims.own_gain) = 1.25;
+        *Upshift::D2D3.pick_mut(&mut t.trims.own_gain) = 1.25;
         for (u, from, to) in [
             (Upshift::D5D6, Gear::D5, Gear::D6),
             (Upshift::D2D3, Gear::D2, Gear::D3),
