@@ -1583,7 +1583,8 @@ impl Active {
             self.phase = s.phase;
             self.phase_start_ms = self.t_ms;
         }
-        let old_rpm = cal.gear(self.info.from).map_or(0.0, |g| abs(g.ratio)) * s.output_rpm;
+        let old_ratio = cal.gear(self.info.from).map_or(0.0, |g| abs(g.ratio));
+        let old_rpm = old_ratio * s.output_rpm;
         if s.phase == Phase::Speed && o.upshift.is_some_and(|u| u.off_going().is_none()) {
             let slip = old_rpm - s.turbine_rpm;
             let span_ms = self.t_ms.saturating_sub(self.phase_start_ms);
@@ -1620,10 +1621,9 @@ impl Active {
             o.fast_sag_rpm = o.fast_sag_rpm.max(old_rpm - s.turbine_rpm);
         }
         if let (Phase::Fill, Some(line)) = (s.phase, self.line) {
-            let ratio = cal.gear(self.info.from).map_or(0.0, |g| abs(g.ratio));
             o.fill_tie_rpm = o
                 .fill_tie_rpm
-                .max((line.at(self.t_ms) - s.output_rpm) * ratio);
+                .max((line.at(self.t_ms) - s.output_rpm) * old_ratio);
         }
         // The output's slopes come from speed differences over windows: they need no filter
         // to settle and average the tone wheel's pitch errors.

@@ -250,6 +250,10 @@ impl Shift {
             _ => Upshift::from(from),
         }
         .unwrap_or(Upshift::D1D2);
+        // The upshift's own on-coming (a skip shift borrows the set for another element): it
+        // runs on the upshift's learned gain.
+        let own_on_coming = matches!(kind, ShiftKind::PowerOnUpshift | ShiftKind::PowerOffUpshift)
+            && oc == Some(table.on_coming());
         let fill = match (kind, oc) {
             (ShiftKind::PowerOnUpshift | ShiftKind::PowerOffUpshift, _) => {
                 let u = t.cal.upshift(table);
@@ -263,7 +267,7 @@ impl Shift {
                 // presses toward a tie-up (raised, D1D2's units of low gain in whole drives tied
                 // up past the goal, 0 → 1 and 1 → 2 worse than unadapted).
                 let kiss_bar = match oc {
-                    Some(e) if e == table.on_coming() => {
+                    Some(e) if own_on_coming => {
                         let spring = t.kiss(e);
                         // Over the flashed gain (the element's own carries the lowest of its
                         // upshifts'); within AdptGainLim; not a number: as drawn.
@@ -306,11 +310,12 @@ impl Shift {
         };
         let og_bar = og.map_or(0.0, |e| t.max(e));
         let set = Set::at(t.cal.upshift(table), t.set_share(kind));
-        let oc_gain_nm_per_bar = oc.map_or(1.0, |e| match kind {
-            ShiftKind::PowerOnUpshift | ShiftKind::PowerOffUpshift if e == table.on_coming() => {
+        let oc_gain_nm_per_bar = oc.map_or(1.0, |e| {
+            if own_on_coming {
                 t.gain(e) * *table.pick(&t.trims.gain)
+            } else {
+                t.gain(e)
             }
-            _ => t.gain(e),
         });
         // The release and the let-go wait are the upshift's own swap's only: a skip shift
         // (D2→D4 lets B1 go as D2D3 does) hands over to another on-coming.
